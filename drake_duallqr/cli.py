@@ -1,0 +1,218 @@
+"""The ``duallqr`` command line: argument parsing, progress and printing only."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+class UserError(Exception):
+    """An error the user can fix; printed as one line."""
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(obj, sort_keys=True, default=float))
+
+
+# --------------------------------------------------------------------------- demos
+def _table(rows, headers) -> str:
+    widths = [max(len(str(r[i])) for r in rows + [headers]) for i in range(len(headers))]
+    line = lambda r: "  ".join(str(v).rjust(w) if i else str(v).ljust(w) for i, (v, w) in enumerate(zip(r, widths)))
+    return "\n".join([line(headers), line(["-" * w for w in widths])] + [line(r) for r in rows])
+
+
+def _format_stats(s: dict) -> str:
+    lim = s["limits"]
+    rows = [
+        ["demonstrations", s["n_demos"], ""],
+        ["samples", s["n_samples"], f"{s['n_final_approach']} in final approaches (|y| < 0.05 m)"],
+        ["fraction within limits", f"{s['fraction_within_limits']:.3f}", "paper: 0.88"],
+    ]
+    for k, v in s["mad"].items():
+        unit = "m" if k in "xyz" else "rad"
+        rows.append([f"MAD {k}", f"{v:.4f}", f"{unit}; limit {lim[k]:g}" if k in lim else unit])
+    for key, label, unit in [
+        ("duration_s", "duration", "s"),
+        ("straight_distance_m", "start-to-goal distance", "m"),
+        ("path_length_m", "path length", "m"),
+        ("path_length_rad", "path rotation", "rad"),
+    ]:
+        v = s[key]
+        rows.append([label, f"{v['mean']:.3f}", f"{unit}; sd {v['sd']:.3f}, {v['min']:.3f}..{v['max']:.3f}"])
+    return _table(rows, ["statistic", "value", "note"])
+
+
+def cmd_demos(args) -> int:
+    from drake_duallqr.learning import demos as D
+
+    if args.out:
+        df = D.generate_demonstrations(n_demos=args.n, seed=args.seed, rate_hz=args.rate)
+        D.write_demonstration_table(df, args.out)
+        if not args.quiet:
+            print(f"wrote {args.n} demonstrations (seed {args.seed}) to {args.out}", file=sys.stderr)
+    elif args.demos:
+        df = D.read_demonstration_table(args.demos)
+    else:
+        df = D.read_demonstration_table(D.default_demonstrations_path())
+    if args.stats or args.json or not args.out:
+        stats = D.demonstration_statistics(df)
+        if args.json:
+            if args.stats:
+                print(_format_stats(stats))
+            _print_json(stats)
+        else:
+            print(_format_stats(stats))
+    return 0
+
+
+# --------------------------------------------------------------------------- train
+def cmd_train(args) -> int:
+    from drake_duallqr.learning.demos import load_demonstrations
+    from drake_duallqr.learning.tpgmm import fit_tpgmm, select_components
+
+    demos = load_demonstrations(args.demos, n_samples=args.samples)
+    fit = dict(reg_covar=args.reg, seed=args.seed, rate_hz=args.rate)
+    if args.select:
+        if not 1 <= args.k_min <= args.k_max:
+            raise UserError(f"--k-min/--k-max must satisfy 1 <= k-min <= k-max, got {args.k_min}, {args.k_max}")
+        best, rows = select_components(demos, range(args.k_min, args.k_max + 1), **fit)
+        print(_table([[k, f"{bic:.1f}", f"{ll:.1f}", "*" if k == best else ""] for k, bic, ll, _ in rows], ["K", "BIC", "log-likelihood", "best"]))
+        model = next(m for k, _, _, m in rows if k == best)
+    else:
+        model = fit_tpgmm(demos, n_components=args.components, **fit)
+    model.save(args.out)
+    result = {"out": str(args.out), "n_components": model.n_components, "n_demos": demos.n_demos, "n_steps": model.n_steps, "log_likelihood": model.log_likelihood, "bic": model.bic(), **model.info}
+    if args.json:
+        _print_json(result)
+    elif not args.quiet:
+        print(f"wrote {args.out}: K = {model.n_components}, {demos.n_demos} demonstrations x {model.n_steps} steps, "
+              f"log-likelihood {model.log_likelihood:.1f}, BIC {model.bic():.1f}, EM {'converged' if model.info.get('converged') else 'did not converge'} in {model.info.get('n_iter')} iterations")
+    return 0
+
+
+# --------------------------------------------------------------------------- show
+def cmd_show(args) -> int:
+    import numpy as np
+
+    from drake_duallqr.learning.tpgmm import load_model
+
+    from drake_duallqr.learning.tpgmm import default_model_path
+
+    path = args.model or default_model_path()
+    m = load_model(path)
+    summary = {
+        "n_components": m.n_components,
+        "n_frames": m.n_frames,
+        "n_steps": m.n_steps,
+        "rate_hz": m.rate_hz,
+        "duration_s": m.n_steps / m.rate_hz,
+        "log_likelihood": m.log_likelihood,
+        "bic": m.bic() if m.n_data else None,
+        "priors": [round(float(p), 4) for p in m.priors],
+        "component_times": [round(float(t), 1) for t in m.means[:, 0]],
+    }
+    sd = {}
+    for j, name in enumerate(["start", "end"][: m.n_frames] + [f"frame{j}" for j in range(2, m.n_frames)]):
+        _, s = m.frame_trajectory(j, np.array([0.0, 100.0]))
+        sd[name] = {"t0": np.sqrt(np.diagonal(s[0])).round(4).tolist(), "t100": np.sqrt(np.diagonal(s[1])).round(4).tolist()}
+    summary["gmr_sd"] = sd
+    if args.json:
+        _print_json(summary)
+        return 0
+    print(f"model {path}: K = {m.n_components} components, {m.n_frames} frames, {m.n_steps} steps at {m.rate_hz:g} Hz ({summary['duration_s']:.1f} s)")
+    print(f"log-likelihood {m.log_likelihood:.1f}" + (f", BIC {summary['bic']:.1f}" if summary["bic"] is not None else ""))
+    print("priors          " + " ".join(f"{p:.3f}" for p in m.priors))
+    print("component times " + " ".join(f"{t:5.1f}" for t in m.means[:, 0]))
+    print("GMR sd [x y z roll pitch yaw] at t = 0 and t = 100 %:")
+    for name, v in sd.items():
+        print(f"  {name:6s} t=0   " + " ".join(f"{x:.4f}" for x in v["t0"]))
+        print(f"  {name:6s} t=100 " + " ".join(f"{x:.4f}" for x in v["t100"]))
+    return 0
+
+
+# --------------------------------------------------------------------------- parser
+def _positive_int(s):
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def _positive_float(s):
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
+    if not v > 0 or v != v or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {s}")
+    return v
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage block), exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="duallqr", description="DualLQR: learning from demonstration for grasping oscillating apples, in Drake.")
+    p.add_argument("--version", action="version", version="%(prog)s " + __import__("drake_duallqr").__version__)
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    d = sub.add_parser("demos", help="generate synthetic demonstrations, or print a set's statistics")
+    d.add_argument("--out", type=Path, help="write a generated set to FILE (.csv or .parquet)")
+    d.add_argument("--demos", type=Path, help="statistics of this file instead of the shipped set")
+    d.add_argument("--n", type=_positive_int, default=40, help="number of demonstrations to generate (default 40)")
+    d.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    d.add_argument("--rate", type=_positive_float, default=20.0, help="recording rate of generated demonstrations, Hz (default 20)")
+    d.add_argument("--stats", action="store_true", help="print the set's statistics as a table")
+    d.add_argument("--json", action="store_true", help="print the statistics as one JSON object on the last line")
+    d.add_argument("--quiet", action="store_true", help="no progress or status messages")
+    d.set_defaults(func=cmd_demos)
+
+    t = sub.add_parser("train", help="fit a TP-GMM to demonstrations and write a model file")
+    t.add_argument("--demos", type=Path, help="demonstration file (.csv or .parquet; default the shipped set)")
+    t.add_argument("--components", "-K", type=_positive_int, default=6, help="number of Gaussian components (default 6)")
+    t.add_argument("--select", action="store_true", help="choose K by BIC over --k-min..--k-max")
+    t.add_argument("--k-min", type=_positive_int, default=2)
+    t.add_argument("--k-max", type=_positive_int, default=12)
+    t.add_argument("--samples", type=_positive_int, default=96, help="resampled length N of each demonstration (default 96: 16 s at 6 Hz)")
+    t.add_argument("--rate", type=_positive_float, default=6.0, help="model steps per second at execution (default 6)")
+    t.add_argument("--reg", type=_positive_float, default=1e-8, help="covariance regularisation (default 1e-8)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", type=Path, default=Path("model.npz"), help="model file to write (default model.npz)")
+    t.add_argument("--json", action="store_true")
+    t.add_argument("--quiet", action="store_true")
+    t.set_defaults(func=cmd_train)
+
+    s = sub.add_parser("show", help="summarise a model file")
+    s.add_argument("model", type=Path, nargs="?", help="model file (default the shipped model)")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_show)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (UserError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"duallqr {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"duallqr {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

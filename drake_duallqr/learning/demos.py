@@ -1,0 +1,336 @@
+"""Demonstrations: loading a user's files, the synthetic stand-in set, and statistics.
+
+A demonstration file is a table (CSV or Parquet) with one row per recorded sample and
+the columns ``demo, t, x, y, z, roll, pitch, yaw``: the end-effector pose in the world
+(metres, radians, sxyz), ``t`` in seconds, ``demo`` any label. Each demonstration is
+time-normalised and resampled to a common length N. The start frame of a demonstration
+is its first pose, the end frame its last pose (REFERENCE.md).
+
+The paper's 40 human demonstrations are not public; :func:`generate_demonstrations`
+makes a seeded, human-like stand-in (see docs/demonstrations.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from drake_duallqr.poses import compose_pose, relative_pose, rpy_to_matrix, to_frame, unwrap_pose_angles
+
+__all__ = [
+    "COLUMNS",
+    "POSE_COLUMNS",
+    "NOMINAL_START_POSE",
+    "CENTRAL_GOAL",
+    "Demonstrations",
+    "load_demonstrations",
+    "read_demonstration_table",
+    "write_demonstration_table",
+    "generate_demonstrations",
+    "demonstration_statistics",
+    "default_demonstrations_path",
+]
+
+POSE_COLUMNS = ["x", "y", "z", "roll", "pitch", "yaw"]
+COLUMNS = ["demo", "t"] + POSE_COLUMNS
+MIN_SAMPLES = 10
+DEFAULT_N = 96  # 16 s at the paper's 6 Hz control rate
+
+# Tool pose at the paper's start joint configuration (drake_duallqr.models.START_Q) in
+# the world; tests/test_models.py checks it against the UR5e model.
+NOMINAL_START_POSE = np.array([0.3164029, -0.27635444, 0.63992271, 0.00271091, -0.00289276, -0.00102021])
+# The paper's central goal, the target expressed in the start frame.
+CENTRAL_GOAL = np.array([0.2171, 0.2657, -0.2621, 0.0047, 0.0069, 1.4632])
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """Demonstrations resampled to a common length.
+
+    Attributes
+    ----------
+    x_W : (M, N, 6) end-effector pose vectors in the world, angles unwrapped in time.
+    time : (N,) task time in percent, ``linspace(0, 100, N)``.
+    durations : (M,) recorded duration of each demonstration in seconds.
+    labels : (M,) the ``demo`` labels of the file, in order.
+    """
+
+    x_W: np.ndarray
+    time: np.ndarray
+    durations: np.ndarray
+    labels: tuple
+
+    @property
+    def n_demos(self) -> int:
+        return self.x_W.shape[0]
+
+    @property
+    def n_samples(self) -> int:
+        return self.x_W.shape[1]
+
+    def frames(self) -> np.ndarray:
+        """(M, 2, 6) pose of the start frame (first pose) and end frame (last pose)."""
+        return np.stack([self.x_W[:, 0], self.x_W[:, -1]], axis=1)
+
+    def in_frames(self) -> np.ndarray:
+        """(M, 2, N, 6) each demonstration in its start and end frame (paper's transform)."""
+        f = self.frames()
+        local = to_frame(self.x_W[:, None, :, :], f[:, :, None, :])
+        return unwrap_pose_angles(local, axis=2)
+
+    def encoding(self) -> np.ndarray:
+        """(M * N, 13) GMM data ``[t, x_S, x_T]`` stacked over demonstrations."""
+        local = self.in_frames()
+        M, N = self.n_demos, self.n_samples
+        t = np.broadcast_to(self.time, (M, N))[..., None]
+        return np.concatenate([t, local[:, 0], local[:, 1]], axis=-1).reshape(M * N, 13)
+
+
+def default_demonstrations_path() -> Path:
+    """The shipped default set (seed 0, 40 demonstrations)."""
+    return Path(__file__).resolve().parent.parent / "data" / "demonstrations.parquet"
+
+
+def read_demonstration_table(path) -> pd.DataFrame:
+    """Read and validate a demonstration table; raise ValueError with one clear reason."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"demonstration file not found: {path}")
+    suffix = path.suffix.lower()
+    if suffix not in (".parquet", ".csv", ".txt"):
+        raise ValueError(f"unsupported demonstration file type '{suffix}' (expected .csv or .parquet)")
+    try:
+        df = pd.read_parquet(path) if suffix == ".parquet" else pd.read_csv(path)
+    except Exception as exc:  # pandas/pyarrow raise many types for corrupt files
+        reason = (str(exc).splitlines() or [""])[0]
+        raise ValueError(f"cannot read demonstration file {path}: {type(exc).__name__}: {reason}") from None
+    return validate_demonstration_table(df, str(path))
+
+
+def validate_demonstration_table(df: pd.DataFrame, source: str = "table") -> pd.DataFrame:
+    """Check columns, values and per-demonstration sampling; return a clean copy."""
+    cols = [str(c).strip() for c in df.columns]
+    dup = sorted({c for c in cols if cols.count(c) > 1})
+    if dup:
+        raise ValueError(f"{source}: duplicated columns: {', '.join(dup)}")
+    df = df.copy()
+    df.columns = cols
+    missing = [c for c in COLUMNS if c not in cols]
+    if missing:
+        raise ValueError(f"{source}: missing columns: {', '.join(missing)} (expected {', '.join(COLUMNS)})")
+    if len(df) == 0:
+        raise ValueError(f"{source}: no rows")
+    if df["demo"].isna().any():
+        raise ValueError(f"{source}: column 'demo' has empty labels (first at row {int(np.argmax(df['demo'].isna()))})")
+    for c in ["t"] + POSE_COLUMNS:
+        values = pd.to_numeric(df[c], errors="coerce")
+        bad = values.isna() & df[c].notna()
+        if bad.any():
+            r = int(np.argmax(bad.to_numpy()))
+            raise ValueError(f"{source}: column '{c}' has a non-numeric value {df[c].iloc[r]!r} at row {r}")
+        finite = np.isfinite(values.to_numpy(dtype=float))
+        if not finite.all():
+            r = int(np.argmax(~finite))
+            raise ValueError(f"{source}: column '{c}' has NaN/inf at row {r} (demo {df['demo'].iloc[r]!r})")
+        df[c] = values.astype(float)
+    groups = df.groupby("demo", sort=False)
+    if groups.ngroups < 2:
+        raise ValueError(f"{source}: {groups.ngroups} demonstration(s); at least 2 are needed")
+    for label, g in groups:
+        if len(g) < MIN_SAMPLES:
+            raise ValueError(f"{source}: demo {label!r} has {len(g)} samples; at least {MIN_SAMPLES} are needed")
+        dt = np.diff(g["t"].to_numpy())
+        if np.any(dt <= 0):
+            i = int(np.argmax(dt <= 0))
+            raise ValueError(
+                f"{source}: demo {label!r} has non-increasing t at sample {i + 1} "
+                f"({g['t'].iloc[i]:g} -> {g['t'].iloc[i + 1]:g})"
+            )
+    return df[COLUMNS]
+
+
+def resample(t: np.ndarray, x: np.ndarray, n: int) -> np.ndarray:
+    """Time-normalise one demonstration ``(T,) (T, 6)`` and resample it linearly to n."""
+    x = unwrap_pose_angles(x)
+    s = (t - t[0]) / (t[-1] - t[0])
+    grid = np.linspace(0.0, 1.0, n)
+    return np.stack([np.interp(grid, s, x[:, i]) for i in range(6)], axis=-1)
+
+
+def demonstrations_from_table(df: pd.DataFrame, n_samples: int = DEFAULT_N) -> Demonstrations:
+    """Resample a validated table into :class:`Demonstrations`."""
+    if n_samples < MIN_SAMPLES:
+        raise ValueError(f"n_samples must be >= {MIN_SAMPLES}, got {n_samples}")
+    xs, durations, labels = [], [], []
+    for label, g in df.groupby("demo", sort=False):
+        t = g["t"].to_numpy()
+        xs.append(resample(t, g[POSE_COLUMNS].to_numpy(), n_samples))
+        durations.append(t[-1] - t[0])
+        labels.append(label)
+    return Demonstrations(
+        x_W=np.stack(xs),
+        time=np.linspace(0.0, 100.0, n_samples),
+        durations=np.asarray(durations),
+        labels=tuple(labels),
+    )
+
+
+def load_demonstrations(path=None, n_samples: int = DEFAULT_N) -> Demonstrations:
+    """Load, validate and resample a demonstration file (default: the shipped set)."""
+    return demonstrations_from_table(read_demonstration_table(path or default_demonstrations_path()), n_samples)
+
+
+def write_demonstration_table(df: pd.DataFrame, path) -> Path:
+    """Write a table atomically (temporary file + rename), CSV or Parquet by suffix."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".csv", ".parquet"):
+        raise ValueError(f"unsupported output type '{suffix}' (expected .csv or .parquet)")
+    tmp = path.with_name(f".{path.name}.tmp")
+    if suffix == ".csv":
+        df.to_csv(tmp, index=False, float_format="%.9g")
+    else:
+        df.to_parquet(tmp, index=False)
+    tmp.replace(path)
+    return path
+
+
+# --------------------------------------------------------------------------------------
+# Synthetic demonstrations
+# --------------------------------------------------------------------------------------
+
+
+def _min_jerk(tau):
+    """Minimum-jerk position profile 10 s^3 - 15 s^4 + 6 s^5 on clipped s in [0, 1]."""
+    s = np.clip(tau, 0.0, 1.0)
+    return s**3 * (10.0 + s * (-15.0 + 6.0 * s))
+
+
+def _submovements(t, starts, ends, deltas):
+    """Superposition of minimum-jerk submovements (Flash & Hogan): sum_i d_i s_i(t)."""
+    out = np.zeros((t.size, deltas.shape[1]))
+    for t0, t1, d in zip(starts, ends, deltas):
+        out += _min_jerk((t - t0) / (t1 - t0))[:, None] * d
+    return out
+
+
+# Generator spread. ``APPROACH_SPREAD`` scales the variation that reaches the final
+# approach (approach direction, late orientation alignment). The constants inside
+# ``_one_demo`` were calibrated once so that the *mean over seeds 0-9* of the paper's one
+# published demonstration statistic (fraction of final-approach poses within limits) is
+# 0.88; seed 0 then lands where it lands (docs/demonstrations.md). Never tuned per test.
+APPROACH_SPREAD = 1.0
+GOAL_SPREAD = np.array([0.1, 0.2, 0.05, 0.2, 0.02, 0.2])  # uniform half-ranges, as the test goals
+START_SPREAD = np.array([0.02, 0.02, 0.02, 0.03, 0.03, 0.03])
+
+
+def _one_demo(rng: np.random.Generator, rate_hz: float, spread: float):
+    """Times (T,) and world poses (T, 6) of one synthetic demonstration."""
+    x_WS = NOMINAL_START_POSE + rng.uniform(-1, 1, 6) * START_SPREAD
+    goal = CENTRAL_GOAL + rng.uniform(-1, 1, 6) * GOAL_SPREAD
+    x_WT = compose_pose(x_WS, goal)
+
+    duration = rng.uniform(14.5, 17.5)
+    t = np.arange(0.0, duration + 0.5 / rate_hz, 1.0 / rate_hz)
+    t = t[t <= duration]
+
+    # Positions in the target frame T: start -> via-point -> pre-grasp -> goal (origin).
+    p_TS = relative_pose(x_WT, x_WS)[:3]
+    # The final approach comes in along +Y_T from a pre-grasp point whose direction
+    # varies: a little sideways (x), more from above or below (z) as people do.
+    approach = np.array([rng.normal(0.0, 0.48 * spread), 1.0, rng.normal(0.1, 0.82 * spread)])
+    p_pre = rng.uniform(0.11, 0.17) * approach / np.linalg.norm(approach)
+    p_via = 0.5 * (p_TS + p_pre) + rng.normal(0.0, 0.04, 3) + np.array([0.0, 0.05, 0.03])
+    knots = np.stack([p_TS, p_via, p_pre, np.zeros(3)])
+    f_via, f_pre = rng.uniform(0.3, 0.42), rng.uniform(0.62, 0.74)
+    starts = duration * np.array([0.0, f_via - 0.22, f_pre - 0.08])
+    ends = duration * np.array([f_via + 0.1, f_pre + 0.06, 1.0])
+    starts = np.maximum(starts, 0.0)
+    p_T = p_TS + _submovements(t, starts, ends, np.diff(knots, axis=0))
+
+    # Orientation relative to the target (the paper's angle offsets), aligned in two
+    # submovements: the bulk early, a small residual correction late in the approach.
+    a_S = to_frame(x_WS, x_WT)[3:]
+    residual = rng.normal(0.0, 0.055 * spread, 3) * np.array([1.0, 0.6, 1.0])
+    bulk_end = rng.uniform(0.55, 0.75)
+    late_start, late_end = rng.uniform(0.7, 0.85), rng.uniform(0.93, 1.0)
+    a_T = a_S + _submovements(
+        t,
+        duration * np.array([rng.uniform(0.05, 0.2), late_start]),
+        duration * np.array([bulk_end, late_end]),
+        np.stack([residual - a_S, -residual]),
+    )
+
+    # Back to the world: positions exactly, angles with the same offsets.
+    R_WT = rpy_to_matrix(x_WT[3:])
+    x_W = np.empty((t.size, 6))
+    x_W[:, :3] = p_T @ R_WT.T + x_WT[:3]
+    x_W[:, 3:] = a_T + x_WT[3:]
+    # Small motion-capture noise, the last sample included (it defines the end frame).
+    x_W[:, :3] += rng.normal(0.0, 0.0002, (t.size, 3))
+    x_W[:, 3:] += rng.normal(0.0, 0.001, (t.size, 3))
+    return t, x_W
+
+
+def generate_demonstrations(n_demos: int = 40, seed: int = 0, rate_hz: float = 20.0, spread: float = APPROACH_SPREAD) -> pd.DataFrame:
+    """A seeded synthetic demonstration table (columns :data:`COLUMNS`).
+
+    Human-like approaches to a 10 cm cube: minimum-jerk submovements through a random
+    via-point and a pre-grasp point, a final approach along the cube's +Y axis with a
+    varying direction, orientation aligned early with a late residual correction, speed
+    and timing varying per demonstration, and small sensor noise.
+    """
+    if n_demos < 2:
+        raise ValueError(f"n_demos must be >= 2, got {n_demos}")
+    if not rate_hz > 0:
+        raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+    rng = np.random.default_rng(seed)
+    frames = []
+    for i in range(n_demos):
+        t, x = _one_demo(rng, rate_hz, spread)
+        frames.append(pd.DataFrame({"demo": i, "t": t, **{c: x[:, j] for j, c in enumerate(POSE_COLUMNS)}}))
+    return pd.concat(frames, ignore_index=True)[COLUMNS]
+
+
+def demonstration_statistics(df: pd.DataFrame) -> dict:
+    """Statistics of a demonstration table, computed as the paper's metric.
+
+    The end-effector is expressed in each demonstration's end frame (its last pose,
+    exact relative pose); the final approach is the last stretch with |y| < 0.05 m.
+    Pools the final-approach samples of all demonstrations.
+    """
+    from drake_duallqr.metrics import LIMITS, accurate_mask, final_approach_mask, path_distance
+
+    final, lengths, straight, path_m, path_rad, durations = [], [], [], [], [], []
+    for _, g in df.groupby("demo", sort=False):
+        x_W = unwrap_pose_angles(g[POSE_COLUMNS].to_numpy())
+        x_TE = relative_pose(x_W[-1], x_W)
+        final.append(x_TE[final_approach_mask(x_TE)])
+        lengths.append(len(g))
+        straight.append(float(np.linalg.norm(x_W[-1, :3] - x_W[0, :3])))
+        tr, rot = path_distance(x_W)
+        path_m.append(tr)
+        path_rad.append(rot)
+        durations.append(float(g["t"].iloc[-1] - g["t"].iloc[0]))
+    fa = np.concatenate(final)
+    axes = dict(zip(POSE_COLUMNS, range(6)))
+    return {
+        "n_demos": len(lengths),
+        "n_samples": int(sum(lengths)),
+        "n_final_approach": int(len(fa)),
+        "fraction_within_limits": float(accurate_mask(fa).mean()) if len(fa) else 0.0,
+        "limits": dict(LIMITS),
+        "mad": {k: float(np.median(np.abs(fa[:, i]))) for k, i in axes.items()},
+        "duration_s": _summary(durations),
+        "straight_distance_m": _summary(straight),
+        "path_length_m": _summary(path_m),
+        "path_length_rad": _summary(path_rad),
+    }
+
+
+def _summary(v) -> dict:
+    v = np.asarray(v, dtype=float)
+    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)) if v.size > 1 else 0.0, "min": float(v.min()), "max": float(v.max())}

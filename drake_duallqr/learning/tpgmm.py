@@ -1,0 +1,270 @@
+"""Task-parameterised GMM: k-bins start, EM, per-frame models, model files.
+
+The joint model is one GMM over ``xi = [t, x_1, ..., x_J]`` (1 + 6 J dimensions, t in
+percent 0..100). Frame j's model is the marginal over ``[t, x_j]``; DualLQR regresses
+it on time in the frame itself, InfLQR first moves every frame's marginal to the world
+with that frame's current ``(A_j, b_j)`` and multiplies them (:mod:`.gaussians`).
+
+EM is scikit-learn's ``GaussianMixture`` started from our k-bins parameters (weights,
+means and precisions passed in, so sklearn's own k-means start is never used); the
+fitted covariances are symmetrised and regularised once more.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from drake_duallqr.learning.gaussians import check_spd, gmm_log_likelihood, gmr, lintrans, regularize, spd_inverse
+
+__all__ = ["FORMAT_VERSION", "FRAME_DIM", "TPGMM", "kbins_init", "fit_tpgmm", "select_components", "load_model", "default_model_path"]
+
+FORMAT_VERSION = 1
+FRAME_DIM = 6
+DEFAULT_REG = 1e-8  # diagonal regularisation of the authors' code
+DEFAULT_RATE_HZ = 6.0  # one model time step per control step in the paper's simulation
+
+
+@dataclass(frozen=True)
+class TPGMM:
+    """A fitted task-parameterised GMM.
+
+    Attributes
+    ----------
+    priors : (K,)
+    means : (K, 1 + 6 J)
+    covariances : (K, 1 + 6 J, 1 + 6 J)
+    time_axis : (N,) task time of each model step, percent.
+    rate_hz : model steps per second at execution (N / rate_hz is the task duration).
+    """
+
+    priors: np.ndarray
+    means: np.ndarray
+    covariances: np.ndarray
+    time_axis: np.ndarray
+    rate_hz: float = DEFAULT_RATE_HZ
+    reg_covar: float = DEFAULT_REG
+    log_likelihood: float = float("nan")
+    n_data: int = 0
+    seed: int = 0
+    info: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self):
+        K = self.priors.shape[0]
+        D = self.means.shape[1] if self.means.ndim == 2 else -1
+        if self.means.shape != (K, D) or self.covariances.shape != (K, D, D):
+            raise ValueError(
+                f"inconsistent model shapes: priors {self.priors.shape}, means {self.means.shape}, "
+                f"covariances {self.covariances.shape}"
+            )
+        if (D - 1) % FRAME_DIM or D < 1 + FRAME_DIM:
+            raise ValueError(f"model dimension {D} is not 1 + 6 J")
+
+    @property
+    def n_components(self) -> int:
+        return self.priors.shape[0]
+
+    @property
+    def n_frames(self) -> int:
+        return (self.means.shape[1] - 1) // FRAME_DIM
+
+    @property
+    def n_steps(self) -> int:
+        return self.time_axis.shape[0]
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate_hz
+
+    def frame_indices(self, j: int) -> np.ndarray:
+        """Indices of ``[t, x_j]`` in the joint encoding."""
+        if not 0 <= j < self.n_frames:
+            raise ValueError(f"frame {j} out of range (model has {self.n_frames} frames)")
+        return np.r_[0, 1 + FRAME_DIM * j + np.arange(FRAME_DIM)]
+
+    def marginal(self, j: int):
+        """Frame j's GMM over ``[t, x_j]``: means (K, 7), covariances (K, 7, 7)."""
+        idx = self.frame_indices(j)
+        return self.means[:, idx], self.covariances[:, idx[:, None], idx[None, :]]
+
+    def frame_trajectory(self, j: int, t=None):
+        """GMR of frame j on time, in the frame itself: mu (T, 6), sigma (T, 6, 6)."""
+        m, c = self.marginal(j)
+        return gmr(self.priors, m, c, self.time_axis if t is None else t)
+
+    def frame_marginals_in_world(self, A, b):
+        """Every frame's marginal moved by its ``(A_j, b_j)`` (J, 7, 7), (J, 7).
+
+        Returns means (J, K, 7) and covariances (J, K, 7, 7)."""
+        ms, cs = [], []
+        for j in range(self.n_frames):
+            m, c = lintrans(*self.marginal(j), A[j], b[j])
+            ms.append(m)
+            cs.append(c)
+        return np.stack(ms), np.stack(cs)
+
+    def save(self, path) -> Path:
+        """Write an ``.npz`` (no pickle) atomically."""
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.tmp.npz")
+        np.savez(
+            tmp,
+            format_version=np.array(FORMAT_VERSION),
+            priors=self.priors,
+            means=self.means,
+            covariances=self.covariances,
+            time_axis=self.time_axis,
+            n_frames=np.array(self.n_frames),
+            frame_dim=np.array(FRAME_DIM),
+            rate_hz=np.array(self.rate_hz),
+            reg_covar=np.array(self.reg_covar),
+            log_likelihood=np.array(self.log_likelihood),
+            n_data=np.array(self.n_data),
+            seed=np.array(self.seed),
+        )
+        tmp.replace(path)
+        return path
+
+    def bic(self) -> float:
+        """Bayesian information criterion of the fitted model on its training data."""
+        K, D = self.means.shape
+        n_params = (K - 1) + K * D + K * D * (D + 1) // 2
+        return -2.0 * self.log_likelihood + n_params * np.log(self.n_data)
+
+
+def default_model_path() -> Path:
+    """The shipped model trained on the shipped demonstrations."""
+    return Path(__file__).resolve().parent.parent / "data" / "model.npz"
+
+
+_REQUIRED = ("format_version", "priors", "means", "covariances", "time_axis", "n_frames", "frame_dim", "rate_hz")
+
+
+def load_model(path=None) -> TPGMM:
+    """Load and validate a model file; ValueError with one clear reason otherwise."""
+    path = Path(path) if path is not None else default_model_path()
+    if not path.is_file():
+        raise FileNotFoundError(f"model file not found: {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except Exception as exc:
+        raise ValueError(f"cannot read model file {path}: not a valid .npz ({type(exc).__name__})") from None
+    missing = [k for k in _REQUIRED if k not in data]
+    if missing:
+        raise ValueError(f"model file {path} lacks arrays: {', '.join(missing)}")
+    version = int(data["format_version"])
+    if version != FORMAT_VERSION:
+        raise ValueError(f"model file {path} has format version {version}; this program reads version {FORMAT_VERSION}")
+    if int(data["frame_dim"]) != FRAME_DIM:
+        raise ValueError(f"model file {path} has frame_dim {int(data['frame_dim'])}, expected {FRAME_DIM}")
+    for k in ("priors", "means", "covariances", "time_axis"):
+        if not np.all(np.isfinite(data[k])):
+            raise ValueError(f"model file {path}: '{k}' has NaN/inf entries")
+    priors = data["priors"].astype(float)
+    if np.any(priors <= 0) or abs(priors.sum() - 1.0) > 1e-6:
+        raise ValueError(f"model file {path}: priors must be positive and sum to 1 (sum {priors.sum():.6g})")
+    try:
+        check_spd(data["covariances"], "covariance")
+    except ValueError as exc:
+        raise ValueError(f"model file {path}: {exc}") from None
+    t = data["time_axis"].astype(float)
+    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError(f"model file {path}: time_axis must be increasing with at least 2 steps")
+    try:
+        model = TPGMM(
+            priors=priors,
+            means=data["means"].astype(float),
+            covariances=data["covariances"].astype(float),
+            time_axis=t,
+            rate_hz=float(data["rate_hz"]),
+            reg_covar=float(data.get("reg_covar", DEFAULT_REG)),
+            log_likelihood=float(data.get("log_likelihood", np.nan)),
+            n_data=int(data.get("n_data", 0)),
+            seed=int(data.get("seed", 0)),
+        )
+    except ValueError as exc:
+        raise ValueError(f"model file {path}: {exc}") from None
+    if model.n_frames != int(data["n_frames"]):
+        raise ValueError(f"model file {path}: n_frames {int(data['n_frames'])} does not match means of width {model.means.shape[1]}")
+    if not float(data["rate_hz"]) > 0:
+        raise ValueError(f"model file {path}: rate_hz must be > 0")
+    return model
+
+
+def kbins_init(X, n_demos: int, n_components: int, reg: float = DEFAULT_REG):
+    """k-bins start: each demonstration split into K equal time bins.
+
+    X (n_demos * N, D) stacked demonstrations of equal length N, time in column 0.
+    Returns weights (K,), means (K, D), covariances (K, D, D).
+    """
+    X = np.asarray(X, dtype=float)
+    N = X.shape[0] // n_demos
+    if N * n_demos != X.shape[0]:
+        raise ValueError(f"{X.shape[0]} rows are not {n_demos} demonstrations of equal length")
+    if not 1 <= n_components <= N // 2:
+        raise ValueError(f"number of components must be in 1..{N // 2} for {N} samples per demonstration, got {n_components}")
+    bins = np.minimum((np.arange(N) * n_components) // N, n_components - 1)
+    labels = np.tile(bins, n_demos)
+    D = X.shape[1]
+    weights = np.empty(n_components)
+    means = np.empty((n_components, D))
+    covs = np.empty((n_components, D, D))
+    for k in range(n_components):
+        Xk = X[labels == k]
+        weights[k] = len(Xk) / len(X)
+        means[k] = Xk.mean(axis=0)
+        covs[k] = regularize(np.cov(Xk, rowvar=False, bias=True), reg)
+    return weights, means, covs
+
+
+def fit_tpgmm(demos, n_components: int = 6, reg_covar: float = DEFAULT_REG, seed: int = 0, max_iter: int = 200, tol: float = 1e-6, rate_hz: float = DEFAULT_RATE_HZ) -> TPGMM:
+    """Fit the joint TP-GMM of :class:`~drake_duallqr.learning.demos.Demonstrations` by EM."""
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.mixture import GaussianMixture
+
+    X = demos.encoding()
+    w, m, c = kbins_init(X, demos.n_demos, n_components, reg_covar)
+    gm = GaussianMixture(
+        n_components=n_components,
+        covariance_type="full",
+        reg_covar=reg_covar,
+        max_iter=max_iter,
+        tol=tol,
+        weights_init=w,
+        means_init=m,
+        precisions_init=spd_inverse(c),
+        random_state=seed,
+    )
+    with warnings.catch_warnings():
+        # Non-convergence is reported in info["converged"], not as a warning.
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        gm.fit(X)
+    covs = regularize(gm.covariances_, reg_covar)
+    priors = gm.weights_ / gm.weights_.sum()
+    ll = gmm_log_likelihood(X, priors, gm.means_, covs)
+    return TPGMM(
+        priors=priors,
+        means=gm.means_.copy(),
+        covariances=covs,
+        time_axis=demos.time.copy(),
+        rate_hz=rate_hz,
+        reg_covar=reg_covar,
+        log_likelihood=ll,
+        n_data=X.shape[0],
+        seed=seed,
+        info={"converged": bool(gm.converged_), "n_iter": int(gm.n_iter_)},
+    )
+
+
+def select_components(demos, k_range=range(2, 11), **fit_kwargs):
+    """Fit each K and return (best K by BIC, [(K, BIC, log-likelihood, model)])."""
+    rows = []
+    for k in k_range:
+        model = fit_tpgmm(demos, n_components=k, **fit_kwargs)
+        rows.append((k, model.bic(), model.log_likelihood, model))
+    best = min(rows, key=lambda r: r[1])[0]
+    return best, rows

@@ -1,0 +1,211 @@
+"""Pose vectors, rigid transforms and the task-parameter transform ``(A, b)``.
+
+Everything here is plain numpy and vectorised over leading axes (``(..., 6)`` pose
+vectors, ``(..., 3, 3)`` rotations); only :func:`to_rigid_transform` and
+:func:`from_rigid_transform` touch pydrake, and they import it lazily so that
+``learning/`` and ``control/`` stay free of Drake.
+
+Angle policy (near +-pi)
+------------------------
+* A single orientation is reported with Drake's ranges: roll and yaw in (-pi, pi],
+  pitch in [-pi/2, pi/2].
+* A *sequence* of poses (a demonstration, a log) is unwrapped along time
+  (:func:`unwrap_pose_angles`), so angles are continuous and may leave (-pi, pi].
+* A pose expressed in a task frame through the paper's linear transform
+  (:func:`to_frame`) has its angles offset by the frame's angles and wrapped to
+  (-pi, pi], i.e. measured *relative to the frame* on the short way round.
+* Differences of angles (tracking errors, ``mu - x``) are wrapped with
+  :func:`wrap_angle`, so a target at yaw ``pi - 0.01`` and a robot at ``-pi + 0.01``
+  differ by 0.02 rad, not by ``2 pi - 0.02``.
+The offset/wrap treatment of angles is the paper's (eq. tp-transform) linearisation; it
+is exact for rotations about one axis and a good approximation for the small relative
+angles of this task. Metrics use the exact relative pose (:func:`relative_pose`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "wrap_angle",
+    "unwrap_pose_angles",
+    "rpy_to_matrix",
+    "matrix_to_rpy",
+    "pose_to_matrix",
+    "matrix_to_pose",
+    "relative_pose",
+    "compose_pose",
+    "task_parameters",
+    "to_frame",
+    "from_frame",
+    "pose_difference",
+    "rotation_to_quaternion",
+    "to_rigid_transform",
+    "from_rigid_transform",
+]
+
+
+def wrap_angle(a):
+    """Wrap angles to (-pi, pi]. Works on scalars and arrays."""
+    a = np.asarray(a, dtype=float)
+    w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
+    # mod maps +pi to -pi; keep the Drake convention of (-pi, pi].
+    return np.where(w == -np.pi, np.pi, w)
+
+
+def unwrap_pose_angles(x, axis=0):
+    """Unwrap the angle columns (3:6) of a pose sequence ``(..., T, 6)`` along ``axis``."""
+    x = np.array(x, dtype=float, copy=True)
+    x[..., 3:6] = np.unwrap(x[..., 3:6], axis=axis)
+    return x
+
+
+def rpy_to_matrix(rpy):
+    """Rotation matrices ``(..., 3, 3)`` from sxyz roll-pitch-yaw ``(..., 3)``."""
+    rpy = np.asarray(rpy, dtype=float)
+    cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
+    sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
+    R = np.empty(rpy.shape[:-1] + (3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R
+
+
+def matrix_to_rpy(R):
+    """sxyz roll-pitch-yaw ``(..., 3)`` of rotation matrices ``(..., 3, 3)``.
+
+    Same ranges as Drake's RollPitchYaw; at gimbal lock (|pitch| = pi/2) roll is set to
+    zero and the whole rotation about z goes to yaw.
+    """
+    R = np.asarray(R, dtype=float)
+    pitch = np.arctan2(-R[..., 2, 0], np.hypot(R[..., 0, 0], R[..., 1, 0]))
+    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    lock = np.hypot(R[..., 0, 0], R[..., 1, 0]) < 1e-12
+    if np.any(lock):
+        roll = np.where(lock, 0.0, roll)
+        yaw = np.where(lock, np.arctan2(-R[..., 0, 1], R[..., 1, 1]), yaw)
+    return wrap_angle(np.stack([roll, pitch, yaw], axis=-1))
+
+
+def pose_to_matrix(x):
+    """Homogeneous transforms ``(..., 4, 4)`` from pose vectors ``(..., 6)``."""
+    x = np.asarray(x, dtype=float)
+    T = np.zeros(x.shape[:-1] + (4, 4))
+    T[..., :3, :3] = rpy_to_matrix(x[..., 3:6])
+    T[..., :3, 3] = x[..., :3]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def matrix_to_pose(T):
+    """Pose vectors ``(..., 6)`` from homogeneous transforms ``(..., 4, 4)``."""
+    T = np.asarray(T, dtype=float)
+    return np.concatenate([T[..., :3, 3], matrix_to_rpy(T[..., :3, :3])], axis=-1)
+
+
+def relative_pose(x_WA, x_WB):
+    """Exact pose of B in A, ``x_AB``, from ``x_WA`` and ``x_WB`` (broadcasting)."""
+    T_WA = pose_to_matrix(x_WA)
+    T_WB = pose_to_matrix(x_WB)
+    R_AW = np.swapaxes(T_WA[..., :3, :3], -1, -2)
+    p = np.einsum("...ij,...j->...i", R_AW, T_WB[..., :3, 3] - T_WA[..., :3, 3])
+    R_AB = R_AW @ T_WB[..., :3, :3]
+    return np.concatenate([p, matrix_to_rpy(R_AB)], axis=-1)
+
+
+def compose_pose(x_WA, x_AB):
+    """Exact composition ``x_WB = x_WA * x_AB`` of pose vectors (broadcasting)."""
+    return matrix_to_pose(pose_to_matrix(x_WA) @ pose_to_matrix(x_AB))
+
+
+def task_parameters(x_frame, with_time=True):
+    """The paper's task-parameter transform of a frame (eq. tp-transform).
+
+    Parameters
+    ----------
+    x_frame : (..., 6) pose vector of the frame in the world.
+    with_time : if True, return the 7-D ``(A, b)`` acting on ``[t, pose]``; otherwise the
+        6-D block acting on a pose vector.
+
+    Returns
+    -------
+    A : (..., 7, 7) or (..., 6, 6), ``blockdiag([1,] R_frame, I3)``.
+    b : (..., 7) or (..., 6), ``[0,] p_frame, rpy_frame``.
+    """
+    x_frame = np.asarray(x_frame, dtype=float)
+    o = 1 if with_time else 0
+    n = 6 + o
+    A = np.zeros(x_frame.shape[:-1] + (n, n))
+    if with_time:
+        A[..., 0, 0] = 1.0
+    A[..., o : o + 3, o : o + 3] = rpy_to_matrix(x_frame[..., 3:6])
+    A[..., o + 3 : o + 6, o + 3 : o + 6] = np.eye(3)
+    b = np.zeros(x_frame.shape[:-1] + (n,))
+    b[..., o:] = x_frame
+    return A, b
+
+
+def to_frame(x_W, x_frame):
+    """Pose vectors ``(..., 6)`` in the world expressed in a task frame, linearly.
+
+    ``x_j = A_j^-1 (x_W - b_j)`` with the 6-D ``(A_j, b_j)`` of :func:`task_parameters`;
+    the angle offsets are wrapped to (-pi, pi] (the module's angle policy).
+    """
+    x_W = np.asarray(x_W, dtype=float)
+    x_frame = np.asarray(x_frame, dtype=float)
+    R = rpy_to_matrix(x_frame[..., 3:6])
+    out = np.empty(np.broadcast_shapes(x_W.shape, x_frame.shape))
+    out[..., :3] = np.einsum("...ji,...j->...i", R, x_W[..., :3] - x_frame[..., :3])
+    out[..., 3:] = wrap_angle(x_W[..., 3:] - x_frame[..., 3:])
+    return out
+
+
+def from_frame(x_j, x_frame):
+    """Inverse of :func:`to_frame`: ``x_W = A_j x_j + b_j`` (angles not wrapped)."""
+    x_j = np.asarray(x_j, dtype=float)
+    x_frame = np.asarray(x_frame, dtype=float)
+    R = rpy_to_matrix(x_frame[..., 3:6])
+    out = np.empty(np.broadcast_shapes(x_j.shape, x_frame.shape))
+    out[..., :3] = np.einsum("...ij,...j->...i", R, x_j[..., :3]) + x_frame[..., :3]
+    out[..., 3:] = x_j[..., 3:] + x_frame[..., 3:]
+    return out
+
+
+def pose_difference(x_a, x_b):
+    """``x_a - x_b`` with the angle part wrapped to (-pi, pi]."""
+    d = np.asarray(x_a, dtype=float) - np.asarray(x_b, dtype=float)
+    d[..., 3:] = wrap_angle(d[..., 3:])
+    return d
+
+
+def rotation_to_quaternion(R):
+    """Unit quaternions ``[w, x, y, z]`` ``(..., 4)`` of rotations ``(..., 3, 3)``, w >= 0."""
+    from scipy.spatial.transform import Rotation
+
+    R = np.asarray(R, dtype=float)
+    q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
+    q = np.where(q[:, :1] < 0, -q, q)
+    return q.reshape(R.shape[:-2] + (4,))
+
+
+def to_rigid_transform(x):
+    """A pydrake ``RigidTransform`` from one pose vector ``(6,)``."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    x = np.asarray(x, dtype=float)
+    return RigidTransform(RollPitchYaw(x[3:6]), x[:3])
+
+
+def from_rigid_transform(X):
+    """The pose vector ``(6,)`` of a pydrake ``RigidTransform``."""
+    from pydrake.math import RollPitchYaw
+
+    return np.concatenate([X.translation(), RollPitchYaw(X.rotation()).vector()])
