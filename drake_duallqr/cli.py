@@ -134,6 +134,100 @@ def cmd_show(args) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- simulate
+def _goal_arg(s):
+    if "," in s:
+        try:
+            v = [float(x) for x in s.split(",")]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"a goal is a name or six numbers x,y,z,roll,pitch,yaw, got {s!r}") from None
+        if len(v) != 6:
+            raise argparse.ArgumentTypeError(f"a goal needs six numbers x,y,z,roll,pitch,yaw, got {len(v)}")
+        return v
+    return s
+
+
+def _amplitude_arg(s):
+    if s in ("none", "low", "medium", "high"):
+        return s
+    try:
+        return float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"amplitude must be none, low, medium, high or a number, got {s!r}") from None
+
+
+def _format_run(summary: dict) -> str:
+    acc = summary["accuracy"]
+    lines = [
+        f"{summary['controller']} LQR, rho {summary['rho']:g}, {summary['preset']} preset, goal {summary['goal']}, "
+        f"oscillation {summary['axis']} {summary['amplitude']}",
+        f"  final-approach accuracy {acc:.3f} ({'meets' if acc >= 0.88 else 'below'} the required 0.88; {summary['n_final']} samples)",
+        f"  distance travelled      {summary['translation_m']:.3f} m, {summary['rotation_rad']:.3f} rad "
+        f"(chord variant {summary['rotation_chord']:.3f})",
+    ]
+    if summary.get("success") is not None:
+        lines.append(f"  grasp                   {'success' if summary['success'] else 'failed'}, time {summary['time_to_grasp_s']:.2f} s")
+    lines.append(f"  status                  {summary['status']}; simulated {summary['duration_s']:.1f} s in {summary['wall_time_s']:.2f} s wall")
+    return "\n".join(lines)
+
+
+def cmd_simulate(args) -> int:
+    from drake_duallqr.diagram import Run, Station, preset
+
+    overrides = {"controller": args.controller, "rho": args.rho}
+    if args.model:
+        overrides["model"] = str(args.model)
+    if args.latency is not None:
+        overrides["latency_s"] = args.latency
+    scenario = preset(args.preset, **overrides)
+    run = Run(goal=args.goal, axis=args.axis, amplitude=args.amplitude, frequency=args.frequency, decay_tau=args.decay if args.decay else float("inf"))
+    want_replay = not args.no_replay
+    meshcat = None
+    if args.meshcat or want_replay:
+        from drake_duallqr.visualization import make_meshcat
+
+        meshcat = make_meshcat()
+        if args.meshcat:
+            print(f"meshcat: {meshcat.web_url()}", file=sys.stderr)
+    station = Station(scenario, meshcat=meshcat)
+    station.check_reachable(run)
+    if station.visualizer is not None:
+        station.visualizer.StartRecording()
+    result = station.run(run, realtime_rate=1.0 if args.meshcat else 0.0)
+    summary = {**result.summary(), "duration_s": station.duration}
+    if station.visualizer is not None:
+        station.visualizer.StopRecording()
+        station.visualizer.PublishRecording()
+    if want_replay:
+        from drake_duallqr.visualization import write_replay
+
+        write_replay(meshcat, args.record)
+        summary["replay"] = str(args.record)
+    if args.out:
+        _write_parquet(result.samples(), args.out)
+        summary["samples"] = str(args.out)
+    if args.plot:
+        from drake_duallqr.plots import approach_plot
+
+        approach_plot(result, args.plot)
+        summary["plot"] = str(args.plot)
+    if args.json:
+        _print_json(summary)
+    else:
+        print(_format_run(summary))
+        for key in ("replay", "samples", "plot"):
+            if key in summary:
+                print(f"  wrote {summary[key]}")
+    return 0 if result.status == "ok" else 3
+
+
+def _write_parquet(df, path) -> None:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    df.to_parquet(tmp, index=False)
+    tmp.replace(path)
+
+
 # --------------------------------------------------------------------------- parser
 def _positive_int(s):
     try:
@@ -142,6 +236,23 @@ def _positive_int(s):
         raise argparse.ArgumentTypeError(f"expected an integer, got {s!r}") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def _finite_float(s):
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
+    if v != v or v in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {s}")
+    return v
+
+
+def _nonnegative_float(s):
+    v = _finite_float(s)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {s}")
     return v
 
 
@@ -198,6 +309,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("model", type=Path, nargs="?", help="model file (default the shipped model)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_show)
+
+    m = sub.add_parser("simulate", help="run one scenario in Drake; print metrics, write a Meshcat replay")
+    m.add_argument("--controller", choices=["dual", "inf", "single"], default="dual", help="DualLQR, InfLQR or Single LQR (default dual)")
+    m.add_argument("--rho", type=_finite_float, default=0.0, help="control cost: R = 10^rho I (default 0)")
+    m.add_argument("--axis", choices=["none", "x", "y", "z", "roll", "pitch", "yaw"], default="x", help="oscillation axis in the target's own frame (default x)")
+    m.add_argument("--amplitude", type=_amplitude_arg, default="high", help="none, low, medium, high (paper levels) or metres/radians (default high)")
+    m.add_argument("--frequency", type=_finite_float, default=1.0, help="oscillation frequency, rad/s (default 1)")
+    m.add_argument("--decay", type=_positive_float, default=None, help="oscillation decay time constant, s (default none)")
+    m.add_argument("--goal", type=_goal_arg, default="central", help="central, x+, x-, y+, y-, z+, z-, roll+, roll-, yaw+, yaw- or x,y,z,roll,pitch,yaw in the start frame")
+    m.add_argument("--preset", choices=["paper", "grasp"], default="paper", help="paper: kinematic arm, 6 Hz (default); grasp: dynamic arm, 120 Hz, 45 ms latency, suction cup")
+    m.add_argument("--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)")
+    m.add_argument("--model", type=Path, help="model file (default the shipped model)")
+    m.add_argument("--meshcat", action="store_true", help="serve Meshcat live on localhost and run in real time")
+    m.add_argument("--record", type=Path, default=Path("replay.html"), help="self-contained Meshcat replay to write (default replay.html)")
+    m.add_argument("--no-replay", action="store_true", help="do not write the replay (faster)")
+    m.add_argument("--out", type=Path, help="write the 30 Hz samples to FILE.parquet")
+    m.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
+    m.add_argument("--json", action="store_true", help="print the run's metrics as one JSON object on the last line")
+    m.set_defaults(func=cmd_simulate)
     return p
 
 

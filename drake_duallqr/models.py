@@ -292,3 +292,20 @@ def goal_world_pose(goal_in_start) -> np.ndarray:
     """``x_WT = x_WS * x_ST``: a goal given in the start frame S, in the world (exact)."""
     goal_in_start = np.asarray(goal_in_start, dtype=float)
     return compose_pose(start_tool_pose(), goal_in_start)
+
+
+def add_free_apple(plant, parser=None):
+    """Add the free (floating) apple of ``apple.sdf`` to ``plant``; nothing is welded.
+
+    The body ``apple`` has its origin at the apple centre; its frame ``target`` is the
+    surface point 0.04 m along the body's +Y, with the body's orientation (as on the
+    pendulum). For the kinematic ``paper`` preset, set the body pose to
+    ``X_WT * X_TA``, ``p_TA = (0, -APPLE_RADIUS, 0)``. Returns the ModelInstanceIndex
+    (model name ``apple``). The plant is not finalised.
+    """
+    parser = _parser_for(plant, parser)
+    (instance,) = parser.AddModels(url=f"package://{MODELS_PACKAGE}/apple.sdf")
+    return instance
+
+
+__all__.append("add_free_apple")

@@ -300,3 +300,29 @@ def test_goals_reachable(arm, name):
     assert np.linalg.norm(X_WE.translation() - X_WT.translation()) < 1e-3
     assert _rotation_angle(X_WE.rotation(), X_WT.rotation()) < 0.01
     assert np.all(np.abs(q) <= 2 * np.pi)
+
+
+# ---------------------------------------------------------------- free apple
+
+
+def test_free_apple_parses_with_target_on_surface():
+    plant = MultibodyPlant(0.0)
+    instance = M.add_free_apple(plant)
+    plant.Finalize()
+    assert plant.GetModelInstanceName(instance) == "apple"
+    body = plant.GetBodyByName("apple", instance)
+    assert body.is_floating_base_body()
+    assert plant.num_positions() == 7
+    assert body.default_mass() == pytest.approx(M.APPLE_MASS)
+    target = M.target_frame(plant, instance)
+    assert target.body().index() == body.index()
+    X_AT = target.GetFixedPoseInBodyFrame()
+    np.testing.assert_allclose(X_AT.translation(), [0.0, M.APPLE_RADIUS, 0.0], atol=1e-15)
+    np.testing.assert_allclose(X_AT.rotation().matrix(), np.eye(3), atol=1e-15)
+    # placing the body at X_WT * X_TA puts the target at X_WT
+    context = plant.CreateDefaultContext()
+    X_WT = RigidTransform(RollPitchYaw(0.1, -0.2, 1.3), [0.5, -0.1, 0.4])
+    plant.SetFreeBodyPose(context, body, X_WT @ X_AT.inverse())
+    np.testing.assert_allclose(target.CalcPoseInWorld(context).GetAsMatrix4(),
+                               X_WT.GetAsMatrix4(), atol=1e-12)
+    assert "add_free_apple" in M.__all__

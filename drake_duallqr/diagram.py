@@ -1,0 +1,370 @@
+"""Builds the Drake Diagram of one scenario and runs it, many times, by resetting its Context.
+
+A :class:`Scenario` (typed dataclass, loadable from YAML with pydrake's
+``yaml_load_typed``) fixes what changes the Diagram's structure or its precomputed gains
+(preset, controller, rho, rates, latency, model); a :class:`Run` holds what a sweep varies
+per run without rebuilding (goal, oscillation). :class:`Station` builds once and runs many.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.inverse_kinematics import DifferentialInverseKinematicsIntegrator, DifferentialInverseKinematicsParameters
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+from drake_duallqr import models as M
+from drake_duallqr.control.lqr import finite_horizon_lqr
+from drake_duallqr.learning.tpgmm import TPGMM, load_model
+from drake_duallqr.metrics import compute_metrics
+from drake_duallqr.poses import compose_pose, relative_pose
+from drake_duallqr.systems.combiner import PrecisionWeightedCombiner
+from drake_duallqr.systems.frame_lqr import FrameLqrController
+from drake_duallqr.systems.inf_lqr import InfLqrController
+from drake_duallqr.systems.latency import add_pose_delay, initialize_delay
+from drake_duallqr.systems.oscillating_apple import AMPLITUDES, FREQUENCY, OscillatingApple, oscillating_pose
+from drake_duallqr.systems.pose_command import PoseCommand
+from drake_duallqr.systems.tool_pose import ToolPose
+
+__all__ = ["GOALS", "CONTROLLERS", "AXES", "Scenario", "Run", "RunResult", "Station", "goal_pose", "resolve_amplitude", "preset"]
+
+CONTROLLERS = ("dual", "inf", "single")
+AXES = ("none", "x", "y", "z", "roll", "pitch", "yaw")
+_CENTRAL = np.array([0.2171, 0.2657, -0.2621, 0.0047, 0.0069, 1.4632])
+_OFFSETS = {"x": (0, 0.1), "y": (1, 0.2), "z": (2, 0.05), "roll": (3, 0.2), "yaw": (5, 0.2)}
+# The protocol's 11 goals: the target in the start frame (REFERENCE.md).
+GOALS = {"central": _CENTRAL}
+for _name, (_i, _d) in _OFFSETS.items():
+    for _sign, _s in (("+", 1.0), ("-", -1.0)):
+        _g = _CENTRAL.copy()
+        _g[_i] += _s * _d
+        GOALS[_name + _sign] = _g
+
+
+@dataclass
+class Scenario:
+    """What fixes a Diagram: preset, controller, control cost and rates."""
+
+    preset: str = "paper"
+    controller: str = "dual"
+    rho: float = 0.0
+    model: str = ""  # model file; "" = the shipped model
+    control_rate_hz: float = 6.0
+    # Differential IK rate: with a zero-order hold the arm reaches each command within
+    # two IK steps (33 ms at 60 Hz), standing in for the mock hardware's next cycle.
+    ik_rate_hz: float = 60.0
+    log_rate_hz: float = 30.0
+    latency_s: float = 0.0
+    latency_period_s: float = 1.0 / 1200.0
+    compute_delay_s: float = 0.0
+    hold: str = "zero_order"  # how a command reaches the arm: zero_order | first_order
+    arm: str = "kinematic"  # kinematic | dynamic
+    visualize: bool = False
+
+    def validate(self) -> "Scenario":
+        if self.preset not in ("paper", "grasp"):
+            raise ValueError(f"unknown preset '{self.preset}' (expected paper or grasp)")
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"unknown controller '{self.controller}' (expected one of {', '.join(CONTROLLERS)})")
+        if not (math.isfinite(self.rho) and -10.0 <= self.rho <= 10.0):
+            raise ValueError(f"rho must be a finite number in [-10, 10], got {self.rho}")
+        for name in ("control_rate_hz", "ik_rate_hz", "log_rate_hz"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v}")
+        if not (math.isfinite(self.latency_s) and 0.0 <= self.latency_s <= 1.0):
+            raise ValueError(f"latency must be in [0, 1] s, got {self.latency_s}")
+        if self.arm not in ("kinematic",):
+            raise ValueError(f"unknown arm model '{self.arm}' (this build supports: kinematic)")
+        return self
+
+
+def preset(name: str, **overrides) -> Scenario:
+    """The named fidelity preset (DESIGN.md) with overrides."""
+    if name == "paper":
+        base = Scenario(preset="paper")
+    elif name == "grasp":
+        base = Scenario(preset="grasp", control_rate_hz=120.0, ik_rate_hz=120.0, log_rate_hz=30.0, latency_s=0.045, hold="first_order", arm="dynamic")
+    else:
+        raise ValueError(f"unknown preset '{name}' (expected paper or grasp)")
+    return dataclasses.replace(base, **overrides).validate()
+
+
+@dataclass
+class Run:
+    """What a sweep varies without rebuilding: the goal and the target's oscillation."""
+
+    goal: object = "central"  # a GOALS name or a 6-vector in the start frame
+    axis: str = "x"
+    amplitude: object = "high"  # none|low|medium|high or a number (m or rad)
+    frequency: float = FREQUENCY
+    phase: float = 0.0
+    decay_tau: float = math.inf
+    axis2: str = "none"
+    amplitude2: object = 0.0
+
+
+def goal_pose(goal) -> np.ndarray:
+    """A goal name or 6-vector -> the target pose in the start frame (6,)."""
+    if isinstance(goal, str):
+        if goal not in GOALS:
+            raise ValueError(f"unknown goal '{goal}' (expected one of {', '.join(GOALS)} or x,y,z,roll,pitch,yaw)")
+        return GOALS[goal].copy()
+    g = np.asarray(goal, dtype=float)
+    if g.shape != (6,) or not np.all(np.isfinite(g)):
+        raise ValueError(f"a goal must be 6 finite numbers x,y,z,roll,pitch,yaw, got {goal!r}")
+    return g
+
+
+def resolve_amplitude(axis: str, amplitude) -> float:
+    """Amplitude level name or number -> metres (position axes) or radians."""
+    if axis not in AXES:
+        raise ValueError(f"unknown axis '{axis}' (expected one of {', '.join(AXES)})")
+    if isinstance(amplitude, str):
+        if amplitude not in AMPLITUDES:
+            try:
+                amplitude = float(amplitude)
+            except ValueError:
+                raise ValueError(f"unknown amplitude '{amplitude}' (expected none, low, medium, high or a number)") from None
+        else:
+            pos, rot = AMPLITUDES[amplitude]
+            return 0.0 if axis == "none" else (pos if axis in ("x", "y", "z") else rot)
+    a = float(amplitude)
+    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
+        raise ValueError(f"amplitude must be in [0, 1] (m or rad), got {a}")
+    return 0.0 if axis == "none" else a
+
+
+@dataclass
+class RunResult:
+    """One run: its samples (30 Hz log), metrics and status."""
+
+    scenario: Scenario
+    run: Run
+    t: np.ndarray
+    x_WE: np.ndarray
+    x_WT: np.ndarray
+    x_WT_measured: np.ndarray
+    x_WE_desired: np.ndarray
+    u_W: np.ndarray
+    x_TE: np.ndarray
+    metrics: dict
+    status: str
+    wall_time_s: float
+
+    def summary(self) -> dict:
+        s = self.scenario
+        r = self.run
+        return {
+            "controller": s.controller,
+            "rho": s.rho,
+            "preset": s.preset,
+            "axis": r.axis,
+            "amplitude": r.amplitude if isinstance(r.amplitude, str) else float(r.amplitude),
+            "goal": r.goal if isinstance(r.goal, str) else ",".join(f"{v:g}" for v in r.goal),
+            **self.metrics,
+            "status": self.status,
+            "wall_time_s": self.wall_time_s,
+        }
+
+    def samples(self):
+        """The log as a tidy pandas DataFrame (one row per 30 Hz sample)."""
+        import pandas as pd
+
+        cols = {"t": self.t}
+        for name, arr in (("ee", self.x_WE), ("target", self.x_WT), ("target_measured", self.x_WT_measured), ("ee_desired", self.x_WE_desired), ("ee_in_target", self.x_TE), ("u", self.u_W)):
+            for i, c in enumerate(("x", "y", "z", "roll", "pitch", "yaw")):
+                cols[f"{name}_{c}"] = arr[:, i]
+        return pd.DataFrame(cols)
+
+
+# IK tracking error above which a run is reported as stuck (the arm did not follow).
+STUCK_POSITION_M = 0.02
+
+
+class Station:
+    """The Diagram for one :class:`Scenario`, built once; :meth:`run` resets and runs it."""
+
+    def __init__(self, scenario: Scenario, model: TPGMM | None = None, meshcat=None):
+        self.scenario = scenario.validate()
+        self.model = model or load_model(scenario.model or None)
+        self._meshcat = meshcat
+        s = self.scenario
+        m = self.model
+        self.duration = m.n_steps / m.rate_hz
+        self.n_control = int(round(self.duration * s.control_rate_hz))
+        self.x_WS = M.start_tool_pose()
+        self._build()
+
+    # ------------------------------------------------------------------ building
+    def _frame_lqr(self, j: int) -> "FiniteHorizonLqr":
+        t = np.linspace(0.0, 100.0, self.n_control)
+        mu, sigma = self.model.frame_trajectory(j, t)
+        return finite_horizon_lqr(mu, sigma, 1.0 / self.scenario.control_rate_hz, self.scenario.rho)
+
+    def _build(self):
+        s = self.scenario
+        b = DiagramBuilder()
+        plant = MultibodyPlant(0.0)
+        M.add_ur5e(plant)
+        plant.Finalize()
+        self.plant = plant
+        tool = M.tool_frame(plant)
+
+        params = DifferentialInverseKinematicsParameters(plant.num_positions(), plant.num_velocities())
+        params.set_nominal_joint_position(M.START_Q)
+        params.set_joint_position_limits((plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()))
+        vmax = plant.GetVelocityUpperLimits()
+        params.set_joint_velocity_limits((-vmax, vmax))
+        ik = b.AddNamedSystem("diff_ik", DifferentialInverseKinematicsIntegrator(plant, tool, 1.0 / s.ik_rate_hz, params))
+        fk = b.AddNamedSystem("tool_pose", ToolPose(plant, tool))
+        b.Connect(ik.get_output_port(), fk.get_input_port())
+
+        apple = b.AddNamedSystem("apple", OscillatingApple())
+        x_WT = apple.get_output_port()
+        delay = None
+        if s.latency_s > 0:
+            delay = add_pose_delay(b, s.latency_s, s.latency_period_s, name="target_delay")
+            b.Connect(x_WT, delay.get_input_port())
+            x_WT_meas = delay.get_output_port()
+        else:
+            x_WT_meas = x_WT
+        start = b.AddNamedSystem("start_frame", ConstantVectorSource(self.x_WS))
+        x_WE = fk.get_output_port()
+
+        if s.controller == "inf":
+            ctrl = b.AddNamedSystem("inf_lqr", InfLqrController(self.model, s.control_rate_hz, self.n_control, s.rho))
+            b.Connect(x_WE, ctrl.GetInputPort("x_WE"))
+            b.Connect(start.get_output_port(), ctrl.frame_input(0))
+            b.Connect(x_WT_meas, ctrl.frame_input(1))
+            u = ctrl.GetOutputPort("u_W")
+        else:
+            frames = [(1, x_WT_meas, "T")] if s.controller == "single" else [(0, start.get_output_port(), "S"), (1, x_WT_meas, "T")]
+            lqrs = []
+            for j, port, name in frames:
+                c = b.AddNamedSystem(f"lqr_{name}", FrameLqrController(self._frame_lqr(j), s.control_rate_hz, name))
+                b.Connect(x_WE, c.GetInputPort("x_WE"))
+                b.Connect(port, c.GetInputPort(f"x_W{name}"))
+                lqrs.append(c)
+            if len(lqrs) == 1:
+                u = lqrs[0].GetOutputPort("u_W")
+            else:
+                comb = b.AddNamedSystem("combiner", PrecisionWeightedCombiner(len(lqrs)))
+                for j, c in enumerate(lqrs):
+                    b.Connect(c.GetOutputPort("u_W"), comb.u_input(j))
+                    b.Connect(c.GetOutputPort("d_W"), comb.d_input(j))
+                u = comb.get_output_port()
+
+        cmd = b.AddNamedSystem("pose_command", PoseCommand(s.control_rate_hz, s.compute_delay_s, s.hold))
+        b.Connect(x_WE, cmd.GetInputPort("x_WE"))
+        b.Connect(u, cmd.GetInputPort("u_W"))
+        b.Connect(cmd.GetOutputPort("X_WE_desired"), ik.GetInputPort("X_AE_desired"))
+
+        period = 1.0 / s.log_rate_hz
+        self._logs = {}
+        for name, port in (("x_WE", x_WE), ("x_WT", x_WT), ("x_WT_measured", x_WT_meas), ("x_WE_desired", cmd.GetOutputPort("x_WE_desired")), ("u_W", u)):
+            sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(6, period))
+            b.Connect(port, sink.get_input_port())
+            self._logs[name] = sink
+
+        self.visualizer = None
+        if self._meshcat is not None:
+            from drake_duallqr.visualization import add_scene_visualizer
+
+            self.visualizer, self._scene_plant = add_scene_visualizer(b, self._meshcat, ik.get_output_port(), x_WT)
+
+        self.diagram = b.Build()
+        self.diagram.set_name(f"duallqr_{s.preset}_{s.controller}")
+        self._ik, self._apple, self._cmd, self._delay = ik, apple, cmd, delay
+        self.simulator = Simulator(self.diagram)
+        self.simulator.set_target_realtime_rate(0.0)
+        self.context = self.simulator.get_mutable_context()
+        self._default_context = self.diagram.CreateDefaultContext()
+
+    # ------------------------------------------------------------------ running
+    def target_default_pose(self, goal) -> np.ndarray:
+        """World pose of the target at rest for a goal (in the start frame)."""
+        return compose_pose(self.x_WS, goal_pose(goal))
+
+    def _oscillation(self, run: Run) -> dict:
+        """Validated keyword arguments of OscillatingApple.set_oscillation for a run."""
+        if not (math.isfinite(run.frequency) and 0.0 <= run.frequency <= 20.0):
+            raise ValueError(f"frequency must be in [0, 20] rad/s, got {run.frequency}")
+        return dict(
+            x_WT_default=self.target_default_pose(run.goal),
+            axis=run.axis,
+            amplitude=resolve_amplitude(run.axis, run.amplitude),
+            frequency=run.frequency,
+            phase=run.phase,
+            decay_tau=run.decay_tau,
+            axis2=None if run.axis2 == "none" else run.axis2,
+            amplitude2=resolve_amplitude(run.axis2, run.amplitude2),
+        )
+
+    def check_reachable(self, run: Run) -> None:
+        """Refuse, with the reason, a run whose target leaves the UR5e's reach.
+
+        Checks the rest pose and eight poses over the first (largest) oscillation period."""
+        from drake_duallqr.reach import check_reachable
+
+        osc = self._oscillation(run)
+        period = 2.0 * math.pi / osc["frequency"] if osc["frequency"] > 0 else 0.0
+        t = np.linspace(0.0, period, 8, endpoint=False)
+        poses = np.vstack([osc["x_WT_default"], oscillating_pose(t, **osc)])
+        labels = ["the goal"] + [f"the oscillating target at t = {ti:.2f} s" for ti in t]
+        check_reachable(poses, labels)
+
+    def run(self, run: Run | None = None, realtime_rate: float = 0.0) -> RunResult:
+        """Reset the Context and simulate one run; returns its log, metrics and status."""
+        run = run or Run()
+        osc = self._oscillation(run)
+        wall = time.perf_counter()
+        ctx = self.context
+        ctx.SetTimeStateAndParametersFrom(self._default_context)
+        apple_ctx = self._apple.GetMyMutableContextFromRoot(ctx)
+        self._apple.set_oscillation(apple_ctx, **osc)
+        self._ik.SetPositions(self._ik.GetMyMutableContextFromRoot(ctx), M.START_Q)
+        self._cmd.set_initial_pose(self._cmd.GetMyMutableContextFromRoot(ctx), self.x_WS)
+        if self._delay is not None:
+            initialize_delay(self._delay, self._delay.GetMyMutableContextFromRoot(ctx), self._apple.get_output_port().Eval(apple_ctx))
+        for sink in self._logs.values():
+            sink.FindMutableLog(ctx).Clear()
+        self.simulator.set_target_realtime_rate(realtime_rate)
+        self.simulator.Initialize()
+        self.simulator.AdvanceTo(self.duration)
+        return self._result(run, time.perf_counter() - wall)
+
+    def _result(self, run: Run, wall: float) -> RunResult:
+        ctx = self.context
+        logs = {k: s.FindLog(ctx) for k, s in self._logs.items()}
+        t = logs["x_WE"].sample_times().copy()
+        data = {k: v.data().T.copy() for k, v in logs.items()}
+        n = min(len(t), *(len(d) for d in data.values()))
+        t = t[:n]
+        data = {k: d[:n] for k, d in data.items()}
+        status = "ok"
+        if not all(np.all(np.isfinite(d)) for d in data.values()):
+            status = "nan"
+            x_TE = np.full_like(data["x_WE"], np.nan)
+            metrics = {"accuracy": float("nan")}
+        else:
+            x_TE = relative_pose(data["x_WT"], data["x_WE"])
+            metrics = compute_metrics(t, data["x_WE"], x_TE).as_dict()
+            # Did the arm follow? Compare achieved and desired pose in the second half of
+            # each control period, after differential IK has had time to converge.
+            phase = np.mod(t * self.scenario.control_rate_hz + 1e-6, 1.0)
+            settled = phase >= 0.5 - 1e-6
+            err = np.linalg.norm(data["x_WE_desired"][settled, :3] - data["x_WE"][settled, :3], axis=1)
+            metrics["ik_error_max_m"] = float(err.max()) if err.size else 0.0
+            if metrics["ik_error_max_m"] > STUCK_POSITION_M:
+                status = "ik_stuck"
+        return RunResult(self.scenario, run, t, data["x_WE"], data["x_WT"], data["x_WT_measured"], data["x_WE_desired"], data["u_W"], x_TE, metrics, status, wall)

@@ -1,0 +1,48 @@
+"""Figures (matplotlib, Agg backend, PNG)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["approach_plot"]
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def approach_plot(result, path, title: str | None = None) -> Path:
+    """X and Y of the target (red) and the tool (blue) against time, like the paper's
+    Fig. apple-approach; the final approach is shaded and a grasp, if any, marked green."""
+    from drake_duallqr.metrics import final_approach_mask
+
+    plt = _pyplot()
+    t = result.t
+    fig, axes = plt.subplots(2, 1, figsize=(6.4, 4.8), sharex=True)
+    fa = final_approach_mask(result.x_TE)
+    for ax, i, name in zip(axes, (0, 1), ("X", "Y")):
+        ax.plot(t, result.x_WT[:, i], color="tab:red", label="target")
+        ax.plot(t, result.x_WE[:, i], color="tab:blue", label="end-effector")
+        if fa.any():
+            ax.axvspan(t[fa][0], t[fa][-1], color="0.9", zorder=0, label="final approach")
+        grasp = result.metrics.get("success")
+        if grasp:
+            ax.axvline(result.metrics["time_to_grasp_s"], color="tab:green", label="grasp")
+        ax.set_ylabel(f"{name} (m, world)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    axes[1].set_xlabel("time (s)")
+    s = result.scenario
+    fig.suptitle(title or f"{s.controller} LQR, rho {s.rho:g}: {result.run.axis} {result.run.amplitude}")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

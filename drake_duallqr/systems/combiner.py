@@ -1,0 +1,42 @@
+"""PrecisionWeightedCombiner: the paper's eq. LQR_weighing for any number of frames."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+__all__ = ["PrecisionWeightedCombiner"]
+
+
+class PrecisionWeightedCombiner(LeafSystem):
+    """``u = (sum_j D_j)^-1 sum_j D_j u_j`` with diagonal precisions ``D_j``.
+
+    Input ports (j = 0 .. n_frames-1):
+        u_j (6): command of frame j, in the world.
+        d_j (6): diagonal precision of frame j, in the world (positive).
+    Output ports:
+        u_W (6): combined command.
+    """
+
+    def __init__(self, n_frames: int, size: int = 6):
+        super().__init__()
+        if n_frames < 1:
+            raise ValueError(f"n_frames must be >= 1, got {n_frames}")
+        self._u = [self.DeclareVectorInputPort(f"u_{j}", size) for j in range(n_frames)]
+        self._d = [self.DeclareVectorInputPort(f"d_{j}", size) for j in range(n_frames)]
+        self.DeclareVectorOutputPort("u_W", size, self._calc)
+
+    def u_input(self, j):
+        return self._u[j]
+
+    def d_input(self, j):
+        return self._d[j]
+
+    def _calc(self, context, output: BasicVector):
+        num = 0.0
+        den = 0.0
+        for u, d in zip(self._u, self._d):
+            dj = d.Eval(context)
+            num = num + dj * u.Eval(context)
+            den = den + dj
+        output.set_value(num / den)

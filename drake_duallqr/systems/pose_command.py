@@ -1,0 +1,74 @@
+"""PoseCommand: the paper's integrator ``x_{k+1} = A x_k + B u_k`` -> desired tool pose."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+__all__ = ["PoseCommand"]
+
+
+class PoseCommand(LeafSystem):
+    """Samples the command every control period and streams the desired tool pose.
+
+    At each control instant t_k: ``x_from = x_WE`` (measured), ``x_to = x_WE + dt u_W``
+    (A = I, B = dt I in world pose coordinates). ``hold`` says how the arm gets there:
+    ``"zero_order"`` commands ``x_to`` at once (a position-controlled arm that applies
+    each command immediately, like the paper's ROS mock hardware); ``"first_order"``
+    moves the desired pose linearly from ``x_from`` to ``x_to`` over the period (a joint
+    trajectory controller given one waypoint per period, the real robot's look-ahead). An optional ``compute_delay_s`` holds
+    ``x_from`` for that long before the motion starts: the command reaches the arm that
+    much later, as a controller that computes inside the real-time loop would.
+
+    Input ports:
+        x_WE (6): measured tool pose in the world.
+        u_W (6): combined command in the world.
+    Output ports:
+        X_WE_desired (RigidTransform): desired tool pose, for differential IK.
+        x_WE_desired (6): the same as a pose vector (for logging).
+    State (discrete, 13): x_from (6), x_to (6), t_k (1).
+    """
+
+    def __init__(self, rate_hz: float, compute_delay_s: float = 0.0, hold: str = "first_order"):
+        super().__init__()
+        if hold not in ("zero_order", "first_order"):
+            raise ValueError(f"hold must be zero_order or first_order, got {hold!r}")
+        self._zoh = hold == "zero_order"
+        self._dt = 1.0 / float(rate_hz)
+        if not 0.0 <= compute_delay_s < self._dt:
+            raise ValueError(f"compute_delay_s must be in [0, {self._dt:g}) s (one control period), got {compute_delay_s}")
+        self._delay = float(compute_delay_s)
+        self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
+        self._u_W = self.DeclareVectorInputPort("u_W", 6)
+        self._state = self.DeclareDiscreteState(13)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0, update=self._update)
+        self.DeclareAbstractOutputPort("X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X, prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
+        self.DeclareVectorOutputPort("x_WE_desired", 6, self._calc_x, prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
+
+    def set_initial_pose(self, context, x_WE0):
+        """Hold ``x_WE0`` until the first control instant."""
+        x = np.asarray(x_WE0, dtype=float)
+        context.get_mutable_discrete_state(self._state).set_value(np.r_[x, x, 0.0])
+
+    def _update(self, context, discrete_state):
+        x = self._x_WE.Eval(context)
+        u = self._u_W.Eval(context)
+        discrete_state.get_mutable_vector(self._state).set_value(np.r_[x, x + self._dt * u, context.get_time()])
+
+    def desired(self, context) -> np.ndarray:
+        z = context.get_discrete_state(self._state).get_value()
+        elapsed = context.get_time() - z[12] - self._delay
+        if self._zoh:
+            s = 1.0 if elapsed >= 0.0 else 0.0
+        else:
+            s = min(max(elapsed / (self._dt - self._delay), 0.0), 1.0)
+        return z[:6] + s * (z[6:12] - z[:6])
+
+    def _calc_x(self, context, output: BasicVector):
+        output.set_value(self.desired(context))
+
+    def _calc_X(self, context, output):
+        x = self.desired(context)
+        output.set_value(RigidTransform(RollPitchYaw(x[3:]), x[:3]))

@@ -1,0 +1,98 @@
+"""Tests of drake_duallqr.systems.latency."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pydrake")
+
+from pydrake.systems.analysis import Simulator  # noqa: E402
+from pydrake.systems.framework import DiagramBuilder  # noqa: E402
+from pydrake.systems.primitives import DiscreteTimeDelay, PassThrough, Sine  # noqa: E402
+
+from drake_duallqr.systems.latency import (  # noqa: E402
+    add_pose_delay,
+    delay_steps,
+    initialize_delay,
+)
+
+PERIOD = 1.0 / 1200.0
+LATENCY = 0.045
+AMPLITUDE = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+OMEGA = np.array([1.0, 2.0, 3.0, 5.0, 7.0, 11.0])
+PHASE = np.array([0.0, 0.3, 0.6, 0.9, 1.2, 1.5])
+X0 = np.array([1.0, -2.0, 3.0, -0.1, 0.2, -0.3])
+
+
+def _signal(t):
+    return AMPLITUDE * np.sin(OMEGA * t + PHASE)
+
+
+def _delayed_sine(latency_s=LATENCY):
+    builder = DiagramBuilder()
+    source = builder.AddSystem(Sine(AMPLITUDE, OMEGA, PHASE))
+    delay = add_pose_delay(builder, latency_s, PERIOD, size=6, name="apple_delay")
+    builder.Connect(source.get_output_port(0), delay.get_input_port())
+    diagram = builder.Build()
+    return diagram, delay
+
+
+def test_delay_steps():
+    assert delay_steps(0.045, 1 / 1200) == 54
+    assert delay_steps(0.0, 1 / 1200) == 0
+    assert delay_steps(0.05, 1 / 120) == 6
+    with pytest.raises(ValueError, match=r"0\.0451.*not an integer multiple.*54"):
+        delay_steps(0.0451, 1 / 1200)
+    for latency, period in [(-0.01, 0.001), (np.nan, 0.001), (0.01, 0.0), (0.01, -1.0)]:
+        with pytest.raises(ValueError):
+            delay_steps(latency, period)
+
+
+def test_buffer_layout():
+    diagram, delay = _delayed_sine()
+    assert isinstance(delay, DiscreteTimeDelay)
+    assert delay.get_name() == "apple_delay"
+    context = delay.CreateDefaultContext()
+    # (N + 1) samples of the 6-vector
+    assert context.num_discrete_state_groups() == 1
+    assert context.get_discrete_state(0).size() == (54 + 1) * 6
+    initialize_delay(delay, context, X0)
+    np.testing.assert_array_equal(context.get_discrete_state(0).value(), np.tile(X0, 55))
+    with pytest.raises(ValueError, match=r"\(6,\)"):
+        initialize_delay(delay, context, np.zeros(5))
+
+
+def test_output_is_input_delayed_by_45_ms_and_starts_at_x0():
+    diagram, delay = _delayed_sine()
+    context = diagram.CreateDefaultContext()
+    delay_context = delay.GetMyMutableContextFromRoot(context)
+    initialize_delay(delay, delay_context, X0)
+    simulator = Simulator(diagram, context)
+    simulator.Initialize()
+    n = 54
+    # sample mid-period, away from the update instants
+    for k in [0, 1, 20, 53, 54, 55, 100, 300, 1199]:
+        t = (k + 0.5) * PERIOD
+        simulator.AdvanceTo(t)
+        y = delay.get_output_port().Eval(delay_context)
+        if k < n:
+            assert t < LATENCY
+            np.testing.assert_array_equal(y, X0)
+        else:
+            # exactly the sample taken N periods earlier ...
+            np.testing.assert_allclose(y, _signal((k - n) * PERIOD), atol=1e-12)
+            # ... i.e. the input at t - 45 ms up to the half-period sampling offset
+            slope = np.abs(AMPLITUDE * OMEGA)
+            assert np.all(np.abs(y - _signal(t - LATENCY)) <= slope * PERIOD)
+
+
+def test_zero_latency_is_pass_through():
+    diagram, delay = _delayed_sine(0.0)
+    assert isinstance(delay, PassThrough)
+    context = diagram.CreateDefaultContext()
+    delay_context = delay.GetMyMutableContextFromRoot(context)
+    initialize_delay(delay, delay_context, X0)  # no-op
+    context.SetTime(0.37)
+    np.testing.assert_allclose(delay.get_output_port().Eval(delay_context), _signal(0.37),
+                               atol=1e-12)
