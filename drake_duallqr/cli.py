@@ -228,6 +228,73 @@ def _write_parquet(df, path) -> None:
     tmp.replace(path)
 
 
+# --------------------------------------------------------------------------- sweep
+class Progress:
+    """done/total, rate and ETA on stderr: one updating line on a terminal, sparse lines otherwise."""
+
+    def __init__(self, label: str, quiet: bool = False):
+        self.label = label
+        self.quiet = quiet
+        self.tty = sys.stderr.isatty()
+        self._last = 0.0
+
+    def __call__(self, p) -> None:
+        import time
+
+        if self.quiet:
+            return
+        now = time.perf_counter()
+        final = p.done >= p.total
+        if not final and now - self._last < (0.2 if self.tty else 10.0):
+            return
+        self._last = now
+        eta = "--" if p.eta_s == float("inf") else f"{p.eta_s:.0f} s"
+        msg = f"{self.label}: {p.done}/{p.total} runs, {p.rate:.1f} runs/s, ETA {eta}" + (f", {p.failed} not ok" if p.failed else "")
+        if self.tty:
+            print("\r\033[K" + msg, end="\n" if final else "", file=sys.stderr, flush=True)
+        else:
+            print(msg, file=sys.stderr, flush=True)
+
+
+def _csv_list(kind, cast=str):
+    def parse(s):
+        try:
+            return tuple(cast(v) for v in s.split(",") if v.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a comma-separated list of {kind}, got {s!r}") from None
+
+    return parse
+
+
+def _rho_range(s):
+    """'-3:3:0.3' (start:stop:step, inclusive) or a comma list."""
+    if ":" in s:
+        try:
+            a, b, step = (float(v) for v in s.split(":"))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected start:stop:step, got {s!r}") from None
+        if step <= 0 or b < a:
+            raise argparse.ArgumentTypeError(f"expected start <= stop and step > 0, got {s!r}")
+        n = int(round((b - a) / step)) + 1
+        return tuple(round(a + i * step, 6) for i in range(n))
+    return _csv_list("numbers", float)(s)
+
+
+def cmd_sweep(args) -> int:
+    from drake_duallqr.experiments.sweep import run_sweep, sweep_spec
+
+    spec = sweep_spec(args.preset, controllers=args.controllers, rhos=args.rho, axes=args.axes, amplitudes=args.amplitudes, goals=args.goals)
+    out = args.out or Path("results") / args.preset
+    if not args.quiet:
+        print(f"sweep '{args.preset}': {spec.n_runs} runs -> {out}", file=sys.stderr)
+    summary = run_sweep(spec, out, workers=args.workers, progress=Progress("sweep", args.quiet), scheduler=args.scheduler)
+    if args.json:
+        _print_json(summary)
+    elif not args.quiet:
+        print(f"{summary['ran']} runs in {summary['wall_time_s']:.1f} s ({summary['skipped']} already done, {summary['not_ok']} not ok); results in {summary['out']}")
+    return 0
+
+
 # --------------------------------------------------------------------------- parser
 def _positive_int(s):
     try:
@@ -328,6 +395,20 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
     m.add_argument("--json", action="store_true", help="print the run's metrics as one JSON object on the last line")
     m.set_defaults(func=cmd_simulate)
+
+    w = sub.add_parser("sweep", help="run the paper's simulation factorial (resumable Parquet dataset)")
+    w.add_argument("--preset", choices=["paper", "quick"], default="paper", help="paper: the full 13,167-run factorial; quick: a subset for a first look (default paper)")
+    w.add_argument("--out", type=Path, help="results directory (default results/PRESET)")
+    w.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default: the core count)")
+    w.add_argument("--scheduler", default=None, help="run on a Dask cluster: tcp://HOST:PORT, or 'local' for a local cluster")
+    w.add_argument("--controllers", type=_csv_list("controllers"), help="subset, e.g. dual,inf")
+    w.add_argument("--rho", type=_rho_range, help="rho values: start:stop:step or a comma list")
+    w.add_argument("--axes", type=_csv_list("axes"), help="oscillation axes, e.g. x,roll")
+    w.add_argument("--amplitudes", type=_csv_list("levels"), help="amplitude levels, e.g. low,high")
+    w.add_argument("--goals", type=_csv_list("goals"), help="goal names, e.g. central,x+")
+    w.add_argument("--json", action="store_true")
+    w.add_argument("--quiet", action="store_true")
+    w.set_defaults(func=cmd_sweep)
     return p
 
 

@@ -83,8 +83,8 @@ class Scenario:
                 raise ValueError(f"{name} must be positive, got {v}")
         if not (math.isfinite(self.latency_s) and 0.0 <= self.latency_s <= 1.0):
             raise ValueError(f"latency must be in [0, 1] s, got {self.latency_s}")
-        if self.arm not in ("kinematic",):
-            raise ValueError(f"unknown arm model '{self.arm}' (this build supports: kinematic)")
+        if self.arm not in ("kinematic", "dynamic"):
+            raise ValueError(f"unknown arm model '{self.arm}' (expected kinematic or dynamic)")
         return self
 
 
@@ -111,6 +111,7 @@ class Run:
     decay_tau: float = math.inf
     axis2: str = "none"
     amplitude2: object = 0.0
+    release_angle: float = 0.30  # grasp preset: pendulum released from this angle, rad
 
 
 def goal_pose(goal) -> np.ndarray:
@@ -160,6 +161,8 @@ class RunResult:
     metrics: dict
     status: str
     wall_time_s: float
+    pressure: np.ndarray | None = None
+    grasped: np.ndarray | None = None
 
     def summary(self) -> dict:
         s = self.scenario
@@ -184,7 +187,51 @@ class RunResult:
         for name, arr in (("ee", self.x_WE), ("target", self.x_WT), ("target_measured", self.x_WT_measured), ("ee_desired", self.x_WE_desired), ("ee_in_target", self.x_TE), ("u", self.u_W)):
             for i, c in enumerate(("x", "y", "z", "roll", "pitch", "yaw")):
                 cols[f"{name}_{c}"] = arr[:, i]
+        if self.pressure is not None:
+            cols["pressure_bar"] = self.pressure
+            cols["grasped"] = self.grasped
         return pd.DataFrame(cols)
+
+
+def make_diff_ik(plant, frame, rate_hz: float) -> DifferentialInverseKinematicsIntegrator:
+    """Differential IK on the arm-only ``plant`` with the UR5e's position and velocity limits."""
+    params = DifferentialInverseKinematicsParameters(plant.num_positions(), plant.num_velocities())
+    params.set_nominal_joint_position(M.START_Q)
+    params.set_joint_position_limits((plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()))
+    vmax = plant.GetVelocityUpperLimits()
+    params.set_joint_velocity_limits((-vmax, vmax))
+    return DifferentialInverseKinematicsIntegrator(plant, frame, 1.0 / rate_hz, params)
+
+
+class KinematicScene:
+    """The paper preset's world: joints follow differential IK exactly; the target is
+    the sinusoidal :class:`OscillatingApple`.
+
+    Attributes (ports of systems in the builder): ``X_WE_desired`` (input, RigidTransform),
+    ``q`` (6), ``x_WE`` (6), ``x_WT`` (6, true target pose).
+    """
+
+    def __init__(self, builder, scenario: Scenario):
+        plant = MultibodyPlant(0.0)
+        M.add_ur5e(plant)
+        plant.Finalize()
+        self.plant = plant
+        tool = M.tool_frame(plant)
+        self.ik = builder.AddNamedSystem("diff_ik", make_diff_ik(plant, tool, scenario.ik_rate_hz))
+        fk = builder.AddNamedSystem("tool_pose", ToolPose(plant, tool))
+        builder.Connect(self.ik.get_output_port(), fk.get_input_port())
+        self.apple = builder.AddNamedSystem("apple", OscillatingApple())
+        self.X_WE_desired = self.ik.GetInputPort("X_AE_desired")
+        self.q = self.ik.get_output_port()
+        self.x_WE = fk.get_output_port()
+        self.x_WT = self.apple.get_output_port()
+        self.pressure = None  # no gripper in this scene
+        self.grasped = None
+
+    def reset(self, root_context, run: "Run", oscillation: dict) -> None:
+        """Arm at START_Q, target oscillation from the run."""
+        self.apple.set_oscillation(self.apple.GetMyMutableContextFromRoot(root_context), **oscillation)
+        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), M.START_Q)
 
 
 # IK tracking error above which a run is reported as stuck (the arm did not follow).
@@ -214,23 +261,14 @@ class Station:
     def _build(self):
         s = self.scenario
         b = DiagramBuilder()
-        plant = MultibodyPlant(0.0)
-        M.add_ur5e(plant)
-        plant.Finalize()
-        self.plant = plant
-        tool = M.tool_frame(plant)
+        if s.arm == "kinematic":
+            scene = KinematicScene(b, s)
+        else:
+            from drake_duallqr.grasp_scene import GraspScene
 
-        params = DifferentialInverseKinematicsParameters(plant.num_positions(), plant.num_velocities())
-        params.set_nominal_joint_position(M.START_Q)
-        params.set_joint_position_limits((plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()))
-        vmax = plant.GetVelocityUpperLimits()
-        params.set_joint_velocity_limits((-vmax, vmax))
-        ik = b.AddNamedSystem("diff_ik", DifferentialInverseKinematicsIntegrator(plant, tool, 1.0 / s.ik_rate_hz, params))
-        fk = b.AddNamedSystem("tool_pose", ToolPose(plant, tool))
-        b.Connect(ik.get_output_port(), fk.get_input_port())
-
-        apple = b.AddNamedSystem("apple", OscillatingApple())
-        x_WT = apple.get_output_port()
+            scene = GraspScene(b, s)
+        self.scene = scene
+        x_WT = scene.x_WT
         delay = None
         if s.latency_s > 0:
             delay = add_pose_delay(b, s.latency_s, s.latency_period_s, name="target_delay")
@@ -239,7 +277,7 @@ class Station:
         else:
             x_WT_meas = x_WT
         start = b.AddNamedSystem("start_frame", ConstantVectorSource(self.x_WS))
-        x_WE = fk.get_output_port()
+        x_WE = scene.x_WE
 
         if s.controller == "inf":
             ctrl = b.AddNamedSystem("inf_lqr", InfLqrController(self.model, s.control_rate_hz, self.n_control, s.rho))
@@ -267,24 +305,29 @@ class Station:
         cmd = b.AddNamedSystem("pose_command", PoseCommand(s.control_rate_hz, s.compute_delay_s, s.hold))
         b.Connect(x_WE, cmd.GetInputPort("x_WE"))
         b.Connect(u, cmd.GetInputPort("u_W"))
-        b.Connect(cmd.GetOutputPort("X_WE_desired"), ik.GetInputPort("X_AE_desired"))
+        b.Connect(cmd.GetOutputPort("X_WE_desired"), scene.X_WE_desired)
 
         period = 1.0 / s.log_rate_hz
         self._logs = {}
-        for name, port in (("x_WE", x_WE), ("x_WT", x_WT), ("x_WT_measured", x_WT_meas), ("x_WE_desired", cmd.GetOutputPort("x_WE_desired")), ("u_W", u)):
+        for name, port in (("x_WE", x_WE), ("x_WT", x_WT), ("x_WT_measured", x_WT_meas), ("x_WE_desired", cmd.GetOutputPort("x_WE_desired")), ("u_W", cmd.GetOutputPort("u_W_sampled"))):
             sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(6, period))
             b.Connect(port, sink.get_input_port())
             self._logs[name] = sink
+        if scene.grasped is not None:
+            for name, port in (("pressure", scene.pressure), ("grasped", scene.grasped)):
+                sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(1, period))
+                b.Connect(port, sink.get_input_port())
+                self._logs[name] = sink
 
         self.visualizer = None
         if self._meshcat is not None:
             from drake_duallqr.visualization import add_scene_visualizer
 
-            self.visualizer, self._scene_plant = add_scene_visualizer(b, self._meshcat, ik.get_output_port(), x_WT)
+            self.visualizer, self._scene_plant = add_scene_visualizer(b, self._meshcat, scene.q, x_WT)
 
         self.diagram = b.Build()
         self.diagram.set_name(f"duallqr_{s.preset}_{s.controller}")
-        self._ik, self._apple, self._cmd, self._delay = ik, apple, cmd, delay
+        self._cmd, self._delay = cmd, delay
         self.simulator = Simulator(self.diagram)
         self.simulator.set_target_realtime_rate(0.0)
         self.context = self.simulator.get_mutable_context()
@@ -330,17 +373,16 @@ class Station:
         wall = time.perf_counter()
         ctx = self.context
         ctx.SetTimeStateAndParametersFrom(self._default_context)
-        apple_ctx = self._apple.GetMyMutableContextFromRoot(ctx)
-        self._apple.set_oscillation(apple_ctx, **osc)
-        self._ik.SetPositions(self._ik.GetMyMutableContextFromRoot(ctx), M.START_Q)
+        self.scene.reset(ctx, run, osc)
         self._cmd.set_initial_pose(self._cmd.GetMyMutableContextFromRoot(ctx), self.x_WS)
         if self._delay is not None:
-            initialize_delay(self._delay, self._delay.GetMyMutableContextFromRoot(ctx), self._apple.get_output_port().Eval(apple_ctx))
+            initialize_delay(self._delay, self._delay.GetMyMutableContextFromRoot(ctx), self.scene.x_WT.Eval(ctx))
         for sink in self._logs.values():
             sink.FindMutableLog(ctx).Clear()
         self.simulator.set_target_realtime_rate(realtime_rate)
         self.simulator.Initialize()
         self.simulator.AdvanceTo(self.duration)
+        # (a scene may end the run early through a simulator monitor, e.g. at the grasp)
         return self._result(run, time.perf_counter() - wall)
 
     def _result(self, run: Run, wall: float) -> RunResult:
@@ -348,9 +390,13 @@ class Station:
         logs = {k: s.FindLog(ctx) for k, s in self._logs.items()}
         t = logs["x_WE"].sample_times().copy()
         data = {k: v.data().T.copy() for k, v in logs.items()}
+        grasped = data.pop("grasped", None)
+        pressure = data.pop("pressure", None)
         n = min(len(t), *(len(d) for d in data.values()))
         t = t[:n]
         data = {k: d[:n] for k, d in data.items()}
+        if grasped is not None:
+            grasped, pressure = grasped[:n, 0] > 0.5, pressure[:n, 0]
         status = "ok"
         if not all(np.all(np.isfinite(d)) for d in data.values()):
             status = "nan"
@@ -358,7 +404,9 @@ class Station:
             metrics = {"accuracy": float("nan")}
         else:
             x_TE = relative_pose(data["x_WT"], data["x_WE"])
-            metrics = compute_metrics(t, data["x_WE"], x_TE).as_dict()
+            metrics = compute_metrics(t, data["x_WE"], x_TE, grasped).as_dict()
+            if pressure is not None:
+                metrics["min_pressure_bar"] = float(pressure.min())
             # Did the arm follow? Compare achieved and desired pose in the second half of
             # each control period, after differential IK has had time to converge.
             phase = np.mod(t * self.scenario.control_rate_hz + 1e-6, 1.0)
@@ -367,4 +415,4 @@ class Station:
             metrics["ik_error_max_m"] = float(err.max()) if err.size else 0.0
             if metrics["ik_error_max_m"] > STUCK_POSITION_M:
                 status = "ik_stuck"
-        return RunResult(self.scenario, run, t, data["x_WE"], data["x_WT"], data["x_WT_measured"], data["x_WE_desired"], data["u_W"], x_TE, metrics, status, wall)
+        return RunResult(self.scenario, run, t, data["x_WE"], data["x_WT"], data["x_WT_measured"], data["x_WE_desired"], data["u_W"], x_TE, metrics, status, wall, pressure, grasped)

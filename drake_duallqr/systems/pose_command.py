@@ -28,7 +28,9 @@ class PoseCommand(LeafSystem):
     Output ports:
         X_WE_desired (RigidTransform): desired tool pose, for differential IK.
         x_WE_desired (6): the same as a pose vector (for logging).
-    State (discrete, 13): x_from (6), x_to (6), t_k (1).
+        u_W_sampled (6): the command sampled at the last control instant (for logging,
+            so a logger does not re-evaluate the controllers between instants).
+    State (discrete, 19): x_from (6), x_to (6), t_k (1), u (6).
     """
 
     def __init__(self, rate_hz: float, compute_delay_s: float = 0.0, hold: str = "first_order"):
@@ -42,20 +44,21 @@ class PoseCommand(LeafSystem):
         self._delay = float(compute_delay_s)
         self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
         self._u_W = self.DeclareVectorInputPort("u_W", 6)
-        self._state = self.DeclareDiscreteState(13)
+        self._state = self.DeclareDiscreteState(19)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0, update=self._update)
         self.DeclareAbstractOutputPort("X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X, prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
         self.DeclareVectorOutputPort("x_WE_desired", 6, self._calc_x, prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
+        self.DeclareVectorOutputPort("u_W_sampled", 6, self._calc_u, prerequisites_of_calc={self.xd_ticket()})
 
     def set_initial_pose(self, context, x_WE0):
         """Hold ``x_WE0`` until the first control instant."""
         x = np.asarray(x_WE0, dtype=float)
-        context.get_mutable_discrete_state(self._state).set_value(np.r_[x, x, 0.0])
+        context.get_mutable_discrete_state(self._state).set_value(np.r_[x, x, 0.0, np.zeros(6)])
 
     def _update(self, context, discrete_state):
         x = self._x_WE.Eval(context)
         u = self._u_W.Eval(context)
-        discrete_state.get_mutable_vector(self._state).set_value(np.r_[x, x + self._dt * u, context.get_time()])
+        discrete_state.get_mutable_vector(self._state).set_value(np.r_[x, x + self._dt * u, context.get_time(), u])
 
     def desired(self, context) -> np.ndarray:
         z = context.get_discrete_state(self._state).get_value()
@@ -65,6 +68,9 @@ class PoseCommand(LeafSystem):
         else:
             s = min(max(elapsed / (self._dt - self._delay), 0.0), 1.0)
         return z[:6] + s * (z[6:12] - z[:6])
+
+    def _calc_u(self, context, output: BasicVector):
+        output.set_value(context.get_discrete_state(self._state).get_value()[13:])
 
     def _calc_x(self, context, output: BasicVector):
         output.set_value(self.desired(context))

@@ -1,0 +1,313 @@
+"""The simulation sweep: the paper's full factorial, in parallel, resumable and crash-safe.
+
+Output is a Parquet *dataset*: a directory of part files, each written atomically
+(temporary name, then rename) by the parent process as soon as a chunk of runs finishes.
+A killed sweep therefore loses at most the chunks in flight; rerunning the same command
+skips every run whose ``run_id`` is already on disk. When a sweep completes, its parts
+are compacted into one file (written before the parts are removed; readers drop
+duplicate ``run_id`` rows, so a crash in between is harmless).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["SweepSpec", "SWEEP_PRESETS", "sweep_spec", "run_id", "plan_runs", "run_sweep", "read_results", "completed_ids", "RESULT_COLUMNS"]
+
+AMPLITUDE_LEVELS = ("low", "medium", "high")
+OSC_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+ALL_GOALS = ("central", "x+", "x-", "y+", "y-", "z+", "z-", "roll+", "roll-", "yaw+", "yaw-")
+PAPER_RHOS = tuple(round(-3.0 + 0.3 * i, 1) for i in range(21))
+
+RESULT_COLUMNS = [
+    "run_id", "controller", "rho", "axis", "amplitude_level", "amplitude", "goal", "preset", "seed",
+    "accuracy", "n_final", "translation_m", "rotation_rad", "translation_chord_m", "rotation_chord",
+    "success", "time_to_grasp_s", "ik_error_max_m", "status", "message", "wall_time_s",
+]
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A factorial design: controllers x rho x (none + axes x amplitudes) x goals."""
+
+    preset: str = "paper"
+    controllers: tuple = ("dual", "inf", "single")
+    rhos: tuple = PAPER_RHOS
+    axes: tuple = OSC_AXES
+    amplitudes: tuple = AMPLITUDE_LEVELS
+    goals: tuple = ALL_GOALS
+    include_none: bool = True
+    seed: int = 0
+
+    def validate(self) -> "SweepSpec":
+        from drake_duallqr.diagram import CONTROLLERS, GOALS
+
+        bad = [c for c in self.controllers if c not in CONTROLLERS]
+        if bad or not self.controllers:
+            raise ValueError(f"unknown controllers {bad} (expected some of {', '.join(CONTROLLERS)})")
+        bad = [a for a in self.axes if a not in OSC_AXES]
+        if bad:
+            raise ValueError(f"unknown axes {bad} (expected some of {', '.join(OSC_AXES)})")
+        bad = [a for a in self.amplitudes if a not in AMPLITUDE_LEVELS]
+        if bad:
+            raise ValueError(f"unknown amplitudes {bad} (expected some of {', '.join(AMPLITUDE_LEVELS)})")
+        bad = [g for g in self.goals if g not in GOALS]
+        if bad or not self.goals:
+            raise ValueError(f"unknown goals {bad} (expected some of {', '.join(GOALS)})")
+        bad = [r for r in self.rhos if not (math.isfinite(r) and -10 <= r <= 10)]
+        if bad or not self.rhos:
+            raise ValueError(f"rho values must be finite in [-10, 10], got {list(self.rhos)}")
+        if self.preset not in ("paper",):
+            raise ValueError(f"the sweep runs the paper preset (got '{self.preset}'); use duallqr grasp for the grasp preset")
+        return self
+
+    def oscillations(self):
+        out = [("none", "none")] if self.include_none else []
+        return out + [(a, lvl) for a in self.axes for lvl in self.amplitudes]
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.controllers) * len(self.rhos) * len(self.oscillations()) * len(self.goals)
+
+
+SWEEP_PRESETS = {
+    "paper": SweepSpec(),
+    # A representative subset for tests and first-time users: every controller, three
+    # control costs, no / high position / high orientation oscillation, two goals.
+    "quick": SweepSpec(rhos=(-1.5, 0.0, 1.5), axes=("x", "roll"), amplitudes=("high",), goals=("central", "y+")),
+}
+
+
+def sweep_spec(name: str = "paper", **overrides) -> SweepSpec:
+    if name not in SWEEP_PRESETS:
+        raise ValueError(f"unknown sweep preset '{name}' (expected {', '.join(SWEEP_PRESETS)})")
+    return dataclasses.replace(SWEEP_PRESETS[name], **{k: v for k, v in overrides.items() if v is not None}).validate()
+
+
+def run_id(preset: str, controller: str, rho: float, axis: str, level: str, goal: str) -> str:
+    return f"{preset}|{controller}|{rho:+.2f}|{axis}|{level}|{goal}"
+
+
+def plan_runs(spec: SweepSpec):
+    """Chunks of runs sharing one Diagram: [((controller, rho), [(axis, level, goal), ...])].
+
+    One chunk per (controller, rho, goal): a worker keeps its Station for a (controller,
+    rho) and reuses it for the next chunk with the same key."""
+    chunks = []
+    for c in spec.controllers:
+        for rho in spec.rhos:
+            for g in spec.goals:
+                chunks.append(((c, float(rho)), [(a, lvl, g) for a, lvl in spec.oscillations()]))
+    return chunks
+
+
+# ----------------------------------------------------------------------------- worker
+_STATIONS: dict = {}
+
+
+def _station(preset: str, controller: str, rho: float):
+    from drake_duallqr.diagram import Station, preset as make_preset
+
+    key = (preset, controller, rho)
+    if key not in _STATIONS:
+        _STATIONS.clear()  # one Diagram per worker at a time keeps memory flat
+        _STATIONS[key] = Station(make_preset(preset, controller=controller, rho=rho))
+    return _STATIONS[key]
+
+
+def run_chunk(task):
+    """Run one chunk in this process; returns a list of result rows (dicts)."""
+    preset, seed, (controller, rho), runs = task
+    from drake_duallqr.diagram import Run, resolve_amplitude
+
+    rows = []
+    station = _station(preset, controller, rho)
+    for axis, level, goal in runs:
+        row = {
+            "run_id": run_id(preset, controller, rho, axis, level, goal), "controller": controller, "rho": rho,
+            "axis": axis, "amplitude_level": level, "amplitude": resolve_amplitude(axis, level), "goal": goal,
+            "preset": preset, "seed": seed,
+        }
+        t0 = time.perf_counter()
+        run = Run(goal=goal, axis=axis, amplitude=level)
+        try:
+            station.check_reachable(run)
+            result = station.run(run)
+            row.update({k: result.metrics.get(k) for k in RESULT_COLUMNS if k in result.metrics})
+            row["status"], row["message"] = result.status, ""
+        except ValueError as exc:  # unreachable goals and the like: recorded, not fatal
+            row["status"], row["message"] = "error", str(exc)
+        row["wall_time_s"] = time.perf_counter() - t0
+        rows.append(row)
+    return rows
+
+
+def _worker_init():
+    # Workers are processes; keep numpy single-threaded so 2 workers use 2 cores.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+# ----------------------------------------------------------------------------- storage
+def _frame(rows) -> pd.DataFrame:
+    df = pd.DataFrame(rows)
+    for c in RESULT_COLUMNS:
+        if c not in df:
+            df[c] = np.nan
+    df = df[RESULT_COLUMNS]
+    df["success"] = df["success"].astype("object")
+    df["message"] = df["message"].fillna("").astype(str)
+    for c in ("accuracy", "translation_m", "rotation_rad", "translation_chord_m", "rotation_chord", "time_to_grasp_s", "ik_error_max_m", "wall_time_s", "amplitude", "rho"):
+        df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
+    df["n_final"] = pd.to_numeric(df["n_final"], errors="coerce").fillna(0).astype(int)
+    df["seed"] = df["seed"].astype(int)
+    return df
+
+
+def _write_part(out_dir: Path, rows, name: str | None = None) -> Path:
+    path = out_dir / (name or f"part-{time.time_ns()}-{uuid.uuid4().hex[:8]}.parquet")
+    tmp = out_dir / f".{path.name}.tmp"
+    _frame(rows).to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+    return path
+
+
+def _parts(out_dir: Path):
+    return sorted(p for p in out_dir.glob("*.parquet") if not p.name.startswith("."))
+
+
+def read_results(path) -> pd.DataFrame:
+    """All finished rows of a sweep directory (or one file), one row per run_id."""
+    path = Path(path)
+    if path.is_dir():
+        files = _parts(path)
+        if not files:
+            return _frame([])
+        frames = []
+        for f in files:
+            try:
+                frames.append(pd.read_parquet(f))
+            except Exception as exc:  # a foreign or damaged file: say which
+                raise ValueError(f"cannot read sweep part {f}: {type(exc).__name__}") from None
+        df = pd.concat(frames, ignore_index=True)
+    elif path.is_file():
+        df = pd.read_parquet(path)
+    else:
+        raise FileNotFoundError(f"no sweep results at {path}")
+    return df.drop_duplicates("run_id", keep="first").reset_index(drop=True)
+
+
+def completed_ids(out_dir: Path) -> set:
+    if not out_dir.exists():
+        return set()
+    return set(read_results(out_dir)["run_id"])
+
+
+def _compact(out_dir: Path) -> Path:
+    parts = _parts(out_dir)
+    if len(parts) <= 1:
+        return parts[0] if parts else None
+    df = read_results(out_dir)
+    final = out_dir / f"results-{time.time_ns()}.parquet"
+    tmp = out_dir / f".{final.name}.tmp"
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, final)
+    for p in parts:
+        p.unlink()
+    return final
+
+
+# ----------------------------------------------------------------------------- driver
+@dataclass
+class SweepProgress:
+    total: int
+    done: int = 0
+    skipped: int = 0
+    failed: int = 0
+    started: float = field(default_factory=time.perf_counter)
+
+    @property
+    def rate(self) -> float:
+        el = time.perf_counter() - self.started
+        return (self.done - self.skipped) / el if el > 0 else 0.0
+
+    @property
+    def eta_s(self) -> float:
+        r = self.rate
+        return (self.total - self.done) / r if r > 0 else float("inf")
+
+
+def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=None, scheduler: str | None = None) -> dict:
+    """Run every run of ``spec`` not yet in ``out_dir``; returns a summary dict.
+
+    ``progress(SweepProgress)`` is called after each chunk. ``workers`` local processes
+    (default: the core count); 1 runs in this process.
+    """
+    spec = spec.validate()
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ValueError(f"--out {out_dir} exists and is not a directory")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    manifest = out_dir / "_sweep.json"  # "_" and "." files are invisible to Parquet readers
+    spec_json = json.dumps(dataclasses.asdict(spec), sort_keys=True)
+    if manifest.exists() and json.loads(manifest.read_text()) != json.loads(spec_json):
+        raise ValueError(f"{out_dir} holds a different sweep (see {manifest}); choose another --out")
+    tmp = out_dir / ".sweep.json.tmp"
+    tmp.write_text(spec_json)
+    os.replace(tmp, manifest)
+
+    done = completed_ids(out_dir)
+    tasks = []
+    for key, runs in plan_runs(spec):
+        todo = [r for r in runs if run_id(spec.preset, key[0], key[1], *r) not in done]
+        if todo:
+            tasks.append((spec.preset, spec.seed, key, todo))
+    prog = SweepProgress(total=spec.n_runs, done=spec.n_runs - sum(len(t[3]) for t in tasks))
+    prog.skipped = prog.done
+    if progress:
+        progress(prog)
+    workers = workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
+
+    def consume(rows):
+        _write_part(out_dir, rows)
+        prog.done += len(rows)
+        prog.failed += sum(r["status"] != "ok" for r in rows)
+        if progress:
+            progress(prog)
+
+    if scheduler:
+        from drake_duallqr.experiments.dask_backend import map_chunks
+
+        for rows in map_chunks(scheduler, run_chunk, tasks):
+            consume(rows)
+    elif workers == 1 or len(tasks) <= 1:
+        for task in tasks:
+            consume(run_chunk(task))
+    else:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+        with ctx.Pool(workers, initializer=_worker_init) as pool:
+            for rows in pool.imap_unordered(run_chunk, tasks):
+                consume(rows)
+    final = _compact(out_dir) if prog.done == prog.total else None
+    return {
+        "out": str(out_dir),
+        "runs": prog.total,
+        "ran": prog.done - prog.skipped,
+        "skipped": prog.skipped,
+        "not_ok": prog.failed,
+        "wall_time_s": time.perf_counter() - t0,
+        "file": str(final) if final else None,
+    }
