@@ -172,14 +172,18 @@ def _format_run(summary: dict) -> str:
 
 
 def cmd_simulate(args) -> int:
-    from drake_duallqr.diagram import Run, Station, preset
+    import dataclasses
 
-    overrides = {"controller": args.controller, "rho": args.rho}
+    from drake_duallqr.diagram import Run, Scenario, Station, preset
+
+    # Options given on the command line override the YAML scenario or the preset.
+    overrides = {k: v for k, v in (("controller", args.controller), ("rho", args.rho), ("latency_s", args.latency)) if v is not None}
     if args.model:
         overrides["model"] = str(args.model)
-    if args.latency is not None:
-        overrides["latency_s"] = args.latency
-    scenario = preset(args.preset, **overrides)
+    if args.config:
+        scenario = dataclasses.replace(Scenario.from_yaml(args.config), **overrides).validate()
+    else:
+        scenario = preset(args.preset, **overrides)
     run = Run(goal=args.goal, axis=args.axis, amplitude=args.amplitude, frequency=args.frequency, decay_tau=args.decay if args.decay else float("inf"))
     want_replay = not args.no_replay
     meshcat = None
@@ -378,8 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_show)
 
     m = sub.add_parser("simulate", help="run one scenario in Drake; print metrics, write a Meshcat replay")
-    m.add_argument("--controller", choices=["dual", "inf", "single"], default="dual", help="DualLQR, InfLQR or Single LQR (default dual)")
-    m.add_argument("--rho", type=_finite_float, default=0.0, help="control cost: R = 10^rho I (default 0)")
+    m.add_argument("--controller", choices=["dual", "inf", "single"], default=None, help="DualLQR, InfLQR or Single LQR (default dual)")
+    m.add_argument("--rho", type=_finite_float, default=None, help="control cost: R = 10^rho I (default 0)")
     m.add_argument("--axis", choices=["none", "x", "y", "z", "roll", "pitch", "yaw"], default="x", help="oscillation axis in the target's own frame (default x)")
     m.add_argument("--amplitude", type=_amplitude_arg, default="high", help="none, low, medium, high (paper levels) or metres/radians (default high)")
     m.add_argument("--frequency", type=_finite_float, default=1.0, help="oscillation frequency, rad/s (default 1)")
@@ -388,6 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--preset", choices=["paper", "grasp"], default="paper", help="paper: kinematic arm, 6 Hz (default); grasp: dynamic arm, 120 Hz, 45 ms latency, suction cup")
     m.add_argument("--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)")
     m.add_argument("--model", type=Path, help="model file (default the shipped model)")
+    m.add_argument("--config", type=Path, help="scenario YAML (fields of drake_duallqr.diagram.Scenario); options given here override it")
     m.add_argument("--meshcat", action="store_true", help="serve Meshcat live on localhost and run in real time")
     m.add_argument("--record", type=Path, default=Path("replay.html"), help="self-contained Meshcat replay to write (default replay.html)")
     m.add_argument("--no-replay", action="store_true", help="do not write the replay (faster)")
@@ -412,9 +417,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def quiet_drake_logging() -> None:
+    """Drake's per-step warnings (e.g. differential IK "stuck") go into a run's status instead."""
+    import logging
+
+    logging.getLogger("drake").setLevel(logging.ERROR)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    quiet_drake_logging()
     try:
         return args.func(args)
     except (UserError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:

@@ -6,7 +6,6 @@ A :class:`Scenario` (typed dataclass, loadable from YAML with pydrake's
 per run without rebuilding (goal, oscillation). :class:`Station` builds once and runs many.
 """
 
-from __future__ import annotations
 
 import dataclasses
 import math
@@ -68,7 +67,30 @@ class Scenario:
     compute_delay_s: float = 0.0
     hold: str = "zero_order"  # how a command reaches the arm: zero_order | first_order
     arm: str = "kinematic"  # kinematic | dynamic
-    visualize: bool = False
+
+    @classmethod
+    def from_yaml(cls, path) -> "Scenario":
+        """Load a scenario from YAML and validate it.
+
+        The named ``preset`` (default paper) supplies every value the file leaves out;
+        unknown keys are an error."""
+        import yaml
+        from pydrake.common.yaml import yaml_load_typed
+
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"scenario file not found: {path}")
+        try:
+            raw = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{path}: not valid YAML ({type(exc).__name__})") from None
+        if not isinstance(raw, dict):
+            raise ValueError(f"{path}: expected a mapping of scenario fields")
+        try:
+            scenario = yaml_load_typed(schema=cls, filename=str(path), defaults=preset(str(raw.get("preset", "paper"))))
+        except (RuntimeError, AssertionError, TypeError) as exc:
+            raise ValueError(f"{path}: {str(exc).splitlines()[0]}") from None
+        return scenario.validate()
 
     def validate(self) -> "Scenario":
         if self.preset not in ("paper", "grasp"):
@@ -253,7 +275,7 @@ class Station:
         self._build()
 
     # ------------------------------------------------------------------ building
-    def _frame_lqr(self, j: int) -> "FiniteHorizonLqr":
+    def _frame_lqr(self, j: int):
         t = np.linspace(0.0, 100.0, self.n_control)
         mu, sigma = self.model.frame_trajectory(j, t)
         return finite_horizon_lqr(mu, sigma, 1.0 / self.scenario.control_rate_hz, self.scenario.rho)
@@ -376,7 +398,8 @@ class Station:
         self.scene.reset(ctx, run, osc)
         self._cmd.set_initial_pose(self._cmd.GetMyMutableContextFromRoot(ctx), self.x_WS)
         if self._delay is not None:
-            initialize_delay(self._delay, self._delay.GetMyMutableContextFromRoot(ctx), self.scene.x_WT.Eval(ctx))
+            x_WT0 = self.scene.x_WT.Eval(self.scene.x_WT.get_system().GetMyContextFromRoot(ctx))
+            initialize_delay(self._delay, self._delay.GetMyMutableContextFromRoot(ctx), x_WT0)
         for sink in self._logs.values():
             sink.FindMutableLog(ctx).Clear()
         self.simulator.set_target_realtime_rate(realtime_rate)

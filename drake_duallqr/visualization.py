@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
+
+import numpy as np
 
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
@@ -44,6 +45,8 @@ def add_scene_visualizer(builder, meshcat: Meshcat, q_port, x_WT_port, publish_p
     to_pose = builder.AddNamedSystem("scene_to_pose", MultibodyPositionToGeometryPose(plant, input_multibody_state=False))
     builder.Connect(positions.get_output_port(), to_pose.get_input_port())
     builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+    # Look at the workspace from the front-left, above the table.
+    meshcat.SetCameraPose(np.array([1.4, -1.3, 1.1]), np.array([0.35, -0.1, 0.45]))
     params = MeshcatVisualizerParams()
     params.publish_period = publish_period
     params.role = Role.kIllustration

@@ -154,8 +154,11 @@ def run_chunk(task):
 
 def _worker_init():
     # Workers are processes; keep numpy single-threaded so 2 workers use 2 cores.
+    import logging
+
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+    logging.getLogger("drake").setLevel(logging.ERROR)
 
 
 # ----------------------------------------------------------------------------- storage

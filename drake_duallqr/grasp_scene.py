@@ -1,0 +1,218 @@
+"""The ``grasp`` preset's world: a dynamic UR5e with a suction cup and a swinging apple.
+
+:class:`GraspScene` mirrors :class:`drake_duallqr.diagram.KinematicScene` (same port
+attributes and ``reset``), so :class:`~drake_duallqr.diagram.Station` wires either.
+
+Decisions (numbers measured in ``tests/test_grasp_scene.py``)
+-------------------------------------------------------------
+* **One discrete MultibodyPlant** with time step ``1 / (10 * control_rate_hz)``
+  (1/1200 s at 120 Hz), so the plant, the suction cup and the 1/1200 s latency line all
+  share one base period and every control instant is a plant step. Holds the arm + cup
+  (:func:`~drake_duallqr.models.add_ur5e`) and the apple pendulum (``apple_pendulum.sdf``).
+* **Contact**: point contact with the SAP-based ``lagged`` approximation (Drake's default
+  discrete solver). Point contact because the seal is decided geometrically by
+  :class:`~drake_duallqr.systems.suction_cup.SuctionCup`; plant contact only has to push a
+  misaligned apple off the cup (sphere vs. cylinders), which point contact does robustly
+  and cheaply; hydroelastic would need compliant properties the models do not declare and
+  costs more per step. SAP because it treats the actuators' PD terms implicitly (stable
+  for any gain at this step) and is the only discrete solver for which Drake supports
+  them well.
+* **Rest pose per run without rebuilding**: the pendulum's root body is welded to a
+  :class:`FixedOffsetFrame` ``apple_rest`` of the world placed at ``X_WT_rest *
+  X_target_base``; a FixedOffsetFrame's pose is a Context parameter in Drake 1.51, so
+  :meth:`reset` moves it with ``SetPoseInParentFrame(plant_context, X)`` (checked in the
+  tests: the target lands exactly on the goal, twice on one Context).
+* **Arm**: gravity disabled for the arm's model instance (the real UR5e compensates it
+  internally), kept for the apple. Joint-level PD in the plant (``PdControllerGains`` on
+  each actuator, desired state from the plant's desired-state input). Desired positions:
+  a :func:`~drake_duallqr.diagram.make_diff_ik` integrator on a separate arm-only plant at
+  ``ik_rate_hz`` (open loop on its own positions, like streaming servo commands); desired
+  velocities ZERO. With zero desired velocity the PD is a position servo whose ramp lag is
+  exactly ``Kd / Kp``: the behaviour of UR's ``servoj`` with a look-ahead time, which is
+  what the real experiment streamed. Gains per joint, critically damped on the mass matrix
+  diagonal at START_Q: ``Kp = I wn^2``, ``Kd = 2 I wn``, ``wn = 2 / ARM_LAG_S``, so
+  ``Kd / Kp = ARM_LAG_S`` = 0.03 s (ur_robot_driver's default ``servoj_lookahead_time``).
+  ``I = max(M_ii, ARM_MIN_INERTIA)``: the bare wrist links have 2e-4..2e-2 kg m^2 about
+  their axes, far below the harmonic drives' reflected rotor inertia that makes real
+  wrists stiff; with the floor the wrist PD is overdamped (ramp lag still ``Kd / Kp``) and
+  does not yield to the apple's contact or the suction spring. Torques saturate at the
+  joints' effort limits (150 / 28 N m), as in Drake's PD model.
+* **Outputs** from the plant: ``q`` the arm positions, ``x_WE`` and ``x_WT`` from the body
+  poses (:class:`~drake_duallqr.systems.frame_pose.FramePose`): ``x_WT`` is the TRUE
+  target pose.
+* **End of a run**: the rod is rigid, so after a grasp the arm cannot move freely. A
+  discrete ``grasp_clock`` (an AffineSystem ``c <- c + h (1 - grasped)``, C++) holds the
+  time spent ungrasped, i.e. the grasp time once grasped; :meth:`monitor` (for
+  ``Simulator.set_monitor``) ends the run ``GRASP_HOLD_S`` after the grasp.
+
+Attributes (ports of systems in the builder): ``X_WE_desired`` (input, RigidTransform),
+``q`` (6), ``x_WE`` (6), ``x_WT`` (6), ``pressure`` (1, bar), ``grasped`` (1, 0/1);
+``plant``, ``scene_graph``, ``ik_plant``, ``ik``, ``cup``, ``grasp_clock``, ``time_step``,
+``kp``, ``kd`` (6 each).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import FixedOffsetFrame, PdControllerGains
+from pydrake.systems.framework import EventStatus
+from pydrake.systems.primitives import AffineSystem, MatrixGain
+
+from drake_duallqr import models as M
+from drake_duallqr.poses import to_rigid_transform
+from drake_duallqr.systems.frame_pose import FramePose
+from drake_duallqr.systems.suction_cup import add_suction_cup
+
+__all__ = ["ARM_LAG_S", "ARM_MIN_INERTIA", "GRASP_HOLD_S", "PLANT_STEPS_PER_CONTROL", "GraspScene", "arm_pd_gains"]
+
+#: Ramp-tracking lag of the joint servo, ``Kd / Kp`` (s).
+ARM_LAG_S = 0.03
+#: Floor of the joint inertia used to design the PD gains (kg m^2), see the module doc.
+ARM_MIN_INERTIA = 0.05
+#: The run ends this long after ``grasped`` first becomes 1 (s).
+GRASP_HOLD_S = 0.25
+#: Plant steps per control period.
+PLANT_STEPS_PER_CONTROL = 10
+
+
+def arm_pd_gains(ik_plant, lag_s: float = ARM_LAG_S, min_inertia: float = ARM_MIN_INERTIA):
+    """Per-joint PD gains ``(Kp (6,), Kd (6,))`` of the arm servo.
+
+    Critically damped on ``I_i = max(M_ii(START_Q), min_inertia)`` with
+    ``wn = 2 / lag_s``: ``Kp = I wn^2`` (N m/rad), ``Kd = 2 I wn`` (N m s/rad), so that
+    ``Kd / Kp = lag_s``. ``ik_plant`` is the finalised arm-only plant.
+    """
+    if not (np.isfinite(lag_s) and lag_s > 0.0):
+        raise ValueError(f"lag_s must be finite and > 0, got {lag_s}")
+    context = ik_plant.CreateDefaultContext()
+    ik_plant.SetPositions(context, M.START_Q)
+    inertia = np.maximum(np.diag(ik_plant.CalcMassMatrix(context)), min_inertia)
+    wn = 2.0 / lag_s
+    return inertia * wn**2, 2.0 * inertia * wn
+
+
+class GraspScene:
+    """The ``grasp`` preset's world, built into ``builder`` (see the module docstring).
+
+    Parameters
+    ----------
+    builder : DiagramBuilder.
+    scenario : :class:`~drake_duallqr.diagram.Scenario` (uses ``control_rate_hz`` and
+        ``ik_rate_hz``).
+    arm_lag_s, min_inertia : PD design, see :func:`arm_pd_gains`.
+    cup_params : optional :class:`~drake_duallqr.systems.suction_cup.SuctionCupParams`.
+    """
+
+    def __init__(self, builder, scenario, arm_lag_s: float = ARM_LAG_S, min_inertia: float = ARM_MIN_INERTIA, cup_params=None):
+        from drake_duallqr.diagram import make_diff_ik  # diagram imports this module lazily
+
+        self.time_step = 1.0 / (PLANT_STEPS_PER_CONTROL * scenario.control_rate_hz)
+
+        # Arm-only kinematic plant: differential IK and the PD design.
+        ik_plant = MultibodyPlant(0.0)
+        M.add_ur5e(ik_plant)
+        ik_plant.Finalize()
+        self.ik_plant = ik_plant
+        self.kp, self.kd = arm_pd_gains(ik_plant, arm_lag_s, min_inertia)
+
+        config = MultibodyPlantConfig(time_step=self.time_step, contact_model="point", discrete_contact_approximation="lagged")
+        plant, scene_graph = AddMultibodyPlant(config, builder)
+        plant.set_name("plant")
+        self.plant, self.scene_graph = plant, scene_graph
+        arm = M.add_ur5e(plant)
+        parser = Parser(plant)
+        M.register_models_package(parser)
+        (apple,) = parser.AddModels(url=f"package://{M.MODELS_PACKAGE}/apple_pendulum.sdf")
+        # The pendulum hangs from a frame whose pose is a Context parameter (see reset).
+        self._X_target_base = RigidTransform(-M.P_BASE_TARGET)
+        self._rest_frame = plant.AddFrame(FixedOffsetFrame("apple_rest", plant.world_frame(), RigidTransform(), apple))
+        plant.WeldFrames(self._rest_frame, plant.GetFrameByName("apple_pivot_base", apple), RigidTransform())
+        plant.mutable_gravity_field().set_enabled(arm, False)
+        gains = dict(zip(M.UR5E_JOINT_NAMES, zip(self.kp, self.kd)))
+        # (GetJointActuatorIndices(instance) is empty before Finalize in Drake 1.51.)
+        for index in plant.GetJointActuatorIndices():
+            actuator = plant.get_mutable_joint_actuator(index)
+            if actuator.model_instance() != arm:
+                continue
+            p, d = gains[actuator.joint().name()]
+            actuator.set_controller_gains(PdControllerGains(p=p, d=d))
+        plant.Finalize()
+        self._arm, self._apple = arm, apple
+        self._pivot = plant.GetJointByName("apple_pivot", apple)
+        tool, target = M.tool_frame(plant, arm), M.target_frame(plant, apple)
+
+        # Joint commands: differential IK -> desired state [q_d, 0].
+        self.ik = builder.AddNamedSystem("diff_ik", make_diff_ik(ik_plant, M.tool_frame(ik_plant), scenario.ik_rate_hz))
+        to_desired = builder.AddNamedSystem("desired_state", MatrixGain(np.vstack([np.eye(6), np.zeros((6, 6))])))
+        builder.Connect(self.ik.get_output_port(), to_desired.get_input_port())
+        builder.Connect(to_desired.get_output_port(), plant.get_desired_state_input_port(arm))
+
+        # Measurements.
+        positions = builder.AddNamedSystem("arm_positions", MatrixGain(np.hstack([np.eye(6), np.zeros((6, 6))])))
+        builder.Connect(plant.get_state_output_port(arm), positions.get_input_port())
+        tool_pose = builder.AddNamedSystem("tool_pose", FramePose(plant, tool, "x_WE"))
+        target_pose = builder.AddNamedSystem("target_pose", FramePose(plant, target, "x_WT"))
+        for fp in (tool_pose, target_pose):
+            builder.Connect(plant.get_body_poses_output_port(), fp.get_input_port())
+
+        # Suction cup and the grasp clock (time spent ungrasped).
+        self.cup = add_suction_cup(builder, plant, tool, target, period_s=self.time_step, params=cup_params)
+        h = self.time_step
+        self.grasp_clock = builder.AddNamedSystem("grasp_clock", AffineSystem(A=[[1.0]], B=[[-h]], f0=[h], C=np.zeros((0, 1)), D=np.zeros((0, 1)), y0=np.zeros(0), time_period=h))
+        builder.Connect(self.cup.get_grasped_output_port(), self.grasp_clock.get_input_port())
+
+        self.X_WE_desired = self.ik.GetInputPort("X_AE_desired")
+        self.q = positions.get_output_port()
+        self.x_WE = tool_pose.get_output_port()
+        self.x_WT = target_pose.get_output_port()
+        self.pressure = self.cup.get_pressure_output_port()
+        self.grasped = self.cup.get_grasped_output_port()
+
+    # ------------------------------------------------------------------ runs
+    def set_apple_rest_pose(self, root_context, X_WT_rest) -> None:
+        """Place the pendulum so that ``target`` is at ``X_WT_rest`` (RigidTransform or (6,)) at zero angle."""
+        if not isinstance(X_WT_rest, RigidTransform):
+            X_WT_rest = to_rigid_transform(X_WT_rest)
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        self._rest_frame.SetPoseInParentFrame(plant_context, X_WT_rest @ self._X_target_base)
+
+    def reset(self, root_context, run, oscillation: dict) -> None:
+        """Apple at rest pose ``oscillation["x_WT_default"]``, released at rest from
+        ``run.release_angle`` (rad); arm and IK at START_Q at rest; cup ambient, not
+        grasped. The oscillation's axis and amplitude are ignored: the pendulum is the
+        oscillation."""
+        angle = float(run.release_angle)
+        if not (np.isfinite(angle) and abs(angle) < np.pi / 2):
+            raise ValueError(f"release_angle must be a finite angle in (-pi/2, pi/2) rad, got {run.release_angle}")
+        self.set_apple_rest_pose(root_context, oscillation["x_WT_default"])
+        pc = self.plant.GetMyMutableContextFromRoot(root_context)
+        self.plant.SetPositions(pc, self._arm, M.START_Q)
+        self.plant.SetVelocities(pc, self._arm, np.zeros(6))
+        self._pivot.set_angle(pc, angle)
+        self._pivot.set_angular_rate(pc, 0.0)
+        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), M.START_Q)
+        self.cup.set_state(self.cup.GetMyMutableContextFromRoot(root_context), pressure=self.cup.params.ambient_bar, grasped=False, X_EH=RigidTransform())
+        self.grasp_clock.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.zeros(1))
+
+    def grasp_time(self, root_context) -> float | None:
+        """Time of the grasp (s, to within one plant step), or None before it."""
+        if self.grasped.Eval(self.cup.GetMyContextFromRoot(root_context))[0] < 0.5:
+            return None
+        return self._clock_value(root_context)
+
+    def _clock_value(self, root_context) -> float:
+        return self.grasp_clock.GetMyContextFromRoot(root_context).get_discrete_state_vector().GetAtIndex(0)
+
+    def monitor(self, root_context) -> EventStatus:
+        """For ``Simulator.set_monitor``: terminate ``GRASP_HOLD_S`` after the grasp.
+
+        Called after every step, so it reads only the clock: ungrasped, the clock runs one
+        update ahead of the time (``t - c <= 0``); grasped, it stops at the grasp time.
+        """
+        t_since = root_context.get_time() - self._clock_value(root_context)
+        if t_since >= GRASP_HOLD_S - 1e-9:
+            return EventStatus.ReachedTermination(self.cup, f"grasped at t = {root_context.get_time() - t_since:.4f} s")
+        return EventStatus.Succeeded()

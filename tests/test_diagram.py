@@ -1,0 +1,105 @@
+"""The Diagram end to end: presets, controllers, reuse, validation."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from drake_duallqr.diagram import GOALS, Run, Scenario, Station, goal_pose, preset, resolve_amplitude
+from drake_duallqr.models import start_tool_pose
+
+
+@pytest.fixture(scope="module")
+def dual():
+    return Station(preset("paper", controller="dual", rho=0.0))
+
+
+def test_paper_preset_dual_lqr_without_oscillation_meets_the_requirement(dual):
+    r = dual.run(Run(axis="none", amplitude="none"))
+    assert r.status == "ok"
+    assert r.metrics["accuracy"] >= 0.88
+    assert r.metrics["n_final"] > 20
+    # Logged at 30 Hz over the model's 16 s, starting at the start pose.
+    assert len(r.t) == pytest.approx(16 * 30 + 1, abs=1)
+    np.testing.assert_allclose(r.x_WE[0], start_tool_pose(), atol=1e-9)
+    # Ends at the target: in the target frame, within a few millimetres.
+    assert np.linalg.norm(r.x_TE[-1, :3]) < 0.01
+
+
+def test_reusing_the_station_gives_identical_runs(dual):
+    a = dual.run(Run(goal="x+", axis="yaw", amplitude="medium"))
+    dual.run(Run(goal="central", axis="x", amplitude="high"))
+    b = dual.run(Run(goal="x+", axis="yaw", amplitude="medium"))
+    np.testing.assert_array_equal(a.x_WE, b.x_WE)
+    assert a.metrics == b.metrics
+
+
+def test_target_follows_the_run(dual):
+    r = dual.run(Run(goal="y-", axis="z", amplitude=0.05))
+    x_rest = dual.target_default_pose("y-")
+    # The disturbance is along the target's own z axis: a sin(t).
+    from drake_duallqr.poses import relative_pose
+
+    d = relative_pose(x_rest, r.x_WT)
+    np.testing.assert_allclose(d[:, 2], 0.05 * np.sin(r.t), atol=1e-9)
+    np.testing.assert_allclose(d[:, [0, 1, 3, 4, 5]], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("controller", ["inf", "single"])
+def test_baselines_run_and_reach_the_goal(controller):
+    st = Station(preset("paper", controller=controller, rho=-0.3))
+    r = st.run(Run(axis="none", amplitude="none"))
+    assert r.metrics["accuracy"] >= 0.88
+    assert np.linalg.norm(r.x_TE[-1, :3]) < 0.02
+
+
+def test_latency_delays_the_measured_target():
+    st = Station(preset("paper", latency_s=0.1, latency_period_s=1 / 60))
+    r = st.run(Run(axis="x", amplitude="high"))
+    # The measured target is the true one 0.1 s (3 log samples at 30 Hz) late, up to the
+    # delay's 1/60 s sampling: 0.15 m/s peak speed x 1/60 s = 2.5 mm.
+    np.testing.assert_allclose(r.x_WT_measured[10:], r.x_WT[7:-3], atol=2.6e-3)
+    assert np.abs(r.x_WT_measured[10:] - r.x_WT[10:]).max() > 0.01  # and it is late
+    np.testing.assert_allclose(r.x_WT_measured[0], r.x_WT[0], atol=1e-12)  # initialised, not zero
+
+
+def test_compute_delay_and_first_order_hold_cost_accuracy():
+    base = Station(preset("paper")).run(Run(axis="roll", amplitude="high"))
+    slow = Station(preset("paper", compute_delay_s=0.1)).run(Run(axis="roll", amplitude="high"))
+    assert slow.metrics["accuracy"] < base.metrics["accuracy"]
+
+
+def test_scenario_validation_and_yaml(tmp_path):
+    with pytest.raises(ValueError, match="unknown controller"):
+        preset("paper", controller="pid")
+    with pytest.raises(ValueError, match="rho"):
+        preset("paper", rho=math.nan)
+    with pytest.raises(ValueError, match="unknown preset"):
+        preset("fast")
+    p = tmp_path / "s.yaml"
+    p.write_text("preset: paper\ncontroller: single\nrho: 1.5\n")
+    s = Scenario.from_yaml(p)
+    assert (s.controller, s.rho, s.control_rate_hz) == ("single", 1.5, 6.0)
+    p.write_text("controler: single\n")
+    with pytest.raises(ValueError, match="controler"):
+        Scenario.from_yaml(p)
+
+
+def test_goals_and_amplitudes():
+    assert len(GOALS) == 11
+    np.testing.assert_allclose(goal_pose("yaw-") - goal_pose("central"), [0, 0, 0, 0, 0, -0.2])
+    assert resolve_amplitude("roll", "medium") == 0.30 and resolve_amplitude("x", "medium") == 0.10
+    assert resolve_amplitude("none", "high") == 0.0
+    with pytest.raises(ValueError, match="unknown goal"):
+        goal_pose("moon")
+    with pytest.raises(ValueError, match="6 finite numbers"):
+        goal_pose([0, 0, math.nan, 0, 0, 0])
+    with pytest.raises(ValueError, match="amplitude"):
+        resolve_amplitude("x", "huge")
+
+
+def test_unreachable_goal_is_refused_with_the_reason(dual):
+    with pytest.raises(ValueError, match="reach"):
+        dual.check_reachable(Run(goal=[1.5, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    dual.check_reachable(Run(goal="central", axis="x", amplitude="high"))  # the protocol's goals are fine

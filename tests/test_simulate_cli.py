@@ -1,0 +1,83 @@
+"""`duallqr simulate` as a user runs it, and the Meshcat replay in a real browser."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+
+def run(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "drake_duallqr.cli", "simulate", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sim")
+    r = run("--json", "--out", "samples.parquet", "--plot", "approach.png", cwd=d)
+    assert r.returncode == 0, r.stderr
+    return d, json.loads(r.stdout.strip().splitlines()[-1]), r
+
+
+def test_default_run_prints_metrics_and_writes_a_replay(default_run):
+    d, out, r = default_run
+    for key in ("controller", "rho", "axis", "amplitude", "goal", "accuracy", "translation_m", "rotation_rad", "success", "time_to_grasp_s", "status"):
+        assert key in out
+    assert (out["controller"], out["rho"], out["axis"], out["amplitude"], out["goal"]) == ("dual", 0.0, "x", "high", "central")
+    assert out["status"] == "ok" and out["accuracy"] >= 0.88
+    assert (d / "replay.html").stat().st_size > 100_000
+    samples = pd.read_parquet(d / "samples.parquet")
+    assert len(samples) > 400 and {"t", "ee_x", "target_yaw", "ee_in_target_y"} <= set(samples.columns)
+    assert (d / "approach.png").stat().st_size > 10_000
+    assert "Traceback" not in r.stderr
+
+
+def test_replay_loads_nothing_from_the_network(default_run):
+    d, _, _ = default_run
+    html = (d / "replay.html").read_text()
+    # No resource is fetched from outside the file: no external scripts, styles or images.
+    assert not re.search(r"<(script|link|img|iframe)[^>]+(src|href)=[\"']?(https?:)?//", html, re.I)
+    assert not re.search(r"import\s+[^;]*from\s+[\"']https?://", html)
+
+
+def _chromium():
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def test_replay_renders_the_arm_in_headless_chromium(default_run, tmp_path):
+    exe = _chromium()
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed (.ci/run installs Debian's chromium)")
+        pytest.skip("chromium not installed")
+    d, _, _ = default_run
+    shot = tmp_path / "shot.png"
+    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+           "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           f"--user-data-dir={tmp_path / 'profile'}", "--window-size=800,600", "--virtual-time-budget=8000", f"--screenshot={shot}", (d / "replay.html").as_uri()]
+    subprocess.run(cmd, capture_output=True, timeout=120)
+    assert shot.is_file()
+    import matplotlib.image
+
+    img = matplotlib.image.imread(shot)[..., :3]
+    # Not blank: the arm (grey-blue links) and the red apple stand out from the background.
+    assert img.std() > 0.02
+    red = (img[..., 0] > 0.5) & (img[..., 1] < 0.25) & (img[..., 2] < 0.25)
+    assert red.sum() > 10, "the apple is not visible"
+    dark = img.mean(axis=-1) < 0.3
+    assert dark.sum() > 50, "the arm is not visible"
+
+
+def test_bad_options_give_one_line(tmp_path):
+    for args, msg in [(("--controller", "pid"), "invalid choice"), (("--goal", "1,2,3"), "six numbers"), (("--goal", "moon", "--no-replay"), "unknown goal"),
+                      (("--goal", "1.5,0,0,0,0,0", "--no-replay"), "reach"), (("--amplitude", "huge"), "amplitude"), (("--rho", "nan"), "finite")]:
+        r = run(*args, cwd=tmp_path)
+        assert r.returncode != 0
+        lines = [l for l in r.stderr.splitlines() if l.strip() and not l.startswith("INFO")]
+        assert len(lines) == 1 and msg in lines[0], r.stderr
+        assert "Traceback" not in r.stderr
