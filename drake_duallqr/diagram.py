@@ -28,6 +28,7 @@ from drake_duallqr.metrics import compute_metrics
 from drake_duallqr.poses import compose_pose, relative_pose
 from drake_duallqr.systems.combiner import PrecisionWeightedCombiner
 from drake_duallqr.systems.frame_lqr import FrameLqrController
+from drake_duallqr.systems.gmr_source import GmrTrajectorySource
 from drake_duallqr.systems.inf_lqr import InfLqrController
 from drake_duallqr.systems.latency import add_pose_delay, initialize_delay
 from drake_duallqr.systems.oscillating_apple import AMPLITUDES, FREQUENCY, OscillatingApple, oscillating_pose
@@ -67,6 +68,7 @@ class Scenario:
     compute_delay_s: float = 0.0
     hold: str = "zero_order"  # how a command reaches the arm: zero_order | first_order
     arm: str = "kinematic"  # kinematic | dynamic
+    log_reference: bool = False  # also log each frame's GMR mean in the world (GmrTrajectorySource)
 
     @classmethod
     def from_yaml(cls, path) -> "Scenario":
@@ -185,6 +187,7 @@ class RunResult:
     wall_time_s: float
     pressure: np.ndarray | None = None
     grasped: np.ndarray | None = None
+    reference: dict = field(default_factory=dict)  # GMR means in the world per frame, if logged
 
     def summary(self) -> dict:
         s = self.scenario
@@ -335,6 +338,14 @@ class Station:
             sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(6, period))
             b.Connect(port, sink.get_input_port())
             self._logs[name] = sink
+        if s.log_reference:
+            ref = b.AddNamedSystem("gmr_reference", GmrTrajectorySource(self.model, s.control_rate_hz, self.n_control))
+            b.Connect(start.get_output_port(), ref.GetInputPort("x_WS"))
+            b.Connect(x_WT_meas, ref.GetInputPort("x_WT"))
+            for name in ("S", "T"):
+                sink = b.AddNamedSystem(f"log_mu_W_{name}", VectorLogSink(6, period))
+                b.Connect(ref.GetOutputPort(f"mu_W_{name}"), sink.get_input_port())
+                self._logs[f"mu_W_{name}"] = sink
         if scene.grasped is not None:
             for name, port in (("pressure", scene.pressure), ("grasped", scene.grasped)):
                 sink = b.AddNamedSystem(f"log_{name}", VectorLogSink(1, period))
@@ -413,6 +424,7 @@ class Station:
         logs = {k: s.FindLog(ctx) for k, s in self._logs.items()}
         t = logs["x_WE"].sample_times().copy()
         data = {k: v.data().T.copy() for k, v in logs.items()}
+        reference = {k: data.pop(k) for k in ("mu_W_S", "mu_W_T") if k in data}
         grasped = data.pop("grasped", None)
         pressure = data.pop("pressure", None)
         n = min(len(t), *(len(d) for d in data.values()))
@@ -420,6 +432,7 @@ class Station:
         data = {k: d[:n] for k, d in data.items()}
         if grasped is not None:
             grasped, pressure = grasped[:n, 0] > 0.5, pressure[:n, 0]
+        reference = {k: v[:n] for k, v in reference.items()}
         status = "ok"
         if not all(np.all(np.isfinite(d)) for d in data.values()):
             status = "nan"
@@ -438,4 +451,4 @@ class Station:
             metrics["ik_error_max_m"] = float(err.max()) if err.size else 0.0
             if metrics["ik_error_max_m"] > STUCK_POSITION_M:
                 status = "ik_stuck"
-        return RunResult(self.scenario, run, t, data["x_WE"], data["x_WT"], data["x_WT_measured"], data["x_WE_desired"], data["u_W"], x_TE, metrics, status, wall, pressure, grasped)
+        return RunResult(self.scenario, run, t, data["x_WE"], data["x_WT"], data["x_WT_measured"], data["x_WE_desired"], data["u_W"], x_TE, metrics, status, wall, pressure, grasped, reference)

@@ -1,0 +1,54 @@
+"""GmrTrajectorySource: each frame's GMR reference at the current control step."""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_duallqr.learning.tpgmm import TPGMM
+from drake_duallqr.poses import from_frame, rpy_to_matrix
+from drake_duallqr.systems._common import step_index
+
+__all__ = ["GmrTrajectorySource"]
+
+
+class GmrTrajectorySource(LeafSystem):
+    """The per-frame GMR mean and covariance of a TP-GMM on the control grid, regressed
+    once at construction (the trajectories DualLQR's gains were fitted to).
+
+    Input ports (one per frame j):
+        x_W<name_j> (6): pose of frame j in the world.
+    Output ports (one set per frame j):
+        mu_<name_j> (6): GMR mean in frame j.
+        sigma_<name_j> (36): GMR covariance in frame j, row-major.
+        mu_W_<name_j> (6): the mean moved to the world through frame j's pose.
+        sd_W_<name_j> (6): standard deviations of the covariance expressed in the world.
+    """
+
+    def __init__(self, model: TPGMM, rate_hz: float, n_steps: int, frame_names=("S", "T")):
+        super().__init__()
+        if len(frame_names) != model.n_frames:
+            raise ValueError(f"{len(frame_names)} frame names for a model of {model.n_frames} frames")
+        t = np.linspace(0.0, 100.0, n_steps)
+        traj = [model.frame_trajectory(j, t) for j in range(model.n_frames)]
+        self._mu = np.stack([m for m, _ in traj])  # (J, n, 6)
+        self._sigma = np.stack([s for _, s in traj])  # (J, n, 6, 6)
+        self._rate = float(rate_hz)
+        self._n = n_steps
+        self._frames = []
+        for j, name in enumerate(frame_names):
+            self._frames.append(self.DeclareVectorInputPort(f"x_W{name}", 6))
+            self.DeclareVectorOutputPort(f"mu_{name}", 6, lambda c, o, j=j: o.set_value(self._mu[j, self._k(c)]), prerequisites_of_calc={self.time_ticket()})
+            self.DeclareVectorOutputPort(f"sigma_{name}", 36, lambda c, o, j=j: o.set_value(self._sigma[j, self._k(c)].ravel()), prerequisites_of_calc={self.time_ticket()})
+            self.DeclareVectorOutputPort(f"mu_W_{name}", 6, lambda c, o, j=j: self._calc_mu_W(c, o, j))
+            self.DeclareVectorOutputPort(f"sd_W_{name}", 6, lambda c, o, j=j: self._calc_sd_W(c, o, j))
+
+    def _k(self, context) -> int:
+        return step_index(context.get_time(), self._rate, self._n)
+
+    def _calc_mu_W(self, context, output: BasicVector, j: int):
+        output.set_value(from_frame(self._mu[j, self._k(context)], self._frames[j].Eval(context)))
+
+    def _calc_sd_W(self, context, output: BasicVector, j: int):
+        A = np.eye(6)
+        A[:3, :3] = rpy_to_matrix(self._frames[j].Eval(context)[3:])
+        S = A @ self._sigma[j, self._k(context)] @ A.T
+        output.set_value(np.sqrt(np.diagonal(S)))
