@@ -59,9 +59,10 @@ class Scenario:
     rho: float = 0.0
     model: str = ""  # model file; "" = the shipped model
     control_rate_hz: float = 6.0
-    # Differential IK rate: with a zero-order hold the arm reaches each command within
-    # two IK steps (33 ms at 60 Hz), standing in for the mock hardware's next cycle.
-    ik_rate_hz: float = 60.0
+    # Differential IK rate. The paper preset takes one IK step per command: with the
+    # zero-order hold the arm is at each commanded pose right after the control instant,
+    # as the authors' mock hardware applied joint commands at once.
+    ik_rate_hz: float = 6.0
     log_rate_hz: float = 30.0
     latency_s: float = 0.0
     latency_period_s: float = 1.0 / 1200.0

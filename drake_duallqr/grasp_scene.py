@@ -59,37 +59,52 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import FixedOffsetFrame, PdControllerGains
 from pydrake.systems.framework import EventStatus
-from pydrake.systems.primitives import AffineSystem, MatrixGain
+from pydrake.systems.controllers import PidController
+from pydrake.systems.primitives import AffineSystem, MatrixGain, Saturation
 
 from drake_duallqr import models as M
 from drake_duallqr.poses import to_rigid_transform
 from drake_duallqr.systems.frame_pose import FramePose
 from drake_duallqr.systems.suction_cup import add_suction_cup
 
-__all__ = ["ARM_LAG_S", "ARM_MIN_INERTIA", "GRASP_HOLD_S", "PLANT_STEPS_PER_CONTROL", "GraspScene", "arm_pd_gains"]
+__all__ = ["ARM_LAG_S", "REFLECTED_INERTIA", "SERVOS", "GRASP_HOLD_S", "PLANT_STEPS_PER_CONTROL", "GraspScene", "arm_pd_gains", "set_reflected_inertia"]
 
 #: Ramp-tracking lag of the joint servo, ``Kd / Kp`` (s).
 ARM_LAG_S = 0.03
-#: Floor of the joint inertia used to design the PD gains (kg m^2), see the module doc.
-ARM_MIN_INERTIA = 0.05
+#: Reflected rotor inertia of the joints (kg m^2), see the module doc.
+REFLECTED_INERTIA = (0.4, 0.4, 0.4, 0.1, 0.1, 0.1)
 #: The run ends this long after ``grasped`` first becomes 1 (s).
 GRASP_HOLD_S = 0.25
 #: Plant steps per control period.
 PLANT_STEPS_PER_CONTROL = 10
+SERVOS = ("explicit", "implicit")
 
 
-def arm_pd_gains(ik_plant, lag_s: float = ARM_LAG_S, min_inertia: float = ARM_MIN_INERTIA):
+def set_reflected_inertia(plant, instance, inertia=REFLECTED_INERTIA) -> None:
+    """Give the arm's actuators the reflected rotor inertia ``inertia`` (6,) (kg m^2,
+    gear ratio 1). Call before ``plant.Finalize()``."""
+    by_joint = dict(zip(M.UR5E_JOINT_NAMES, inertia))
+    # (GetJointActuatorIndices(instance) is empty before Finalize in Drake 1.51.)
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_mutable_joint_actuator(index)
+        if actuator.model_instance() == instance:
+            actuator.set_default_gear_ratio(1.0)
+            actuator.set_default_rotor_inertia(by_joint[actuator.joint().name()])
+
+
+def arm_pd_gains(ik_plant, lag_s: float = ARM_LAG_S):
     """Per-joint PD gains ``(Kp (6,), Kd (6,))`` of the arm servo.
 
-    Critically damped on ``I_i = max(M_ii(START_Q), min_inertia)`` with
-    ``wn = 2 / lag_s``: ``Kp = I wn^2`` (N m/rad), ``Kd = 2 I wn`` (N m s/rad), so that
-    ``Kd / Kp = lag_s``. ``ik_plant`` is the finalised arm-only plant.
+    Critically damped on the mass-matrix diagonal ``I_i = M_ii(START_Q)`` (reflected rotor
+    inertia included) with ``wn = 2 / lag_s``: ``Kp = I wn^2`` (N m/rad),
+    ``Kd = 2 I wn`` (N m s/rad), so ``Kd / Kp = lag_s``. ``ik_plant`` is the finalised
+    arm-only plant (with :func:`set_reflected_inertia`).
     """
     if not (np.isfinite(lag_s) and lag_s > 0.0):
         raise ValueError(f"lag_s must be finite and > 0, got {lag_s}")
     context = ik_plant.CreateDefaultContext()
     ik_plant.SetPositions(context, M.START_Q)
-    inertia = np.maximum(np.diag(ik_plant.CalcMassMatrix(context)), min_inertia)
+    inertia = np.diag(ik_plant.CalcMassMatrix(context))
     wn = 2.0 / lag_s
     return inertia * wn**2, 2.0 * inertia * wn
 
@@ -106,23 +121,26 @@ class GraspScene:
     cup_params : optional :class:`~drake_duallqr.systems.suction_cup.SuctionCupParams`.
     """
 
-    def __init__(self, builder, scenario, arm_lag_s: float = ARM_LAG_S, min_inertia: float = ARM_MIN_INERTIA, cup_params=None):
+    def __init__(self, builder, scenario, arm_lag_s: float = ARM_LAG_S, servo: str = "explicit", cup_params=None):
         from drake_duallqr.diagram import make_diff_ik  # diagram imports this module lazily
 
+        if servo not in SERVOS:
+            raise ValueError(f"servo must be one of {', '.join(SERVOS)}, got {servo!r}")
         self.time_step = 1.0 / (PLANT_STEPS_PER_CONTROL * scenario.control_rate_hz)
 
         # Arm-only kinematic plant: differential IK and the PD design.
         ik_plant = MultibodyPlant(0.0)
-        M.add_ur5e(ik_plant)
+        set_reflected_inertia(ik_plant, M.add_ur5e(ik_plant))
         ik_plant.Finalize()
         self.ik_plant = ik_plant
-        self.kp, self.kd = arm_pd_gains(ik_plant, arm_lag_s, min_inertia)
+        self.kp, self.kd = arm_pd_gains(ik_plant, arm_lag_s)
 
         config = MultibodyPlantConfig(time_step=self.time_step, contact_model="point", discrete_contact_approximation="lagged")
         plant, scene_graph = AddMultibodyPlant(config, builder)
         plant.set_name("plant")
         self.plant, self.scene_graph = plant, scene_graph
         arm = M.add_ur5e(plant)
+        set_reflected_inertia(plant, arm)
         parser = Parser(plant)
         M.register_models_package(parser)
         (apple,) = parser.AddModels(url=f"package://{M.MODELS_PACKAGE}/apple_pendulum.sdf")
@@ -131,24 +149,31 @@ class GraspScene:
         self._rest_frame = plant.AddFrame(FixedOffsetFrame("apple_rest", plant.world_frame(), RigidTransform(), apple))
         plant.WeldFrames(self._rest_frame, plant.GetFrameByName("apple_pivot_base", apple), RigidTransform())
         plant.mutable_gravity_field().set_enabled(arm, False)
-        gains = dict(zip(M.UR5E_JOINT_NAMES, zip(self.kp, self.kd)))
-        # (GetJointActuatorIndices(instance) is empty before Finalize in Drake 1.51.)
-        for index in plant.GetJointActuatorIndices():
-            actuator = plant.get_mutable_joint_actuator(index)
-            if actuator.model_instance() != arm:
-                continue
-            p, d = gains[actuator.joint().name()]
-            actuator.set_controller_gains(PdControllerGains(p=p, d=d))
+        if servo == "implicit":
+            for index in plant.GetJointActuatorIndices():
+                actuator = plant.get_mutable_joint_actuator(index)
+                if actuator.model_instance() == arm:
+                    i = M.UR5E_JOINT_NAMES.index(actuator.joint().name())
+                    actuator.set_controller_gains(PdControllerGains(p=self.kp[i], d=self.kd[i]))
         plant.Finalize()
         self._arm, self._apple = arm, apple
         self._pivot = plant.GetJointByName("apple_pivot", apple)
         tool, target = M.tool_frame(plant, arm), M.target_frame(plant, apple)
 
-        # Joint commands: differential IK -> desired state [q_d, 0].
+        # Joint commands: differential IK -> desired state [q_d, 0] -> PD.
         self.ik = builder.AddNamedSystem("diff_ik", make_diff_ik(ik_plant, M.tool_frame(ik_plant), scenario.ik_rate_hz))
         to_desired = builder.AddNamedSystem("desired_state", MatrixGain(np.vstack([np.eye(6), np.zeros((6, 6))])))
         builder.Connect(self.ik.get_output_port(), to_desired.get_input_port())
-        builder.Connect(to_desired.get_output_port(), plant.get_desired_state_input_port(arm))
+        if servo == "implicit":
+            builder.Connect(to_desired.get_output_port(), plant.get_desired_state_input_port(arm))
+        else:
+            pd = builder.AddNamedSystem("joint_pd", PidController(self.kp, np.zeros(6), self.kd))
+            effort = np.array(M.UR5E_EFFORT_LIMITS)
+            limit = builder.AddNamedSystem("effort_limit", Saturation(-effort, effort))
+            builder.Connect(plant.get_state_output_port(arm), pd.get_input_port_estimated_state())
+            builder.Connect(to_desired.get_output_port(), pd.get_input_port_desired_state())
+            builder.Connect(pd.get_output_port_control(), limit.get_input_port())
+            builder.Connect(limit.get_output_port(), plant.get_actuation_input_port(arm))
 
         # Measurements.
         positions = builder.AddNamedSystem("arm_positions", MatrixGain(np.hstack([np.eye(6), np.zeros((6, 6))])))

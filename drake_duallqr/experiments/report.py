@@ -179,8 +179,10 @@ def load_results(path):
     Returns
     -------
     pandas.DataFrame
-        Every row (excluded runs included, see :func:`usable_runs`), ``rho`` rounded to
-        1e-6 so grid values compare equal, metric columns as float, plus ``oscillation``.
+        Every run once (excluded runs included, see :func:`usable_runs`; a repeated
+        ``run_id`` keeps its first row, the number dropped is in
+        ``attrs["duplicate_rows_dropped"]``), ``rho`` rounded to 1e-6 so grid values
+        compare equal, metric columns as float, plus ``oscillation``.
 
     Raises
     ------
@@ -191,12 +193,24 @@ def load_results(path):
     p = Path(path)
     if not p.exists():
         raise ValueError(f"results not found: {p} (expected a Parquet file or a directory of part files)")
-    try:
-        df = pd.read_parquet(p)
-    except Exception as e:  # pyarrow raises several types; the user needs one message
-        raise ValueError(f"cannot read results {p} as Parquet: {type(e).__name__}: {e}") from None
-    if len(df) == 0:
+    # Parts are read one by one: a part whose all-None column was stored as null type
+    # would make a whole-directory read fail on the schema merge. Names starting with
+    # "." or "_" (temporary parts, the sweep manifest) are not data, as for pyarrow.
+    files = [p] if p.is_file() else sorted(
+        f for f in p.rglob("*.parquet") if not any(part.startswith((".", "_")) for part in f.relative_to(p).parts)
+    )
+    if not files:
+        raise ValueError(f"results {p}: no Parquet part files in the directory")
+    frames = []
+    for f in files:
+        try:
+            frames.append(pd.read_parquet(f))
+        except Exception as e:  # pyarrow raises several types; the user needs one message
+            raise ValueError(f"cannot read results {f} as Parquet: {type(e).__name__}: {e}") from None
+    frames = [f for f in frames if len(f)]
+    if not frames:
         raise ValueError(f"results {p} have no rows")
+    df = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
         raise ValueError(
@@ -206,7 +220,9 @@ def load_results(path):
     unknown = sorted(set(df["controller"].astype(str)) - set(METHODS))
     if unknown:
         raise ValueError(f"results {p}: unknown controller values {unknown} (expected {', '.join(METHODS)})")
-    df = df.copy()
+    # A sweep may hold a run twice for a moment (compaction writes before it deletes).
+    n_dup = int(df["run_id"].duplicated().sum())
+    df = df.drop_duplicates("run_id", keep="first").reset_index(drop=True)
     df["controller"] = df["controller"].astype(str)
     df["status"] = df["status"].astype(str)
     df["rho"] = pd.to_numeric(df["rho"], errors="coerce").astype(float).round(6)
@@ -214,7 +230,9 @@ def load_results(path):
         raise ValueError(f"results {p}: {int(df['rho'].isna().sum())} rows have no numeric rho")
     for c in ("accuracy", "translation_m", "rotation_rad", "rotation_chord"):
         df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
-    return add_oscillation(df)
+    df = add_oscillation(df)
+    df.attrs["duplicate_rows_dropped"] = n_dup
+    return df
 
 
 def metric_columns(rotation_metric="rotation_rad"):
@@ -243,7 +261,8 @@ def usable_runs(df, rotation_metric="rotation_rad"):
     usable : pandas.DataFrame, the rows with an accepted status and finite metrics.
     counts : dict with ``total``, ``usable``, ``excluded``, ``excluded_by_status``
         (status -> rows), ``excluded_nan_metrics`` (rows with an accepted status but a
-        non-finite metric), ``status_counts`` (all rows) and ``ik_stuck_used``.
+        non-finite metric), ``status_counts`` (all rows), ``ik_stuck_used`` and
+        ``duplicate_rows_dropped`` (by :func:`load_results`).
     """
     cols = list(metric_columns(rotation_metric).values())
     finite = np.isfinite(df[cols].to_numpy(dtype=float)).all(axis=1)
@@ -258,6 +277,7 @@ def usable_runs(df, rotation_metric="rotation_rad"):
         "excluded_nan_metrics": int((~finite & ~bad_status).sum()),
         "status_counts": {str(k): int(v) for k, v in df["status"].value_counts().items()},
         "ik_stuck_used": int((usable["status"] == "ik_stuck").sum()),
+        "duplicate_rows_dropped": int(df.attrs.get("duplicate_rows_dropped", 0)),
     }
     return usable, counts
 
@@ -352,9 +372,11 @@ def plot_accuracy_distance(df, path, rotation_metric="rotation_rad", required=RE
                 if r == len(METRICS) - 1:
                     ax.set_xlabel("control cost rho")
             axes[0, col].set_title(f"{METHOD_LABELS[method]}: {kind}", fontsize="medium")
-            axes[0, col].legend(loc="lower left", fontsize="x-small", title="oscillation", title_fontsize="x-small")
+            if j == 0:
+                axes[0, col].legend(loc="lower left", fontsize="x-small", title="oscillation", title_fontsize="x-small")
     fig.suptitle(f"Accuracy and distance against control cost (95 % t-intervals; rotation column {rotation_metric})")
-    fig.tight_layout()
+    # Fixed margins: tight_layout on 18 axes costs seconds (it draws the figure twice).
+    fig.subplots_adjust(left=0.045, right=0.99, bottom=0.06, top=0.92, wspace=0.08, hspace=0.08)
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
@@ -846,7 +868,9 @@ def check_claims(df, chosen, required=REQUIRED_ACCURACY):
 
 
 def _num(v, digits):
-    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "n/a"
+    return f"{round(float(v), digits) + 0.0:.{digits}f}"  # + 0.0: no "-0.000"
 
 
 def _cell_text(mean, sd, metric, pm="±"):
@@ -1121,6 +1145,7 @@ def write_report(results_path, out_dir, rotation_metric="rotation_rad"):
         f"Runs: {counts['total']} in all, {counts['usable']} used, {counts['excluded']} excluded "
         f"(by status: {excluded}; non-finite metrics with an accepted status: {counts['excluded_nan_metrics']}). "
         f"Runs with status ik_stuck kept in the statistics: {counts['ik_stuck_used']}. "
+        f"Repeated run_id rows dropped: {counts['duplicate_rows_dropped']}. "
         f"Status counts: {', '.join(f'{k} {v}' for k, v in counts['status_counts'].items())}.",
         "",
         format_selection_markdown(selections),

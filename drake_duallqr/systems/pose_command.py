@@ -46,14 +46,18 @@ class PoseCommand(LeafSystem):
         self._u_W = self.DeclareVectorInputPort("u_W", 6)
         self._state = self.DeclareDiscreteState(19)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0, update=self._update)
-        self.DeclareAbstractOutputPort("X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X, prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
-        self.DeclareVectorOutputPort("x_WE_desired", 6, self._calc_x, prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
+        # The zero-order hold issues a due command straight from its inputs (direct
+        # feedthrough); the first-order hold reads its state only.
+        deps = {self.all_sources_ticket()} if self._zoh else {self.time_ticket(), self.xd_ticket()}
+        self.DeclareAbstractOutputPort("X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("x_WE_desired", 6, self._calc_x, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("u_W_sampled", 6, self._calc_u, prerequisites_of_calc={self.xd_ticket()})
 
     def set_initial_pose(self, context, x_WE0):
         """Hold ``x_WE0`` until the first control instant."""
         x = np.asarray(x_WE0, dtype=float)
-        context.get_mutable_discrete_state(self._state).set_value(np.r_[x, x, 0.0, np.zeros(6)])
+        # t_k = -dt: the first control instant (t = 0) is due at once.
+        context.get_mutable_discrete_state(self._state).set_value(np.r_[x, x, -self._dt, np.zeros(6)])
 
     def _update(self, context, discrete_state):
         x = self._x_WE.Eval(context)
@@ -62,12 +66,16 @@ class PoseCommand(LeafSystem):
 
     def desired(self, context) -> np.ndarray:
         z = context.get_discrete_state(self._state).get_value()
-        elapsed = context.get_time() - z[12] - self._delay
+        t = context.get_time()
         if self._zoh:
-            s = 1.0 if elapsed >= 0.0 else 0.0
-        else:
-            s = min(max(elapsed / (self._dt - self._delay), 0.0), 1.0)
-        return z[:6] + s * (z[6:12] - z[:6])
+            if t - z[12] >= self._dt - 1e-9 and self._delay == 0.0:
+                # A control instant whose update has not been applied yet (systems updating
+                # at this same instant see the old state): issue the command now, so a
+                # zero-order hold reaches the arm without a period of lag.
+                return self._x_WE.Eval(context) + self._dt * self._u_W.Eval(context)
+            return z[6:12] if t - z[12] >= self._delay - 1e-12 else z[:6]
+        s = (t - z[12] - self._delay) / (self._dt - self._delay)
+        return z[:6] + min(max(s, 0.0), 1.0) * (z[6:12] - z[:6])
 
     def _calc_u(self, context, output: BasicVector):
         output.set_value(context.get_discrete_state(self._state).get_value()[13:])

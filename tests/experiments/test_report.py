@@ -369,8 +369,13 @@ def test_load_results_reads_a_directory_and_adds_oscillation(tmp_path):
     d.mkdir()
     df.iloc[:300].to_parquet(d / "part-0.parquet")
     df.iloc[300:].to_parquet(d / "part-1.parquet")
+    df.iloc[:5].to_parquet(d / "part-2.parquet")  # a run written twice (mid-compaction)
+    (d / "_sweep.json").write_text("{}")  # the sweep's manifest and a temporary part
+    (d / ".part-3.parquet.tmp").write_text("partial")
     got = load_results(d)
-    assert len(got) == len(df) and list(REQUIRED_COLUMNS) <= list(got.columns)
+    assert len(got) == len(df) and set(REQUIRED_COLUMNS) <= set(got.columns)
+    assert got.attrs["duplicate_rows_dropped"] == 5
+    assert usable_runs(got)[1]["duplicate_rows_dropped"] == 5
     pairs = set(zip(got.axis, got.amplitude_level, got.oscillation))
     assert ("none", "none", "none") in pairs
     assert ("pitch", "medium", "medium, orientation") in pairs and ("z", "low", "low, position") in pairs

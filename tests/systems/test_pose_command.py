@@ -42,3 +42,24 @@ def test_compute_delay_holds_the_previous_pose():
     np.testing.assert_allclose(x, u / 6, atol=1e-7)
     with pytest.raises(ValueError, match="compute_delay_s"):
         PoseCommand(6.0, 0.2)
+
+
+def test_zero_order_hold_issues_a_due_command_at_once():
+    """Systems updating at the control instant itself already see the new command."""
+    cmd = PoseCommand(6.0, 0.0, hold="zero_order")
+    ctx = cmd.CreateDefaultContext()
+    x0 = np.array([0.3, -0.2, 0.6, 0.0, 0.1, 0.2])
+    u = np.array([0.6, 0.0, -0.3, 0.0, 0.0, 0.6])
+    cmd.set_initial_pose(ctx, x0)
+    cmd.GetInputPort("x_WE").FixValue(ctx, x0)
+    cmd.GetInputPort("u_W").FixValue(ctx, u)
+    np.testing.assert_allclose(cmd.GetOutputPort("x_WE_desired").Eval(ctx), x0 + u / 6)
+    # After the update the command is held from the state until the next instant.
+    state = cmd.EvalUniquePeriodicDiscreteUpdate(ctx)
+    ctx.SetDiscreteState(state.get_vector().get_value())
+    ctx.SetTime(0.1)
+    cmd.GetInputPort("x_WE").FixValue(ctx, x0 + 1.0)  # the arm moved: the held command does not
+    np.testing.assert_allclose(cmd.GetOutputPort("x_WE_desired").Eval(ctx), x0 + u / 6)
+    np.testing.assert_allclose(cmd.GetOutputPort("u_W_sampled").Eval(ctx), u)
+    with pytest.raises(ValueError, match="hold"):
+        PoseCommand(6.0, hold="linear")
