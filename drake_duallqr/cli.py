@@ -299,6 +299,50 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- grasp, report
+def cmd_grasp(args) -> int:
+    from drake_duallqr.experiments.grasp import GRASP_RHOS, grasp_figures, grasp_summary, run_grasp_experiment
+
+    rhos = args.rho or GRASP_RHOS
+    out = args.out
+    bar = Progress("grasp", args.quiet)
+
+    class _P:  # adapt (done, total, elapsed) to the sweep's progress record
+        def __init__(self, done, total, elapsed):
+            self.done, self.total, self.failed = done, total, 0
+            self.rate = done / elapsed if elapsed > 0 else 0.0
+            self.eta_s = (total - done) / self.rate if self.rate > 0 else float("inf")
+
+    df, kept = run_grasp_experiment(out, rhos=rhos, trials=args.trials, seed=args.seed, controller=args.controller, progress=lambda d, t, e: bar(_P(d, t, e)))
+    summary = grasp_summary(df)
+    summary["figures"] = [str(p) for p in grasp_figures(df, kept, out)]
+    summary["trials_file"] = str(Path(out) / "trials.parquet")
+    (Path(out) / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    if args.json:
+        _print_json(summary)
+        return 0
+    rows = [[f"{r['rho']:g}", f"{int(r['successes'])}/{int(r['trials'])}", f"{r['time_to_grasp_s']:.2f}", f"{r['accuracy']:.3f}", f"{r['translation_m']:.3f}"] for r in summary["per_rho"]]
+    print(_table(rows, ["rho", "grasped", "time (s)", "accuracy", "translation (m)"]))
+    print(f"success {summary['successes']}/{summary['attempts']} ({100 * summary['success_rate']:.0f} %; paper 109/110, 99 %); "
+          f"fastest at rho = {summary['fastest_rho']} ({summary['fastest_time_s']:.2f} s; paper -1.2, 14.9 s)")
+    print(f"wrote {summary['trials_file']} and {len(summary['figures'])} figures in {out}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from drake_duallqr.experiments.report import write_report
+
+    out = args.out or Path(args.results) / "report"
+    summary = write_report(args.results, out, rotation_metric=args.rotation)
+    if args.json:
+        _print_json(summary)
+    else:
+        print(f"wrote the report to {out}:")
+        for p in sorted(Path(out).iterdir()):
+            print(f"  {p.name}")
+    return 0
+
+
 # --------------------------------------------------------------------------- parser
 def _positive_int(s):
     try:
@@ -414,6 +458,23 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--json", action="store_true")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=cmd_sweep)
+
+    g = sub.add_parser("grasp", help="the apple-grasping experiment (grasp preset): trials per control cost")
+    g.add_argument("--rho", type=_rho_range, help="control costs (default -3.0:0.0:0.3, the paper's range)")
+    g.add_argument("--trials", type=_positive_int, default=10, help="trials per control cost (default 10)")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--controller", choices=["dual", "inf", "single"], default="dual")
+    g.add_argument("--out", type=Path, default=Path("results/grasp"), help="output directory (default results/grasp)")
+    g.add_argument("--json", action="store_true")
+    g.add_argument("--quiet", action="store_true")
+    g.set_defaults(func=cmd_grasp)
+
+    r = sub.add_parser("report", help="Table 1, figures and the paper's numbers side by side, from a sweep's Parquet")
+    r.add_argument("results", type=Path, help="sweep results directory or Parquet file")
+    r.add_argument("--out", type=Path, help="report directory (default RESULTS/report)")
+    r.add_argument("--rotation", choices=["rotation_rad", "rotation_chord"], default="rotation_rad", help="rotation distance: the paper's formula (default) or the authors' chord")
+    r.add_argument("--json", action="store_true")
+    r.set_defaults(func=cmd_report)
     return p
 
 

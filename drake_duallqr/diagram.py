@@ -136,7 +136,8 @@ class Run:
     decay_tau: float = math.inf
     axis2: str = "none"
     amplitude2: object = 0.0
-    release_angle: float = 0.30  # grasp preset: pendulum released from this angle, rad
+    release_angle: float = 0.30  # grasp preset: pendulum amplitude at release, rad
+    release_phase: float = 0.0  # grasp preset: swing phase at t = 0 (0 = at rest at the extreme)
 
 
 def goal_pose(goal) -> np.ndarray:
@@ -364,6 +365,8 @@ class Station:
         self._cmd, self._delay = cmd, delay
         self.simulator = Simulator(self.diagram)
         self.simulator.set_target_realtime_rate(0.0)
+        if hasattr(scene, "monitor"):  # e.g. the grasp scene ends the run after the grasp
+            self.simulator.set_monitor(scene.monitor)
         self.context = self.simulator.get_mutable_context()
         self._default_context = self.diagram.CreateDefaultContext()
 
@@ -448,6 +451,8 @@ class Station:
             # each control period, after differential IK has had time to converge.
             phase = np.mod(t * self.scenario.control_rate_hz + 1e-6, 1.0)
             settled = phase >= 0.5 - 1e-6
+            if self.scenario.control_rate_hz >= self.scenario.log_rate_hz:
+                settled[:] = True  # commands stream faster than the log: every sample counts
             err = np.linalg.norm(data["x_WE_desired"][settled, :3] - data["x_WE"][settled, :3], axis=1)
             metrics["ik_error_max_m"] = float(err.max()) if err.size else 0.0
             if metrics["ik_error_max_m"] > STUCK_POSITION_M:

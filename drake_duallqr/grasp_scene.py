@@ -6,37 +6,50 @@ attributes and ``reset``), so :class:`~drake_duallqr.diagram.Station` wires eith
 Decisions (numbers measured in ``tests/test_grasp_scene.py``)
 -------------------------------------------------------------
 * **One discrete MultibodyPlant** with time step ``1 / (10 * control_rate_hz)``
-  (1/1200 s at 120 Hz), so the plant, the suction cup and the 1/1200 s latency line all
-  share one base period and every control instant is a plant step. Holds the arm + cup
+  (1/1200 s at 120 Hz), so the plant, the suction cup, the grasp clock and the 1/1200 s
+  latency line all share one base period and every control instant is a plant step. Holds the arm + cup
   (:func:`~drake_duallqr.models.add_ur5e`) and the apple pendulum (``apple_pendulum.sdf``).
 * **Contact**: point contact with the SAP-based ``lagged`` approximation (Drake's default
-  discrete solver). Point contact because the seal is decided geometrically by
-  :class:`~drake_duallqr.systems.suction_cup.SuctionCup`; plant contact only has to push a
-  misaligned apple off the cup (sphere vs. cylinders), which point contact does robustly
-  and cheaply; hydroelastic would need compliant properties the models do not declare and
-  costs more per step. SAP because it treats the actuators' PD terms implicitly (stable
-  for any gain at this step) and is the only discrete solver for which Drake supports
-  them well.
+  discrete solver; TAMSI is deprecated in 1.51). Point contact because the seal is decided
+  geometrically by :class:`~drake_duallqr.systems.suction_cup.SuctionCup`; plant contact
+  only has to push a misaligned apple off the cup (sphere vs. cylinders), which point
+  contact does robustly and cheaply; hydroelastic would need compliant properties the
+  models do not declare (it would fall back to point contact anyway) and costs more.
 * **Rest pose per run without rebuilding**: the pendulum's root body is welded to a
   :class:`FixedOffsetFrame` ``apple_rest`` of the world placed at ``X_WT_rest *
   X_target_base``; a FixedOffsetFrame's pose is a Context parameter in Drake 1.51, so
   :meth:`reset` moves it with ``SetPoseInParentFrame(plant_context, X)`` (checked in the
   tests: the target lands exactly on the goal, twice on one Context).
 * **Arm**: gravity disabled for the arm's model instance (the real UR5e compensates it
-  internally), kept for the apple. Joint-level PD in the plant (``PdControllerGains`` on
-  each actuator, desired state from the plant's desired-state input). Desired positions:
-  a :func:`~drake_duallqr.diagram.make_diff_ik` integrator on a separate arm-only plant at
-  ``ik_rate_hz`` (open loop on its own positions, like streaming servo commands); desired
-  velocities ZERO. With zero desired velocity the PD is a position servo whose ramp lag is
-  exactly ``Kd / Kp``: the behaviour of UR's ``servoj`` with a look-ahead time, which is
-  what the real experiment streamed. Gains per joint, critically damped on the mass matrix
-  diagonal at START_Q: ``Kp = I wn^2``, ``Kd = 2 I wn``, ``wn = 2 / ARM_LAG_S``, so
-  ``Kd / Kp = ARM_LAG_S`` = 0.03 s (ur_robot_driver's default ``servoj_lookahead_time``).
-  ``I = max(M_ii, ARM_MIN_INERTIA)``: the bare wrist links have 2e-4..2e-2 kg m^2 about
-  their axes, far below the harmonic drives' reflected rotor inertia that makes real
-  wrists stiff; with the floor the wrist PD is overdamped (ramp lag still ``Kd / Kp``) and
-  does not yield to the apple's contact or the suction spring. Torques saturate at the
-  joints' effort limits (150 / 28 N m), as in Drake's PD model.
+  internally), kept for the apple. Each joint gets a reflected rotor inertia
+  (:data:`REFLECTED_INERTIA`, 0.4 kg m^2 for the three big joints, 0.1 for the wrists: an
+  order-of-magnitude assumption for harmonic drives of ratio ~100 and rotor inertias of
+  ~4e-5 / 1e-5 kg m^2; UR publishes none). Without it the bare wrist links have 2e-4..2e-2
+  kg m^2 about their axes and a servo designed on them would yield to the apple's contact
+  and the suction spring; with it the joints are stiff, as real geared joints are.
+* **Joint servo**: desired positions from a :func:`~drake_duallqr.diagram.make_diff_ik`
+  integrator on a separate arm-only plant at ``ik_rate_hz`` (open loop on its own
+  positions, like streamed servo commands); desired velocities ZERO. With zero desired
+  velocity the PD is a position servo whose ramp lag is exactly ``Kd / Kp``: the behaviour
+  of UR's ``servoj`` with a look-ahead time, which the real experiment streamed. Gains per
+  joint, critically damped on the mass-matrix diagonal at START_Q: ``Kp = I wn^2``,
+  ``Kd = 2 I wn``, ``wn = 2 / ARM_LAG_S``, so ``Kd / Kp = ARM_LAG_S = 0.03 s``
+  (ur_robot_driver's default ``servoj_lookahead_time``). Measured: a 2 cm step of the
+  desired tool pose reaches 63 % in 38-39 ms (IK's velocity limit + the PD), a 5 mm step
+  in 33-34 ms; no overshoot. Torques saturate at the joints' effort limits (150 / 28 N m).
+  Two implementations (``servo``):
+
+  - ``"explicit"`` (default): ``u = Kp (q_d - q) - Kd v`` as a stateless C++ MatrixGain +
+    ``Saturation`` into the plant's actuation input (not Drake's PidController: its
+    integral states, even with Ki = 0, are continuous and would make the Simulator run an
+    error-controlled integrator between the discrete steps). Explicit in the plant step, stable because
+    ``h * max eig(M^-1 Kd) = 0.20`` and ``h^2 * max eig(M^-1 Kp) = 0.005`` at 1/1200 s
+    (checked in a test). About 2.5x cheaper per step than the implicit one: SAP turns
+    each PD actuator into a constraint and solves a convex problem every step even
+    without contact (measured 83 vs 34 us per plant step for the plant alone).
+  - ``"implicit"``: the same gains as the plant's actuator PD (``PdControllerGains``,
+    desired-state input port), solved implicitly by SAP. Same behaviour (time to grasp
+    within 2 ms in the end-to-end run), slower.
 * **Outputs** from the plant: ``q`` the arm positions, ``x_WE`` and ``x_WT`` from the body
   poses (:class:`~drake_duallqr.systems.frame_pose.FramePose`): ``x_WT`` is the TRUE
   target pose.
@@ -44,6 +57,11 @@ Decisions (numbers measured in ``tests/test_grasp_scene.py``)
   discrete ``grasp_clock`` (an AffineSystem ``c <- c + h (1 - grasped)``, C++) holds the
   time spent ungrasped, i.e. the grasp time once grasped; :meth:`monitor` (for
   ``Simulator.set_monitor``) ends the run ``GRASP_HOLD_S`` after the grasp.
+
+Cost (CPU s per simulated s; 2-core machine shared with a running sweep, so pessimistic):
+plant + IK + PD 0.07, SuctionCup update 0.09, SuctionCup applied forces 0.15, monitor
+0.01; the whole Station 0.38-0.48 (2.1-2.6x faster than real time). The Python suction
+cup, evaluated at every plant step, is most of it; the implicit servo would add 0.16.
 
 Attributes (ports of systems in the builder): ``X_WE_desired`` (input, RigidTransform),
 ``q`` (6), ``x_WE`` (6), ``x_WT`` (6), ``pressure`` (1, bar), ``grasped`` (1, 0/1);
@@ -59,8 +77,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import FixedOffsetFrame, PdControllerGains
 from pydrake.systems.framework import EventStatus
-from pydrake.systems.controllers import PidController
-from pydrake.systems.primitives import AffineSystem, MatrixGain, Saturation
+from pydrake.systems.primitives import AffineSystem, MatrixGain, Multiplexer, Saturation
 
 from drake_duallqr import models as M
 from drake_duallqr.poses import to_rigid_transform
@@ -117,16 +134,23 @@ class GraspScene:
     builder : DiagramBuilder.
     scenario : :class:`~drake_duallqr.diagram.Scenario` (uses ``control_rate_hz`` and
         ``ik_rate_hz``).
-    arm_lag_s, min_inertia : PD design, see :func:`arm_pd_gains`.
+    arm_lag_s : ramp lag of the joint servo ``Kd / Kp`` (s), see :func:`arm_pd_gains`.
+    servo : ``"explicit"`` (stateless PD into the actuation input, default) or
+        ``"implicit"`` (the plant's actuator PD, solved by SAP); see the module doc.
     cup_params : optional :class:`~drake_duallqr.systems.suction_cup.SuctionCupParams`.
+    plant_steps_per_control : plant (and suction-cup) steps per control period (10:
+        1/1200 s at 120 Hz). 5 (1/600 s, with the Station's ``latency_period_s = 1/600``)
+        gave the same grasp time to 1 ms at 0.6x the cost.
     """
 
-    def __init__(self, builder, scenario, arm_lag_s: float = ARM_LAG_S, servo: str = "explicit", cup_params=None):
+    def __init__(self, builder, scenario, arm_lag_s: float = ARM_LAG_S, servo: str = "explicit", cup_params=None, plant_steps_per_control: int = PLANT_STEPS_PER_CONTROL):
         from drake_duallqr.diagram import make_diff_ik  # diagram imports this module lazily
 
         if servo not in SERVOS:
             raise ValueError(f"servo must be one of {', '.join(SERVOS)}, got {servo!r}")
-        self.time_step = 1.0 / (PLANT_STEPS_PER_CONTROL * scenario.control_rate_hz)
+        if int(plant_steps_per_control) != plant_steps_per_control or plant_steps_per_control < 1:
+            raise ValueError(f"plant_steps_per_control must be a positive integer, got {plant_steps_per_control}")
+        self.time_step = 1.0 / (int(plant_steps_per_control) * scenario.control_rate_hz)
 
         # Arm-only kinematic plant: differential IK and the PD design.
         ik_plant = MultibodyPlant(0.0)
@@ -162,17 +186,21 @@ class GraspScene:
 
         # Joint commands: differential IK -> desired state [q_d, 0] -> PD.
         self.ik = builder.AddNamedSystem("diff_ik", make_diff_ik(ik_plant, M.tool_frame(ik_plant), scenario.ik_rate_hz))
-        to_desired = builder.AddNamedSystem("desired_state", MatrixGain(np.vstack([np.eye(6), np.zeros((6, 6))])))
-        builder.Connect(self.ik.get_output_port(), to_desired.get_input_port())
         if servo == "implicit":
+            to_desired = builder.AddNamedSystem("desired_state", MatrixGain(np.vstack([np.eye(6), np.zeros((6, 6))])))
+            builder.Connect(self.ik.get_output_port(), to_desired.get_input_port())
             builder.Connect(to_desired.get_output_port(), plant.get_desired_state_input_port(arm))
         else:
-            pd = builder.AddNamedSystem("joint_pd", PidController(self.kp, np.zeros(6), self.kd))
+            # u = Kp (q_d - q) - Kd v, stateless (Drake's PidController would add six
+            # continuous integral states and force a continuous integrator on the loop).
+            stack = builder.AddNamedSystem("pd_inputs", Multiplexer([6, 12]))
+            pd = builder.AddNamedSystem("joint_pd", MatrixGain(np.hstack([np.diag(self.kp), -np.diag(self.kp), -np.diag(self.kd)])))
             effort = np.array(M.UR5E_EFFORT_LIMITS)
             limit = builder.AddNamedSystem("effort_limit", Saturation(-effort, effort))
-            builder.Connect(plant.get_state_output_port(arm), pd.get_input_port_estimated_state())
-            builder.Connect(to_desired.get_output_port(), pd.get_input_port_desired_state())
-            builder.Connect(pd.get_output_port_control(), limit.get_input_port())
+            builder.Connect(self.ik.get_output_port(), stack.get_input_port(0))
+            builder.Connect(plant.get_state_output_port(arm), stack.get_input_port(1))
+            builder.Connect(stack.get_output_port(), pd.get_input_port())
+            builder.Connect(pd.get_output_port(), limit.get_input_port())
             builder.Connect(limit.get_output_port(), plant.get_actuation_input_port(arm))
 
         # Measurements.
@@ -216,8 +244,12 @@ class GraspScene:
         pc = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetPositions(pc, self._arm, M.START_Q)
         self.plant.SetVelocities(pc, self._arm, np.zeros(6))
-        self._pivot.set_angle(pc, angle)
-        self._pivot.set_angular_rate(pc, 0.0)
+        # A swing of amplitude `angle` caught at `release_phase`: theta = A cos(phase),
+        # theta_dot = -A w sin(phase) with the small-angle pendulum frequency w.
+        phase = float(getattr(run, "release_phase", 0.0))
+        w = float(np.sqrt(9.81 * M.APPLE_MASS * M.APPLE_ROD_LENGTH / (M.APPLE_MASS * M.APPLE_ROD_LENGTH**2 + 0.4 * M.APPLE_MASS * M.APPLE_RADIUS**2)))
+        self._pivot.set_angle(pc, angle * np.cos(phase))
+        self._pivot.set_angular_rate(pc, -angle * w * np.sin(phase))
         self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), M.START_Q)
         self.cup.set_state(self.cup.GetMyMutableContextFromRoot(root_context), pressure=self.cup.params.ambient_bar, grasped=False, X_EH=RigidTransform())
         self.grasp_clock.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.zeros(1))
@@ -234,8 +266,8 @@ class GraspScene:
     def monitor(self, root_context) -> EventStatus:
         """For ``Simulator.set_monitor``: terminate ``GRASP_HOLD_S`` after the grasp.
 
-        Called after every step, so it reads only the clock: ungrasped, the clock runs one
-        update ahead of the time (``t - c <= 0``); grasped, it stops at the grasp time.
+        Called after every step, so it reads only the clock: ungrasped, the clock keeps up
+        with the time (``t - c = 0`` after each step); grasped, it stops at the grasp time.
         """
         t_since = root_context.get_time() - self._clock_value(root_context)
         if t_since >= GRASP_HOLD_S - 1e-9:

@@ -50,7 +50,7 @@ import json
 import math
 import sys
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -451,6 +451,7 @@ def _fallback(method, means, rule, reach, skipped):
 
 
 def _select_one(method, means, rule, required):
+    """:func:`select_rho` for one method; ``means`` indexed by (oscillation, rho)."""
     reach = _reachable(means, required)
     rhos = sorted(set(float(r) for r in means.index.get_level_values(1)))
     skipped = [(g, "unreachable") for g, r in reach.items() if not r]
@@ -466,22 +467,23 @@ def _select_one(method, means, rule, required):
             f"group in which any rho reaches it (easier groups ignored)"
         )
         return RhoSelection(method, rho, rule, g, False, reach, tuple(skipped), text)
-    candidates, deciding, used = set(rhos), None, []
+    candidates, deciding = set(rhos), None
     for g in feasible:
         kept = candidates & set(reach[g])
         if not kept:
+            # No rho kept so far works here: the harder groups already walked win.
             skipped.append((g, "conflict"))
             continue
         if max(kept) < max(candidates):
             deciding = g
         candidates = kept
-        used.append(g)
     rho = max(candidates)
+    skipped.sort(key=lambda s: HARDEST_FIRST.index(s[0]))
     why = f"{deciding} decided" if deciding else f"no group excluded the highest rho tested ({rhos[-1]:g})"
     text = f"rho {rho:g}: the highest rho reaching {required:g} in every group where any rho reaches it; {why}"
     if skipped:
-        text += "; skipped " + ", ".join(f"{g} ({why_})" for g, why_ in skipped)
-    return RhoSelection(method, rho, rule, deciding, False, reach, tuple(sorted(skipped, key=lambda s: HARDEST_FIRST.index(s[0]))), text)
+        text += "; skipped " + ", ".join(f"{g} ({reason})" for g, reason in skipped)
+    return RhoSelection(method, rho, rule, deciding, False, reach, tuple(skipped), text)
 
 
 def select_rho(df, rule="paper", required=REQUIRED_ACCURACY):
@@ -534,30 +536,43 @@ def tukey_pvalues(samples):
     Returns
     -------
     numpy.ndarray
-        (k, k) symmetric p-values, ones on the diagonal. Where scipy cannot give one
-        (fewer than k + 1 values in all, or zero pooled variance) a pair counts as
-        different (0) when its means differ and as not different (1) when they are
-        equal: with no spread, any difference of means is certain.
+        (k, k) symmetric p-values, ones on the diagonal. With no degrees of freedom
+        for the error (at most one value per sample, or an empty sample) nothing is
+        testable and all p-values are 1. With zero pooled variance, where scipy gives
+        NaN, a pair counts as different (0) when its means differ and as not different
+        (1) when they are equal: replicates without spread make any difference certain.
     """
     samples = [np.asarray(s, dtype=float) for s in samples]
     k = len(samples)
     means = np.array([s.mean() if s.size else np.nan for s in samples])
-    p = np.ones((k, k))
-    if k < 2 or any(s.size == 0 for s in samples):
-        return p
-    if sum(s.size for s in samples) > k:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            try:
-                p = np.array(stats.tukey_hsd(*samples).pvalue, dtype=float)
-            except ValueError:
-                p = np.full((k, k), np.nan)
-    else:
-        p = np.full((k, k), np.nan)
+    if k < 2 or any(s.size == 0 for s in samples) or sum(s.size for s in samples) <= k:
+        return np.ones((k, k))
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        if all(s.size > 1 for s in samples):
+            p = np.array(stats.tukey_hsd(*samples).pvalue, dtype=float)
+        else:  # scipy refuses single-value samples; the pooled variance still serves
+            p = _tukey_kramer_pvalues(samples)
     same = np.isclose(means[:, None], means[None, :], rtol=0.0, atol=1e-12)
     p = np.where(np.isnan(p), np.where(same, 1.0, 0.0), p)
     np.fill_diagonal(p, 1.0)
     return p
+
+
+def _tukey_kramer_pvalues(samples):
+    """Tukey-Kramer p-values from the studentized range (what scipy's tukey_hsd computes).
+
+    ``q_ij = |m_i - m_j| / sqrt(MSE / 2 (1/n_i + 1/n_j))``, ``p = P(Q(k, N - k) > q)``,
+    MSE the pooled within-sample variance; NaN where MSE is zero.
+    """
+    k = len(samples)
+    n = np.array([s.size for s in samples], dtype=float)
+    m = np.array([s.mean() for s in samples])
+    dof = n.sum() - k
+    mse = sum(((s - s.mean()) ** 2).sum() for s in samples) / dof
+    se = np.sqrt(mse / 2.0 * (1.0 / n[:, None] + 1.0 / n[None, :]))
+    q = np.abs(m[:, None] - m[None, :]) / se
+    return np.where(mse > 0, stats.studentized_range.sf(q, k, dof), np.nan)
 
 
 def compact_letter_display(means, pvalues, alpha=ALPHA, higher_is_better=True):
@@ -820,7 +835,7 @@ def check_claims(df, chosen, required=REQUIRED_ACCURACY):
             if not all(d <= v for v in others.values()):
                 worse.append(f"{g}: dual {d:.3f} vs " + ", ".join(f"{m} {v:.3f}" for m, v in others.items()))
         holds = not worse and len(groups) == len(OSCILLATION_GROUPS)
-        claims.append(_claim(name, holds, "; ".join(worse) if worse else f"dual lowest in all {len(groups)} groups"))
+        claims.append(_claim(name, holds, "; ".join(worse) if worse else f"dual lowest in all {len(groups)} groups present" + ("" if len(groups) == len(OSCILLATION_GROUPS) else " (needs all 7)")))
 
     # (c) Single LQR's translation grows most with position oscillation.
     name = "(c) Single LQR's translation grows most from no oscillation to high position oscillation"

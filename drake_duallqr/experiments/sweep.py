@@ -130,6 +130,11 @@ def run_chunk(task):
     preset, seed, (controller, rho), runs = task
     from drake_duallqr.diagram import Run, resolve_amplitude
 
+    import logging
+
+    # pydrake sets up its logger on import: silence per-step warnings after that (a
+    # stuck IK is in the run's status).
+    logging.getLogger("drake").setLevel(logging.ERROR)
     rows = []
     station = _station(preset, controller, rho)
     for axis, level, goal in runs:
@@ -154,11 +159,8 @@ def run_chunk(task):
 
 def _worker_init():
     # Workers are processes; keep numpy single-threaded so 2 workers use 2 cores.
-    import logging
-
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
-    logging.getLogger("drake").setLevel(logging.ERROR)
 
 
 # ----------------------------------------------------------------------------- storage

@@ -207,6 +207,15 @@ class SuctionCup(LeafSystem):
         self._force_per_bar = (
             params.suction_efficiency * PASCAL_PER_BAR * np.pi * params.mouth_radius**2
         )
+        # Beyond this distance from the mouth the apple can neither seal nor feel suction.
+        self._far_sq = (params.apple_radius + params.max_gap + 0.01) ** 2
+        self._no_forces = []
+        for index, p_Bq in ((self._A_index, self._p_AC), (self._B_index, self._p_BE)):
+            f = ExternallyAppliedSpatialForce()
+            f.body_index = index
+            f.p_BoBq_B = p_Bq
+            f.F_Bq_W = SpatialForce(np.zeros(3), np.zeros(3))
+            self._no_forces.append(f)
 
         # Ports.
         self._body_poses_port = self.DeclareAbstractInputPort(
@@ -300,6 +309,11 @@ class SuctionCup(LeafSystem):
         X_WE = X_WB @ self._X_BE
         return X_WB, X_WE, X_WA, X_WA @ self._p_AC
 
+    def _far(self, X_WE, p_WC) -> bool:
+        """The apple centre is beyond any seal (and any suction) from the mouth."""
+        d = X_WE.translation() - p_WC
+        return d @ d > self._far_sq
+
     def _geometric_seal(self, X_WE, p_WC) -> bool:
         p = self._params
         a_W = -X_WE.rotation().matrix()[:, 1]
@@ -316,6 +330,8 @@ class SuctionCup(LeafSystem):
         _, X_WE, X_WA, p_WC = self._frames(poses)
         pressure = context.get_discrete_state(self._pressure_index).GetAtIndex(0)
         grasped = context.get_discrete_state(self._grasped_index).GetAtIndex(0) > 0.5
+        if not grasped and pressure == p.ambient_bar and self._far(X_WE, p_WC):
+            return  # nothing can seal and nothing changes: the state already holds it
         if grasped or self._geometric_seal(X_WE, p_WC):
             goal, decay = p.vacuum_bar, self._decay_sealed
         else:
@@ -345,6 +361,9 @@ class SuctionCup(LeafSystem):
         poses = self._body_poses_port.Eval(context)
         X_WB, X_WE, X_WA, p_WC = self._frames(poses)
         grasped = context.get_discrete_state(self._grasped_index).GetAtIndex(0) > 0.5
+        if not grasped and self._far(X_WE, p_WC):
+            output.set_value(self._no_forces)  # the common case, far from the apple: no work
+            return
         f_W = np.zeros(3)  # on the apple, at C
         tau_W = np.zeros(3)  # on the apple, about C
         p_WE = X_WE.translation()

@@ -11,6 +11,7 @@ from scipy import stats
 from drake_duallqr.experiments import paper_results as P
 from drake_duallqr.experiments.report import (
     REQUIRED_COLUMNS,
+    _tukey_kramer_pvalues,
     add_oscillation,
     check_claims,
     compact_letter_display,
@@ -105,10 +106,6 @@ def synthetic_results(goals=("central", "x+"), seed=1):
     return df
 
 
-def with_oscillation(df):
-    return add_oscillation(df)
-
-
 # --- paper data -----------------------------------------------------------------------
 
 
@@ -158,8 +155,11 @@ def test_letters_for_a_chain():
 
 
 def test_tukey_pvalues_match_scipy():
-    samples = [exact_sample(m, 0.2, 12, seed=i) for i, m in enumerate((1.0, 1.1, 1.5))]
-    np.testing.assert_allclose(tukey_pvalues(samples), stats.tukey_hsd(*samples).pvalue)
+    samples = [exact_sample(m, 0.2, n, seed=i) for i, (m, n) in enumerate(((1.0, 12), (1.1, 8), (1.5, 5)))]
+    expected = stats.tukey_hsd(*samples).pvalue
+    np.testing.assert_allclose(tukey_pvalues(samples), expected)
+    # The fallback for single-value samples is the same Tukey-Kramer test.
+    np.testing.assert_allclose(_tukey_kramer_pvalues(samples), expected, rtol=1e-6, atol=1e-9)
 
 
 def test_letters_from_a_pvalue_matrix():
@@ -188,9 +188,15 @@ def test_letters_share_exactly_when_not_significant():
         assert "a" in letters[int(np.argmax(means))]
 
 
-def test_tukey_pvalues_without_spread():
+def test_tukey_pvalues_without_spread_or_replicates():
     p = tukey_pvalues([np.ones(5), np.ones(5), np.full(5, 2.0)])
     np.testing.assert_array_equal(p, [[1, 1, 0], [1, 1, 0], [0, 0, 1]])
+    # One value per method: no error variance, so no pair can be called different.
+    np.testing.assert_array_equal(tukey_pvalues([[0.1], [0.5], [0.9]]), np.ones((3, 3)))
+    assert compact_letter_display([0.1, 0.5, 0.9], np.ones((3, 3))) == ["a", "a", "a"]
+    # One method with a single value is still compared through the pooled variance.
+    p = tukey_pvalues([[5.0], exact_sample(0.0, 0.1, 10), exact_sample(0.01, 0.1, 10, seed=1)])
+    assert p[0, 1] < 1e-6 and p[1, 2] > 0.5
 
 
 # --- selection rule -------------------------------------------------------------------
@@ -267,7 +273,7 @@ def test_selection_counts_exactly_088_as_reaching():
 
 
 def test_table1_cells_are_groupby_mean_and_std():
-    df = with_oscillation(synthetic_results())
+    df = add_oscillation(synthetic_results())
     chosen = {"dual": 0.0, "inf": 0.3, "single": -0.3}
     tab = table1(df, chosen, rotation_metric="rotation_chord")
     assert len(tab) == 7 * 3 * 3
@@ -289,7 +295,7 @@ def test_table1_cells_are_groupby_mean_and_std():
 
 
 def test_table1_letters_follow_tukey_on_clear_cases():
-    df = with_oscillation(synthetic_results(goals=("central", "x+", "x-", "y+")))
+    df = add_oscillation(synthetic_results(goals=("central", "x+", "x-", "y+")))
     tab = table1(df, {"dual": 0.0, "inf": 0.0, "single": -0.3}).set_index(["oscillation", "controller", "metric"])
     # High position translation: dual 0.96, inf 1.00, single 1.50 m (noise 0.01) -> a, b, c.
     hp = [tab.loc[("high, position", m, "translation"), "letters"] for m in P.METHODS]
@@ -326,7 +332,7 @@ def test_headline_on_a_constructed_table():
 
 
 def test_claims_on_the_synthetic_sweep():
-    df = with_oscillation(synthetic_results())
+    df = add_oscillation(synthetic_results())
     claims = check_claims(df, {"dual": 0.0, "inf": 0.0, "single": -0.3})
     assert len(claims) == 5
     holds = [c["holds"] for c in claims]
@@ -383,7 +389,7 @@ def test_load_results_reads_a_directory_and_adds_oscillation(tmp_path):
 
 
 def test_usable_runs_counts_exclusions():
-    df = with_oscillation(synthetic_results())
+    df = add_oscillation(synthetic_results())
     df.loc[0, "status"] = "error"
     df.loc[1, "status"] = "nan"
     df.loc[1, "accuracy"] = np.nan
@@ -397,7 +403,7 @@ def test_usable_runs_counts_exclusions():
 
 
 def test_curve_stats_t_interval():
-    df = with_oscillation(synthetic_results())
+    df = add_oscillation(synthetic_results())
     c = curve_stats(df, "translation_m")
     row = c[(c.controller == "dual") & (c.oscillation == "high, position") & (c.rho == 0.0)].iloc[0]
     v = df[(df.controller == "dual") & (df.oscillation == "high, position") & (df.rho == 0.0)]["translation_m"]

@@ -1,0 +1,131 @@
+"""The apple-grasping experiment in simulation (the paper's Sect. apple grasping).
+
+Ten trials per control cost over the paper's range (rho = -3.0 .. 0.0, 110 attempts),
+each with a seeded release angle and release phase of the pendulum apple, in the grasp
+preset (dynamic arm, 120 Hz, 45 ms latency, suction cup). Results: one row per trial
+(Parquet), boxplots like the paper's Fig. apple-dual-lqr and X/Y approach plots like
+Fig. apple-approach.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["GRASP_RHOS", "trial_runs", "run_grasp_experiment", "grasp_figures", "grasp_summary"]
+
+GRASP_RHOS = tuple(round(-3.0 + 0.3 * i, 1) for i in range(11))  # -3.0 .. 0.0
+RELEASE_ANGLE_RAD = (0.25, 0.35)  # around the 0.30 rad "medium" swing, varied per trial
+
+
+def trial_runs(rho: float, trials: int, seed: int):
+    """The seeded runs of one control cost: (trial, Run) pairs."""
+    from drake_duallqr.diagram import Run
+
+    # One stream per (seed, rho) so adding control costs never changes another's trials.
+    rng = np.random.default_rng([seed, int(round((rho + 10.0) * 100))])
+    out = []
+    for i in range(trials):
+        angle = rng.uniform(*RELEASE_ANGLE_RAD) * rng.choice([-1.0, 1.0])
+        phase = rng.uniform(0.0, 2.0 * math.pi)
+        out.append((i, Run(goal="central", axis="none", amplitude="none", release_angle=float(angle), release_phase=float(phase))))
+    return out
+
+
+def _trial_row(rho, trial, run, result):
+    m = result.metrics
+    return {
+        "rho": rho, "trial": trial, "release_angle": run.release_angle, "release_phase": run.release_phase,
+        "success": bool(m.get("success")), "time_to_grasp_s": m.get("time_to_grasp_s"), "accuracy": m.get("accuracy"),
+        "n_final": m.get("n_final"), "translation_m": m.get("translation_m"), "rotation_rad": m.get("rotation_rad"),
+        "rotation_chord": m.get("rotation_chord"), "min_pressure_bar": m.get("min_pressure_bar"), "status": result.status,
+        "wall_time_s": result.wall_time_s,
+    }
+
+
+def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int = 0, controller: str = "dual", progress=None, keep_runs=(-0.3, -1.2, -3.0)):
+    """Run every trial; write ``trials.parquet``; return (table, {rho: first RunResult})."""
+    from drake_duallqr.diagram import Station, preset
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows, kept = [], {}
+    total = len(rhos) * trials
+    done = 0
+    started = time.perf_counter()
+    for rho in rhos:
+        station = Station(preset("grasp", controller=controller, rho=float(rho)))
+        for trial, run in trial_runs(rho, trials, seed):
+            result = station.run(run)
+            rows.append(_trial_row(rho, trial, run, result))
+            if trial == 0 and any(abs(rho - k) < 1e-9 for k in keep_runs):
+                kept[float(rho)] = result
+            done += 1
+            if progress:
+                progress(done, total, time.perf_counter() - started)
+    df = pd.DataFrame(rows)
+    tmp = out_dir / ".trials.parquet.tmp"
+    df.to_parquet(tmp, index=False)
+    os.replace(tmp, out_dir / "trials.parquet")
+    return df, kept
+
+
+def grasp_summary(df: pd.DataFrame) -> dict:
+    """Success rate, time to grasp (successful trials) and accuracy per control cost."""
+    per = df.groupby("rho").agg(
+        trials=("trial", "size"), successes=("success", "sum"), time_to_grasp_s=("time_to_grasp_s", "mean"),
+        accuracy=("accuracy", "mean"), translation_m=("translation_m", "mean"),
+    )
+    ok = df[df["success"]]
+    fastest = ok.groupby("rho")["time_to_grasp_s"].mean()
+    return {
+        "attempts": int(len(df)),
+        "successes": int(df["success"].sum()),
+        "success_rate": float(df["success"].mean()) if len(df) else 0.0,
+        "fastest_rho": float(fastest.idxmin()) if len(fastest) else None,
+        "fastest_time_s": float(fastest.min()) if len(fastest) else None,
+        "slowest_time_s": float(fastest.max()) if len(fastest) else None,
+        "per_rho": per.reset_index().to_dict(orient="records"),
+    }
+
+
+def grasp_figures(df: pd.DataFrame, kept: dict, out_dir) -> list:
+    """Boxplots (accuracy, translation, time to grasp against rho; failures as X) and the
+    X/Y approach plots of the kept runs. Returns the PNG paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from drake_duallqr.plots import approach_plot
+
+    out_dir = Path(out_dir)
+    rhos = sorted(df["rho"].unique())
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    for ax, col, label in zip(axes, ("accuracy", "translation_m", "time_to_grasp_s"), ("final-approach accuracy", "translation (m)", "time to grasp (s)")):
+        data = [df.loc[(df["rho"] == r) & df["success"], col].dropna().to_numpy() for r in rhos]
+        ax.boxplot(data, positions=range(len(rhos)), widths=0.6)
+        fails = [(i, v) for i, r in enumerate(rhos) for v in df.loc[(df["rho"] == r) & ~df["success"], col].dropna()]
+        if fails:
+            ax.scatter(*zip(*fails), marker="x", color="tab:red", zorder=3, label="failed")
+            ax.legend(fontsize="small")
+        if col == "accuracy":
+            ax.axhline(0.88, color="k", ls="--", lw=0.8)
+        ax.set_xticks(range(len(rhos)), [f"{r:g}" for r in rhos], rotation=60)
+        ax.set_xlabel("rho")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths = [out_dir / "grasp_boxplots.png"]
+    fig.savefig(paths[0], dpi=100)
+    plt.close(fig)
+    for rho, result in sorted(kept.items()):
+        p = out_dir / f"grasp_approach_rho{rho:+.1f}.png"
+        approach_plot(result, p, title=f"DualLQR grasp, rho {rho:g}")
+        paths.append(p)
+    return paths

@@ -1,0 +1,214 @@
+"""Tests of drake_duallqr.grasp_scene: the dynamic UR5e + suction cup + apple pendulum."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import scipy.linalg
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_duallqr import models as M
+from drake_duallqr.diagram import Run, goal_pose, preset
+from drake_duallqr.grasp_scene import ARM_LAG_S, GRASP_HOLD_S, GraspScene
+from drake_duallqr.poses import compose_pose, relative_pose, to_rigid_transform
+
+X_WS = M.start_tool_pose()
+# Small-angle period of the pendulum (apple_pendulum.sdf): 2 pi sqrt(I_p / (m g L)).
+_I_P = M.APPLE_MASS * M.APPLE_ROD_LENGTH**2 + 0.4 * M.APPLE_MASS * M.APPLE_RADIUS**2
+PERIOD = 2.0 * np.pi * np.sqrt(_I_P / (M.APPLE_MASS * 9.81 * M.APPLE_ROD_LENGTH))
+AMPLITUDE_TAU = 12.0  # s, the model's designed amplitude time constant
+
+
+@dataclass
+class World:
+    scene: GraspScene
+    diagram: object
+    simulator: Simulator
+    context: object
+    logs: dict
+
+    def reset(self, x_WT_rest, release_angle=0.0, x_WE_desired=X_WS):
+        ctx = self.context
+        ctx.SetTime(0.0)
+        self.scene.reset(ctx, Run(release_angle=release_angle), {"x_WT_default": np.asarray(x_WT_rest, float)})
+        self.command(x_WE_desired)
+        for log in self.logs.values():
+            log.FindMutableLog(ctx).Clear()
+        self.simulator.Initialize()
+
+    def command(self, x_WE_desired):
+        self.diagram.get_input_port().FixValue(self.context, AbstractValue.Make(to_rigid_transform(x_WE_desired)))
+
+    def log(self, name):
+        log = self.logs[name].FindLog(self.context)
+        return log.sample_times().copy(), log.data().T.copy()
+
+    def eval(self, port):
+        return port.Eval(port.get_system().GetMyContextFromRoot(self.context)).copy()
+
+
+def _build(servo="explicit") -> World:
+    builder = DiagramBuilder()
+    scene = GraspScene(builder, preset("grasp"), servo=servo)
+    builder.ExportInput(scene.X_WE_desired, "X_WE_desired")
+    h = scene.time_step
+    ports = {"x_WE": scene.x_WE, "x_WT": scene.x_WT, "q": scene.q, "pressure": scene.pressure, "grasped": scene.grasped}
+    logs = {name: LogVectorOutput(port, builder, h) for name, port in ports.items()}
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    return World(scene, diagram, simulator, simulator.get_mutable_context(), logs)
+
+
+@pytest.fixture(scope="module")
+def world() -> World:
+    return _build()
+
+
+def _goal(name="central"):
+    return compose_pose(X_WS, goal_pose(name))
+
+
+def test_time_step_is_tied_to_the_control_rate(world):
+    assert world.scene.time_step == pytest.approx(1.0 / 1200.0, rel=1e-15)
+    assert world.scene.plant.time_step() == world.scene.time_step
+
+
+def test_servo_gains_are_stable_at_the_plant_step_and_give_the_designed_lag(world):
+    scene = world.scene
+    np.testing.assert_allclose(scene.kd / scene.kp, ARM_LAG_S, rtol=1e-12)
+    pc = scene.plant.CreateDefaultContext()
+    scene.plant.SetPositions(pc, scene.plant.GetModelInstanceByName("ur5e"), M.START_Q)
+    arm = slice(0, 6)  # the arm's velocities come first (added first)
+    mass = scene.plant.CalcMassMatrix(pc)[arm, arm]
+    h = scene.time_step
+    # The explicit PD, discretised at h: damping and stiffness rates well inside stability.
+    assert h * scipy.linalg.eigvals(np.diag(scene.kd), mass).real.max() < 0.5
+    assert h**2 * scipy.linalg.eigvals(np.diag(scene.kp), mass).real.max() < 0.05
+
+
+def test_arm_holds_start_q_while_the_apple_swings(world):
+    world.reset(_goal(), release_angle=0.3)
+    world.simulator.AdvanceTo(1.0)
+    _, q = world.log("q")
+    assert np.abs(q - M.START_Q).max() < 1e-4  # rad: well under 1 mm at the tool
+    t, x_WE = world.log("x_WE")
+    assert np.linalg.norm(x_WE[:, :3] - X_WS[:3], axis=1).max() < 1e-3
+    _, x_WT = world.log("x_WT")
+    assert np.ptp(relative_pose(_goal(), x_WT)[:, 0]) > 0.15  # the apple did swing, +-0.1 m
+
+
+def test_reset_twice_puts_the_target_exactly_at_each_goal(world):
+    for name in ("central", "x+", "yaw-"):
+        goal = _goal(name)
+        world.reset(goal, release_angle=0.0)
+        np.testing.assert_allclose(relative_pose(goal, world.eval(world.scene.x_WT)), np.zeros(6), atol=1e-12)
+        np.testing.assert_allclose(world.eval(world.scene.q), M.START_Q, atol=0)
+        assert world.eval(world.scene.pressure)[0] == 1.0
+        assert world.eval(world.scene.grasped)[0] == 0.0
+        world.simulator.AdvanceTo(0.05)
+    # Released from 0.3 rad: displaced along -X_T by L sin(0.3) = 0.10 m, up by L (1 - cos).
+    world.reset(_goal("central"), release_angle=0.3)
+    x_TT0 = relative_pose(_goal("central"), world.eval(world.scene.x_WT))
+    L = M.APPLE_ROD_LENGTH
+    np.testing.assert_allclose(x_TT0, [-L * np.sin(0.3), 0, L * (1 - np.cos(0.3)), 0, 0.3, 0], atol=1e-12)
+
+
+def test_pendulum_swings_along_x_T_and_decays(world):
+    goal = _goal()
+    world.reset(goal, release_angle=0.3)
+    world.simulator.AdvanceTo(3.0 * PERIOD)
+    t, x_WT = world.log("x_WT")
+    x_TT = relative_pose(goal, x_WT)
+
+    def amplitude(t0):
+        k = (t >= t0) & (t < t0 + PERIOD)
+        return 0.5 * np.ptp(x_TT[k, 0])
+
+    a0, a2 = amplitude(0.0), amplitude(2.0 * PERIOD)  # same phase of the swing
+    assert a0 == pytest.approx(0.10, abs=0.003)
+    assert np.abs(x_TT[:, 1]).max() < 1e-9  # the swing stays in the X-Z plane of T
+    assert 0.5 * np.ptp(x_TT[t < PERIOD, 4]) == pytest.approx(0.30, abs=0.01)  # pitch
+    assert a2 / a0 == pytest.approx(np.exp(-2.0 * PERIOD / AMPLITUDE_TAU), abs=0.01)
+    crossings = t[1:][(x_TT[:-1, 0] < 0) & (x_TT[1:, 0] >= 0)]
+    assert np.diff(crossings).mean() == pytest.approx(PERIOD, rel=0.01)
+
+
+def test_arm_lag_of_a_2cm_step(world):
+    """63 % rise of the tool after a 2 cm step of the desired pose: 25-60 ms.
+
+    Design: the PD's critically damped 63 % time is 1.07 ARM_LAG_S = 32 ms; the IK adds a
+    tick or two (its joint velocity limit spreads a 2 cm step over two 120 Hz ticks).
+    """
+    world.reset(_goal(), release_angle=0.0)
+    t_step = 0.1
+    world.simulator.AdvanceTo(t_step)
+    x1 = X_WS.copy()
+    x1[0] += 0.02
+    world.command(x1)
+    world.simulator.AdvanceTo(t_step + 0.4)
+    t, x_WE = world.log("x_WE")
+    after = t >= t_step
+    rise = (x_WE[after, 0] - X_WS[0]) / 0.02
+    t63 = t[after][np.argmax(rise >= 1.0 - np.exp(-1.0))] - t_step
+    assert 0.025 <= t63 <= 0.060
+    assert rise.max() < 1.02  # no overshoot to speak of
+    assert rise[-1] == pytest.approx(1.0, abs=0.005)
+
+
+def test_grasp_when_the_apple_rests_at_the_cup_mouth(world):
+    world.reset(X_WS, release_angle=0.0)  # target frame == tool frame: the mouth touches
+    world.simulator.set_monitor(world.scene.monitor)
+    try:
+        status = world.simulator.AdvanceTo(1.0)
+    finally:
+        world.simulator.clear_monitor()
+    t_grasp = world.scene.grasp_time(world.context)
+    assert t_grasp is not None and t_grasp < 0.5
+    # The chamber reaches 0.9 bar after 0.1 ln(0.7 / 0.6) = 15.4 ms of continuous seal.
+    assert t_grasp == pytest.approx(0.0154, abs=0.002)
+    assert status.reason() == status.ReturnReason.kReachedTerminationCondition
+    assert world.context.get_time() == pytest.approx(t_grasp + GRASP_HOLD_S, abs=2 * world.scene.time_step)
+    t, grasped = world.log("grasped")
+    assert t[np.argmax(grasped[:, 0] > 0.5)] == pytest.approx(t_grasp, abs=2 * world.scene.time_step)
+    _, pressure = world.log("pressure")
+    assert pressure[-1, 0] < 0.4
+    _, x_WE = world.log("x_WE")
+    _, x_WT = world.log("x_WT")
+    assert np.linalg.norm(relative_pose(x_WE[-1], x_WT[-1])[:3]) < 1e-3  # held at the mouth
+    # A reset clears the grasp.
+    world.reset(_goal(), release_angle=0.3)
+    assert world.scene.grasp_time(world.context) is None
+    assert world.scene.monitor(world.context).severity() == EventStatus.Severity.kSucceeded
+
+
+def test_implicit_servo_grasps_too():
+    w = _build(servo="implicit")
+    w.reset(X_WS, release_angle=0.0)
+    w.simulator.AdvanceTo(0.1)
+    assert w.scene.grasp_time(w.context) == pytest.approx(0.0154, abs=0.002)
+    _, q = w.log("q")
+    assert np.abs(q - M.START_Q).max() < 1e-3
+
+
+def test_unknown_servo_is_refused():
+    with pytest.raises(ValueError, match="servo"):
+        GraspScene(DiagramBuilder(), preset("grasp"), servo="magic")
+
+
+def test_station_grasps_the_swinging_apple_end_to_end():
+    from drake_duallqr.diagram import Station
+
+    station = Station(preset("grasp", rho=-1.2))
+    station.simulator.set_monitor(station.scene.monitor)
+    result = station.run(Run(goal="central", release_angle=0.3))
+    t_grasp = station.scene.grasp_time(station.context)
+    assert result.status == "ok"
+    assert t_grasp is not None and t_grasp < station.duration
+    assert station.context.get_time() == pytest.approx(t_grasp + GRASP_HOLD_S, abs=2 * station.scene.time_step)
+    assert result.grasped[-1]
+    assert result.metrics["accuracy"] >= 0.88
