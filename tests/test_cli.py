@@ -67,3 +67,12 @@ def test_failed_write_keeps_the_previous_model(tmp_path):
     bad.write_text("garbage\x00\x01")
     assert_one_line_error(run("train", "--demos", str(bad), "--out", str(model)))
     assert model.read_bytes() == before
+
+
+def test_cli_reference_in_docs_is_current():
+    from pathlib import Path
+
+    from drake_duallqr.cli import cli_reference
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
+    assert doc.read_text() == cli_reference(), "regenerate docs/cli.md: python -c 'from drake_duallqr.cli import cli_reference; open(\"docs/cli.md\",\"w\").write(cli_reference())'"
