@@ -160,7 +160,8 @@ def _format_run(summary: dict) -> str:
     acc = summary["accuracy"]
     lines = [
         f"{summary['controller']} LQR, rho {summary['rho']:g}, {summary['preset']} preset, goal {summary['goal']}, "
-        f"oscillation {summary['axis']} {summary['amplitude']}",
+        f"oscillation {summary['axis']} {summary['amplitude']}" + (f" + {summary['axis2']} {summary['amplitude2']}" if summary.get("axis2", "none") != "none" else "")
+        + (f", decaying (tau {summary['decay_tau']:g} s)" if summary.get("decay_tau", float("inf")) != float("inf") else ""),
         f"  final-approach accuracy {acc:.3f} ({'meets' if acc >= 0.88 else 'below'} the required 0.88; {summary['n_final']} samples)",
         f"  distance travelled      {summary['translation_m']:.3f} m, {summary['rotation_rad']:.3f} rad "
         f"(chord variant {summary['rotation_chord']:.3f})",
@@ -184,7 +185,9 @@ def cmd_simulate(args) -> int:
         scenario = dataclasses.replace(Scenario.from_yaml(args.config), **overrides).validate()
     else:
         scenario = preset(args.preset, **overrides)
-    run = Run(goal=args.goal, axis=args.axis, amplitude=args.amplitude, frequency=args.frequency, decay_tau=args.decay if args.decay else float("inf"))
+    run = Run(goal=args.goal, axis=args.axis, amplitude=args.amplitude, frequency=args.frequency, phase=args.phase,
+              decay_tau=args.decay if args.decay else float("inf"), axis2=args.axis2, amplitude2=args.amplitude2,
+              release_angle=args.release_angle, release_phase=args.release_phase)
     want_replay = not args.no_replay
     meshcat = None
     if args.meshcat or want_replay:
@@ -287,7 +290,8 @@ def _rho_range(s):
 def cmd_sweep(args) -> int:
     from drake_duallqr.experiments.sweep import run_sweep, sweep_spec
 
-    spec = sweep_spec(args.preset, controllers=args.controllers, rhos=args.rho, axes=args.axes, amplitudes=args.amplitudes, goals=args.goals)
+    spec = sweep_spec(args.preset, controllers=args.controllers, rhos=args.rho, axes=args.axes, amplitudes=args.amplitudes, goals=args.goals,
+                      decay_tau=args.decay, random_phase=args.random_phase or None, axis2=args.axis2, amplitude2=args.amplitude2)
     out = args.out or Path("results") / args.preset
     if not args.quiet:
         print(f"sweep '{args.preset}': {spec.n_runs} runs -> {out}", file=sys.stderr)
@@ -431,7 +435,12 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--axis", choices=["none", "x", "y", "z", "roll", "pitch", "yaw"], default="x", help="oscillation axis in the target's own frame (default x)")
     m.add_argument("--amplitude", type=_amplitude_arg, default="high", help="none, low, medium, high (paper levels) or metres/radians (default high)")
     m.add_argument("--frequency", type=_finite_float, default=1.0, help="oscillation frequency, rad/s (default 1)")
-    m.add_argument("--decay", type=_positive_float, default=None, help="oscillation decay time constant, s (default none)")
+    m.add_argument("--decay", type=_positive_float, default=None, help="oscillation decay time constant, s (default none: the paper's undamped sinusoid)")
+    m.add_argument("--phase", type=_finite_float, default=0.0, help="oscillation phase at t = 0, rad (default 0)")
+    m.add_argument("--axis2", choices=["none", "x", "y", "z", "roll", "pitch", "yaw"], default="none", help="a second, simultaneous oscillation axis (e.g. x with pitch, like the real apple)")
+    m.add_argument("--amplitude2", type=_amplitude_arg, default=0.0, help="amplitude of the second axis (level or number)")
+    m.add_argument("--release-angle", type=_finite_float, default=0.30, help="grasp preset: pendulum amplitude at release, rad (default 0.30)")
+    m.add_argument("--release-phase", type=_finite_float, default=0.0, help="grasp preset: swing phase at t = 0, rad (default 0: released at rest from the extreme)")
     m.add_argument("--goal", type=_goal_arg, default="central", help="central, x+, x-, y+, y-, z+, z-, roll+, roll-, yaw+, yaw- or x,y,z,roll,pitch,yaw in the start frame")
     m.add_argument("--preset", choices=["paper", "grasp"], default="paper", help="paper: kinematic arm, 6 Hz (default); grasp: dynamic arm, 120 Hz, 45 ms latency, suction cup")
     m.add_argument("--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)")
@@ -455,6 +464,10 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--axes", type=_csv_list("axes"), help="oscillation axes, e.g. x,roll")
     w.add_argument("--amplitudes", type=_csv_list("levels"), help="amplitude levels, e.g. low,high")
     w.add_argument("--goals", type=_csv_list("goals"), help="goal names, e.g. central,x+")
+    w.add_argument("--decay", type=_positive_float, default=None, help="damped oscillation: decay time constant, s (default none, as the paper)")
+    w.add_argument("--random-phase", action="store_true", help="a seeded random oscillation phase per run (default 0)")
+    w.add_argument("--axis2", choices=["x", "y", "z", "roll", "pitch", "yaw"], default=None, help="add a second oscillation axis to every run")
+    w.add_argument("--amplitude2", choices=["low", "medium", "high"], default=None, help="level of the second axis")
     w.add_argument("--json", action="store_true")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=cmd_sweep)
@@ -517,6 +530,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"duallqr {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not a user error: one line, the traceback on request
+        import os
+
+        if os.environ.get("DUALLQR_DEBUG"):
+            raise
+        print(f"duallqr {args.command}: internal error: {type(exc).__name__}: {exc} (set DUALLQR_DEBUG=1 for the traceback)", file=sys.stderr)
+        return 70
 
 
 if __name__ == "__main__":

@@ -69,6 +69,7 @@ class Scenario:
     compute_delay_s: float = 0.0
     hold: str = "zero_order"  # how a command reaches the arm: zero_order | first_order
     arm: str = "kinematic"  # kinematic | dynamic
+    target: str = ""  # dynamic arm only: "" (the pendulum apple) | sinusoid (ablations)
     log_reference: bool = False  # also log each frame's GMR mean in the world (GmrTrajectorySource)
 
     @classmethod
@@ -108,6 +109,8 @@ class Scenario:
                 raise ValueError(f"{name} must be positive, got {v}")
         if not (math.isfinite(self.latency_s) and 0.0 <= self.latency_s <= 1.0):
             raise ValueError(f"latency must be in [0, 1] s, got {self.latency_s}")
+        if self.target not in ("", "pendulum", "sinusoid"):
+            raise ValueError(f"unknown target '{self.target}' (expected pendulum or sinusoid)")
         if self.arm not in ("kinematic", "dynamic"):
             raise ValueError(f"unknown arm model '{self.arm}' (expected kinematic or dynamic)")
         return self
@@ -201,6 +204,10 @@ class RunResult:
             "axis": r.axis,
             "amplitude": r.amplitude if isinstance(r.amplitude, str) else float(r.amplitude),
             "goal": r.goal if isinstance(r.goal, str) else ",".join(f"{v:g}" for v in r.goal),
+            "axis2": r.axis2,
+            "amplitude2": r.amplitude2 if isinstance(r.amplitude2, str) else float(r.amplitude2),
+            "phase": r.phase,
+            "decay_tau": r.decay_tau,
             **self.metrics,
             "status": self.status,
             "wall_time_s": self.wall_time_s,

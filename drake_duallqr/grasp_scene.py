@@ -221,6 +221,14 @@ class GraspScene:
         self.q = positions.get_output_port()
         self.x_WE = tool_pose.get_output_port()
         self.x_WT = target_pose.get_output_port()
+        # Ablations: the dynamic arm against the paper's sinusoidal target. The pendulum is
+        # then parked out of reach (its cup stays ambient) and x_WT is the sinusoid.
+        self.sinusoid = getattr(scenario, "target", "") == "sinusoid"
+        if self.sinusoid:
+            from drake_duallqr.systems.oscillating_apple import OscillatingApple
+
+            self.apple = builder.AddNamedSystem("apple", OscillatingApple())
+            self.x_WT = self.apple.get_output_port()
         self.pressure = self.cup.get_pressure_output_port()
         self.grasped = self.cup.get_grasped_output_port()
 
@@ -240,7 +248,12 @@ class GraspScene:
         angle = float(run.release_angle)
         if not (np.isfinite(angle) and abs(angle) < np.pi / 2):
             raise ValueError(f"release_angle must be a finite angle in (-pi/2, pi/2) rad, got {run.release_angle}")
-        self.set_apple_rest_pose(root_context, oscillation["x_WT_default"])
+        if self.sinusoid:
+            self.apple.set_oscillation(self.apple.GetMyMutableContextFromRoot(root_context), **oscillation)
+            self.set_apple_rest_pose(root_context, np.array([3.0, 3.0, 0.5, 0.0, 0.0, 0.0]))  # parked, out of reach
+            angle = 0.0
+        else:
+            self.set_apple_rest_pose(root_context, oscillation["x_WT_default"])
         pc = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetPositions(pc, self._arm, M.START_Q)
         self.plant.SetVelocities(pc, self._arm, np.zeros(6))

@@ -48,6 +48,11 @@ class SweepSpec:
     goals: tuple = ALL_GOALS
     include_none: bool = True
     seed: int = 0
+    # Beyond the paper's undamped single-axis sinusoid (defaults = the paper):
+    decay_tau: float = math.inf  # s; exponential decay of the oscillation
+    random_phase: bool = False  # a seeded random phase per run instead of 0
+    axis2: str = "none"  # a second oscillation axis added to every run (two-axis motion)
+    amplitude2: str = "none"  # its level
 
     def validate(self) -> "SweepSpec":
         from drake_duallqr.diagram import CONTROLLERS, GOALS
@@ -67,6 +72,10 @@ class SweepSpec:
         bad = [r for r in self.rhos if not (math.isfinite(r) and -10 <= r <= 10)]
         if bad or not self.rhos:
             raise ValueError(f"rho values must be finite in [-10, 10], got {list(self.rhos)}")
+        if self.axis2 != "none" and (self.axis2 not in OSC_AXES or self.amplitude2 not in AMPLITUDE_LEVELS):
+            raise ValueError(f"axis2/amplitude2 must be one of {', '.join(OSC_AXES)} / {', '.join(AMPLITUDE_LEVELS)}, got {self.axis2}/{self.amplitude2}")
+        if not self.decay_tau > 0:
+            raise ValueError(f"decay_tau must be > 0 s (inf for none), got {self.decay_tau}")
         if self.preset not in ("paper",):
             raise ValueError(f"the sweep runs the paper preset (got '{self.preset}'); use duallqr grasp for the grasp preset")
         return self
@@ -127,7 +136,10 @@ def _station(preset: str, controller: str, rho: float):
 
 def run_chunk(task):
     """Run one chunk in this process; returns a list of result rows (dicts)."""
-    preset, seed, (controller, rho), runs = task
+    spec, (controller, rho), runs = task
+    preset, seed = spec.preset, spec.seed
+    import zlib
+
     from drake_duallqr.diagram import Run, resolve_amplitude
 
     import logging
@@ -144,7 +156,11 @@ def run_chunk(task):
             "preset": preset, "seed": seed,
         }
         t0 = time.perf_counter()
-        run = Run(goal=goal, axis=axis, amplitude=level)
+        phase = 0.0
+        if spec.random_phase:  # seeded per run, independent of order and worker
+            phase = float(np.random.default_rng([seed, zlib.crc32(row["run_id"].encode())]).uniform(0.0, 2.0 * math.pi))
+        axis2 = spec.axis2 if axis not in ("none", spec.axis2) else "none"  # "none" stays the still baseline
+        run = Run(goal=goal, axis=axis, amplitude=level, phase=phase, decay_tau=spec.decay_tau, axis2=axis2, amplitude2=spec.amplitude2 if axis2 != "none" else 0.0)
         try:
             station.check_reachable(run)
             result = station.run(run)
@@ -276,8 +292,8 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
     for key, runs in plan_runs(spec):
         todo = [r for r in runs if run_id(spec.preset, key[0], key[1], *r) not in done]
         if todo:
-            tasks.append((spec.preset, spec.seed, key, todo))
-    prog = SweepProgress(total=spec.n_runs, done=spec.n_runs - sum(len(t[3]) for t in tasks))
+            tasks.append((spec, key, todo))
+    prog = SweepProgress(total=spec.n_runs, done=spec.n_runs - sum(len(t[2]) for t in tasks))
     prog.skipped = prog.done
     if progress:
         progress(prog)

@@ -68,3 +68,28 @@ def test_partial_results_are_completed_exactly_once(tmp_path):
     assert s["ran"] == 3 and s["skipped"] == 1
     df = read_results(out)
     assert len(df) == 4 and df["run_id"].is_unique
+
+
+def test_beyond_the_paper_options_are_seeded_and_recorded(tmp_path):
+    spec = tiny(controllers=("dual",), decay_tau=6.0, random_phase=True, axis2="pitch", amplitude2="medium")
+    a = read_results(run_sweep(spec, tmp_path / "a", workers=1)["out"])
+    b = read_results(run_sweep(spec, tmp_path / "b", workers=1)["out"])
+    pd.testing.assert_frame_equal(a.drop(columns="wall_time_s"), b.drop(columns="wall_time_s"))
+    plain = read_results(run_sweep(tiny(controllers=("dual",)), tmp_path / "c", workers=1)["out"])
+    moving = a["axis"] != "none"
+    assert not np.allclose(a.loc[moving, "translation_m"], plain.loc[moving.values, "translation_m"])
+    # The still baseline stays still.
+    np.testing.assert_allclose(a.loc[~moving, "translation_m"], plain.loc[~moving.values, "translation_m"])
+    with pytest.raises(ValueError, match="axis2"):
+        tiny(axis2="sideways", amplitude2="high")
+
+
+def test_ablation_table_on_a_tiny_design(tmp_path):
+    from drake_duallqr.experiments.ablation import ablation_table, run_ablation
+
+    df = run_ablation(tmp_path, variants=["kinematic 6 Hz (paper preset)", "+ InfLQR compute delay 50 ms"], workers=1, goals=("central",), oscillations=(("none", "none"), ("roll", "high")))
+    assert len(df) == 2 * 2 * 2 and (tmp_path / "ablation.md").is_file()
+    base = df[df["variant"].str.startswith("kinematic") & (df["controller"] == "inf") & (df["axis"] == "roll")]["accuracy"].iloc[0]
+    slow = df[df["variant"].str.startswith("+ InfLQR") & (df["controller"] == "inf") & (df["axis"] == "roll")]["accuracy"].iloc[0]
+    assert slow <= base  # a compute delay cannot help a tracking controller here
+    assert "| + InfLQR compute delay 50 ms | orientation |" in ablation_table(df)
