@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Reproduce every number of docs/reproduction.md on this machine (2 cores: about an hour).
+#   bash experiments/reproduce.sh [RESULTS_DIR]
+set -euo pipefail
+out="${1:-results}"
+duallqr sweep --preset paper --out "$out/paper"            # 13,167 runs, resumable
+duallqr report "$out/paper" --out "$out/paper/report"       # Table 1, figure, claims (paper's angle formula)
+duallqr report "$out/paper" --out "$out/paper/report_chord" --rotation rotation_chord  # the authors' chord variant
+duallqr grasp --out "$out/grasp"                            # 110 apple-grasping trials
+python experiments/ablation.py "$out/ablation"              # latency / compute delay / arm dynamics

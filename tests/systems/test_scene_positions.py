@@ -1,0 +1,26 @@
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import MultibodyPlant
+
+from drake_duallqr import models as M
+from drake_duallqr.poses import from_rigid_transform
+from drake_duallqr.systems.scene_positions import ScenePositions
+
+
+def test_positions_put_the_arm_and_the_apples_target_where_the_inputs_say():
+    plant = MultibodyPlant(0.0)
+    M.add_ur5e(plant)
+    apple = M.add_free_apple(plant)
+    plant.Finalize()
+    target = M.target_frame(plant, apple)
+    sys = ScenePositions(target.GetFixedPoseInBodyFrame().inverse())
+    ctx = sys.CreateDefaultContext()
+    x_WT = np.array([0.5, -0.05, 0.4, 0.1, -0.05, 1.4])
+    sys.GetInputPort("q").FixValue(ctx, M.START_Q)
+    sys.GetInputPort("x_WT").FixValue(ctx, x_WT)
+    q = sys.get_output_port().Eval(ctx)
+    assert q.shape == (plant.num_positions(),) == (13,)
+    pc = plant.CreateDefaultContext()
+    plant.SetPositions(pc, q)
+    np.testing.assert_allclose(from_rigid_transform(target.CalcPoseInWorld(pc)), x_WT, atol=1e-12)
+    np.testing.assert_allclose(from_rigid_transform(M.tool_frame(plant).CalcPoseInWorld(pc)), M.start_tool_pose(), atol=1e-12)
