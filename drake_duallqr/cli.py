@@ -14,8 +14,19 @@ class UserError(Exception):
     """An error the user can fix; printed as one line."""
 
 
+def _json_safe(obj):
+    """Non-finite floats become null: strict JSON parsers (jq) reject Infinity and NaN."""
+    if isinstance(obj, float) and not (obj == obj and abs(obj) != float("inf")):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
 def _print_json(obj) -> None:
-    print(json.dumps(obj, sort_keys=True, default=float))
+    print(json.dumps(_json_safe(json.loads(json.dumps(obj, default=float))), sort_keys=True))
 
 
 # --------------------------------------------------------------------------- demos
@@ -317,7 +328,7 @@ def cmd_grasp(args) -> int:
             self.rate = done / elapsed if elapsed > 0 else 0.0
             self.eta_s = (total - done) / self.rate if self.rate > 0 else float("inf")
 
-    df, kept = run_grasp_experiment(out, rhos=rhos, trials=args.trials, seed=args.seed, controller=args.controller, progress=lambda d, t, e: bar(_P(d, t, e)))
+    df, kept = run_grasp_experiment(out, rhos=rhos, trials=args.trials, seed=args.seed, controller=args.controller, model=str(args.model or ""), progress=lambda d, t, e: bar(_P(d, t, e)))
     summary = grasp_summary(df)
     summary["figures"] = [str(p) for p in grasp_figures(df, kept, out)]
     summary["trials_file"] = str(Path(out) / "trials.parquet")
@@ -477,6 +488,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--trials", type=_positive_int, default=10, help="trials per control cost (default 10)")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--controller", choices=["dual", "inf", "single"], default="dual")
+    g.add_argument("--model", type=Path, help="model file (default the shipped model)")
     g.add_argument("--out", type=Path, default=Path("results/grasp"), help="output directory (default results/grasp)")
     g.add_argument("--json", action="store_true")
     g.add_argument("--quiet", action="store_true")

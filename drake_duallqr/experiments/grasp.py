@@ -48,7 +48,7 @@ def _trial_row(rho, trial, run, result):
     }
 
 
-def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int = 0, controller: str = "dual", progress=None, keep_runs=(-0.3, -1.2, -3.0)):
+def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int = 0, controller: str = "dual", progress=None, keep_runs=(-0.3, -1.2, -3.0), model: str = ""):
     """Run every trial; write ``trials.parquet``; return (table, {rho: first RunResult})."""
     from drake_duallqr.diagram import Station, preset
 
@@ -59,7 +59,7 @@ def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int =
     done = 0
     started = time.perf_counter()
     for rho in rhos:
-        station = Station(preset("grasp", controller=controller, rho=float(rho)))
+        station = Station(preset("grasp", controller=controller, rho=float(rho), model=model))
         for trial, run in trial_runs(rho, trials, seed):
             result = station.run(run)
             rows.append(_trial_row(rho, trial, run, result))

@@ -365,6 +365,8 @@ def plot_accuracy_distance(df, path, rotation_metric="rotation_rad", required=RE
                     )
                 if metric == "accuracy":
                     ax.axhline(required, color="k", ls="--", lw=1.0)
+                    # Accuracy lives in [0, 1]: wide intervals of small samples must not stretch the axis.
+                    ax.set_ylim(-0.02, 1.05)
                 ax.grid(alpha=0.3)
                 if col == 0:
                     unit = {"accuracy": "", "translation": " (m)", "rotation": " (rad)"}[metric]
