@@ -192,6 +192,8 @@ def cmd_simulate(args) -> int:
     overrides = {k: v for k, v in (("controller", args.controller), ("rho", args.rho), ("latency_s", args.latency)) if v is not None}
     if args.model:
         overrides["model"] = str(args.model)
+    if args.predict:
+        overrides["predict_latency"] = True
     if args.config:
         scenario = dataclasses.replace(Scenario.from_yaml(args.config), **overrides).validate()
     else:
@@ -299,14 +301,17 @@ def _rho_range(s):
 
 
 def cmd_sweep(args) -> int:
-    from drake_duallqr.experiments.sweep import run_sweep, sweep_spec
+    from drake_duallqr.experiments.sweep import SweepAborted, run_sweep, sweep_spec
 
     spec = sweep_spec(args.preset, controllers=args.controllers, rhos=args.rho, axes=args.axes, amplitudes=args.amplitudes, goals=args.goals,
                       decay_tau=args.decay, random_phase=args.random_phase or None, axis2=args.axis2, amplitude2=args.amplitude2)
     out = args.out or Path("results") / args.preset
     if not args.quiet:
         print(f"sweep '{args.preset}': {spec.n_runs} runs -> {out}", file=sys.stderr)
-    summary = run_sweep(spec, out, workers=args.workers, progress=Progress("sweep", args.quiet), scheduler=args.scheduler)
+    try:
+        summary = run_sweep(spec, out, workers=args.workers, progress=Progress("sweep", args.quiet), scheduler=args.scheduler)
+    except SweepAborted as exc:  # a worker died; the message says how to continue
+        raise UserError(str(exc)) from None
     if args.json:
         _print_json(summary)
     elif not args.quiet:
@@ -456,6 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--preset", choices=["paper", "grasp"], default="paper", help="paper: kinematic arm, 6 Hz (default); grasp: dynamic arm, 120 Hz, 45 ms latency, suction cup")
     m.add_argument("--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)")
     m.add_argument("--model", type=Path, help="model file (default the shipped model)")
+    m.add_argument("--predict", action="store_true", help="compensate the latency with the target predictor (beyond the paper)")
     m.add_argument("--config", type=Path, help="scenario YAML (fields of drake_duallqr.diagram.Scenario); options given here override it")
     m.add_argument("--meshcat", action="store_true", help="serve Meshcat live on localhost and run in real time")
     m.add_argument("--record", type=Path, default=Path("replay.html"), help="self-contained Meshcat replay to write (default replay.html)")
@@ -530,9 +536,28 @@ def quiet_drake_logging() -> None:
     logging.getLogger("drake").setLevel(logging.ERROR)
 
 
+_VALUE_OPTIONS = ("--rho", "--goal")  # their values may start with '-'
+
+
+def _join_negative_values(argv):
+    """``--rho -1,0,1`` -> ``--rho=-1,0,1``: argparse would read ``-1,0,1`` as an option."""
+    out, it = [], iter(argv)
+    for a in it:
+        out.append(a)
+        if a in _VALUE_OPTIONS:
+            v = next(it, None)
+            if v is None:
+                break
+            if len(v) > 1 and v[0] == "-" and (v[1].isdigit() or v[1] == "."):
+                out[-1] = f"{a}={v}"
+            else:
+                out.append(v)
+    return out
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     quiet_drake_logging()
     try:
         return args.func(args)

@@ -33,6 +33,7 @@ from drake_duallqr.systems.inf_lqr import InfLqrController
 from drake_duallqr.systems.latency import add_pose_delay, initialize_delay
 from drake_duallqr.systems.oscillating_apple import AMPLITUDES, FREQUENCY, OscillatingApple, oscillating_pose
 from drake_duallqr.systems.pose_command import PoseCommand
+from drake_duallqr.systems.target_predictor import TargetPredictor
 from drake_duallqr.systems.tool_pose import ToolPose
 
 __all__ = ["GOALS", "CONTROLLERS", "AXES", "Scenario", "Run", "RunResult", "Station", "goal_pose", "resolve_amplitude", "preset"]
@@ -71,6 +72,10 @@ class Scenario:
     arm: str = "kinematic"  # kinematic | dynamic
     target: str = ""  # dynamic arm only: "" (the pendulum apple) | sinusoid (ablations)
     log_reference: bool = False  # also log each frame's GMR mean in the world (GmrTrajectorySource)
+    # Latency compensation (beyond the paper): a TargetPredictor after the delay predicts
+    # the target latency_s + predict_extra_periods control periods ahead.
+    predict_latency: bool = False
+    predict_extra_periods: float = 0.0
 
     @classmethod
     def from_yaml(cls, path) -> "Scenario":
@@ -109,6 +114,8 @@ class Scenario:
                 raise ValueError(f"{name} must be positive, got {v}")
         if not (math.isfinite(self.latency_s) and 0.0 <= self.latency_s <= 1.0):
             raise ValueError(f"latency must be in [0, 1] s, got {self.latency_s}")
+        if not (math.isfinite(self.predict_extra_periods) and self.predict_extra_periods >= 0):
+            raise ValueError(f"predict_extra_periods must be >= 0, got {self.predict_extra_periods}")
         if self.target not in ("", "pendulum", "sinusoid"):
             raise ValueError(f"unknown target '{self.target}' (expected pendulum or sinusoid)")
         if self.arm not in ("kinematic", "dynamic"):
@@ -310,6 +317,13 @@ class Station:
             x_WT_meas = delay.get_output_port()
         else:
             x_WT_meas = x_WT
+        predictor = None
+        x_WT_ctrl = x_WT_meas  # the target pose the controllers see
+        if s.predict_latency and s.latency_s > 0:
+            dt = 1.0 / s.control_rate_hz
+            predictor = b.AddNamedSystem("target_predictor", TargetPredictor(s.latency_s + s.predict_extra_periods * dt, dt, frequency_bounds=(0.3, min(30.0, 1.2 / dt))))
+            b.Connect(x_WT_meas, predictor.get_input_port_measured())
+            x_WT_ctrl = predictor.get_output_port_predicted()
         start = b.AddNamedSystem("start_frame", ConstantVectorSource(self.x_WS))
         x_WE = scene.x_WE
 
@@ -317,10 +331,10 @@ class Station:
             ctrl = b.AddNamedSystem("inf_lqr", InfLqrController(self.model, s.control_rate_hz, self.n_control, s.rho))
             b.Connect(x_WE, ctrl.GetInputPort("x_WE"))
             b.Connect(start.get_output_port(), ctrl.frame_input(0))
-            b.Connect(x_WT_meas, ctrl.frame_input(1))
+            b.Connect(x_WT_ctrl, ctrl.frame_input(1))
             u = ctrl.GetOutputPort("u_W")
         else:
-            frames = [(1, x_WT_meas, "T")] if s.controller == "single" else [(0, start.get_output_port(), "S"), (1, x_WT_meas, "T")]
+            frames = [(1, x_WT_ctrl, "T")] if s.controller == "single" else [(0, start.get_output_port(), "S"), (1, x_WT_ctrl, "T")]
             lqrs = []
             for j, port, name in frames:
                 c = b.AddNamedSystem(f"lqr_{name}", FrameLqrController(self._frame_lqr(j), s.control_rate_hz, name))
@@ -350,7 +364,7 @@ class Station:
         if s.log_reference:
             ref = b.AddNamedSystem("gmr_reference", GmrTrajectorySource(self.model, s.control_rate_hz, self.n_control))
             b.Connect(start.get_output_port(), ref.GetInputPort("x_WS"))
-            b.Connect(x_WT_meas, ref.GetInputPort("x_WT"))
+            b.Connect(x_WT_ctrl, ref.GetInputPort("x_WT"))
             for name in ("S", "T"):
                 sink = b.AddNamedSystem(f"log_mu_W_{name}", VectorLogSink(6, period))
                 b.Connect(ref.GetOutputPort(f"mu_W_{name}"), sink.get_input_port())
@@ -369,7 +383,7 @@ class Station:
 
         self.diagram = b.Build()
         self.diagram.set_name(f"duallqr_{s.preset}_{s.controller}")
-        self._cmd, self._delay = cmd, delay
+        self._cmd, self._delay, self._predictor = cmd, delay, predictor
         self.simulator = Simulator(self.diagram)
         self.simulator.set_target_realtime_rate(0.0)
         if hasattr(scene, "monitor"):  # e.g. the grasp scene ends the run after the grasp
@@ -422,6 +436,8 @@ class Station:
         if self._delay is not None:
             x_WT0 = self.scene.x_WT.Eval(self.scene.x_WT.get_system().GetMyContextFromRoot(ctx))
             initialize_delay(self._delay, self._delay.GetMyMutableContextFromRoot(ctx), x_WT0)
+            if self._predictor is not None:
+                self._predictor.initialize(self._predictor.GetMyMutableContextFromRoot(ctx), x_WT0)
         for sink in self._logs.values():
             sink.FindMutableLog(ctx).Clear()
         self.simulator.set_target_realtime_rate(realtime_rate)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["SweepSpec", "SWEEP_PRESETS", "sweep_spec", "run_id", "plan_runs", "run_sweep", "read_results", "completed_ids", "RESULT_COLUMNS"]
+__all__ = ["SweepSpec", "SWEEP_PRESETS", "sweep_spec", "run_id", "plan_runs", "run_sweep", "read_results", "completed_ids", "RESULT_COLUMNS", "SweepAborted"]
 
 AMPLITUDE_LEVELS = ("low", "medium", "high")
 OSC_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -173,10 +173,34 @@ def run_chunk(task):
     return rows
 
 
-def _worker_init():
+def _worker_init(parent_pid: int | None = None):
     # Workers are processes; keep numpy single-threaded so 2 workers use 2 cores.
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+    if parent_pid is not None:
+        # A worker blocks on its task queue forever once the sweep's parent is gone
+        # (SIGKILL, OOM killer): watch the parent and exit with it.
+        import threading
+
+        threading.Thread(target=_exit_with_parent, args=(parent_pid, os.getppid()), daemon=True).start()
+
+
+def _exit_with_parent(parent_pid: int, ppid: int, period_s: float = 1.0) -> None:
+    while True:
+        time.sleep(period_s)
+        try:
+            os.kill(parent_pid, 0)
+            alive = os.getppid() == ppid
+        except ProcessLookupError:
+            alive = False
+        except PermissionError:  # the pid was reused by another user's process
+            alive = False
+        if not alive:
+            os._exit(1)
+
+
+class SweepAborted(RuntimeError):
+    """The sweep stopped before its end (a worker died); what finished is on disk."""
 
 
 # ----------------------------------------------------------------------------- storage
@@ -235,6 +259,10 @@ def completed_ids(out_dir: Path) -> set:
 
 
 def _compact(out_dir: Path) -> Path:
+    # Temporary files of writes a crash interrupted; readers never see them. The sweep is
+    # complete here, so nothing still writes one.
+    for stale in list(out_dir.glob(".part-*.parquet.tmp")) + list(out_dir.glob(".results-*.parquet.tmp")):
+        stale.unlink(missing_ok=True)
     parts = _parts(out_dir)
     if len(parts) <= 1:
         return parts[0] if parts else None
@@ -318,10 +346,23 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
     else:
         import multiprocessing as mp
 
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures.process import BrokenProcessPool
+
         ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-        with ctx.Pool(workers, initializer=_worker_init) as pool:
-            for rows in pool.imap_unordered(run_chunk, tasks):
-                consume(rows)
+        # Not multiprocessing.Pool: it silently replaces a killed worker and then waits
+        # forever for that worker's chunk; the executor reports the death instead.
+        pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
+        try:
+            for fut in as_completed([pool.submit(run_chunk, task) for task in tasks]):
+                consume(fut.result())
+        except BrokenProcessPool:
+            raise SweepAborted(
+                f"a sweep worker died (killed, or out of memory) after {prog.done} of {prog.total} runs; "
+                f"the finished runs are saved in {out_dir}: rerun the same command to continue"
+            ) from None
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
     final = _compact(out_dir) if prog.done == prog.total else None
     return {
         "out": str(out_dir),

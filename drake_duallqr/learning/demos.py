@@ -37,6 +37,8 @@ __all__ = [
 POSE_COLUMNS = ["x", "y", "z", "roll", "pitch", "yaw"]
 COLUMNS = ["demo", "t"] + POSE_COLUMNS
 MIN_SAMPLES = 10
+MAX_FILE_BYTES = 1 << 30  # demonstration files above 1 GiB are refused before reading
+MAX_POSITION_M = 100.0  # |x|, |y|, |z| above this are not metres (millimetres?)
 DEFAULT_N = 96  # 16 s at the paper's 6 Hz control rate
 
 # Tool pose at the paper's start joint configuration (drake_duallqr.models.START_Q) in
@@ -94,20 +96,47 @@ def default_demonstrations_path() -> Path:
     return Path(__file__).resolve().parent.parent / "data" / "demonstrations.parquet"
 
 
-def read_demonstration_table(path) -> pd.DataFrame:
+def read_demonstration_table(path, max_bytes: int = MAX_FILE_BYTES) -> pd.DataFrame:
     """Read and validate a demonstration table; raise ValueError with one clear reason."""
     path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"demonstration file is a directory: {path}")
     if not path.is_file():
         raise FileNotFoundError(f"demonstration file not found: {path}")
     suffix = path.suffix.lower()
     if suffix not in (".parquet", ".csv", ".txt"):
         raise ValueError(f"unsupported demonstration file type '{suffix}' (expected .csv or .parquet)")
+    size = path.stat().st_size
+    if size > max_bytes:
+        # Refused before reading: a table this size would take many times its size in memory.
+        raise ValueError(f"demonstration file {path} is {size / 1e9:.2f} GB; at most {max_bytes / 1e9:.2f} GB is read (record at a lower rate or split the set)")
     try:
         df = pd.read_parquet(path) if suffix == ".parquet" else pd.read_csv(path)
     except Exception as exc:  # pandas/pyarrow raise many types for corrupt files
         reason = (str(exc).splitlines() or [""])[0]
         raise ValueError(f"cannot read demonstration file {path}: {type(exc).__name__}: {reason}") from None
+    if suffix != ".parquet":
+        # pandas renames a repeated header ("x", "x.1") and turns surplus fields of the
+        # first row into an index: both would silently pick one of two columns.
+        _check_csv_layout(path, df)
     return validate_demonstration_table(df, str(path))
+
+
+def _check_csv_layout(path: Path, df: pd.DataFrame) -> None:
+    import csv
+
+    with open(path, newline="", encoding="utf-8-sig", errors="replace") as f:
+        header = [h.strip() for h in next(csv.reader(f), [])]
+    dup = sorted({h for h in header if header.count(h) > 1})
+    if dup:
+        raise ValueError(f"{path}: duplicated columns: {', '.join(dup)}")
+    if not isinstance(df.index, pd.RangeIndex):
+        raise ValueError(f"{path}: the first row has more fields than the header's {len(header)} columns")
+
+
+def _label(v):
+    """A demo label for messages: numpy scalars as plain Python values."""
+    return repr(v.item() if isinstance(v, np.generic) else v)
 
 
 def validate_demonstration_table(df: pd.DataFrame, source: str = "table") -> pd.DataFrame:
@@ -134,19 +163,22 @@ def validate_demonstration_table(df: pd.DataFrame, source: str = "table") -> pd.
         finite = np.isfinite(values.to_numpy(dtype=float))
         if not finite.all():
             r = int(np.argmax(~finite))
-            raise ValueError(f"{source}: column '{c}' has NaN/inf at row {r} (demo {df['demo'].iloc[r]!r})")
+            raise ValueError(f"{source}: column '{c}' has NaN/inf at row {r} (demo {_label(df['demo'].iloc[r])})")
         df[c] = values.astype(float)
+        if c in ("x", "y", "z") and np.any(np.abs(df[c].to_numpy()) > MAX_POSITION_M):
+            r = int(np.argmax(np.abs(df[c].to_numpy()) > MAX_POSITION_M))
+            raise ValueError(f"{source}: column '{c}' has {df[c].iloc[r]:g} at row {r}; positions are in metres and |{c}| must be at most {MAX_POSITION_M:g} (millimetres?)")
     groups = df.groupby("demo", sort=False)
     if groups.ngroups < 2:
         raise ValueError(f"{source}: {groups.ngroups} demonstration(s); at least 2 are needed")
     for label, g in groups:
         if len(g) < MIN_SAMPLES:
-            raise ValueError(f"{source}: demo {label!r} has {len(g)} samples; at least {MIN_SAMPLES} are needed")
+            raise ValueError(f"{source}: demo {_label(label)} has {len(g)} samples; at least {MIN_SAMPLES} are needed")
         dt = np.diff(g["t"].to_numpy())
         if np.any(dt <= 0):
             i = int(np.argmax(dt <= 0))
             raise ValueError(
-                f"{source}: demo {label!r} has non-increasing t at sample {i + 1} "
+                f"{source}: demo {_label(label)} has non-increasing t at sample {i + 1} "
                 f"({g['t'].iloc[i]:g} -> {g['t'].iloc[i + 1]:g})"
             )
     return df[COLUMNS]

@@ -141,11 +141,14 @@ def default_model_path() -> Path:
 
 
 _REQUIRED = ("format_version", "priors", "means", "covariances", "time_axis", "n_frames", "frame_dim", "rate_hz")
+_NUMERIC = _REQUIRED + ("reg_covar", "log_likelihood", "n_data", "seed")
 
 
 def load_model(path=None) -> TPGMM:
     """Load and validate a model file; ValueError with one clear reason otherwise."""
     path = Path(path) if path is not None else default_model_path()
+    if path.is_dir():
+        raise IsADirectoryError(f"model file is a directory: {path}")
     if not path.is_file():
         raise FileNotFoundError(f"model file not found: {path}")
     try:
@@ -156,11 +159,28 @@ def load_model(path=None) -> TPGMM:
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
         raise ValueError(f"model file {path} lacks arrays: {', '.join(missing)}")
-    version = int(data["format_version"])
+    for k, v in data.items():
+        if k not in _NUMERIC:
+            continue  # arrays this version does not know are ignored
+        if not (np.issubdtype(v.dtype, np.integer) or np.issubdtype(v.dtype, np.floating)):
+            raise ValueError(f"model file {path}: '{k}' holds {v.dtype} values, expected numbers")
+    for k in ("format_version", "n_frames", "frame_dim", "rate_hz", "reg_covar", "log_likelihood", "n_data", "seed"):
+        if k in data and data[k].ndim != 0:
+            raise ValueError(f"model file {path}: '{k}' must be a single number, got an array of shape {data[k].shape}")
+    version = float(data["format_version"])
     if version != FORMAT_VERSION:
-        raise ValueError(f"model file {path} has format version {version}; this program reads version {FORMAT_VERSION}")
+        raise ValueError(f"model file {path} has format version {version:g}; this program reads version {FORMAT_VERSION}")
     if int(data["frame_dim"]) != FRAME_DIM:
         raise ValueError(f"model file {path} has frame_dim {int(data['frame_dim'])}, expected {FRAME_DIM}")
+    for k, ndim in (("priors", 1), ("means", 2), ("covariances", 3), ("time_axis", 1)):
+        if data[k].ndim != ndim:
+            raise ValueError(f"model file {path}: '{k}' must have {ndim} dimension(s), got shape {data[k].shape}")
+    K, D = data["means"].shape
+    if data["priors"].shape != (K,) or data["covariances"].shape != (K, D, D):
+        raise ValueError(
+            f"model file {path}: inconsistent model shapes: priors {data['priors'].shape}, means {data['means'].shape}, "
+            f"covariances {data['covariances'].shape} (expected (K,), (K, D), (K, D, D))"
+        )
     for k in ("priors", "means", "covariances", "time_axis"):
         if not np.all(np.isfinite(data[k])):
             raise ValueError(f"model file {path}: '{k}' has NaN/inf entries")
