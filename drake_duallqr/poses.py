@@ -20,9 +20,21 @@ Angle policy (near +-pi)
 The offset/wrap treatment of angles is the paper's (eq. tp-transform) linearisation; it
 is exact for rotations about one axis and a good approximation for the small relative
 angles of this task. Metrics use the exact relative pose (:func:`relative_pose`).
+
+One pose at a time
+------------------
+Systems convert one pose per evaluation, hundreds of times per run, where numpy's
+per-call overhead on 3-element arrays dominates. :func:`wrap_angle`,
+:func:`rpy_to_matrix`, :func:`matrix_to_rpy` and :func:`to_frame` therefore take a
+scalar path (Python floats, ``math``) for a single pose, built on the public scalar
+helpers :func:`wrap_angle_scalar`, :func:`rpy_to_rows` and :func:`rows_to_rpy`. Both
+paths evaluate the same formulas in the same order; they agree to a few ulp (``math``
+and numpy may round a sine differently), far below any tolerance in this package.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -42,12 +54,57 @@ __all__ = [
     "rotation_to_quaternion",
     "to_rigid_transform",
     "from_rigid_transform",
+    "wrap_angle_scalar",
+    "rpy_to_rows",
+    "rows_to_rpy",
 ]
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle_scalar(a: float) -> float:
+    """:func:`wrap_angle` of one Python float: (-pi, pi], the same operations."""
+    # Python's float % and numpy's mod share the fmod-then-adjust rule.
+    w = (a + _PI) % _TWO_PI - _PI
+    return _PI if w == -_PI else w
+
+
+def rpy_to_rows(roll: float, pitch: float, yaw: float) -> tuple:
+    """Rows of the sxyz rotation matrix of one roll-pitch-yaw, as 3 tuples of 3 floats."""
+    try:
+        cr, cp, cy = math.cos(roll), math.cos(pitch), math.cos(yaw)
+        sr, sp, sy = math.sin(roll), math.sin(pitch), math.sin(yaw)
+    except ValueError:  # an infinite angle: math raises where numpy returns NaN
+        with np.errstate(invalid="ignore"):
+            a = np.array([roll, pitch, yaw])
+            (cr, cp, cy), (sr, sp, sy) = np.cos(a).tolist(), np.sin(a).tolist()
+    return (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
+    )
+
+
+def rows_to_rpy(R) -> tuple:
+    """(roll, pitch, yaw) floats of one rotation given as 3 rows of 3 floats.
+
+    Same ranges and gimbal-lock rule as :func:`matrix_to_rpy`."""
+    (r00, r01, _), (r10, r11, _), (r20, r21, r22) = R
+    h = math.hypot(r00, r10)
+    pitch = math.atan2(-r20, h)
+    if h < 1e-12:
+        roll, yaw = 0.0, math.atan2(-r01, r11)
+    else:
+        roll, yaw = math.atan2(r21, r22), math.atan2(r10, r00)
+    return wrap_angle_scalar(roll), wrap_angle_scalar(pitch), wrap_angle_scalar(yaw)
 
 
 def wrap_angle(a):
     """Wrap angles to (-pi, pi]. Works on scalars and arrays."""
     a = np.asarray(a, dtype=float)
+    if a.shape == (3,):  # one orientation: the scalar path
+        return np.array([wrap_angle_scalar(v) for v in a.tolist()])
     w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
     # mod maps +pi to -pi; keep the Drake convention of (-pi, pi].
     return np.where(w == -np.pi, np.pi, w)
@@ -63,6 +120,8 @@ def unwrap_pose_angles(x, axis=0):
 def rpy_to_matrix(rpy):
     """Rotation matrices ``(..., 3, 3)`` from sxyz roll-pitch-yaw ``(..., 3)``."""
     rpy = np.asarray(rpy, dtype=float)
+    if rpy.shape == (3,):  # one orientation: the scalar path
+        return np.array(rpy_to_rows(*rpy.tolist()))
     cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
     sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
     R = np.empty(rpy.shape[:-1] + (3, 3))
@@ -85,6 +144,8 @@ def matrix_to_rpy(R):
     zero and the whole rotation about z goes to yaw.
     """
     R = np.asarray(R, dtype=float)
+    if R.shape == (3, 3):  # one rotation: the scalar path
+        return np.array(rows_to_rpy(R.tolist()))
     pitch = np.arctan2(-R[..., 2, 0], np.hypot(R[..., 0, 0], R[..., 1, 0]))
     roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
     yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
@@ -161,6 +222,14 @@ def to_frame(x_W, x_frame):
     """
     x_W = np.asarray(x_W, dtype=float)
     x_frame = np.asarray(x_frame, dtype=float)
+    if x_W.shape == x_frame.shape == (6,):  # one pose: the scalar path
+        (px, py, pz, a, b, c), (fx, fy, fz, fa, fb, fc) = x_W.tolist(), x_frame.tolist()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rpy_to_rows(fa, fb, fc)
+        dx, dy, dz = px - fx, py - fy, pz - fz
+        return np.array([
+            r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz,
+            wrap_angle_scalar(a - fa), wrap_angle_scalar(b - fb), wrap_angle_scalar(c - fc),
+        ])
     R = rpy_to_matrix(x_frame[..., 3:6])
     out = np.empty(np.broadcast_shapes(x_W.shape, x_frame.shape))
     out[..., :3] = np.einsum("...ji,...j->...i", R, x_W[..., :3] - x_frame[..., :3])

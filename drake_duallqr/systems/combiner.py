@@ -32,11 +32,27 @@ class PrecisionWeightedCombiner(LeafSystem):
     def d_input(self, j):
         return self._d[j]
 
+    @staticmethod
+    def combine(u, d, out):
+        """Write ``sum_j d_j u_j / sum_j d_j`` of ``u, d`` (J, size) into ``out`` (size,)."""
+        num = d[0] * u[0]
+        den = d[0]
+        for j in range(1, len(u)):
+            num = num + d[j] * u[j]
+            den = den + d[j]
+        np.divide(num, den, out=out)
+        return out
+
     def _calc(self, context, output: BasicVector):
-        num = 0.0
-        den = 0.0
-        for u, d in zip(self._u, self._d):
-            dj = d.Eval(context)
-            num = num + dj * u.Eval(context)
-            den = den + dj
-        output.set_value(num / den)
+        # The same operations as combine(), on Python floats: for one 6-vector numpy's
+        # per-call overhead is most of the cost.
+        num = den = None
+        for u_port, d_port in zip(self._u, self._d):
+            u, d = u_port.Eval(context).tolist(), d_port.Eval(context).tolist()
+            if num is None:
+                num = [dj * uj for dj, uj in zip(d, u)]
+                den = d
+            else:
+                num = [n + dj * uj for n, dj, uj in zip(num, d, u)]
+                den = [a + dj for a, dj in zip(den, d)]
+        output.get_mutable_value()[:] = [n / a for n, a in zip(num, den)]

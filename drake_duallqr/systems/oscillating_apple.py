@@ -19,14 +19,20 @@ orientation axes combine through the sxyz roll-pitch-yaw of ``d``.
 All settings live in ONE numeric parameter of the Context (layout
 :data:`PARAMETER_NAMES`), so a sweep builds the diagram once and rewrites the parameter
 per run with :meth:`OscillatingApple.set_oscillation`.
+
+The system is evaluated at every log sample (512 times per paper-preset run), so its
+output is computed by :func:`oscillating_pose_at`, the same formula on Python floats for
+one time (a few microseconds instead of numpy's ~90 for 4x4 matrices of one pose).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
 
-from drake_duallqr.poses import matrix_to_pose, pose_to_matrix
+from drake_duallqr.poses import matrix_to_pose, pose_to_matrix, rows_to_rpy, rpy_to_rows
 
 __all__ = [
     "AMPLITUDES",
@@ -37,6 +43,7 @@ __all__ = [
     "oscillation_parameters",
     "oscillating_pose",
     "oscillating_pose_from_parameters",
+    "oscillating_pose_at",
     "OscillatingApple",
 ]
 
@@ -160,6 +167,36 @@ def oscillating_pose_from_parameters(t, params) -> np.ndarray:
     return matrix_to_pose(pose_to_matrix(p[_I_X]) @ pose_to_matrix(d))
 
 
+def oscillating_pose_at(t: float, params) -> tuple:
+    """:func:`oscillating_pose_from_parameters` for one time ``t`` (float): 6 floats.
+
+    ``params`` is the (14,) parameter vector (any sequence of floats). The same formula
+    as the vectorised function, on Python floats: ``x_WT = X_WT_default * X_d`` with
+    ``X_d = pose_to_matrix(d)``; a disturbance without rotation leaves the default
+    rotation untouched (exactly, as the 4x4 product with an identity block does).
+    """
+    x, y, z, roll, pitch, yaw, k1, a1, ph1, k2, a2, ph2, w, rate = params
+    envelope = math.exp(-rate * t)
+    d = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    k1, k2 = int(round(k1)), int(round(k2))
+    if k1 >= 0:
+        d[k1] += a1 * envelope * math.sin(w * t + ph1)
+    if k2 >= 0:
+        d[k2] += a2 * envelope * math.sin(w * t + ph2)
+    R = rpy_to_rows(roll, pitch, yaw)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+    dx, dy, dz = d[0], d[1], d[2]
+    p = (r00 * dx + r01 * dy + r02 * dz + x, r10 * dx + r11 * dy + r12 * dz + y, r20 * dx + r21 * dy + r22 * dz + z)
+    if k1 >= 3 or k2 >= 3:
+        (s00, s01, s02), (s10, s11, s12), (s20, s21, s22) = rpy_to_rows(d[3], d[4], d[5])
+        R = (
+            (r00 * s00 + r01 * s10 + r02 * s20, r00 * s01 + r01 * s11 + r02 * s21, r00 * s02 + r01 * s12 + r02 * s22),
+            (r10 * s00 + r11 * s10 + r12 * s20, r10 * s01 + r11 * s11 + r12 * s21, r10 * s02 + r11 * s12 + r12 * s22),
+            (r20 * s00 + r21 * s10 + r22 * s20, r20 * s01 + r21 * s11 + r22 * s21, r20 * s02 + r21 * s12 + r22 * s22),
+        )
+    return p + rows_to_rpy(R)
+
+
 def oscillating_pose(
     t,
     x_WT_default,
@@ -262,5 +299,5 @@ class OscillatingApple(LeafSystem):
     # ------------------------------------------------------------------- calc
 
     def _calc_x_WT(self, context, output):
-        params = context.get_numeric_parameter(self._parameter_index).get_value()
-        output.SetFromVector(oscillating_pose_from_parameters(context.get_time(), params))
+        params = context.get_numeric_parameter(self._parameter_index).get_value().tolist()
+        output.get_mutable_value()[:] = oscillating_pose_at(context.get_time(), params)

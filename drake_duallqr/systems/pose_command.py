@@ -62,27 +62,33 @@ class PoseCommand(LeafSystem):
     def _update(self, context, discrete_state):
         x = self._x_WE.Eval(context)
         u = self._u_W.Eval(context)
-        discrete_state.get_mutable_vector(self._state).set_value(np.r_[x, x + self._dt * u, context.get_time(), u])
+        z = discrete_state.get_mutable_value(self._state)
+        z[:6] = x
+        z[6:12] = x + self._dt * u
+        z[12] = context.get_time()
+        z[13:] = u
 
     def desired(self, context) -> np.ndarray:
-        z = context.get_discrete_state(self._state).get_value()
-        t = context.get_time()
+        # (The logger evaluates this at 30 Hz: one state read, the time as a float.)
+        z = context.get_discrete_state_vector().get_value()
+        since = context.get_time() - float(z[12])
         if self._zoh:
-            if t - z[12] >= self._dt - 1e-9 and self._delay == 0.0:
+            if since >= self._dt - 1e-9 and self._delay == 0.0:
                 # A control instant whose update has not been applied yet (systems updating
                 # at this same instant see the old state): issue the command now, so a
                 # zero-order hold reaches the arm without a period of lag.
                 return self._x_WE.Eval(context) + self._dt * self._u_W.Eval(context)
-            return z[6:12] if t - z[12] >= self._delay - 1e-12 else z[:6]
-        s = (t - z[12] - self._delay) / (self._dt - self._delay)
+            return z[6:12] if since >= self._delay - 1e-12 else z[:6]
+        s = (since - self._delay) / (self._dt - self._delay)
         return z[:6] + min(max(s, 0.0), 1.0) * (z[6:12] - z[:6])
 
     def _calc_u(self, context, output: BasicVector):
-        output.set_value(context.get_discrete_state(self._state).get_value()[13:])
+        output.set_value(context.get_discrete_state_vector().get_value()[13:])
 
     def _calc_x(self, context, output: BasicVector):
         output.set_value(self.desired(context))
 
     def _calc_X(self, context, output):
         x = self.desired(context)
-        output.set_value(RigidTransform(RollPitchYaw(x[3:]), x[:3]))
+        r, p, y = x[3:].tolist()  # floats: no numpy -> Eigen conversion for the angles
+        output.set_value(RigidTransform(RollPitchYaw(r, p, y), x[:3]))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 __all__ = ["ToolPose"]
@@ -35,4 +34,4 @@ class ToolPose(LeafSystem):
         X = self._frame.CalcPoseInWorld(self._scratch)
         out = output.get_mutable_value()
         out[:3] = X.translation()
-        out[3:] = RollPitchYaw(X.rotation()).vector()
+        out[3:] = X.rotation().ToRollPitchYaw().vector()  # = RollPitchYaw(R), one pybind call fewer
