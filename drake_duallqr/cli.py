@@ -393,10 +393,10 @@ def _nonnegative_float(s):
 
 def _positive_float(s):
     try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {s!r}") from None
-    if not v > 0 or v != v or v == float("inf"):
+        v = _finite_float(s)
+    except argparse.ArgumentTypeError:
+        v = float("nan")
+    if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive finite number, got {s}")
     return v
 
