@@ -461,13 +461,17 @@ class Station:
             grasped, pressure = grasped[:n, 0] > 0.5, pressure[:n, 0]
         reference = {k: v[:n] for k, v in reference.items()}
         status = "ok"
-        if not all(np.all(np.isfinite(d)) for d in data.values()):
+        held = self._cmd.held_steps(self._cmd.GetMyContextFromRoot(ctx))
+        # The target may be unknown (NaN) for a while; the arm's own signals never may.
+        known = np.all(np.isfinite(data["x_WT"]), axis=1)
+        if not all(np.all(np.isfinite(data[k])) for k in ("x_WE", "x_WE_desired", "u_W")) or not known.any():
             status = "nan"
             x_TE = np.full_like(data["x_WE"], np.nan)
             metrics = {"accuracy": float("nan")}
         else:
-            x_TE = relative_pose(data["x_WT"], data["x_WE"])
-            metrics = compute_metrics(t, data["x_WE"], x_TE, grasped).as_dict()
+            x_TE = np.full_like(data["x_WE"], np.nan)
+            x_TE[known] = relative_pose(data["x_WT"][known], data["x_WE"][known])
+            metrics = compute_metrics(t[known], data["x_WE"][known], x_TE[known], None if grasped is None else grasped[known]).as_dict()
             if pressure is not None:
                 metrics["min_pressure_bar"] = float(pressure.min())
             # Did the arm follow? Compare achieved and desired pose in the second half of
@@ -480,4 +484,7 @@ class Station:
             metrics["ik_error_max_m"] = float(err.max()) if err.size else 0.0
             if metrics["ik_error_max_m"] > STUCK_POSITION_M:
                 status = "ik_stuck"
+            if held:  # some commands were not finite (a NaN target): the arm held its pose
+                status = "target_nan"
+        metrics["held_steps"] = held
         return RunResult(self.scenario, run, t, data["x_WE"], data["x_WT"], data["x_WT_measured"], data["x_WE_desired"], data["u_W"], x_TE, metrics, status, wall, pressure, grasped, reference)

@@ -125,11 +125,19 @@ class InfLqrController(LeafSystem):
     def _calc_reference(self, context, value):
         ref = value.get_mutable_value()
         k = step_index(context.get_time(), self._rate, self._time.size)
-        ref.mu, ref.sigma = self.regress(k, [p.Eval(context) for p in self._frames])
+        x_WF = [p.Eval(context) for p in self._frames]
+        if not all(np.all(np.isfinite(x)) for x in x_WF):  # a NaN frame pose: no reference
+            ref.mu, ref.sigma = np.full(6, np.nan), np.full((6, 6), np.nan)
+            return
+        ref.mu, ref.sigma = self.regress(k, x_WF)
 
     def _calc_u(self, context, output: BasicVector):
         mu, sigma = self.reference(context)
-        output.set_value(self.feedback(mu, sigma, self._x_WE.Eval(context)))
+        x = self._x_WE.Eval(context)
+        if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(x))):
+            output.set_value(np.full(6, np.nan))  # PoseCommand holds the last pose
+            return
+        output.set_value(self.feedback(mu, sigma, x))
 
     def _calc_mu(self, context, output: BasicVector):
         output.set_value(self.reference(context)[0])

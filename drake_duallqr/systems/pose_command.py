@@ -30,7 +30,10 @@ class PoseCommand(LeafSystem):
         x_WE_desired (6): the same as a pose vector (for logging).
         u_W_sampled (6): the command sampled at the last control instant (for logging,
             so a logger does not re-evaluate the controllers between instants).
-    State (discrete, 19): x_from (6), x_to (6), t_k (1), u (6).
+    State (discrete, 20): x_from (6), x_to (6), t_k (1), u (6), n_held (1).
+
+    A control instant whose x_WE or u_W is not finite (e.g. a NaN target pose upstream)
+    moves nothing: the last commanded pose is held, u is recorded as 0, n_held counts it.
     """
 
     def __init__(self, rate_hz: float, compute_delay_s: float = 0.0, hold: str = "first_order"):
@@ -44,7 +47,7 @@ class PoseCommand(LeafSystem):
         self._delay = float(compute_delay_s)
         self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
         self._u_W = self.DeclareVectorInputPort("u_W", 6)
-        self._state = self.DeclareDiscreteState(19)
+        self._state = self.DeclareDiscreteState(20)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0, update=self._update)
         # The zero-order hold issues a due command straight from its inputs (direct
         # feedthrough); the first-order hold reads its state only.
@@ -57,16 +60,21 @@ class PoseCommand(LeafSystem):
         """Hold ``x_WE0`` until the first control instant."""
         x = np.asarray(x_WE0, dtype=float)
         # t_k = -dt: the first control instant (t = 0) is due at once.
-        context.get_mutable_discrete_state(self._state).set_value(np.r_[x, x, -self._dt, np.zeros(6)])
+        context.get_mutable_discrete_state(self._state).set_value(np.r_[x, x, -self._dt, np.zeros(6), 0.0])
+
+    def held_steps(self, context) -> int:
+        """Control instants so far whose command was not finite (the last pose was held)."""
+        return int(context.get_discrete_state(self._state).get_value()[19])
 
     def _update(self, context, discrete_state):
         x = self._x_WE.Eval(context)
         u = self._u_W.Eval(context)
-        z = discrete_state.get_mutable_value(self._state)
-        z[:6] = x
-        z[6:12] = x + self._dt * u
-        z[12] = context.get_time()
-        z[13:] = u
+        z = context.get_discrete_state(self._state).get_value()
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+            held = z[6:12]  # hold the last commanded pose
+            discrete_state.set_value(self._state, np.concatenate((held, held, (context.get_time(),), np.zeros(6), (z[19] + 1.0,))))
+            return
+        discrete_state.set_value(self._state, np.concatenate((x, x + self._dt * u, (context.get_time(),), u, (z[19],))))
 
     def desired(self, context) -> np.ndarray:
         # (The logger evaluates this at 30 Hz: one state read, the time as a float.)
@@ -77,13 +85,14 @@ class PoseCommand(LeafSystem):
                 # A control instant whose update has not been applied yet (systems updating
                 # at this same instant see the old state): issue the command now, so a
                 # zero-order hold reaches the arm without a period of lag.
-                return self._x_WE.Eval(context) + self._dt * self._u_W.Eval(context)
+                x_to = self._x_WE.Eval(context) + self._dt * self._u_W.Eval(context)
+                return x_to if np.all(np.isfinite(x_to)) else z[6:12]
             return z[6:12] if since >= self._delay - 1e-12 else z[:6]
         s = (since - self._delay) / (self._dt - self._delay)
         return z[:6] + min(max(s, 0.0), 1.0) * (z[6:12] - z[:6])
 
     def _calc_u(self, context, output: BasicVector):
-        output.set_value(context.get_discrete_state_vector().get_value()[13:])
+        output.set_value(context.get_discrete_state_vector().get_value()[13:19])
 
     def _calc_x(self, context, output: BasicVector):
         output.set_value(self.desired(context))

@@ -122,7 +122,6 @@ def _nan_run(controller):
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.xfail(strict=True, reason="needs lead's change in PoseCommand/diagram")
 @pytest.mark.parametrize("controller", ["dual", "single", "inf"])
 def test_nan_target_mid_run_holds_and_flags_the_run(controller):
     out = _nan_run(controller)
@@ -133,7 +132,6 @@ def test_nan_target_mid_run_holds_and_flags_the_run(controller):
     assert out["after_ok"] == "ok"  # the next run on the same Station is clean
 
 
-@pytest.mark.xfail(strict=True, reason="needs lead's change in PoseCommand/diagram")
 def test_pose_command_holds_on_a_non_finite_command():
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.analysis import Simulator
