@@ -90,7 +90,8 @@ def cmd_train(args) -> int:
     if args.select:
         if not 1 <= args.k_min <= args.k_max:
             raise UserError(f"--k-min/--k-max must satisfy 1 <= k-min <= k-max, got {args.k_min}, {args.k_max}")
-        best, rows = select_components(demos, range(args.k_min, args.k_max + 1), **fit)
+        bar = Progress("train --select", args.quiet)
+        best, rows = select_components(demos, range(args.k_min, args.k_max + 1), progress=lambda done, total, elapsed: bar(_Counted(done, total, elapsed)), **fit)
         print(_table([[k, f"{bic:.1f}", f"{ll:.1f}", "*" if k == best else ""] for k, bic, ll, _ in rows], ["K", "BIC", "log-likelihood", "best"]))
         model = next(m for k, _, _, m in rows if k == best)
     else:
@@ -276,6 +277,15 @@ class Progress:
             print(msg, file=sys.stderr, flush=True)
 
 
+class _Counted:
+    """(done, total, elapsed) in the shape Progress reads."""
+
+    def __init__(self, done, total, elapsed):
+        self.done, self.total, self.failed = done, total, 0
+        self.rate = done / elapsed if elapsed > 0 else 0.0
+        self.eta_s = (total - done) / self.rate if self.rate > 0 else float("inf")
+
+
 def _csv_list(kind, cast=str):
     def parse(s):
         try:
@@ -304,7 +314,8 @@ def cmd_sweep(args) -> int:
     from drake_duallqr.experiments.sweep import SweepAborted, run_sweep, sweep_spec
 
     spec = sweep_spec(args.preset, controllers=args.controllers, rhos=args.rho, axes=args.axes, amplitudes=args.amplitudes, goals=args.goals,
-                      decay_tau=args.decay, random_phase=args.random_phase or None, axis2=args.axis2, amplitude2=args.amplitude2)
+                      decay_tau=args.decay, random_phase=args.random_phase or None, axis2=args.axis2, amplitude2=args.amplitude2,
+                      model=str(args.model) if args.model else None)
     out = args.out or Path("results") / args.preset
     if not args.quiet:
         print(f"sweep '{args.preset}': {spec.n_runs} runs -> {out}", file=sys.stderr)
@@ -327,13 +338,7 @@ def cmd_grasp(args) -> int:
     out = args.out
     bar = Progress("grasp", args.quiet)
 
-    class _P:  # adapt (done, total, elapsed) to the sweep's progress record
-        def __init__(self, done, total, elapsed):
-            self.done, self.total, self.failed = done, total, 0
-            self.rate = done / elapsed if elapsed > 0 else 0.0
-            self.eta_s = (total - done) / self.rate if self.rate > 0 else float("inf")
-
-    df, kept = run_grasp_experiment(out, rhos=rhos, trials=args.trials, seed=args.seed, controller=args.controller, model=str(args.model or ""), progress=lambda d, t, e: bar(_P(d, t, e)))
+    df, kept = run_grasp_experiment(out, rhos=rhos, trials=args.trials, seed=args.seed, controller=args.controller, model=str(args.model or ""), progress=lambda d, t, e: bar(_Counted(d, t, e)))
     summary = grasp_summary(df)
     summary["figures"] = [str(p) for p in grasp_figures(df, kept, out)]
     summary["trials_file"] = str(Path(out) / "trials.parquet")
@@ -481,6 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--axes", type=_csv_list("axes"), help="oscillation axes, e.g. x,roll")
     w.add_argument("--amplitudes", type=_csv_list("levels"), help="amplitude levels, e.g. low,high")
     w.add_argument("--goals", type=_csv_list("goals"), help="goal names, e.g. central,x+")
+    w.add_argument("--model", type=Path, help="model file (default the shipped model)")
     w.add_argument("--decay", type=_positive_float, default=None, help="damped oscillation: decay time constant, s (default none, as the paper)")
     w.add_argument("--random-phase", action="store_true", help="a seeded random oscillation phase per run (default 0)")
     w.add_argument("--axis2", choices=["x", "y", "z", "roll", "pitch", "yaw"], default=None, help="add a second oscillation axis to every run")

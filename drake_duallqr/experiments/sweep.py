@@ -53,6 +53,7 @@ class SweepSpec:
     random_phase: bool = False  # a seeded random phase per run instead of 0
     axis2: str = "none"  # a second oscillation axis added to every run (two-axis motion)
     amplitude2: str = "none"  # its level
+    model: str = ""  # model file; "" = the shipped model
 
     def validate(self) -> "SweepSpec":
         from drake_duallqr.diagram import CONTROLLERS, GOALS
@@ -124,13 +125,13 @@ def plan_runs(spec: SweepSpec):
 _STATIONS: dict = {}
 
 
-def _station(preset: str, controller: str, rho: float):
+def _station(preset: str, controller: str, rho: float, model: str = ""):
     from drake_duallqr.diagram import Station, preset as make_preset
 
-    key = (preset, controller, rho)
+    key = (preset, controller, rho, model)
     if key not in _STATIONS:
         _STATIONS.clear()  # one Diagram per worker at a time keeps memory flat
-        _STATIONS[key] = Station(make_preset(preset, controller=controller, rho=rho))
+        _STATIONS[key] = Station(make_preset(preset, controller=controller, rho=rho, model=model))
     return _STATIONS[key]
 
 
@@ -148,7 +149,7 @@ def run_chunk(task):
     # stuck IK is in the run's status).
     logging.getLogger("drake").setLevel(logging.ERROR)
     rows = []
-    station = _station(preset, controller, rho)
+    station = _station(preset, controller, rho, spec.model)
     for axis, level, goal in runs:
         row = {
             "run_id": run_id(preset, controller, rho, axis, level, goal), "controller": controller, "rho": rho,

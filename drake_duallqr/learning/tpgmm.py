@@ -280,11 +280,19 @@ def fit_tpgmm(demos, n_components: int = 6, reg_covar: float = DEFAULT_REG, seed
     )
 
 
-def select_components(demos, k_range=range(2, 11), **fit_kwargs):
-    """Fit each K and return (best K by BIC, [(K, BIC, log-likelihood, model)])."""
+def select_components(demos, k_range=range(2, 11), progress=None, **fit_kwargs):
+    """Fit each K and return (best K by BIC, [(K, BIC, log-likelihood, model)]).
+
+    ``progress(done, total, elapsed_s)`` is called after each fit."""
+    import time
+
     rows = []
-    for k in k_range:
+    ks = list(k_range)
+    t0 = time.perf_counter()
+    for k in ks:
         model = fit_tpgmm(demos, n_components=k, **fit_kwargs)
         rows.append((k, model.bic(), model.log_likelihood, model))
+        if progress:
+            progress(len(rows), len(ks), time.perf_counter() - t0)
     best = min(rows, key=lambda r: r[1])[0]
     return best, rows
