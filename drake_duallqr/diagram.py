@@ -10,6 +10,7 @@ per run without rebuilding (goal, oscillation). :class:`Station` builds once and
 import dataclasses
 import math
 import time
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -76,6 +77,9 @@ class Scenario:
     # the target latency_s + predict_extra_periods control periods ahead.
     predict_latency: bool = False
     predict_extra_periods: float = 0.0
+    # More task frames (beyond the paper): fixed poses in the start frame, one per model
+    # frame after the start and end frames (e.g. a via-point or obstacle frame).
+    extra_frames: typing.List[typing.List[float]] = field(default_factory=list)
 
     @classmethod
     def from_yaml(cls, path) -> "Scenario":
@@ -114,6 +118,9 @@ class Scenario:
                 raise ValueError(f"{name} must be positive, got {v}")
         if not (math.isfinite(self.latency_s) and 0.0 <= self.latency_s <= 1.0):
             raise ValueError(f"latency must be in [0, 1] s, got {self.latency_s}")
+        for f in self.extra_frames:
+            if len(f) != 6 or not all(math.isfinite(v) for v in f):
+                raise ValueError(f"each extra frame must be 6 finite numbers x,y,z,roll,pitch,yaw in the start frame, got {f}")
         if not (math.isfinite(self.predict_extra_periods) and self.predict_extra_periods >= 0):
             raise ValueError(f"predict_extra_periods must be >= 0, got {self.predict_extra_periods}")
         if self.target not in ("", "pendulum", "sinusoid"):
@@ -285,6 +292,8 @@ class Station:
     def __init__(self, scenario: Scenario, model: TPGMM | None = None, meshcat=None):
         self.scenario = scenario.validate()
         self.model = model or load_model(scenario.model or None)
+        if self.model.n_frames != 2 + len(self.scenario.extra_frames):
+            raise ValueError(f"the model has {self.model.n_frames} task frames; the scenario gives 2 + {len(self.scenario.extra_frames)} extra")
         self._meshcat = meshcat
         s = self.scenario
         m = self.model
@@ -326,15 +335,21 @@ class Station:
             x_WT_ctrl = predictor.get_output_port_predicted()
         start = b.AddNamedSystem("start_frame", ConstantVectorSource(self.x_WS))
         x_WE = scene.x_WE
+        # Task frames: start (fixed), target (moving) and any extra fixed frames (j >= 2).
+        task_frames = [(0, start.get_output_port(), "S"), (1, x_WT_ctrl, "T")]
+        for j, x_SF in enumerate(s.extra_frames, start=2):
+            src = b.AddNamedSystem(f"frame_{j}", ConstantVectorSource(compose_pose(self.x_WS, np.asarray(x_SF, dtype=float))))
+            task_frames.append((j, src.get_output_port(), f"F{j}"))
+        names = [name for _, _, name in task_frames]
 
         if s.controller == "inf":
-            ctrl = b.AddNamedSystem("inf_lqr", InfLqrController(self.model, s.control_rate_hz, self.n_control, s.rho))
+            ctrl = b.AddNamedSystem("inf_lqr", InfLqrController(self.model, s.control_rate_hz, self.n_control, s.rho, frame_names=names))
             b.Connect(x_WE, ctrl.GetInputPort("x_WE"))
-            b.Connect(start.get_output_port(), ctrl.frame_input(0))
-            b.Connect(x_WT_ctrl, ctrl.frame_input(1))
+            for j, port, _ in task_frames:
+                b.Connect(port, ctrl.frame_input(j))
             u = ctrl.GetOutputPort("u_W")
         else:
-            frames = [(1, x_WT_ctrl, "T")] if s.controller == "single" else [(0, start.get_output_port(), "S"), (1, x_WT_ctrl, "T")]
+            frames = task_frames[1:2] if s.controller == "single" else task_frames
             lqrs = []
             for j, port, name in frames:
                 c = b.AddNamedSystem(f"lqr_{name}", FrameLqrController(self._frame_lqr(j), s.control_rate_hz, name))
@@ -362,9 +377,9 @@ class Station:
             b.Connect(port, sink.get_input_port())
             self._logs[name] = sink
         if s.log_reference:
-            ref = b.AddNamedSystem("gmr_reference", GmrTrajectorySource(self.model, s.control_rate_hz, self.n_control))
-            b.Connect(start.get_output_port(), ref.GetInputPort("x_WS"))
-            b.Connect(x_WT_ctrl, ref.GetInputPort("x_WT"))
+            ref = b.AddNamedSystem("gmr_reference", GmrTrajectorySource(self.model, s.control_rate_hz, self.n_control, frame_names=names))
+            for _, port, name in task_frames:
+                b.Connect(port, ref.GetInputPort(f"x_W{name}"))
             for name in ("S", "T"):
                 sink = b.AddNamedSystem(f"log_mu_W_{name}", VectorLogSink(6, period))
                 b.Connect(ref.GetOutputPort(f"mu_W_{name}"), sink.get_input_port())

@@ -73,22 +73,32 @@ class Demonstrations:
     def n_samples(self) -> int:
         return self.x_W.shape[1]
 
-    def frames(self) -> np.ndarray:
-        """(M, 2, 6) pose of the start frame (first pose) and end frame (last pose)."""
-        return np.stack([self.x_W[:, 0], self.x_W[:, -1]], axis=1)
+    def frames(self, extra_frames=None) -> np.ndarray:
+        """(M, J, 6) task frames: the start frame (first pose), the end frame (last pose)
+        and any ``extra_frames`` (M, J - 2, 6) given in the world per demonstration (e.g.
+        a via-point or an obstacle frame)."""
+        f = np.stack([self.x_W[:, 0], self.x_W[:, -1]], axis=1)
+        if extra_frames is None:
+            return f
+        extra = np.asarray(extra_frames, dtype=float)
+        if extra.ndim != 3 or extra.shape[0] != self.n_demos or extra.shape[2] != 6:
+            raise ValueError(f"extra_frames must have shape ({self.n_demos}, J - 2, 6), got {extra.shape}")
+        if not np.all(np.isfinite(extra)):
+            raise ValueError("extra_frames has NaN/inf entries")
+        return np.concatenate([f, extra], axis=1)
 
-    def in_frames(self) -> np.ndarray:
-        """(M, 2, N, 6) each demonstration in its start and end frame (paper's transform)."""
-        f = self.frames()
+    def in_frames(self, extra_frames=None) -> np.ndarray:
+        """(M, J, N, 6) each demonstration in each task frame (the paper's transform)."""
+        f = self.frames(extra_frames)
         local = to_frame(self.x_W[:, None, :, :], f[:, :, None, :])
         return unwrap_pose_angles(local, axis=2)
 
-    def encoding(self) -> np.ndarray:
-        """(M * N, 13) GMM data ``[t, x_S, x_T]`` stacked over demonstrations."""
-        local = self.in_frames()
-        M, N = self.n_demos, self.n_samples
+    def encoding(self, extra_frames=None) -> np.ndarray:
+        """(M * N, 1 + 6 J) GMM data ``[t, x_S, x_T, x_3, ...]`` stacked over demonstrations."""
+        local = self.in_frames(extra_frames)
+        M, J, N = local.shape[:3]
         t = np.broadcast_to(self.time, (M, N))[..., None]
-        return np.concatenate([t, local[:, 0], local[:, 1]], axis=-1).reshape(M * N, 13)
+        return np.concatenate([t] + [local[:, j] for j in range(J)], axis=-1).reshape(M * N, 1 + 6 * J)
 
 
 def default_demonstrations_path() -> Path:

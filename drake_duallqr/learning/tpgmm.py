@@ -241,12 +241,15 @@ def kbins_init(X, n_demos: int, n_components: int, reg: float = DEFAULT_REG):
     return weights, means, covs
 
 
-def fit_tpgmm(demos, n_components: int = 6, reg_covar: float = DEFAULT_REG, seed: int = 0, max_iter: int = 200, tol: float = 1e-6, rate_hz: float = DEFAULT_RATE_HZ) -> TPGMM:
-    """Fit the joint TP-GMM of :class:`~drake_duallqr.learning.demos.Demonstrations` by EM."""
+def fit_tpgmm(demos, n_components: int = 6, reg_covar: float = DEFAULT_REG, seed: int = 0, max_iter: int = 200, tol: float = 1e-6, rate_hz: float = DEFAULT_RATE_HZ, extra_frames=None) -> TPGMM:
+    """Fit the joint TP-GMM of :class:`~drake_duallqr.learning.demos.Demonstrations` by EM.
+
+    ``extra_frames`` (M, J - 2, 6): world poses of further task frames per demonstration
+    (any number), encoded after the start and end frames."""
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.mixture import GaussianMixture
 
-    X = demos.encoding()
+    X = demos.encoding(extra_frames)
     w, m, c = kbins_init(X, demos.n_demos, n_components, reg_covar)
     gm = GaussianMixture(
         n_components=n_components,
