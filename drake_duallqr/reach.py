@@ -28,7 +28,9 @@ def _arm():
     return plant, instance
 
 
-@functools.lru_cache(maxsize=256)
+# The paper factorial checks ~800 distinct target poses; a smaller cache thrashes and
+# re-solves every run (a third of the sweep's time).
+@functools.lru_cache(maxsize=4096)
 def _solve(key: tuple):
     plant, instance = _arm()
     X = to_rigid_transform(np.array(key))

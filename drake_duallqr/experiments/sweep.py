@@ -339,7 +339,7 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
     if scheduler:
         from drake_duallqr.experiments.dask_backend import map_chunks
 
-        for rows in map_chunks(scheduler, run_chunk, tasks):
+        for rows in map_chunks(scheduler, run_chunk, tasks, n_workers=workers):
             consume(rows)
     elif workers == 1 or len(tasks) <= 1:
         for task in tasks:

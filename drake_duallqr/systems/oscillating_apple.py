@@ -30,7 +30,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex, ValueProducer
 
 from drake_duallqr.poses import matrix_to_pose, pose_to_matrix, rows_to_rpy, rpy_to_rows
 
@@ -167,23 +168,20 @@ def oscillating_pose_from_parameters(t, params) -> np.ndarray:
     return matrix_to_pose(pose_to_matrix(p[_I_X]) @ pose_to_matrix(d))
 
 
-def oscillating_pose_at(t: float, params) -> tuple:
-    """:func:`oscillating_pose_from_parameters` for one time ``t`` (float): 6 floats.
+def _parsed(params) -> tuple:
+    """The parameter vector as the floats :func:`_pose_at` uses, the default rotation as rows."""
+    x, y, z, roll, pitch, yaw, k1, a1, ph1, k2, a2, ph2, w, rate = (float(v) for v in params)
+    return (x, y, z), rpy_to_rows(roll, pitch, yaw), int(round(k1)), a1, ph1, int(round(k2)), a2, ph2, w, rate
 
-    ``params`` is the (14,) parameter vector (any sequence of floats). The same formula
-    as the vectorised function, on Python floats: ``x_WT = X_WT_default * X_d`` with
-    ``X_d = pose_to_matrix(d)``; a disturbance without rotation leaves the default
-    rotation untouched (exactly, as the 4x4 product with an identity block does).
-    """
-    x, y, z, roll, pitch, yaw, k1, a1, ph1, k2, a2, ph2, w, rate = params
+
+def _pose_at(t: float, parsed) -> tuple:
+    (x, y, z), R, k1, a1, ph1, k2, a2, ph2, w, rate = parsed
     envelope = math.exp(-rate * t)
     d = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    k1, k2 = int(round(k1)), int(round(k2))
     if k1 >= 0:
         d[k1] += a1 * envelope * math.sin(w * t + ph1)
     if k2 >= 0:
         d[k2] += a2 * envelope * math.sin(w * t + ph2)
-    R = rpy_to_rows(roll, pitch, yaw)
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
     dx, dy, dz = d[0], d[1], d[2]
     p = (r00 * dx + r01 * dy + r02 * dz + x, r10 * dx + r11 * dy + r12 * dz + y, r20 * dx + r21 * dy + r22 * dz + z)
@@ -195,6 +193,17 @@ def oscillating_pose_at(t: float, params) -> tuple:
             (r20 * s00 + r21 * s10 + r22 * s20, r20 * s01 + r21 * s11 + r22 * s21, r20 * s02 + r21 * s12 + r22 * s22),
         )
     return p + rows_to_rpy(R)
+
+
+def oscillating_pose_at(t: float, params) -> tuple:
+    """:func:`oscillating_pose_from_parameters` for one time ``t`` (float): 6 floats.
+
+    ``params`` is the (14,) parameter vector (any sequence of floats). The same formula
+    as the vectorised function, on Python floats: ``x_WT = X_WT_default * X_d`` with
+    ``X_d = pose_to_matrix(d)``; a disturbance without rotation leaves the default
+    rotation untouched (exactly, as the 4x4 product with an identity block does).
+    """
+    return _pose_at(float(t), _parsed(params))
 
 
 def oscillating_pose(
@@ -251,14 +260,15 @@ class OscillatingApple(LeafSystem):
             phase2,
         )
         self._parameter_index = self.DeclareNumericParameter(BasicVector(default))
+        parameter_ticket = self.numeric_parameter_ticket(NumericParameterIndex(self._parameter_index))
+        # The parameters parsed once per change (per run), not at every evaluation.
+        self._parsed = self.DeclareCacheEntry(
+            description="parsed oscillation",
+            value_producer=ValueProducer(allocate=AbstractValue.Make(_parsed(default)).Clone, calc=self._calc_parsed),
+            prerequisites_of_calc={parameter_ticket},
+        )
         self._x_WT_port = self.DeclareVectorOutputPort(
-            "x_WT",
-            6,
-            self._calc_x_WT,
-            prerequisites_of_calc={
-                self.time_ticket(),
-                self.numeric_parameter_ticket(NumericParameterIndex(self._parameter_index)),
-            },
+            "x_WT", 6, self._calc_x_WT, prerequisites_of_calc={self.time_ticket(), parameter_ticket},
         )
 
     # ------------------------------------------------------------------ ports
@@ -298,6 +308,8 @@ class OscillatingApple(LeafSystem):
 
     # ------------------------------------------------------------------- calc
 
+    def _calc_parsed(self, context, value):
+        value.set_value(_parsed(context.get_numeric_parameter(self._parameter_index).get_value().tolist()))
+
     def _calc_x_WT(self, context, output):
-        params = context.get_numeric_parameter(self._parameter_index).get_value().tolist()
-        output.get_mutable_value()[:] = oscillating_pose_at(context.get_time(), params)
+        output.get_mutable_value()[:] = _pose_at(context.get_time(), self._parsed.Eval(context))

@@ -1,0 +1,238 @@
+"""Real-time cost of one control step: DualLQR, Single LQR and InfLQR in one run.
+
+The paper's central argument is that DualLQR does all its heavy maths (two finite-
+horizon Riccati passes over the GMR trajectories) before the run, so a control step
+only indexes gains and multiplies, while InfLQR must move the TP-GMM into the world,
+multiply the frames' Gaussians, regress on time and solve a DARE at every step. This
+script measures that step at four levels, all three controllers in one process so the
+ratios hold on any machine:
+
+``maths``       the systems' own per-step maths (``FrameLqrController.control``,
+                ``PrecisionWeightedCombiner.combine``, ``InfLqrController.control``): plain
+                numpy on precomputed arrays, no Drake.
+``library``     the same step written with the public library functions
+                (``to_frame``, ``FiniteHorizonLqr.control``, ``precision_weighted_combination``;
+                ``task_parameters``, ``lintrans``, ``product_of_gaussians``, ``gmr``,
+                ``infinite_horizon_control``), which validate their arguments.
+``system``      the controller as Drake systems (FrameLqrController x2 + combiner, one
+                FrameLqrController, InfLqrController) in a small Diagram whose inputs are
+                FixValue'd; each call writes a new measurement and time and Evals u_W.
+``closed loop`` one paper-preset run (Station.run, 16 s simulated, 96 control steps)
+                divided by its control steps: the controller plus differential IK, forward
+                kinematics, the target and 30 Hz logging.
+
+The inputs are the states of a recorded paper-preset run (target oscillating 0.15 m
+along x, goal central, rho = 0), one per control step, so no cache can answer a call.
+
+Run:  python benchmarks/bench_control_step.py [--json benchmarks/results.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _bench import add_common_args, machine, quiet_drake, time_per_call, write_json  # noqa: E402
+
+CONTROLLERS = ("dual", "single", "inf")
+LABELS = {"dual": "DualLQR", "single": "Single LQR", "inf": "InfLQR"}
+
+
+def recorded_states(station, run):
+    """(t_k, x_WE, x_WS, x_WT) at the control instants of one run: (N,), (N, 6) x3."""
+    res = station.run(run)
+    rate = station.scenario.control_rate_hz
+    t_k = np.arange(station.n_control) / rate
+    idx = np.searchsorted(res.t, t_k - 1e-9)
+    idx = np.minimum(idx, len(res.t) - 1)
+    x_WS = np.broadcast_to(station.x_WS, (len(t_k), 6))
+    return t_k, res.x_WE[idx], np.ascontiguousarray(x_WS), res.x_WT_measured[idx]
+
+
+def controller_systems(station):
+    """The controller systems of a Station, by name."""
+    d = station.diagram
+    names = [s.get_name() for s in d.GetSystems()]
+    return {n: d.GetSubsystemByName(n) for n in names if n in ("lqr_S", "lqr_T", "combiner", "inf_lqr")}
+
+
+def controller_diagram(station, controller):
+    """A Diagram of fresh copies of ``station``'s controller systems, inputs exported.
+
+    Returns (diagram, {input name: port}, u_W output port)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_duallqr.systems.combiner import PrecisionWeightedCombiner
+    from drake_duallqr.systems.frame_lqr import FrameLqrController
+    from drake_duallqr.systems.inf_lqr import InfLqrController
+
+    s = station.scenario
+    b = DiagramBuilder()
+    if controller == "inf":
+        c = b.AddSystem(InfLqrController(station.model, s.control_rate_hz, station.n_control, s.rho))
+        b.ExportInput(c.GetInputPort("x_WE"), "x_WE")
+        b.ExportInput(c.frame_input(0), "x_WS")
+        b.ExportInput(c.frame_input(1), "x_WT")
+        b.ExportOutput(c.GetOutputPort("u_W"), "u_W")
+    else:
+        frames = [(1, "T")] if controller == "single" else [(0, "S"), (1, "T")]
+        lqrs = [b.AddSystem(FrameLqrController(station._frame_lqr(j), s.control_rate_hz, name)) for j, name in frames]
+        i_we = b.ExportInput(lqrs[0].GetInputPort("x_WE"), "x_WE")
+        for c in lqrs[1:]:
+            b.ConnectInput(i_we, c.GetInputPort("x_WE"))
+        for c, (_, name) in zip(lqrs, frames):
+            b.ExportInput(c.GetInputPort(f"x_W{name}"), f"x_W{name}")
+        if controller == "single":
+            b.ExportOutput(lqrs[0].GetOutputPort("u_W"), "u_W")
+        else:
+            comb = b.AddSystem(PrecisionWeightedCombiner(2))
+            for j, c in enumerate(lqrs):
+                b.Connect(c.GetOutputPort("u_W"), comb.u_input(j))
+                b.Connect(c.GetOutputPort("d_W"), comb.d_input(j))
+            b.ExportOutput(comb.get_output_port(), "u_W")
+    d = b.Build()
+    inputs = {d.get_input_port(i).get_name(): d.get_input_port(i) for i in range(d.num_input_ports())}
+    return d, inputs, d.GetOutputPort("u_W")
+
+
+def maths_step(station, controller):
+    """fn(k, x_WE, x_WS, x_WT) -> u_W with the systems' own per-step maths."""
+    sys_ = controller_systems(station)
+    if controller == "inf":
+        inf = sys_["inf_lqr"]
+        frames = np.empty((2, 6))
+
+        def step(k, x_WE, x_WS, x_WT):
+            frames[0], frames[1] = x_WS, x_WT
+            return inf.control(k, x_WE, frames)
+
+        return step
+    T = sys_["lqr_T"]
+    if controller == "single":
+        u_T, d_T = np.empty(6), np.empty(6)
+
+        def step(k, x_WE, x_WS, x_WT):
+            T.control(k, x_WE, x_WT, u_T, d_T)
+            return u_T
+
+        return step
+    S, comb = sys_["lqr_S"], sys_["combiner"]
+    u, d, out = np.empty((2, 6)), np.empty((2, 6)), np.empty(6)
+
+    def step(k, x_WE, x_WS, x_WT):
+        S.control(k, x_WE, x_WS, u[0], d[0])
+        T.control(k, x_WE, x_WT, u[1], d[1])
+        return comb.combine(u, d, out)
+
+    return step
+
+
+def library_step(station, controller):
+    """fn(k, x_WE, x_WS, x_WT) -> u_W written with the public library functions."""
+    from drake_duallqr.control.lqr import diagonal_precision_in_world, infinite_horizon_control, precision_weighted_combination
+    from drake_duallqr.learning.gaussians import gmr, lintrans, product_of_gaussians
+    from drake_duallqr.poses import rpy_to_matrix, task_parameters, to_frame
+
+    s = station.scenario
+    if controller == "inf":
+        model = station.model
+        marg = [model.marginal(j) for j in range(model.n_frames)]
+        time_axis = np.linspace(0.0, 100.0, station.n_control)
+        dt = 1.0 / s.control_rate_hz
+
+        def step(k, x_WE, x_WS, x_WT):
+            A, b = task_parameters(np.stack([x_WS, x_WT]))
+            moved = [lintrans(m, c, A[j], b[j]) for j, (m, c) in enumerate(marg)]
+            m, c = product_of_gaussians(np.stack([mm for mm, _ in moved]), np.stack([cc for _, cc in moved]))
+            mu, sigma = gmr(model.priors, m, c, time_axis[k])
+            return infinite_horizon_control(mu[0], sigma[0], x_WE, dt, s.rho, wrap_angles=True)
+
+        return step
+    frames = [(1, "T")] if controller == "single" else [(0, "S"), (1, "T")]
+    lqrs = [station._frame_lqr(j) for j, _ in frames]
+
+    def frame(lqr, k, x_WE, x_WF):
+        u_F = lqr.control(k, to_frame(x_WE, x_WF), wrap_angles=True)
+        R = rpy_to_matrix(x_WF[3:])
+        return np.r_[R @ u_F[:3], u_F[3:]], diagonal_precision_in_world(lqr.Q[lqr.index(k)], R)
+
+    if controller == "single":
+        return lambda k, x_WE, x_WS, x_WT: frame(lqrs[0], k, x_WE, x_WT)[0]
+
+    def step(k, x_WE, x_WS, x_WT):
+        (u0, d0), (u1, d1) = frame(lqrs[0], k, x_WE, x_WS), frame(lqrs[1], k, x_WE, x_WT)
+        return precision_weighted_combination(np.stack([u0, u1]), np.stack([d0, d1]))
+
+    return step
+
+
+def system_step(station, controller):
+    """fn(k, x_WE, x_WS, x_WT) -> u_W through the Drake systems with FixValue'd inputs."""
+    d, inputs, u_port = controller_diagram(station, controller)
+    ctx = d.CreateDefaultContext()
+    fixed = {name: port.FixValue(ctx, np.zeros(6)) for name, port in inputs.items()}
+    rate = station.scenario.control_rate_hz
+    names = {"x_WE": 0, "x_WS": 1, "x_WT": 2}
+
+    def step(k, x_WE, x_WS, x_WT):
+        x = (x_WE, x_WS, x_WT)
+        ctx.SetTime(k / rate)
+        for name, f in fixed.items():
+            # GetMutableData marks the value changed: dependents (every output) recompute.
+            f.GetMutableData().get_mutable_value().SetFromVector(x[names[name]])
+        return u_port.Eval(ctx)
+
+    return step
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=7, help="timing repeats per figure (min and median reported)")
+    ap.add_argument("--closed-loop-runs", type=int, default=5, help="paper-preset runs timed per controller")
+    add_common_args(ap)
+    args = ap.parse_args(argv)
+    quiet_drake()
+    from drake_duallqr.diagram import Run, Station, preset
+
+    run = Run(goal="central", axis="x", amplitude="high")
+    stations = {c: Station(preset("paper", controller=c, rho=0.0)) for c in CONTROLLERS}
+    t_k, x_WE, x_WS, x_WT = recorded_states(stations["dual"], run)
+    n = len(t_k)
+    figures = {c: {} for c in CONTROLLERS}
+    for c in CONTROLLERS:
+        st = stations[c]
+        fns = {"library": library_step(st, c), "system": system_step(st, c)}
+        if hasattr(controller_systems(st).get("inf_lqr" if c == "inf" else "lqr_T"), "control"):
+            fns["maths"] = maths_step(st, c)
+        # The levels must agree before their times mean anything.
+        ref = np.array([fns["library"](k, x_WE[k], x_WS[k], x_WT[k]) for k in range(n)])
+        for name, fn in fns.items():
+            got = np.array([np.array(fn(k, x_WE[k], x_WS[k], x_WT[k])) for k in range(n)])
+            err = float(np.max(np.abs(got - ref)))
+            if err > 1e-9:
+                raise SystemExit(f"{c} {name}: differs from the library step by {err:.3g}")
+            r = time_per_call(lambda i, fn=fn: fn(i % n, x_WE[i % n], x_WS[i % n], x_WT[i % n]), 4 * n, args.repeat)
+            figures[c][name] = {"us_min": r["min"] * 1e6, "us_median": r["median"] * 1e6}
+        st.run(run)  # warm
+        r = time_per_call(lambda i, st=st: st.run(run), args.closed_loop_runs, max(3, args.repeat // 2), warmup=0)
+        figures[c]["closed_loop"] = {
+            "us_min": r["min"] / st.n_control * 1e6, "us_median": r["median"] / st.n_control * 1e6,
+            "run_ms_min": r["min"] * 1e3, "run_ms_median": r["median"] * 1e3, "control_steps": st.n_control,
+        }
+    levels = [lv for lv in ("maths", "library", "system", "closed_loop") if lv in figures["dual"]]
+    print(f"control step, us per step (min / median of {args.repeat} repeats); load {machine()['load_average']}")
+    print(f"{'level':<12}" + "".join(f"{LABELS[c]:>22}" for c in CONTROLLERS) + f"{'Inf/Dual':>10}")
+    for lv in levels:
+        cells = "".join(f"{figures[c][lv]['us_min']:>11.1f} /{figures[c][lv]['us_median']:>8.1f}" for c in CONTROLLERS)
+        print(f"{lv:<12}{cells}{figures['inf'][lv]['us_min'] / figures['dual'][lv]['us_min']:>9.1f}x")
+    figures["ratio_inf_over_dual"] = {lv: figures["inf"][lv]["us_min"] / figures["dual"][lv]["us_min"] for lv in levels}
+    write_json(args.json, "control_step", figures)
+    return figures
+
+
+if __name__ == "__main__":
+    main()
