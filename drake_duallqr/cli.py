@@ -85,8 +85,20 @@ def cmd_train(args) -> int:
     from drake_duallqr.learning.demos import load_demonstrations
     from drake_duallqr.learning.tpgmm import fit_tpgmm, select_components
 
+    import numpy as np
+
+    from drake_duallqr.poses import relative_pose
+
     demos = load_demonstrations(args.demos, n_samples=args.samples)
     fit = dict(reg_covar=args.reg, seed=args.seed, rate_hz=args.rate)
+    via = []
+    for pct in args.via_frame or ():
+        if not 0.0 < pct < 100.0:
+            raise UserError(f"--via-frame must be a percentage of the task in (0, 100), got {pct:g}")
+        via.append(int(round(pct / 100.0 * (demos.n_samples - 1))))
+    if via:
+        # A task frame per demonstration at its pose at that moment (beyond the paper).
+        fit["extra_frames"] = np.stack([demos.x_W[:, i] for i in via], axis=1)
     if args.select:
         if not 1 <= args.k_min <= args.k_max:
             raise UserError(f"--k-min/--k-max must satisfy 1 <= k-min <= k-max, got {args.k_min}, {args.k_max}")
@@ -97,12 +109,15 @@ def cmd_train(args) -> int:
     else:
         model = fit_tpgmm(demos, n_components=args.components, **fit)
     model.save(args.out)
-    result = {"out": str(args.out), "n_components": model.n_components, "n_demos": demos.n_demos, "n_steps": model.n_steps, "log_likelihood": model.log_likelihood, "bic": model.bic(), **model.info}
+    extra = [relative_pose(demos.x_W[:, 0], demos.x_W[:, i]).mean(axis=0).round(4).tolist() for i in via]
+    result = {"extra_frames_in_start_frame": extra, "out": str(args.out), "n_components": model.n_components, "n_demos": demos.n_demos, "n_steps": model.n_steps, "log_likelihood": model.log_likelihood, "bic": model.bic(), **model.info}
     if args.json:
         _print_json(result)
     elif not args.quiet:
         print(f"wrote {args.out}: K = {model.n_components}, {demos.n_demos} demonstrations x {model.n_steps} steps, "
               f"log-likelihood {model.log_likelihood:.1f}, BIC {model.bic():.1f}, EM {'converged' if model.info.get('converged') else 'did not converge'} in {model.info.get('n_iter')} iterations")
+        for pose in extra:
+            print(f"  extra frame (mean over demonstrations, in the start frame): simulate with --extra-frame={','.join(f'{v:g}' for v in pose)}")
     return 0
 
 
@@ -195,6 +210,11 @@ def cmd_simulate(args) -> int:
         overrides["model"] = str(args.model)
     if args.predict:
         overrides["predict_latency"] = True
+    if args.extra_frame:
+        bad = [f for f in args.extra_frame if isinstance(f, str)]
+        if bad:
+            raise UserError(f"--extra-frame takes six numbers x,y,z,roll,pitch,yaw, got {bad[0]!r}")
+        overrides["extra_frames"] = [list(map(float, f)) for f in args.extra_frame]
     if args.config:
         scenario = dataclasses.replace(Scenario.from_yaml(args.config), **overrides).validate()
     else:
@@ -436,6 +456,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--select", action="store_true", help="choose K by BIC over --k-min..--k-max")
     t.add_argument("--k-min", type=_positive_int, default=2)
     t.add_argument("--k-max", type=_positive_int, default=12)
+    t.add_argument("--via-frame", type=_finite_float, action="append", metavar="PERCENT", help="add a task frame at each demonstration's pose at PERCENT of the task (repeatable; beyond the paper)")
     t.add_argument("--samples", type=_positive_int, default=96, help="resampled length N of each demonstration (default 96: 16 s at 6 Hz)")
     t.add_argument("--rate", type=_positive_float, default=6.0, help="model steps per second at execution (default 6)")
     t.add_argument("--reg", type=_positive_float, default=1e-8, help="covariance regularisation (default 1e-8)")
@@ -466,6 +487,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--preset", choices=["paper", "grasp"], default="paper", help="paper: kinematic arm, 6 Hz (default); grasp: dynamic arm, 120 Hz, 45 ms latency, suction cup")
     m.add_argument("--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)")
     m.add_argument("--model", type=Path, help="model file (default the shipped model)")
+    m.add_argument("--extra-frame", type=_goal_arg, action="append", metavar="POSE", help="a fixed extra task frame x,y,z,roll,pitch,yaw in the start frame, for a model trained with --via-frame (repeatable)")
     m.add_argument("--predict", action="store_true", help="compensate the latency with the target predictor (beyond the paper)")
     m.add_argument("--config", type=Path, help="scenario YAML (fields of drake_duallqr.diagram.Scenario); options given here override it")
     m.add_argument("--meshcat", action="store_true", help="serve Meshcat live on localhost and run in real time")
@@ -542,7 +564,7 @@ def quiet_drake_logging() -> None:
     logging.getLogger("drake").setLevel(logging.ERROR)
 
 
-_VALUE_OPTIONS = ("--rho", "--goal")  # their values may start with '-'
+_VALUE_OPTIONS = ("--rho", "--goal", "--extra-frame")  # their values may start with '-'
 
 
 def _join_negative_values(argv):

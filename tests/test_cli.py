@@ -76,3 +76,19 @@ def test_cli_reference_in_docs_is_current():
 
     doc = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
     assert doc.read_text() == cli_reference(), "regenerate docs/cli.md: python -c 'from drake_duallqr.cli import cli_reference; open(\"docs/cli.md\",\"w\").write(cli_reference())'"
+
+
+def test_train_a_via_frame_and_simulate_with_it(tmp_path):
+    model = tmp_path / "via.npz"
+    r = run("train", "--via-frame", "50", "--components", "4", "--samples", "60", "--out", str(model), "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    (pose,) = out["extra_frames_in_start_frame"]
+    assert len(pose) == 6
+    r = run("simulate", "--model", str(model), "--extra-frame", ",".join(map(str, pose)), "--axis", "none", "--no-replay", "--json", cwd=tmp_path)
+    assert r.returncode in (0, 3), r.stderr
+    assert json.loads(r.stdout.strip().splitlines()[-1])["n_final"] > 0
+    r = run("simulate", "--model", str(model), "--no-replay", cwd=tmp_path)
+    assert_one_line_error(r)
+    assert "3 task frames" in r.stderr
+    assert "percentage" in assert_one_line_error(run("train", "--via-frame", "150", "--out", str(tmp_path / "x.npz")))
