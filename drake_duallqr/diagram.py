@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.inverse_kinematics import DifferentialInverseKinematicsIntegrator, DifferentialInverseKinematicsParameters
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator

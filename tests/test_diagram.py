@@ -1,6 +1,5 @@
 """The Diagram end to end: presets, controllers, reuse, validation."""
 
-import dataclasses
 import math
 
 import numpy as np

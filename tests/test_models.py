@@ -7,7 +7,6 @@ import pytest
 
 pydrake = pytest.importorskip("pydrake")
 
-from pydrake.geometry import SceneGraph  # noqa: E402
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix  # noqa: E402
 from pydrake.multibody.inverse_kinematics import InverseKinematics  # noqa: E402
 from pydrake.multibody.parsing import (  # noqa: E402

@@ -11,7 +11,6 @@ plus none, on a few goals.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from pathlib import Path
 

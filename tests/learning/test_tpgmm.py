@@ -5,7 +5,7 @@ from sklearn.mixture import GaussianMixture
 
 from drake_duallqr.learning.demos import demonstrations_from_table, generate_demonstrations
 from drake_duallqr.learning.gaussians import spd_inverse
-from drake_duallqr.learning.tpgmm import FORMAT_VERSION, TPGMM, default_model_path, fit_tpgmm, kbins_init, load_model, select_components
+from drake_duallqr.learning.tpgmm import FORMAT_VERSION, default_model_path, fit_tpgmm, kbins_init, load_model, select_components
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,4 @@
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_duallqr import models as M

@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("pydrake")
 
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix  # noqa: E402
+from pydrake.math import RigidTransform, RotationMatrix  # noqa: E402
 from pydrake.multibody.math import SpatialVelocity  # noqa: E402
 from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
 from pydrake.systems.analysis import Simulator  # noqa: E402
