@@ -264,9 +264,10 @@ def cmd_simulate(args) -> int:
 
 def _write_parquet(df, path) -> None:
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    df.to_parquet(tmp, index=False)
-    tmp.replace(path)
+    from drake_duallqr._atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        df.to_parquet(tmp, index=False)
 
 
 # --------------------------------------------------------------------------- sweep

@@ -11,6 +11,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_duallqr import models as M
+from drake_duallqr._atomic import atomic_path
 from drake_duallqr.systems.scene_positions import ScenePositions
 
 __all__ = ["make_meshcat", "add_scene_visualizer", "write_replay"]
@@ -57,7 +58,6 @@ def write_replay(meshcat: Meshcat, path) -> Path:
     """Write the Meshcat scene and its recorded animation as one self-contained HTML."""
     path = Path(path)
     html = meshcat.StaticHtml()
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(html)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(html)
     return path

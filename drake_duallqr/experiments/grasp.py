@@ -10,12 +10,13 @@ Fig. apple-approach.
 from __future__ import annotations
 
 import math
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from drake_duallqr._atomic import atomic_path
 
 __all__ = ["GRASP_RHOS", "trial_runs", "run_grasp_experiment", "grasp_figures", "grasp_summary"]
 
@@ -69,9 +70,8 @@ def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int =
             if progress:
                 progress(done, total, time.perf_counter() - started)
     df = pd.DataFrame(rows)
-    tmp = out_dir / ".trials.parquet.tmp"
-    df.to_parquet(tmp, index=False)
-    os.replace(tmp, out_dir / "trials.parquet")
+    with atomic_path(out_dir / "trials.parquet") as tmp:
+        df.to_parquet(tmp, index=False)
     return df, kept
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from drake_duallqr._atomic import atomic_path
 from drake_duallqr.poses import compose_pose, relative_pose, rpy_to_matrix, to_frame, unwrap_pose_angles
 
 __all__ = [
@@ -231,12 +232,11 @@ def write_demonstration_table(df: pd.DataFrame, path) -> Path:
     suffix = path.suffix.lower()
     if suffix not in (".csv", ".parquet"):
         raise ValueError(f"unsupported output type '{suffix}' (expected .csv or .parquet)")
-    tmp = path.with_name(f".{path.name}.tmp")
-    if suffix == ".csv":
-        df.to_csv(tmp, index=False, float_format="%.9g")
-    else:
-        df.to_parquet(tmp, index=False)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        if suffix == ".csv":
+            df.to_csv(tmp, index=False, float_format="%.9g")
+        else:
+            df.to_parquet(tmp, index=False)
     return path
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_duallqr._atomic import atomic_path
 from drake_duallqr.learning.gaussians import check_spd, gmm_log_likelihood, gmr, lintrans, regularize, spd_inverse
 
 __all__ = ["FORMAT_VERSION", "FRAME_DIM", "TPGMM", "kbins_init", "fit_tpgmm", "select_components", "load_model", "default_model_path"]
@@ -109,23 +110,22 @@ class TPGMM:
     def save(self, path) -> Path:
         """Write an ``.npz`` (no pickle) atomically."""
         path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp.npz")
-        np.savez(
-            tmp,
-            format_version=np.array(FORMAT_VERSION),
-            priors=self.priors,
-            means=self.means,
-            covariances=self.covariances,
-            time_axis=self.time_axis,
-            n_frames=np.array(self.n_frames),
-            frame_dim=np.array(FRAME_DIM),
-            rate_hz=np.array(self.rate_hz),
-            reg_covar=np.array(self.reg_covar),
-            log_likelihood=np.array(self.log_likelihood),
-            n_data=np.array(self.n_data),
-            seed=np.array(self.seed),
-        )
-        tmp.replace(path)
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez(
+                tmp,
+                format_version=np.array(FORMAT_VERSION),
+                priors=self.priors,
+                means=self.means,
+                covariances=self.covariances,
+                time_axis=self.time_axis,
+                n_frames=np.array(self.n_frames),
+                frame_dim=np.array(FRAME_DIM),
+                rate_hz=np.array(self.rate_hz),
+                reg_covar=np.array(self.reg_covar),
+                log_likelihood=np.array(self.log_likelihood),
+                n_data=np.array(self.n_data),
+                seed=np.array(self.seed),
+            )
         return path
 
     def bic(self) -> float:

@@ -1,0 +1,27 @@
+"""Atomic file writes: write a hidden temporary beside the target, then rename it over.
+
+A crash or an error while writing leaves the previous file intact (and a hidden
+temporary that readers of Parquet datasets ignore, being "."-prefixed).
+"""
+
+import os
+from contextlib import contextmanager
+from pathlib import Path
+
+__all__ = ["atomic_path"]
+
+
+@contextmanager
+def atomic_path(path, suffix: str = ""):
+    """Yield a temporary path to write; on success it replaces ``path``.
+
+    ``suffix`` is appended to the temporary name for writers that insist on one
+    (``numpy.savez`` adds ``.npz`` otherwise)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
