@@ -24,7 +24,7 @@ Three parts, each optional:
             rate of a real run), and with ``--results DIR`` its rows' per-run times.
 
 Run:  python benchmarks/bench_sweep.py [--json benchmarks/results.json]
-          [--workers 2] [--scheduler local] [--log /work/results/paper.log --results /work/results/paper]
+          [--workers 2] [--scheduler local] [--log results/paper.log --results results/paper]
 """
 
 from __future__ import annotations
