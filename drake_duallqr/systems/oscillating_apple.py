@@ -206,26 +206,12 @@ def oscillating_pose_at(t: float, params) -> tuple:
     return _pose_at(float(t), _parsed(params))
 
 
-def oscillating_pose(
-    t,
-    x_WT_default,
-    axis="none",
-    amplitude=0.0,
-    frequency=FREQUENCY,
-    phase=0.0,
-    decay_tau=np.inf,
-    axis2=None,
-    amplitude2=0.0,
-    phase2=None,
-) -> np.ndarray:
+def oscillating_pose(t, x_WT_default, *args, **oscillation) -> np.ndarray:
     """``x_WT(t) = x_WT_default * disturbance(t)``, vectorised over ``t`` -> ``t.shape + (6,)``.
 
     Arguments as in :func:`oscillation_parameters`.
     """
-    params = oscillation_parameters(
-        x_WT_default, axis, amplitude, frequency, phase, decay_tau, axis2, amplitude2, phase2
-    )
-    return oscillating_pose_from_parameters(t, params)
+    return oscillating_pose_from_parameters(t, oscillation_parameters(x_WT_default, *args, **oscillation))
 
 
 class OscillatingApple(LeafSystem):
@@ -242,23 +228,9 @@ class OscillatingApple(LeafSystem):
     run with :meth:`set_oscillation`.
     """
 
-    def __init__(
-        self,
-        x_WT_default=np.zeros(6),
-        axis="none",
-        amplitude=0.0,
-        frequency=FREQUENCY,
-        phase=0.0,
-        decay_tau=np.inf,
-        axis2=None,
-        amplitude2=0.0,
-        phase2=None,
-    ):
+    def __init__(self, x_WT_default=np.zeros(6), *args, **oscillation):
         super().__init__()
-        default = oscillation_parameters(
-            x_WT_default, axis, amplitude, frequency, phase, decay_tau, axis2, amplitude2,
-            phase2,
-        )
+        default = oscillation_parameters(x_WT_default, *args, **oscillation)
         self._parameter_index = self.DeclareNumericParameter(BasicVector(default))
         parameter_ticket = self.numeric_parameter_ticket(NumericParameterIndex(self._parameter_index))
         # The parameters parsed once per change (per run), not at every evaluation.
@@ -278,28 +250,13 @@ class OscillatingApple(LeafSystem):
 
     # ------------------------------------------------------------- parameters
 
-    def set_oscillation(
-        self,
-        context,
-        x_WT_default,
-        axis="none",
-        amplitude=0.0,
-        frequency=FREQUENCY,
-        phase=0.0,
-        decay_tau=np.inf,
-        axis2=None,
-        amplitude2=0.0,
-        phase2=None,
-    ) -> None:
+    def set_oscillation(self, context, x_WT_default, *args, **oscillation) -> None:
         """Validate and write all oscillation settings into ``context`` (this system's).
 
         Arguments as in :func:`oscillation_parameters`; raises ValueError on bad values
         and leaves the Context unchanged then.
         """
-        params = oscillation_parameters(
-            x_WT_default, axis, amplitude, frequency, phase, decay_tau, axis2, amplitude2,
-            phase2,
-        )
+        params = oscillation_parameters(x_WT_default, *args, **oscillation)
         context.get_mutable_numeric_parameter(self._parameter_index).SetFromVector(params)
 
     def get_parameters(self, context) -> np.ndarray:
