@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from drake_duallqr._atomic import atomic_path
+
 __all__ = ["SweepSpec", "SWEEP_PRESETS", "sweep_spec", "run_id", "plan_runs", "run_sweep", "read_results", "completed_ids", "RESULT_COLUMNS", "SweepAborted"]
 
 AMPLITUDE_LEVELS = ("low", "medium", "high")
@@ -222,9 +224,8 @@ def _frame(rows) -> pd.DataFrame:
 
 def _write_part(out_dir: Path, rows, name: str | None = None) -> Path:
     path = out_dir / (name or f"part-{time.time_ns()}-{uuid.uuid4().hex[:8]}.parquet")
-    tmp = out_dir / f".{path.name}.tmp"
-    _frame(rows).to_parquet(tmp, index=False)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        _frame(rows).to_parquet(tmp, index=False)
     return path
 
 
@@ -269,9 +270,8 @@ def _compact(out_dir: Path) -> Path:
         return parts[0] if parts else None
     df = read_results(out_dir)
     final = out_dir / f"results-{time.time_ns()}.parquet"
-    tmp = out_dir / f".{final.name}.tmp"
-    df.to_parquet(tmp, index=False)
-    os.replace(tmp, final)
+    with atomic_path(final) as tmp:
+        df.to_parquet(tmp, index=False)
     for p in parts:
         p.unlink()
     return final
@@ -312,9 +312,8 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
     spec_json = json.dumps(dataclasses.asdict(spec), sort_keys=True)
     if manifest.exists() and json.loads(manifest.read_text()) != json.loads(spec_json):
         raise ValueError(f"{out_dir} holds a different sweep (see {manifest}); choose another --out")
-    tmp = out_dir / ".sweep.json.tmp"
-    tmp.write_text(spec_json)
-    os.replace(tmp, manifest)
+    with atomic_path(manifest) as tmp:
+        tmp.write_text(spec_json)
 
     done = completed_ids(out_dir)
     tasks = []
