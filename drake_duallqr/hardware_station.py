@@ -12,8 +12,13 @@ the 30 Hz log of ``simulate`` (so plots, metrics and the report tools read real 
 plus the joints, the commanded joints and the apple pose's age.
 
 Faults (the robot leaving normal mode, a stale apple pose, servoJ failing) stop the arm
-with ``stopJ`` and end the run with status ``fault``; Ctrl-C (KeyboardInterrupt) stops
-it and propagates.
+and end the run with status ``fault``; an interruption (Ctrl-C, SIGTERM, SIGHUP: a
+KeyboardInterrupt) stops it and ends the run with status ``interrupted``, its log kept.
+Every stop is confirmed from the arm's own joint speeds
+(:mod:`drake_duallqr.drivers.stopping`); a stop that was not seen to happen ends the run
+with status ``stop_unconfirmed``, whatever else happened. A run whose loop missed more
+than :data:`MAX_MISSED_FRACTION` of its periods ends ``late``: its commands did not
+reach the robot at the rate the controllers were designed for.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator, SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_duallqr import _interrupt
 from drake_duallqr.control.servoj import servoj_delay
 from drake_duallqr.drivers.apple_sources import NatNetApple, PendulumApple, ReplayApple, parse_apple_spec
 from drake_duallqr.drivers.kinematics import tool_pose
@@ -37,11 +43,15 @@ from drake_duallqr.scenes.hardware import HardwareScene
 from drake_duallqr.station import RunResult, Station, add_controllers, add_loggers, add_pose_command, add_reference, add_task_frames
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 
-__all__ = ["SIM_MOCAP_LATENCY_S", "hardware_scenario", "make_apple_source", "attach_simulated_apple", "PacedLoop", "ExecutionResult", "HardwareStation"]
+__all__ = ["MAX_MISSED_FRACTION", "SIM_MOCAP_LATENCY_S", "hardware_scenario", "make_apple_source", "attach_simulated_apple", "PacedLoop", "ExecutionResult", "HardwareStation"]
 
 #: Motion-capture latency of the simulated apple: the experiment's ~45 ms from target
 #: motion to arm action less the servoJ model's own delay (34 ms at the authors' setting).
 SIM_MOCAP_LATENCY_S = round(GRASP_LATENCY_S - servoj_delay(), 6)
+#: Above this fraction of missed periods a run's status is ``late``, not ``ok`` (1 %: one
+#: command in a hundred arriving a period or more late; the servoJ filter's look-ahead,
+#: 0.03 s, is under four periods at 120 Hz).
+MAX_MISSED_FRACTION = 0.01
 #: Release angle of the simulated apple (rad): 0.1 m and 0.3 rad, the "medium" levels.
 SIM_RELEASE_ANGLE = 0.3
 
@@ -83,7 +93,8 @@ class PacedLoop:
 
     After :meth:`run`: ``ticks`` done, ``missed`` (ticks whose work ended after the next
     tick's start; ``missed_at`` the first 20 of them, as k * period), ``slip_s`` (total
-    overrun), ``work_max_s`` (longest tick)."""
+    overrun), ``work_max_s`` (longest tick), ``began`` (each tick's start on the clock:
+    the send instants' jitter is how far successive starts are from one period apart)."""
 
     def __init__(self, clock, period: float):
         if not (math.isfinite(period) and period > 0.0):
@@ -92,6 +103,7 @@ class PacedLoop:
         self.ticks = self.missed = 0
         self.slip_s = self.work_max_s = 0.0
         self.missed_at = []
+        self.began = []
 
     def run(self, n: int, step) -> None:
         """Run up to ``n`` ticks; stop early when ``step`` returns True."""
@@ -101,6 +113,7 @@ class PacedLoop:
             start = t0 + self.slip_s + k * h
             clock.sleep_until(start)
             began = clock.now()
+            self.began.append(began)
             done = step(k)
             end = clock.now()
             self.ticks += 1
@@ -114,7 +127,13 @@ class PacedLoop:
                 return
 
     def stats(self) -> dict:
-        return {"ticks": self.ticks, "missed_periods": self.missed, "missed_at_s": list(self.missed_at), "schedule_slip_s": self.slip_s, "tick_work_max_s": self.work_max_s}
+        """Counts, and the jitter of the send instants: p50, p99 and max of
+        ``|interval between successive tick starts - period|``, ms."""
+        jitter = np.abs(np.diff(np.asarray(self.began)) - self.period) * 1e3 if len(self.began) > 1 else np.zeros(1)
+        return {"ticks": self.ticks, "missed_periods": self.missed, "missed_fraction": self.missed / max(self.ticks, 1),
+                "missed_at_s": list(self.missed_at), "schedule_slip_s": self.slip_s, "tick_work_max_s": self.work_max_s,
+                "send_jitter_p50_ms": float(np.percentile(jitter, 50)), "send_jitter_p99_ms": float(np.percentile(jitter, 99)),
+                "send_jitter_max_ms": float(np.max(jitter))}
 
 
 @dataclass
@@ -122,7 +141,9 @@ class ExecutionResult(RunResult):
     """A run on the robot: :class:`~drake_duallqr.station.RunResult` (``x_WT`` and
     ``x_WT_measured`` are both the measured apple) plus joints ``q`` and ``q_commanded``
     (n, 6), ``apple_age`` (n,) at the 30 Hz samples, ``commands`` (every tick's
-    ``t``, ``action``, ``q``), ``info`` (robot, apple, dry run) and ``fault`` ('' if none)."""
+    ``t``, ``action``, ``q``), ``info`` (robot, apple, dry run), ``fault`` ('' if none),
+    ``stop`` (the :class:`~drake_duallqr.drivers.stopping.StopReport` of the run's stop;
+    None in a dry run) and ``interrupted`` (the signal's name, '' if none)."""
 
     q: np.ndarray | None = None
     q_commanded: np.ndarray | None = None
@@ -130,11 +151,20 @@ class ExecutionResult(RunResult):
     commands: tuple = ()
     info: dict = field(default_factory=dict)
     fault: str = ""
+    stop: object = None
+    interrupted: str = ""
 
     def summary(self) -> dict:
-        s = self.scenario
-        return {"controller": s.controller, "rho": s.rho, "preset": s.preset, **self.info, **self.metrics,
-                "status": self.status, "fault": self.fault, "wall_time_s": self.wall_time_s}
+        """The run's numbers; ``time_to_grasp_s`` is None unless the cup sealed, ``stop``
+        what the stop saw (None in a dry run: nothing was sent)."""
+        s, m = self.scenario, dict(self.metrics)
+        if not m.get("success"):
+            m["time_to_grasp_s"] = None
+        stop = self.stop.as_dict() if self.stop is not None else None
+        return {"controller": s.controller, "rho": s.rho, "preset": s.preset, **self.info, **m,
+                "status": self.status, "fault": self.fault, "interrupted": self.interrupted, "stop": stop,
+                "stop_confirmed": None if stop is None else stop["confirmed"], "fault_to_stop_s": None if stop is None or not stop["confirmed"] else stop["seconds"],
+                "wall_time_s": self.wall_time_s}
 
     def samples(self):
         df = super().samples()
@@ -226,16 +256,21 @@ class HardwareStation(Station):
         h, lead = 1.0 / self.scenario.control_rate_hz, driver.lead
         ended = SimulatorStatus.ReturnReason.kReachedTerminationCondition
         loop = PacedLoop(self.clock, h)
-        fault = ""
+        fault = interrupted = ""
         try:
-            loop.run(self.n_control, lambda k: self.simulator.AdvanceTo(k * h + 2.0 * lead).reason() == ended)
-        except SafetyFault as exc:
-            fault = str(exc)
-        finally:
-            driver.stop()  # stopJ: at the end, on a fault and on Ctrl-C (which propagates)
-        return self._execution_result(time.perf_counter() - wall, loop.stats(), fault)
+            try:
+                loop.run(self.n_control, lambda k: self.simulator.AdvanceTo(k * h + 2.0 * lead).reason() == ended)
+            except SafetyFault as exc:  # the driver has stopped the arm already
+                fault = str(exc)
+            except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP
+                interrupted = _interrupt.name(_interrupt.received())
+        finally:  # at the end, on a fault, on an interruption, on any error
+            driver.stop(f"interrupted by {interrupted}" if interrupted else "end of the run")
+        if not interrupted and _interrupt.seen():  # arrived while a fault's stop was running
+            interrupted = _interrupt.name(_interrupt.received())
+        return self._execution_result(time.perf_counter() - wall, loop.stats(), fault, interrupted)
 
-    def _execution_result(self, wall: float, pacing: dict, fault: str) -> ExecutionResult:
+    def _execution_result(self, wall: float, pacing: dict, fault: str, interrupted: str = "") -> ExecutionResult:
         base = self._result(Run(axis="none", amplitude="none"), wall)
         n = len(base.t)
         extra = {k: self._logs[k].FindLog(self.context).data().T[:n].copy() for k in ("q", "q_commanded", "apple_age")}
@@ -244,8 +279,20 @@ class HardwareStation(Station):
         metrics = {**base.metrics, **pacing, **driver.counts(), "apple_age_mean_s": float(np.mean(age)) if n else math.nan,
                    "apple_age_max_s": float(np.max(age)) if n else math.nan}
         fields = {k: getattr(base, k) for k in RunResult.__dataclass_fields__}
-        fields.update(metrics=metrics, status="fault" if fault else base.status)
-        return ExecutionResult(**fields, q=extra["q"], q_commanded=extra["q_commanded"], apple_age=age, commands=driver.commands(), info=dict(self.info), fault=fault)
+        stop = driver.stop_report
+        if stop is not None and not stop.confirmed:
+            status = "stop_unconfirmed"
+        elif interrupted:
+            status = "interrupted"
+        elif fault:
+            status = "fault"
+        elif base.status == "ok" and pacing["missed_fraction"] > MAX_MISSED_FRACTION:
+            status = "late"
+        else:
+            status = base.status
+        fields.update(metrics=metrics, status=status)
+        return ExecutionResult(**fields, q=extra["q"], q_commanded=extra["q_commanded"], apple_age=age, commands=driver.commands(), info=dict(self.info),
+                               fault=fault, stop=stop, interrupted=interrupted)
 
 
 # --------------------------------------------------------------------------- one run

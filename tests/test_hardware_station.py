@@ -140,16 +140,48 @@ class InterruptingClock(SimulatedClock):
 
 
 @pytest.mark.parametrize("real_signal", [True, False])
-def test_ctrl_c_stops_the_arm_with_stopj(real_signal):
+def test_ctrl_c_stops_the_arm_with_stopj_confirms_it_and_keeps_the_log(real_signal):
     clock = InterruptingClock(6.0, real_signal)
     robot, station = rig(clock=clock)
-    with pytest.raises(KeyboardInterrupt):
-        station.run()
+    result = station.run()
     assert clock.fired and robot.stops == 1 and station.scene.driver.stopped
+    assert result.status == "interrupted" and result.interrupted == "SIGINT"
     robot.update()
     assert robot.model.mode == "idle" and np.all(robot.model.qd == 0.0)  # stopJ blocks until at rest
+    # The stop is a reading, not a command: at rest after stopJ, read within the deadline.
+    assert result.stop.confirmed and result.stop.by == "stopJ" and result.stop.steps == ("stopJ",)
+    assert 0.0 < result.stop.seconds < DriverSettings().stop_timeout and result.stop.max_joint_speed < 0.01
     sent = robot.servo_commands
     assert 600 < sent < 800  # ~6 s of ticks, then nothing more
+    assert len(result.t) == pytest.approx(6.0 * 30, abs=2)  # what was done is kept: the 30 Hz log up to the interruption
+
+
+def test_a_control_script_that_stops_answering_is_a_fault_whose_stop_is_read_not_assumed():
+    class SilentAt3s(SimulatedClock):  # the uploaded program hangs: servoJ False, stopJ no effect
+        def sleep_until(self, t):
+            super().sleep_until(t)
+            if self.now() >= 3.0:
+                robot.script_answering = False
+
+    robot, station = rig(clock=SilentAt3s())
+    result = station.run()
+    assert result.status == "fault" and "servoJ failed" in result.fault
+    assert robot.stops == 0  # stopJ reached nothing
+    # The arm came to rest on its last target by itself; the report says when that was seen.
+    assert result.stop.confirmed and result.stop.steps == ("stopJ",) and robot.model.mode != "stopping"
+    assert result.summary()["stop_confirmed"] is True
+
+
+def test_an_arm_never_seen_at_rest_escalates_and_ends_stop_unconfirmed():
+    robot, station = rig(clock=InterruptingClock(2.0, False))
+    receive = station.scene.driver.receive
+    receive.getActualQd = lambda: [0.0, 0.2, 0.0, 0.0, 0.0, 0.0]  # whatever is sent, the readings never show rest
+    result = station.run()
+    assert result.status == "stop_unconfirmed" and result.interrupted == "SIGINT"
+    assert result.stop.steps == ("stopJ", "protective_stop", "dashboard_stop") and not result.stop.confirmed
+    assert result.stop.max_joint_speed == pytest.approx(0.2) and "STOP UNCONFIRMED" in result.stop.line()
+    s = result.summary()
+    assert s["stop_confirmed"] is False and s["fault_to_stop_s"] is None and s["time_to_grasp_s"] is None
 
 
 def test_a_stale_apple_pose_stops_the_run_as_a_fault(tmp_path):

@@ -36,12 +36,23 @@ def run() -> None:
     this way, because CPython ends by SIGINT anyway when the interrupt landed inside
     code an extension ran with ``PyRun_String`` (pandas' import does), under ``python -m``;
     a plain ``sys.exit(130)`` would make the status depend on where the signal landed.
+    After SIGTERM (143) or SIGHUP (129), handled as Ctrl-C, the process ends by that signal.
     """
     status = main()
     if status == 130:
         sys.stderr.flush()
         sys.excepthook = lambda *exc: None  # the one line is out; no traceback after it
         raise KeyboardInterrupt
+    if status in (129, 143):  # SIGHUP, SIGTERM: handled as Ctrl-C, then ended by the signal itself
+        import atexit
+        import os
+        import signal
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        atexit._run_exitfuncs()
+        signal.signal(status - 128, signal.SIG_DFL)
+        os.kill(os.getpid(), status - 128)
     sys.exit(status)
 
 

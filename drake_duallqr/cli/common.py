@@ -5,11 +5,20 @@ from __future__ import annotations
 import json
 import sys
 
-__all__ = ["UserError", "print_json", "table", "Progress", "Counted", "workers", "note", "conventions", "switches"]
+__all__ = ["UserError", "EXIT_STOP_UNCONFIRMED", "print_json", "table", "Progress", "Counted", "workers", "note", "conventions", "switches"]
 
 
 class UserError(Exception):
-    """An error the user can fix; printed as one line."""
+    """An error the user can fix; printed as one line. ``status``: the exit status (1;
+    :data:`EXIT_STOP_UNCONFIRMED` for a robot not seen to stop)."""
+
+    def __init__(self, message: str = "", status: int = 1):
+        super().__init__(message)
+        self.status = status
+
+
+#: Exit status of a robot run whose stop was not confirmed (the arm not seen at rest).
+EXIT_STOP_UNCONFIRMED = 4
 
 
 def _json_safe(obj):

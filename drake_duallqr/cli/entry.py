@@ -2,8 +2,10 @@
 
 Exit status: 0 done; 1 refused by the program's checks or by the environment (a
 missing or read-only directory, a full disk, a worker that died); 2 refused by argparse;
-3 a simulation that ran but did not end ``ok``; 70 a bug (``internal error``;
-``DUALLQR_DEBUG=1`` shows the traceback); 130 Ctrl-C (the process then ends by SIGINT:
+3 a simulation or robot run that ran but did not end ``ok``; 4 a robot run whose stop
+was not confirmed (the arm was not seen at rest: check the robot); 70 a bug (``internal
+error``; ``DUALLQR_DEBUG=1`` shows the traceback); 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP
+(each handled as Ctrl-C; the process then ends by that signal:
 :func:`drake_duallqr.cli.run`); 141 the reader of stdout went away
 (``duallqr ... | head``: quiet, as Unix tools do). stderr carries exactly one line on a
 failure: control characters in it are escaped, so a path holding a newline cannot split
@@ -14,12 +16,16 @@ from __future__ import annotations
 
 import errno
 import os
+import signal
 import sys
 
 from drake_duallqr.cli.common import UserError
 from drake_duallqr.cli.parser import build_parser
 
-__all__ = ["main"]
+__all__ = ["main", "Interrupted", "INTERRUPT_STATUSES"]
+
+#: Exit statuses of an interruption: 128 + the signal (SIGINT, SIGTERM, SIGHUP).
+INTERRUPT_STATUSES = {130: signal.SIGINT, 143: signal.SIGTERM, 129: signal.SIGHUP}
 
 _VALUE_OPTIONS = ("--rho", "--goal", "--extra-frame")  # their values may start with '-'
 EXIT_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a tool killed by a closed pipe
@@ -103,8 +109,7 @@ def main(argv=None) -> int:
             try:
                 return _main(argv)
             except KeyboardInterrupt:  # before the command started (imports, parsing)
-                print("duallqr: interrupted", file=sys.stderr)
-                return 130
+                return _interrupted("", "")
     finally:
         sys.stdout = real_stdout
 
@@ -141,6 +146,22 @@ def _main(argv) -> int:
             os.environ["DUALLQR_VERBOSE"] = verbose_before
 
 
+class Interrupted(KeyboardInterrupt):
+    """A command's interruption with something to say (what was kept); its text follows
+    "interrupted" on the one line."""
+
+
+def _interrupted(cmd: str, detail: str) -> int:
+    """The one line of an interruption and its status, 128 + the signal's number (130 for
+    Ctrl-C); the signal is named unless it was Ctrl-C."""
+    from drake_duallqr import _interrupt
+
+    signum = _interrupt.received()
+    by = "" if signum in (None, signal.SIGINT) else f" by {_interrupt.name(signum)}"
+    print(f"duallqr{' ' + cmd if cmd else ''}: interrupted{by}{' ' + detail if detail else ''}", file=sys.stderr)
+    return 128 + int(signum if signum is not None else signal.SIGINT)
+
+
 def _failed(cmd: str, exc: BaseException, interrupted: bool) -> int:
     """The one line and the exit status of a command that raised ``exc``."""
     from drake_duallqr.experiments.runner import RunAborted, RunInterrupted  # stdlib only: cheap for every command
@@ -151,18 +172,16 @@ def _failed(cmd: str, exc: BaseException, interrupted: bool) -> int:
             return EXIT_PIPE
         return _error(cmd, f"cannot write to standard output: {(exc.strerror or str(exc)).lower()}")  # (cmd "": --help)
     if isinstance(exc, RunInterrupted):  # Ctrl-C in an experiment: how far it got, how to go on
-        print(f"duallqr {cmd}: interrupted {one_line(exc)}", file=sys.stderr)
-        return 130
+        return _interrupted(cmd, one_line(exc))
     if isinstance(exc, KeyboardInterrupt) or interrupted:  # Ctrl-C, maybe turned into another error on its way
-        print(f"duallqr {cmd}: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted(cmd, one_line(exc) if isinstance(exc, Interrupted) else "")
     from drake_duallqr._extras import MissingExtraError
     from drake_duallqr.drivers.safety import SafetyFault  # numpy only
 
     if isinstance(exc, (UserError, RunAborted, ValueError, ConnectionError, MissingExtraError, SafetyFault)):
         # RunAborted: a worker died; the message says what was saved and how to continue.
         # ConnectionError, MissingExtraError, SafetyFault: the robot, an extra, a refusal.
-        return _error(cmd, str(exc))
+        return _error(cmd, str(exc), getattr(exc, "status", 1))
     if isinstance(exc, OSError):  # FileNotFoundError, PermissionError, a full disk, a read-only file system
         return _os_error(cmd, exc)
     if os.environ.get("DUALLQR_DEBUG"):  # a bug, not a user error: one line, the traceback on request

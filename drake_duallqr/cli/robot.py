@@ -6,10 +6,12 @@ file that cannot be written.
 
 from __future__ import annotations
 
+import sys
+
 from drake_duallqr._atomic import write_parquet
 from drake_duallqr._paths import check_output_file, quote
 from drake_duallqr.cli.commands import PLOT_SUFFIXES
-from drake_duallqr.cli.common import UserError, print_json
+from drake_duallqr.cli.common import EXIT_STOP_UNCONFIRMED, UserError, print_json
 from drake_duallqr.protocol import REQUIRED_ACCURACY
 
 __all__ = ["cmd_execute"]
@@ -17,15 +19,26 @@ __all__ = ["cmd_execute"]
 
 def _format_execution(summary: dict) -> str:
     acc, late = summary["accuracy"], summary["missed_periods"]
+    ttg = summary["time_to_grasp_s"]
+    stop = summary["stop"]
+    if stop is None:
+        stopped = "nothing sent (dry run)"
+    elif stop["confirmed"]:
+        stopped = (f"seen at rest {stop['seconds']:.3f} s after the stop request (after {stop['by']}: every joint under {stop['threshold']:g} rad/s, "
+                   f"the fastest {stop['max_joint_speed']:.4f})")
+    else:
+        stopped = f"NOT CONFIRMED (sent {', '.join(stop['steps'])})"
     mode = "DRY RUN (nothing sent), " if summary["dry_run"] else ""
     lines = [
         f"{summary['controller']} LQR, rho {summary['rho']:g}, {mode}robot {summary['robot']}, apple {summary['apple']}",
         f"  final-approach accuracy {acc:.3f} ({'meets' if acc >= REQUIRED_ACCURACY else 'below'} the required {REQUIRED_ACCURACY:g}; {summary['n_final']} samples)",
-        f"  grasp                   {'sealed' if summary['success'] else 'none'}, time {summary['time_to_grasp_s']:.2f} s (min pressure {summary['min_pressure_bar']:.3f} bar)",
+        f"  grasp                   " + (f"sealed, time {ttg:.2f} s" if summary["success"] else "none") + f" (min pressure {summary['min_pressure_bar']:.3f} bar)",
         f"  distance travelled      {summary['translation_m']:.3f} m, {summary['rotation_rad']:.3f} rad",
-        f"  real time               {summary['ticks']} ticks, {late} missed periods (slip {summary['schedule_slip_s'] * 1e3:.1f} ms, longest tick {summary['tick_work_max_s'] * 1e3:.2f} ms)",
+        f"  real time               {summary['ticks']} ticks, {late} missed periods ({summary['missed_fraction']:.1%}; slip {summary['schedule_slip_s'] * 1e3:.1f} ms, longest tick {summary['tick_work_max_s'] * 1e3:.2f} ms), "
+        f"send jitter p50 {summary['send_jitter_p50_ms']:.2f} ms, p99 {summary['send_jitter_p99_ms']:.2f} ms",
         f"  safety                  {summary['ticks_held']} ticks held, {summary['steps_capped']} steps capped, {summary['targets_refused']} targets refused; "
         f"apple pose age {summary['apple_age_mean_s'] * 1e3:.1f} ms mean, {summary['apple_age_max_s'] * 1e3:.1f} ms max",
+        f"  stop                    {stopped}",
         f"  status                  {summary['status']}" + (f": {summary['fault']}" if summary["fault"] else ""),
     ]
     return "\n".join(lines)
@@ -83,6 +96,28 @@ def cmd_execute(args) -> int:
         print(_format_execution(summary))
         for path in written.values():
             print(f"  wrote {path}")
+    return _outcome(result, list(written.values()))
+
+
+def _outcome(result, written: list) -> int:
+    """The exit status, and the one stderr line of a run that did not end ``ok``. What
+    the line says of the arm comes from the stop's readings, never from a command sent."""
+    from drake_duallqr.cli.entry import Interrupted
+    from drake_duallqr.hardware_station import MAX_MISSED_FRACTION
+
+    stop = result.stop
+    seen = stop.line() if stop is not None else "dry run: nothing was sent"
+    kept = f"; wrote {', '.join(written)}" if written else ""
+    if result.status == "stop_unconfirmed":
+        what = result.fault or (f"interrupted by {result.interrupted}" if result.interrupted else "end of the run")
+        raise UserError(f"{what}: {seen}{kept}", EXIT_STOP_UNCONFIRMED)
+    if result.interrupted:
+        raise Interrupted(f"after {result.metrics['ticks']} ticks ({seen}){kept}")
     if result.fault:
-        raise UserError(f"{result.fault} (the arm was stopped with stopJ)")
+        raise UserError(f"{result.fault} ({seen}){kept}")
+    if result.status == "late":
+        m = result.metrics
+        print(f"duallqr execute: warning: the {result.scenario.control_rate_hz:g} Hz loop missed {m['missed_periods']} of {m['ticks']} periods "
+              f"({m['missed_fraction']:.1%} > {MAX_MISSED_FRACTION:.0%}; send jitter p99 {m['send_jitter_p99_ms']:.1f} ms): status late, "
+              "this host did not hold real time (docs/performance.md)", file=sys.stderr)
     return 0 if result.status == "ok" else 3

@@ -49,6 +49,7 @@ __all__ = [
     "SimRTDEControlInterface",
     "SimRTDEReceiveInterface",
     "SimRTDEIOInterface",
+    "SimDashboardClient",
     "RobotInterfaces",
     "simulated_interfaces",
 ]
@@ -139,6 +140,10 @@ class SimulatedUr5e:
         self.digital_out = 0
         self.tool_digital_out = 0
         self.pressure_bar = vacuum.ambient_bar
+        # False: the uploaded control script has stopped answering (the program shows as
+        # running, but servoJ, stopJ, servoStop and the protective-stop command do nothing,
+        # as ur_rtde's are then: servoJ returns False, the others return without effect).
+        self.script_answering = True
         self.servo_commands = 0  # servoJ calls accepted (a dry run must leave this at 0)
         self.io_commands = 0
         self.stops = 0
@@ -252,18 +257,24 @@ class SimRTDEControlInterface(_Periodic):
         check_servoj_arguments(lookahead_time, gain, time)  # ur_rtde range-checks these (ValueError)
         if not robot.ready():
             raise RuntimeError("RTDEControlInterface: RTDE control script is not running!")
+        if not robot.script_answering:
+            return False
         robot.model.servo(np.asarray(q, dtype=float), lookahead_time, gain)
         robot.servo_commands += 1
         return True
 
     def servoStop(self, a: float = 10.0) -> bool:
         robot = self._live()
+        if not robot.script_answering:
+            return False
         robot.model.stop(a)
         robot.stops += 1
         return True
 
     def stopJ(self, a: float = 2.0, asynchronous: bool = False) -> None:
         robot = self._live()
+        if not robot.script_answering:
+            return  # as ur_rtde's: no return value, no effect
         robot.model.stop(a)
         robot.stops += 1
         if not asynchronous:
@@ -284,7 +295,10 @@ class SimRTDEControlInterface(_Periodic):
         return bool(np.all(np.abs(self._live().model.qd) < 1e-4))
 
     def triggerProtectiveStop(self) -> bool:
-        self._live().protective_stop()
+        robot = self._live()
+        if not robot.script_answering:
+            return False
+        robot.protective_stop()
         return True
 
 
@@ -385,15 +399,35 @@ class SimRTDEIOInterface(_Connection):
         return True
 
 
+class SimDashboardClient(_Connection):
+    """ur_rtde's ``DashboardClient`` for a :class:`SimulatedUr5e`: ``stop()`` stops the
+    program (the arm halts), as the dashboard server's ``stop`` does on a UR."""
+
+    def connect(self, timeout_ms: int = 2000) -> None:
+        self._connected = True
+
+    def stop(self) -> None:
+        robot = self._live()
+        robot.model.stop(40.0)
+        robot.program_running = False
+        robot.stops += 1
+
+    def programState(self) -> str:
+        return "PLAYING" if self._live().program_running else "STOPPED"
+
+
 class RobotInterfaces(NamedTuple):
-    """The three ur_rtde interfaces of one robot (real or simulated)."""
+    """The ur_rtde interfaces of one robot (real or simulated); ``dashboard`` (a
+    ``DashboardClient``, port 29999) is the last resort of a stop, None when absent."""
 
     control: object
     receive: object
     io: object
+    dashboard: object = None
 
 
 def simulated_interfaces(robot: SimulatedUr5e | None = None, frequency: float = 120.0) -> RobotInterfaces:
     """Control, receive and IO interfaces of ``robot`` (default a new SimulatedUr5e)."""
     robot = robot if robot is not None else SimulatedUr5e()
-    return RobotInterfaces(SimRTDEControlInterface(robot, frequency), SimRTDEReceiveInterface(robot, frequency), SimRTDEIOInterface(robot))
+    return RobotInterfaces(SimRTDEControlInterface(robot, frequency), SimRTDEReceiveInterface(robot, frequency), SimRTDEIOInterface(robot),
+                           SimDashboardClient(robot))

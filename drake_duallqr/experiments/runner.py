@@ -153,7 +153,9 @@ def _worker_init(parent_pid: int | None = None):
 
     # Ctrl-C goes to the whole process group: the parent stops the experiment and
     # terminates its workers, which would otherwise each print a KeyboardInterrupt traceback.
+    # A closing terminal sends SIGHUP to the group too: the parent handles it as Ctrl-C.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
     quiet()
     # Workers are processes; keep numpy single-threaded so 2 workers use 2 cores.
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -279,6 +281,8 @@ def run_tasks(tasks, *, workers: int | None = None, scheduler: str | None = None
             if progress:
                 progress(prog)
     except WorkerDied:
+        if interrupted():  # SIGTERM to the whole group (systemd, docker stop): the workers went first
+            raise RunInterrupted(f"after {prog.done} of {prog.total} runs; {hint or 'nothing was written'}") from None
         article = "an" if label[:1] in "aeiou" else "a"
         raise RunAborted(f"{article} {label} worker died (killed, or out of memory) after {prog.done} of {prog.total} runs" + (f"; {hint}" if hint else "")) from None
     except Exception as exc:

@@ -60,7 +60,7 @@ class HardwareScene:
         ik_plant.Finalize()
         self.ik_plant = ik_plant
         self.ik = add_ur5e_ik(builder, ik_plant, M.tool_frame(ik_plant), scenario.arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s)
-        self.driver = builder.AddNamedSystem("ur5e_driver", Ur5eRtdeDriver(robot, h, settings))
+        self.driver = builder.AddNamedSystem("ur5e_driver", Ur5eRtdeDriver(robot, h, settings, clock=clock if clock is not None else getattr(apple, "clock", None)))
         self.apple = builder.AddNamedSystem("apple_pose", ApplePoseSource(apple, h, h - self.driver.lead))
         builder.Connect(self.ik.get_output_port(), self.driver.GetInputPort("q_desired"))
         builder.Connect(self.apple.GetOutputPort("age"), self.driver.GetInputPort("apple_age"))

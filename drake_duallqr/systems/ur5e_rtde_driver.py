@@ -14,7 +14,11 @@ instant ``k h`` at which the controllers, PoseCommand and differential IK update
   ``servoStop`` and nothing more.
 
 So read, control and send fall in one period, in that order, as in the authors' loop.
-A fault calls ``stopJ`` and raises :class:`SafetyFault` out of the Simulator.
+A fault stops the arm and raises :class:`SafetyFault` out of the Simulator. Every stop
+(a fault, Ctrl-C, the end of the run) is :func:`~drake_duallqr.drivers.stopping.stop_and_confirm`:
+``stopJ``, then readings of the joint speeds until the arm is seen at rest, escalating
+to a protective stop and the dashboard's ``stop`` when it is not; :attr:`Ur5eRtdeDriver.stop_report`
+says what was seen.
 
 Why some state lives outside the Context: the robot is a hardware boundary (a Context
 cannot roll a robot back), so the connection, the :class:`SafetyGuard`'s bookkeeping and
@@ -44,8 +48,10 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_duallqr._interrupt import held
 from drake_duallqr.control.servoj import check_servoj_arguments
 from drake_duallqr.drivers.kinematics import tool_pose
+from drake_duallqr.drivers.rtde_sim import RobotInterfaces, WallClock
 from drake_duallqr.drivers.safety import (
     ROBOT_MODE_RUNNING,
     ROBOT_MODES,
@@ -58,6 +64,7 @@ from drake_duallqr.drivers.safety import (
     WorkspaceBox,
     check_ready,
 )
+from drake_duallqr.drivers.stopping import StopReport, StopSettings, stop_and_confirm
 
 __all__ = ["DriverSettings", "Ur5eRtdeDriver", "ACTIONS"]
 
@@ -75,7 +82,9 @@ class DriverSettings:
     did), ``lookahead_time`` (s) and ``gain``. Safety: ``step_fraction`` of the UR5e joint
     speed limits per tick, ``workspace_margin`` (m) around the start pose and the first
     apple pose, ``max_pose_age`` (hold above it, s) and ``max_stale`` (stop after that
-    long stale, s), ``stop_deceleration`` for stopJ (rad/s^2). Vacuum:
+    long stale, s), ``stop_deceleration`` for stopJ (rad/s^2); a stop is confirmed
+    when every joint is slower than ``stop_speed_threshold`` (rad/s), within
+    ``stop_timeout`` (s) of stopJ, else escalated. Vacuum:
     ``suction_output`` (standard digital output), ``seal_below`` (the reading of
     standard analog input 0 under which the cup is sealed; the authors stop below 1.0),
     ``seal_ticks`` (reads in a row), ``bar_per_unit`` (reading -> bar).
@@ -90,6 +99,8 @@ class DriverSettings:
     max_pose_age: float = 0.1
     max_stale: float = 1.0
     stop_deceleration: float = 2.0
+    stop_speed_threshold: float = 0.01
+    stop_timeout: float = 2.0
     suction_output: int = 0
     seal_below: float = 1.0
     seal_ticks: int = 2
@@ -100,6 +111,7 @@ class DriverSettings:
         check_servoj_arguments(self.lookahead_time, self.gain)
         JointStepLimiter(1.0, fraction=self.step_fraction)  # validates the fraction
         StalePoseWatchdog(self.max_pose_age, self.max_stale)  # validates the ages
+        self.stop_settings()  # validates the stop settings
         for name in ("speed", "acceleration", "workspace_margin", "stop_deceleration", "seal_below", "bar_per_unit"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
@@ -109,24 +121,30 @@ class DriverSettings:
         if not (isinstance(self.seal_ticks, int) and self.seal_ticks >= 1):
             raise ValueError(f"seal_ticks must be a positive integer, got {self.seal_ticks!r}")
 
+    def stop_settings(self) -> StopSettings:
+        return StopSettings(deceleration=self.stop_deceleration, speed_threshold=self.stop_speed_threshold, timeout=self.stop_timeout)
+
 
 class Ur5eRtdeDriver(LeafSystem):
-    """See the module docstring. ``robot``: ``RobotInterfaces(control, receive, io)``
-    (``drivers.connection.open_robot``); ``period``: the control period h, s."""
+    """See the module docstring. ``robot``: ``RobotInterfaces(control, receive, io,
+    dashboard)`` (``drivers.connection.open_robot``); ``period``: the control period h, s;
+    ``clock``: what a stop's confirmation waits on (default the wall clock)."""
 
-    def __init__(self, robot, period: float, settings: DriverSettings = DriverSettings(), lead: float = 1e-4):
+    def __init__(self, robot, period: float, settings: DriverSettings = DriverSettings(), lead: float = 1e-4, clock=None):
         super().__init__()
         if not (math.isfinite(period) and period > 0.0):
             raise ValueError(f"driver period must be a positive time in s, got {period}")
         if not 0.0 < lead < period / 4:
             raise ValueError(f"driver lead must be in (0, {period / 4:g}) s, got {lead}")
         check_servoj_arguments(settings.lookahead_time, settings.gain, period)
-        self.control, self.receive, self.io = robot
+        self.robot = robot = RobotInterfaces(*robot)
+        self.control, self.receive, self.io = robot.control, robot.receive, robot.io
+        self.clock = clock if clock is not None else WallClock()
         self.settings, self.period, self.lead = settings, float(period), float(lead)
         self.guard = None
-        self.stopped = False  # stopJ called (a fault, Ctrl-C, the end of the run)
+        self.stopped = False  # a stop was asked for (a fault, Ctrl-C, the end of the run)
         self.sealed = False  # servoStop called: the seal holds
-        self.stop_error = ""  # why stopJ failed, if it did (the robot had stopped itself)
+        self.stop_report: StopReport | None = None  # what the last stop saw (None: none, or a dry run)
         self._record = None
         # State: measured [q (6), x_WE (6), pressure, grasped, seal reads, grasp time] and
         # commanded [q (6)].
@@ -159,7 +177,7 @@ class Ur5eRtdeDriver(LeafSystem):
                                  StalePoseWatchdog(s.max_pose_age, s.max_stale), tool_pose)
         self.guard.start(q0)
         self.stopped = self.sealed = False
-        self.stop_error = ""
+        self.stop_report = None
         self._record = (np.zeros(n_ticks), np.full(n_ticks, _IDLE, dtype=np.int8), np.zeros((n_ticks, 6)), [0])
         reading = float(self.receive.getStandardAnalogInput0())
         context.get_mutable_discrete_state(self._meas).set_value(np.r_[q0, x_WE0, reading * s.bar_per_unit, 0.0, 0.0, math.inf])
@@ -168,20 +186,19 @@ class Ur5eRtdeDriver(LeafSystem):
             self.io.setStandardDigitalOut(s.suction_output, True)
         return q0
 
-    def stop(self) -> None:
-        """stopJ (idempotent; nothing in a dry run). Called on a fault, on Ctrl-C and at
-        the end of every run."""
-        if self.stopped:
-            return
-        self.stopped = True
-        if not self.settings.dry_run:
-            try:
-                self.control.stopJ(self.settings.stop_deceleration)
-            except RuntimeError as exc:  # e.g. the robot's own protective stop ended the script
-                self.stop_error = (str(exc).strip().splitlines() or [""])[0]
+    def stop(self, reason: str = "end of the run") -> StopReport | None:
+        """Stop the arm and confirm it at rest (:func:`stop_and_confirm`; idempotent:
+        the first call's report stays; nothing in a dry run). Called on a fault, on an
+        interruption and at the end of every run."""
+        if not self.stopped:
+            if not self.settings.dry_run:
+                with held():  # a second Ctrl-C (or SIGTERM) must not cut the stop short
+                    self.stop_report = stop_and_confirm(self.robot, self.clock, reason, self.settings.stop_settings())
+            self.stopped = True
+        return self.stop_report
 
     def _fault(self, reason: str):
-        self.stop()
+        self.stop(reason)
         raise SafetyFault(reason)
 
     # ----------------------------------------------------------------------- events

@@ -12,7 +12,7 @@ from drake_duallqr.protocol import START_Q
 
 def test_sim_gives_the_three_simulated_interfaces_of_one_robot():
     robot = SimulatedUr5e()
-    control, receive, io = open_robot("sim", 120.0, robot=robot)
+    control, receive, io, _ = open_robot("sim", 120.0, robot=robot)
     assert isinstance(control, SimRTDEControlInterface)
     io.setStandardDigitalOut(0, True)
     assert receive.getDigitalOutState(0) and robot.suction_on()

@@ -24,7 +24,7 @@ def _run(control, targets, lookahead=0.03, gain=600):
 
 def test_servo_loop_follows_the_servoj_model_exactly_at_120_hz():
     robot = SimulatedUr5e()
-    control, receive, _ = simulated_interfaces(robot, 120.0)
+    control, receive, _, _ = simulated_interfaces(robot, 120.0)
     targets = START_Q + np.linspace(0.0, 0.3, 240)[:, None] * np.array([1, -1, 0.5, 0, 0.2, 1])
     _run(control, targets)
     model = ServoJModel(START_Q)
@@ -38,7 +38,7 @@ def test_servo_loop_follows_the_servoj_model_exactly_at_120_hz():
 
 
 def test_init_and_wait_period_have_ur_rtde_types():
-    control, receive, _ = simulated_interfaces()
+    control, receive, _, _ = simulated_interfaces()
     t0 = control.initPeriod()
     assert isinstance(t0, datetime.timedelta)
     control.waitPeriod(t0)
@@ -47,7 +47,7 @@ def test_init_and_wait_period_have_ur_rtde_types():
 
 def test_stopj_blocks_until_rest_and_servostop_decelerates():
     robot = SimulatedUr5e()
-    control, receive, _ = simulated_interfaces(robot)
+    control, receive, _, _ = simulated_interfaces(robot)
     _run(control, [START_Q + 1.0] * 20)  # moving at the speed limit
     assert np.max(np.abs(receive.getActualQd())) == pytest.approx(np.pi)
     control.stopJ(4.0)
@@ -60,11 +60,11 @@ def test_stopj_blocks_until_rest_and_servostop_decelerates():
 
 
 def test_not_ready_or_protective_stop_refuses_servoj():
-    control, receive, _ = simulated_interfaces(SimulatedUr5e(program_running=False))
+    control, receive, _, _ = simulated_interfaces(SimulatedUr5e(program_running=False))
     with pytest.raises(RuntimeError, match="control script is not running"):
         control.servoJ(list(START_Q), 3.0, 1.5, DT, 0.03, 600)
     robot = SimulatedUr5e()
-    control, receive, _ = simulated_interfaces(robot)
+    control, receive, _, _ = simulated_interfaces(robot)
     _run(control, [START_Q + 0.5] * 10)
     control.triggerProtectiveStop()
     assert receive.isProtectiveStopped() and receive.getSafetyMode() == 3 and receive.getSafetyStatusBits() == 4
@@ -76,7 +76,7 @@ def test_not_ready_or_protective_stop_refuses_servoj():
 
 
 def test_servoj_range_checks_like_ur_rtde():
-    control, _, _ = simulated_interfaces()
+    control, _, _, _ = simulated_interfaces()
     with pytest.raises(ValueError, match="lookahead_time"):
         control.servoJ(list(START_Q), 3.0, 1.5, DT, 0.01, 600)
     with pytest.raises(ValueError, match="gain"):
@@ -84,7 +84,7 @@ def test_servoj_range_checks_like_ur_rtde():
 
 
 def test_status_words_digital_outputs_and_tcp_pose():
-    control, receive, io = simulated_interfaces()
+    control, receive, io, _ = simulated_interfaces()
     assert receive.getRobotMode() == 7 and receive.getSafetyMode() == 1 and receive.getSafetyStatusBits() == 1
     assert control.getRobotStatus() == 3 == receive.getRobotStatus()
     assert io.setStandardDigitalOut(3, True) and receive.getDigitalOutState(3)
@@ -103,7 +103,7 @@ def test_status_words_digital_outputs_and_tcp_pose():
 def _vacuum_run(apple_offset, suction=True, seconds=0.3):
     x_apple = compose_pose(tool_pose(START_Q), apple_offset)
     robot = SimulatedUr5e(apple=lambda t: x_apple)
-    control, receive, io = simulated_interfaces(robot)
+    control, receive, io, _ = simulated_interfaces(robot)
     io.setStandardDigitalOut(0, suction)
     readings = []
     for _ in range(int(seconds / DT)):

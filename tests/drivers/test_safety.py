@@ -20,7 +20,7 @@ DT = 1.0 / 120.0
 
 
 def test_ready_robot_passes():
-    control, receive, _ = simulated_interfaces()
+    control, receive, _, _ = simulated_interfaces()
     check_ready(receive, control)
 
 
@@ -35,7 +35,7 @@ def test_ready_robot_passes():
     ],
 )
 def test_refuses_to_start_unless_running_normal_and_program_running(state, message):
-    control, receive, _ = simulated_interfaces(SimulatedUr5e(**state))
+    control, receive, _, _ = simulated_interfaces(SimulatedUr5e(**state))
     with pytest.raises(SafetyFault, match=message):
         check_ready(receive, control)
 

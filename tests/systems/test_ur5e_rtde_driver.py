@@ -24,7 +24,7 @@ class Rig:
     def __init__(self, settings=DriverSettings(), n_ticks=200, x_WT0=None, **robot):
         self.clock = SimulatedClock()
         self.robot = SimulatedUr5e(clock=self.clock, **robot)
-        self.driver = Ur5eRtdeDriver(simulated_interfaces(self.robot), H, settings)
+        self.driver = Ur5eRtdeDriver(simulated_interfaces(self.robot), H, settings, clock=self.clock)
         self.context = self.driver.CreateDefaultContext()
         self.q_desired = START_Q.copy()
         self.driver.GetInputPort("q_desired").FixValue(self.context, self.q_desired)

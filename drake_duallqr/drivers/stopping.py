@@ -1,0 +1,168 @@
+"""Stopping the arm, and seeing that it stopped.
+
+ur_rtde's ``stopJ`` returns nothing, and when the control script on the robot is not
+answering it does nothing either: a stop that was *sent* is not a stop. So every stop
+here is followed by readings of the arm's own state over RTDE (``getActualQd``: joint
+speeds) until the arm is seen at rest, within a deadline, and escalated when it is not:
+
+1. ``stopJ(deceleration)`` (blocking in ur_rtde; on a real robot it returns once the
+   control script reports the move done);
+2. if the arm is not seen at rest: ``triggerProtectiveStop()`` (the controller halts the
+   arm in its safety system; also over the control script);
+3. if still not: the dashboard server's ``stop`` (port 29999, a separate TCP connection:
+   it stops the running program, which on a UR halts the arm), when a dashboard client
+   is connected.
+
+"At rest" is a measurement: the largest joint speed below ``speed_threshold`` rad/s in
+``reads`` successive readings. :class:`StopReport` is what the run reports: whether the
+stop was confirmed, by which step, how long after the request, and the last reading.
+Nothing here ever says the arm stopped unless a reading said so.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+__all__ = ["StopSettings", "StopReport", "read_joint_speed", "wait_at_rest", "stop_and_confirm"]
+
+ESCALATION = ("stopJ", "protective_stop", "dashboard_stop")
+
+
+@dataclass(frozen=True)
+class StopSettings:
+    """``deceleration`` for stopJ (rad/s^2); ``speed_threshold`` (rad/s) and ``reads`` (in a
+    row) for "at rest"; ``timeout`` (s) to see the arm at rest after stopJ is sent (the
+    UR5e stops from its top joint speed, pi rad/s, in 1.6 s at 2 rad/s^2), ``escalation_timeout``
+    (s) after each further step; ``poll`` (s) between readings (the RTDE stream's 500 Hz
+    period is 0.002 s)."""
+
+    deceleration: float = 2.0
+    speed_threshold: float = 0.01
+    reads: int = 3
+    timeout: float = 2.0
+    escalation_timeout: float = 1.0
+    poll: float = 0.004
+
+    def __post_init__(self):
+        for name in ("deceleration", "speed_threshold", "timeout", "escalation_timeout", "poll"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
+                raise ValueError(f"stop setting {name} must be a positive number, got {v!r}")
+        if not (isinstance(self.reads, int) and self.reads >= 1):
+            raise ValueError(f"stop setting reads must be a positive integer, got {self.reads!r}")
+
+
+@dataclass
+class StopReport:
+    """One stop: ``reason`` (why it was asked for), ``confirmed`` (a reading showed the arm
+    at rest), ``by`` (the step after which it was seen at rest: stopJ, protective_stop,
+    dashboard_stop; '' if never), ``seconds`` (request to the confirming reading; NaN if
+    unconfirmed), ``max_joint_speed`` (rad/s: the largest of the confirming readings, or
+    the last reading; NaN if none could be read), ``threshold`` (rad/s, "at rest"),
+    ``steps`` (what was sent, in order) and ``errors`` (what failed, one line each)."""
+
+    reason: str
+    confirmed: bool = False
+    by: str = ""
+    seconds: float = math.nan
+    max_joint_speed: float = math.nan
+    threshold: float = math.nan
+    steps: tuple = ()
+    errors: tuple = ()
+
+    def line(self) -> str:
+        """One line for a person: what was seen, never what was only sent."""
+        if self.confirmed:
+            return (f"the arm was seen at rest {self.seconds:.3f} s after the stop request (after {self.by}: "
+                    f"every joint under {self.threshold:g} rad/s, the fastest {self.max_joint_speed:.4f} rad/s)")
+        seen = "no joint speed could be read" if math.isnan(self.max_joint_speed) else f"last joint speed read {self.max_joint_speed:.4f} rad/s"
+        sent = ", ".join(self.steps) or "nothing"
+        return f"STOP UNCONFIRMED: the arm was NOT seen at rest ({seen}; sent {sent}): check the robot now"
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["steps"], d["errors"] = list(self.steps), list(self.errors)
+        return d
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+
+
+def read_joint_speed(receive) -> float:
+    """The largest joint speed now (rad/s), from ``getActualQd``; NaN if it cannot be read
+    (a dropped connection, a malformed reading)."""
+    try:
+        qd = np.asarray(receive.getActualQd(), dtype=float)
+    except (RuntimeError, OSError, ValueError, TypeError):
+        return math.nan
+    if qd.shape != (6,) or not np.all(np.isfinite(qd)):
+        return math.nan
+    return float(np.max(np.abs(qd)))
+
+
+def wait_at_rest(receive, clock, timeout: float, settings: StopSettings = StopSettings()):
+    """Read joint speeds every ``settings.poll`` s on ``clock`` until ``settings.reads``
+    readings in a row are under the threshold, or ``timeout`` s pass. Returns
+    ``(at_rest, largest speed of the confirming readings or the last reading)``; a failed
+    reading resets the count (and one ``reconnect`` of the receive interface is tried)."""
+    deadline = clock.now() + timeout
+    run, last, reconnected, peak = 0, math.nan, False, 0.0
+    while True:
+        speed = read_joint_speed(receive)
+        if math.isnan(speed):
+            run, peak = 0, 0.0
+            if not reconnected and hasattr(receive, "reconnect"):
+                reconnected = True
+                try:
+                    receive.reconnect()
+                except (RuntimeError, OSError):
+                    pass
+        else:
+            last = speed
+            if speed < settings.speed_threshold:
+                run, peak = run + 1, max(peak, speed)
+                if run >= settings.reads:
+                    return True, peak
+            else:
+                run, peak = 0, 0.0
+        if clock.now() >= deadline:
+            return False, last
+        clock.sleep_until(clock.now() + settings.poll)
+
+
+def _send(step: str, robot, settings: StopSettings) -> str:
+    """Send one escalation step; '' or the error's first line."""
+    try:
+        if step == "stopJ":
+            robot.control.stopJ(settings.deceleration)
+        elif step == "protective_stop":
+            robot.control.triggerProtectiveStop()
+        else:
+            dashboard = getattr(robot, "dashboard", None)
+            if dashboard is None:
+                return "no dashboard connection"
+            dashboard.stop()
+    except (RuntimeError, OSError) as exc:
+        return _first_line(exc)
+    return ""
+
+
+def stop_and_confirm(robot, clock, reason: str, settings: StopSettings = StopSettings()) -> StopReport:
+    """Stop the arm of ``robot`` (``RobotInterfaces``: control, receive, io, dashboard) and
+    confirm it from RTDE readings, escalating as in the module docstring. Never raises for
+    a robot that does not answer: the report says so."""
+    t0 = clock.now()
+    steps, errors, speed = [], [], math.nan
+    for i, step in enumerate(ESCALATION):
+        error = _send(step, robot, settings)
+        steps.append(step)
+        if error:
+            errors.append(f"{step}: {error}")
+        at_rest, speed = wait_at_rest(robot.receive, clock, settings.timeout if i == 0 else settings.escalation_timeout, settings)
+        if at_rest:
+            return StopReport(reason, True, step, clock.now() - t0, speed, settings.speed_threshold, tuple(steps), tuple(errors))
+    return StopReport(reason, False, "", math.nan, speed, settings.speed_threshold, tuple(steps), tuple(errors))
