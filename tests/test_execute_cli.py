@@ -21,14 +21,22 @@ def realtime_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("execute")
     r = subprocess.run([sys.executable, "-m", "drake_duallqr.cli", "execute", "--robot", "sim", "--apple", "sim", "--rho", "-1.2", "--json",
                         "--out", "run.parquet", "--record", "run.html", "--commands", "commands.parquet"], capture_output=True, text=True, cwd=d, timeout=240)
-    assert r.returncode == 0, r.stderr
-    return d, json.loads(r.stdout.strip().splitlines()[-1]), r
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    # A loaded host misses periods; the run then says so (status late, exit 3, one line),
+    # which is what this test holds it to, rather than to the host's speed.
+    late = out["missed_fraction"] > 0.01
+    assert (out["status"], r.returncode) == (("late", 3) if late else ("ok", 0)), r.stderr
+    if late:
+        assert r.stderr.startswith("duallqr execute: warning: the 120 Hz loop missed ") and r.stderr.count("\n") == 1
+    return d, out, r
 
 
 def test_execute_runs_end_to_end_in_real_time_and_reports(realtime_run):
     d, out, r = realtime_run
     assert set(REPORTED) <= set(out)
-    assert out["status"] == "ok" and out["success"] and out["accuracy"] >= 0.88
+    assert out["status"] in ("ok", "late") and out["success"] and out["accuracy"] >= 0.88
+    assert out["stop_confirmed"] and out["stop"]["steps"] == ["stopJ"] and 0.0 <= out["fault_to_stop_s"] < 2.0
+    assert 0.0 <= out["send_jitter_p50_ms"] <= out["send_jitter_p99_ms"] <= out["send_jitter_max_ms"]
     assert 10.0 < out["time_to_grasp_s"] < 16.0
     # Real time: the run took its simulated duration on the wall clock (whatever the load,
     # each tick waits for its start; missed periods only make it longer).

@@ -182,6 +182,29 @@ def _exit_with_parent(parent_pid: int, ppid: int, period_s: float = 1.0) -> None
             os._exit(1)
 
 
+def _start_helpers_deaf_to_sighup(ctx) -> None:
+    """Start multiprocessing's own helper processes (its resource tracker, the fork server)
+    with SIGHUP ignored, which they keep across their exec: a closing terminal sends SIGHUP
+    to the whole group, and a tracker killed by it is restarted empty and prints a
+    KeyError traceback for every semaphore the workers leave. The parent handles SIGHUP as
+    Ctrl-C and ends them itself."""
+    import signal
+    import threading
+    from multiprocessing import resource_tracker
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        resource_tracker.ensure_running()
+        if ctx.get_start_method() == "forkserver":
+            from multiprocessing import forkserver
+
+            forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+
+
 def _local_processes(fn: Callable, tasks: list, workers: int) -> Iterator:
     import multiprocessing as mp
 
@@ -189,6 +212,7 @@ def _local_processes(fn: Callable, tasks: list, workers: int) -> Iterator:
     from concurrent.futures.process import BrokenProcessPool
 
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+    _start_helpers_deaf_to_sighup(ctx)
     # Not multiprocessing.Pool: it silently replaces a killed worker and then waits
     # forever for that worker's task; the executor reports the death instead.
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),))
