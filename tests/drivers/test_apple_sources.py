@@ -116,9 +116,9 @@ def test_bad_log_files(tmp_path):
         ReplayApple(tmp_path / "none.csv")
 
 
-def _frame(natnet, bodies):
-    suffix = natnet.FrameSuffix(0, 0, 0.0, None, None, None, 0, False, False)
-    return natnet.DataFrame(natnet.FramePrefix(1), (), (), tuple(bodies), (), (), (), (), (), suffix)
+def _frame(natnet, bodies, number=1, timestamp=0.0):
+    suffix = natnet.FrameSuffix(0, 0, timestamp, None, None, None, 0, False, False)
+    return natnet.DataFrame(natnet.FramePrefix(number), (), (), tuple(bodies), (), (), (), (), (), suffix)
 
 
 def test_natnet_rigid_body_through_the_calibration():
@@ -145,8 +145,9 @@ def test_natnet_rigid_body_through_the_calibration():
     np.testing.assert_allclose(pose.x_WT[:3], [1.2, 0.3, 1.5 + 0.0], atol=0.05)  # up is +Z_W
     assert pose.age == pytest.approx(0.025) and pose.stamp == pytest.approx(0.5)
     lost = natnet.RigidBody(7, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), None, False, 0.0)
-    client.on_data_frame_received_event.call(_frame(natnet, [lost]))  # tracking lost: ignored
+    client.on_data_frame_received_event.call(_frame(natnet, [lost], number=2))  # tracking lost: ignored
     np.testing.assert_allclose(source.latest().x_WT, expected, atol=1e-12)
+    assert source.newest_frame == 2 and source.rejected == 0
 
 
 def test_natnet_without_the_extra_names_it(monkeypatch):
@@ -177,3 +178,45 @@ def test_apple_specs():
     for bad in ("", "replay:", "natnet:", "optitrack:1.2.3.4"):
         with pytest.raises(ValueError, match="expected sim, replay:FILE or natnet:SERVER"):
             parse_apple_spec(bad)
+
+
+def test_natnet_frames_never_go_back_and_late_ones_age():
+    natnet = pytest.importorskip("natnet", reason="the robot extra")
+    clock = SimulatedClock(100.0)
+    client = natnet.NatNetClient()
+    source = NatNetApple("127.0.0.1", 7, clock=clock, client=client)
+    super(NatNetApple, source).start()
+
+    def feed(number, x, stamp):
+        rb = natnet.RigidBody(7, (x, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), None, True, 0.0)
+        client.on_data_frame_received_event.call(_frame(natnet, [rb], number, stamp))
+
+    for k in range(10):  # on time: 1 ms after Motive's stamp (other clock: +50 s)
+        clock.sleep_until(100.0 + k / 240 + 0.001)
+        feed(k + 1, k, 50.0 + k / 240)
+    assert source.latest().age == pytest.approx(0.0)
+    feed(5, -1.0, 50.0 + 4 / 240)  # old and repeated frames are dropped
+    feed(10, -1.0, 50.0 + 9 / 240)
+    assert source.latest().x_WT[0] == 9.0 and source.rejected == 2
+    clock.sleep_until(100.0 + 10 / 240 + 0.201)  # frame 11 arrives 0.2 s late
+    feed(11, 10.0, 50.0 + 10 / 240)
+    pose = source.latest()
+    assert pose.x_WT[0] == 10.0 and pose.age == pytest.approx(0.2, abs=1e-4)
+    clock.sleep_until(clock.now() + 0.004)  # then on time again: the excess goes
+    feed(12, 11.0, clock.now() - 50.0 - 0.001)  # (the late frame did not raise the floor)
+    assert source.latest().age == pytest.approx(0.0, abs=1e-4)
+    clock.sleep_until(clock.now() + 3.0)  # Motive restarted: numbers and stamps from zero
+    for k in range(3):
+        feed(k + 1, 20.0 + k, k / 240)
+    pose = source.latest()
+    assert pose.x_WT[0] == 22.0 and source.newest_frame == 3 and pose.age == pytest.approx(0.0)
+
+
+def test_natnet_chooses_unicast_for_a_loopback_server():
+    pytest.importorskip("natnet", reason="the robot extra")
+    local = NatNetApple("127.0.0.12", "apple")
+    assert (local.use_multicast, local.local_address) == (False, "127.0.0.1")
+    assert local._client.use_multicast is False and local._client.local_ip_address == "127.0.0.1"
+    remote = NatNetApple("192.168.1.5", "apple")
+    assert (remote.use_multicast, remote.local_address) == (True, "0.0.0.0")
+    assert NatNetApple("192.168.1.5", use_multicast=False, local_address="192.168.1.7").use_multicast is False
