@@ -279,7 +279,7 @@ class NatNetApple(_Timed):
         self._client = client
         self._names = {}
         self._lock = threading.Lock()
-        self._latest = None  # (x_WT, received, excess delay)
+        self._latest = None  # (x_WT, received, excess delay, frame number)
         self._newest = None  # the newest frame number seen
         self._accepted_at = None
         self._floor = None  # (smallest frame delay seen, when)
@@ -323,6 +323,12 @@ class NatNetApple(_Timed):
         """The newest NatNet frame number seen (None before the first)."""
         return self._newest
 
+    @property
+    def pose_frame(self):
+        """The frame number of the pose :meth:`latest` gives (None before the first)."""
+        with self._lock:
+            return None if self._latest is None else self._latest[3]
+
     def _request_modeldef(self) -> None:
         self._modeldef_at = self.clock.now()
         self._client.request_modeldef()
@@ -361,7 +367,7 @@ class NatNetApple(_Timed):
             T_M_B[:3, 3] = rb.pos
             x_WT = matrix_to_pose(self._T_W_M @ T_M_B @ self._T_B_T)
             with self._lock:
-                self._latest = (x_WT, received, excess)
+                self._latest = (x_WT, received, excess, number)
 
     def _excess_delay(self, frame, received) -> float:
         """How much later than the quickest frame so far this one arrived (s, >= 0)."""
@@ -383,7 +389,7 @@ class NatNetApple(_Timed):
             latest = self._latest
         if latest is None:
             return None
-        x_WT, received, excess = latest
+        x_WT, received, excess, _ = latest
         return ApplePose(x_WT.copy(), self.clock.now() - received + excess + self.latency, received - excess - self._t0)
 
 
