@@ -1,57 +1,44 @@
 """A loopback NatNet server: the Motive side of OptiTrack's NatNet protocol, streaming the
 pendulum apple as a rigid body, so that the *real* ``natnet`` client (PyPI ``natnet``
 0.3.0, the one :class:`~drake_duallqr.drivers.apple_sources.NatNetApple` wraps) can be
-tested without Motive, and faults can be injected.
+tested without Motive, and faults injected. numpy (and scipy, for the pendulum) only.
 
-Facts (OptiTrack NatNet SDK: PacketClient.cpp / the Python sample NatNetClient.py, and
-the installed client's parsers, natnet/nat_net_client.py, data_frame.py,
-data_descriptions.py; read, not copied):
+Facts (byte layout and sources: :mod:`~drake_duallqr.drivers.natnet_packets`):
 
-* ports: commands UDP 1510 (requests in, replies out), data UDP 1511 (frames out);
-* every packet: ``uint16 message id``, ``uint16 payload size`` (bytes after these 4),
-  payload; all little-endian. Ids: 0 NAT_CONNECT, 1 NAT_SERVERINFO, 2 NAT_REQUEST,
-  3 NAT_RESPONSE, 4 NAT_REQUEST_MODELDEF, 5 NAT_MODELDEF, 7 NAT_FRAMEOFDATA,
-  9 NAT_DISCONNECT, 10 NAT_KEEPALIVE, 100 NAT_UNRECOGNIZED_REQUEST;
-* NAT_SERVERINFO: ``char name[256]``, ``uint8 app version[4]``, ``uint8 NatNet version[4]``,
-  then (3.0+) ``uint64`` high-res clock frequency, ``uint16`` data port, ``uint8``
-  multicast, ``uint8[4]`` multicast group (the 0.3.0 client reads only the first three);
-* NAT_MODELDEF (3.x): ``uint32`` dataset count; per dataset ``uint32`` type (1 rigid
-  body): name\\0, ``int32`` id, ``int32`` parent (-1), ``float32[3]`` offset, ``uint32``
-  marker count, ``float32[3]`` per marker, ``int32`` active label per marker;
-* NAT_FRAMEOFDATA (3.x): ``uint32`` frame number; marker sets (``uint32`` count; name\\0,
-  ``uint32`` n, ``float32[3]`` x n); ``uint32`` unlabeled markers (0); rigid bodies
-  (``uint32`` count; ``int32`` id, ``float32[3]`` position, ``float32[4]`` qx qy qz qw,
-  ``float32`` mean marker error, ``int16`` params, bit 0 tracking valid); ``uint32``
-  skeletons (0); labeled markers (``uint32`` count; ``int32`` id = body<<16 | marker,
-  ``float32[3]``, ``float32`` size, ``int16`` params, ``float32`` residual); ``uint32``
-  force plates (0); ``uint32`` devices (0); suffix ``uint32`` timecode (SMPTE
-  h<<24|m<<16|s<<8|frame), ``uint32`` subframe, ``float64`` timestamp (s since start),
-  ``uint64`` camera mid-exposure, data received, transmit (high-res ticks, here ns of
-  ``time.time()``), ``int16`` params; ``int32`` end-of-data 0.
+* ports on the one loopback address (127.0.0.0/8 only): commands UDP 1510 (NAT_CONNECT 0
+  -> NAT_SERVERINFO 1, NAT_REQUEST_MODELDEF 4 -> NAT_MODELDEF 5, NAT_REQUEST 2 ->
+  NAT_RESPONSE 3 with an ``int32``, NAT_KEEPALIVE 10, NAT_DISCONNECT 9), data UDP 1511
+  (NAT_FRAMEOFDATA 7 at ``rate_hz``, 240 Hz by default);
+* versions: application "Motive" 2.3, NatNet 3.1. The 0.3.0 client parses every 3.x field
+  exactly; for 4.x it reads 4.1's dataset sizes but not the precision timestamps that
+  OptiTrack's own 4.x clients expect after the transmit stamp (it would misread the
+  suffix params), so 3.1 is the version it reads best;
+* unicast only: the 0.3.0 client's unicast data socket is bound to an ephemeral port it
+  never tells the server, so frames go (from port 1511) to the address its NAT_CONNECT
+  came from, its command socket, whose thread parses frames too; clients silent for
+  3 s are dropped (the client sends a keep-alive per packet it receives). Multicast on
+  loopback would need the fixed port 1511 shared by every test. Hence NatNetApple uses
+  unicast for a loopback server;
+* frame ``k`` is sent at ``t0 + k / rate_hz`` (``time.time()``), captured (mid-exposure)
+  ``latency`` s earlier; its timestamp is ``k / rate_hz``; its high-res stamps are ns of
+  ``time.time()`` (received at 3/4 of the latency, transmitted at the end).
 
-Version: NatNet 3.1 (Motive 2.x). The 0.3.0 client parses every 3.x field exactly; for
-4.x it reads 4.1's dataset sizes but not the precision timestamps OptiTrack's own 4.x
-clients expect after the transmit stamp (its suffix params would be misread).
+The body follows ``PendulumApple(x_WT_rest, angle).pose_at(t - epoch)`` at each frame's
+mid-exposure ``t``, so another process using the same law and epoch (the UR emulator's
+vacuum) agrees on the apple. Poses are in the world unless ``X_W_M`` (the mocap frame,
+e.g. :data:`MOTIVE_Y_UP`) or ``X_B_T`` is given; :meth:`NatNetServerEmulator.calibration`
+is then what :func:`~drake_duallqr.drivers.apple_sources.load_calibration` must give.
 
-Unicast only: the 0.3.0 client's unicast data socket is bound to an ephemeral port it
-never tells the server, so frames go (from port 1511) to the address its NAT_CONNECT came
-from, the command socket, whose thread parses frames too. Loopback multicast would need
-the fixed port 1511 shared by every test. Hence NatNetApple uses unicast for a loopback
-server.
-
-The body follows ``PendulumApple(x_WT_rest, angle).pose_at(time.time() - epoch)`` at each
-frame's mid-exposure (``latency`` s before it is sent), so another process using the same
-law (the UR emulator's vacuum) agrees. Poses are in the world unless ``X_W_M`` (the mocap
-frame, e.g. :data:`MOTIVE_Y_UP`) is given; :meth:`NatNetServerEmulator.calibration` is
-then what :func:`~drake_duallqr.drivers.apple_sources.load_calibration` should load.
-
-Faults (:meth:`NatNetServerEmulator.inject`, or a NAT_REQUEST ``"Emulator,FAULT[,AT]"``
-from another process): ``stall[:S]`` no frames for S s (default 1); ``lose_body[:S]``
-tracking-valid bit cleared, zero pose; ``missing_body[:S]`` body absent from frames;
-``late:D`` frames sent D s late; ``out_of_order[:S]`` frames sent in reversed threes plus
-a 0.1 s old one after each; ``drop_command[:S]`` connect, model-definition and command
-requests unanswered; ``drop_modeldef[:S]`` model definitions only. ``S`` defaults to
-forever (``duration=`` overrides); ``at`` is seconds since the server started.
+The server is a thread of the caller's process (the natnet client is pure Python and
+blocks in ``recvfrom`` without the GIL; measured 238-240 frames/s with it in the same
+process). Faults (:meth:`NatNetServerEmulator.inject`, or from another process a
+NAT_REQUEST ``"Emulator,FAULT[,AT]"``): ``stall[:S]`` no frames for S s (default 1);
+``lose_body[:S]`` tracking-valid flag cleared, zero pose; ``missing_body[:S]`` body absent
+from frames; ``late:D`` frames sent D s late; ``out_of_order[:S]`` frames sent in
+reversed threes plus a 0.1 s old one after each; ``drop_command[:S]`` connect,
+model-definition and command requests unanswered; ``drop_modeldef[:S]`` model
+definitions only. ``S`` defaults to forever (``duration=`` overrides); ``at`` is in
+seconds since the server started (None: now).
 """
 
 from __future__ import annotations
@@ -67,47 +54,22 @@ import time
 
 import numpy as np
 
-__all__ = ["COMMAND_PORT", "DATA_PORT", "NATNET_VERSION", "MOTIVE_VERSION", "MOTIVE_Y_UP", "FAULTS",
-           "NatNetServerEmulator", "serve", "packet", "matrix_to_quaternion_xyzw"]
+from drake_duallqr.drivers.natnet_packets import (
+    COMMAND_PORT, DATA_PORT, MOTIVE_VERSION, NAT_CONNECT, NAT_DISCONNECT, NAT_KEEPALIVE, NAT_REQUEST,
+    NAT_REQUEST_MODELDEF, NAT_RESPONSE, NAT_UNRECOGNIZED_REQUEST, NATNET_VERSION, CLOCK_HZ, frame_packet,
+    model_definition_packet, packet, server_info_packet,
+)
 
-COMMAND_PORT, DATA_PORT = 1510, 1511
-NAT_CONNECT, NAT_SERVERINFO, NAT_REQUEST, NAT_RESPONSE = 0, 1, 2, 3
-NAT_REQUEST_MODELDEF, NAT_MODELDEF, NAT_FRAMEOFDATA = 4, 5, 7
-NAT_DISCONNECT, NAT_KEEPALIVE, NAT_UNRECOGNIZED_REQUEST = 9, 10, 100
-NATNET_VERSION = (3, 1, 0, 0)
-MOTIVE_VERSION = (2, 3, 0, 0)
-CLOCK_HZ = 1_000_000_000  # high-res stamps are ns
+__all__ = ["COMMAND_PORT", "DATA_PORT", "NATNET_VERSION", "MOTIVE_VERSION", "MOTIVE_Y_UP", "FAULTS", "MARKERS",
+           "NatNetServerEmulator", "serve", "parse_fault"]
+
 #: Motive's default Y-up mocap frame in the Z-up world (+Y_M = +Z_W): roll pi/2.
 MOTIVE_Y_UP = np.array([0.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0])
 FAULTS = ("stall", "lose_body", "missing_body", "late", "out_of_order", "drop_command", "drop_modeldef")
-CLIENT_TIMEOUT_S = 3.0  # a client silent this long (the 0.3.0 one sends keep-alives) is dropped
-#: Four markers of the apple body (m, in the body frame): a tetrahedron of 3.5 cm.
+CLIENT_TIMEOUT_S = 3.0
+CATCH_UP_TICKS = 12  # behind by more (50 ms at 240 Hz): skip ahead, do not burst
+#: Four markers of the apple body (m, body frame): a tetrahedron of 3.5 cm.
 MARKERS = np.array([[0.035, 0.0, 0.0], [-0.0175, 0.0303, 0.0], [-0.0175, -0.0303, 0.0], [0.0, 0.0, 0.035]])
-
-
-def packet(message_id: int, payload: bytes = b"") -> bytes:
-    """A NatNet packet: ``uint16`` id, ``uint16`` payload size, payload (little-endian)."""
-    if len(payload) > 0xFFFF:
-        raise ValueError(f"NatNet payload of {len(payload)} bytes exceeds 65535")
-    return struct.pack("<HH", message_id, len(payload)) + payload
-
-
-def matrix_to_quaternion_xyzw(R) -> np.ndarray:
-    """Unit quaternion ``(qx, qy, qz, qw)`` (``qw >= 0``) of a rotation matrix (3, 3)."""
-    R = np.asarray(R, dtype=float)
-    q = np.empty(4)
-    tr = np.trace(R)
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q[:] = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s]
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q[i], q[j], q[k] = 0.25 * s, (R[j, i] + R[i, j]) / s, (R[k, i] + R[i, k]) / s
-        q[3] = (R[k, j] - R[j, k]) / s
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0.0 else q
 
 
 def _check_loopback(host: str) -> None:
@@ -117,10 +79,6 @@ def _check_loopback(host: str) -> None:
         ok = False
     if not ok:
         raise ValueError(f"the NatNet emulator binds IPv4 loopback addresses only (127.0.0.0/8), not {host!r}")
-
-
-def _cstr(s: str) -> bytes:
-    return s.encode("utf-8") + b"\0"
 
 
 def parse_fault(fault: str):
@@ -263,14 +221,10 @@ class NatNetServerEmulator:
 
     # --- packets -------------------------------------------------------------------
     def server_info(self) -> bytes:
-        name = "Motive".encode().ljust(256, b"\0")
-        tail = struct.pack("<QHB", CLOCK_HZ, self._data.getsockname()[1], 0) + socket.inet_aton("0.0.0.0")
-        return packet(NAT_SERVERINFO, name + bytes(MOTIVE_VERSION) + bytes(NATNET_VERSION) + tail)
+        return server_info_packet(self._data.getsockname()[1])
 
     def model_definition(self) -> bytes:
-        rb = _cstr(self.body_name) + struct.pack("<ii3fI", self.body_id, -1, 0.0, 0.0, 0.0, len(MARKERS))
-        rb += MARKERS.astype("<f4").tobytes() + struct.pack(f"<{len(MARKERS)}i", *range(1, len(MARKERS) + 1))
-        return packet(NAT_MODELDEF, struct.pack("<II", 1, 1) + rb)
+        return model_definition_packet(self.body_name, self.body_id, MARKERS)
 
     def body_in_mocap(self, t_capture: float) -> np.ndarray:
         """``T_M_B`` (4, 4) at ``t_capture`` (``time.time()`` s)."""
@@ -279,28 +233,9 @@ class NatNetServerEmulator:
 
     def frame(self, k: int, t_capture: float, valid: bool = True, present: bool = True) -> bytes:
         """NAT_FRAMEOFDATA for frame ``k`` captured at ``t_capture`` (``time.time()`` s)."""
-        T = self.body_in_mocap(t_capture)
-        pos, quat = T[:3, 3], matrix_to_quaternion_xyzw(T[:3, :3])
-        markers = (MARKERS @ T[:3, :3].T + pos).astype("<f4")
-        if not valid:
-            pos, quat = np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0])
-        n = len(MARKERS) if present and valid else 0
-        out = [struct.pack("<I", k & 0xFFFFFFFF)]
-        out.append(struct.pack("<I", 1) + _cstr(self.body_name) + struct.pack("<I", n) + markers[:n].tobytes())
-        out.append(struct.pack("<I", 0))  # unlabeled ("other") markers
-        out.append(struct.pack("<I", 1) + struct.pack("<i3f4ffh", self.body_id, *pos, *quat, 0.0002 if valid else 0.0, 1 if valid else 0)
-                   if present else struct.pack("<I", 0))
-        out.append(struct.pack("<I", 0))  # skeletons
-        out.append(struct.pack("<I", n) + b"".join(struct.pack("<i3ffhf", (self.body_id << 16) | (i + 1), *markers[i], 0.014, 0, 0.0001)
-                                                   for i in range(n)))
-        out.append(struct.pack("<II", 0, 0))  # force plates, devices
-        elapsed = t_capture - self.t0
-        s = int(elapsed)
-        timecode = ((s // 3600) % 24) << 24 | ((s // 60) % 60) << 16 | (s % 60) << 8 | int((elapsed - s) * 30) % 30
-        mid = int(round(t_capture * CLOCK_HZ))
-        lat = int(round(self.latency * CLOCK_HZ))
-        out.append(struct.pack("<IIdQQQhi", timecode, k % 8, k / self.rate_hz, mid, mid + (3 * lat) // 4, mid + lat, 0, 0))
-        return packet(NAT_FRAMEOFDATA, b"".join(out))
+        mid, lat = int(round(t_capture * CLOCK_HZ)), int(round(self.latency * CLOCK_HZ))
+        return frame_packet(k, self.body_name, self.body_id, self.body_in_mocap(t_capture), MARKERS, k / self.rate_hz,
+                            mid, mid + (3 * lat) // 4, mid + lat, t_capture - self.t0, valid, present)
 
     # --- the loop ------------------------------------------------------------------------
     def _reply(self, data: bytes, addr, now: float) -> None:
@@ -377,7 +312,7 @@ class NatNetServerEmulator:
                         self._reply(data, addr, now)
                 if now >= t_tick:
                     behind = int(now / period) - k
-                    k = k + 1 if behind <= 2 else int(now / period)  # skip, never burst, when far behind
+                    k = k + 1 if behind <= CATCH_UP_TICKS else int(now / period)
                     self._tick(k, now, queue, held, history)
                 self._send_due(queue, self.now())
         finally:

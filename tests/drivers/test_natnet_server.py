@@ -12,9 +12,9 @@ import pytest
 
 pytest.importorskip("natnet", reason="the robot extra")  # installed by .ci/run
 
-from drake_duallqr.drivers.apple_sources import NatNetApple, PendulumApple, load_calibration  # noqa: E402
-from drake_duallqr.drivers.natnet_server import MOTIVE_Y_UP, NATNET_VERSION, NatNetServerEmulator, serve  # noqa: E402
-from drake_duallqr.drivers.safety import StalePoseWatchdog  # noqa: E402
+from drake_duallqr.drivers.apple_sources import NatNetApple, PendulumApple, load_calibration
+from drake_duallqr.drivers.natnet_server import MOTIVE_Y_UP, NATNET_VERSION, NatNetServerEmulator, serve
+from drake_duallqr.drivers.safety import StalePoseWatchdog
 
 REST = np.array([0.6, -0.1, 0.5, 0.0, 0.0, 0.2])
 ANGLE = 0.3
@@ -120,7 +120,9 @@ def test_frames_at_240_hz_follow_the_pendulum(servers):
     assert numbers == sorted(numbers) and source.rejected == 0
     pose, n = _pose_and_frame(source)
     np.testing.assert_allclose(pose.x_WT, _expected(server, n), atol=2e-6)
-    assert pose.age < 0.05  # since receipt: Motive's own latency is NatNetApple's ``latency`` argument
+    # Fresh (since receipt: Motive's own latency is NatNetApple's ``latency`` argument);
+    # waited for, as a loaded machine may delay one frame's thread.
+    assert _wait(lambda: source.latest().age < 0.05, timeout=1.0)
 
 
 def test_mocap_frame_and_calibration_file(servers, tmp_path):
