@@ -288,6 +288,8 @@ class NatNetServerEmulator:
     def _prefetch(self, t: float) -> None:
         """Integrate the next pendulum segment in the background (~20 ms, not in a tick)."""
         seg = int((t + self.pendulum.SEGMENT_S) // self.pendulum.SEGMENT_S)
+        if self._prefetching is not None and len(self.pendulum._segments) < seg:
+            self._prefetching.join()  # the segment needed now is being integrated: wait, never do it twice
         if len(self.pendulum._segments) <= seg and (self._prefetching is None or not self._prefetching.is_alive()):
             self._prefetching = threading.Thread(target=self.pendulum.angle, args=(seg * self.pendulum.SEGMENT_S,), daemon=True)
             self._prefetching.start()

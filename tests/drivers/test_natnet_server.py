@@ -12,7 +12,7 @@ import pytest
 
 pytest.importorskip("natnet", reason="the robot extra")  # installed by .ci/run
 
-from drake_duallqr.drivers.apple_sources import NatNetApple, PendulumApple, load_calibration
+from drake_duallqr.drivers.apple_sources import NatNetApple, PendulumApple, load_calibration, parse_apple_spec
 from drake_duallqr.drivers.natnet_server import MOTIVE_Y_UP, NATNET_VERSION, NatNetServerEmulator, serve
 from drake_duallqr.drivers.safety import StalePoseWatchdog
 
@@ -40,7 +40,8 @@ def servers():
     def make(index, connect=True, body="apple", source_kwargs=None, **kwargs):
         server = _server(index, **kwargs)
         started.append(server)
-        source = NatNetApple(server.host, body, **(source_kwargs or {}))
+        kind = parse_apple_spec(f"natnet:{server.host},{body}")  # as --apple natnet:HOST,apple
+        source = NatNetApple(kind[1], kind[2], **(source_kwargs or {}))
         sources.append(source)
         if connect:
             source.start(timeout=3.0)
