@@ -39,8 +39,18 @@ import struct
 
 import numpy as np
 
-__all__ = ["COMMAND_PORT", "DATA_PORT", "NATNET_VERSION", "MOTIVE_VERSION", "CLOCK_HZ", "packet",
-           "matrix_to_quaternion_xyzw", "server_info_packet", "model_definition_packet", "frame_packet"]
+__all__ = [
+    "CLOCK_HZ",
+    "COMMAND_PORT",
+    "DATA_PORT",
+    "MOTIVE_VERSION",
+    "NATNET_VERSION",
+    "frame_packet",
+    "matrix_to_quaternion_xyzw",
+    "model_definition_packet",
+    "packet",
+    "server_info_packet",
+]
 
 COMMAND_PORT, DATA_PORT = 1510, 1511
 NAT_CONNECT, NAT_SERVERINFO, NAT_REQUEST, NAT_RESPONSE = 0, 1, 2, 3

@@ -55,13 +55,36 @@ import time
 import numpy as np
 
 from drake_duallqr.drivers.natnet_packets import (
-    COMMAND_PORT, DATA_PORT, MOTIVE_VERSION, NAT_CONNECT, NAT_DISCONNECT, NAT_KEEPALIVE, NAT_REQUEST,
-    NAT_REQUEST_MODELDEF, NAT_RESPONSE, NAT_UNRECOGNIZED_REQUEST, NATNET_VERSION, CLOCK_HZ, frame_packet,
-    model_definition_packet, packet, server_info_packet,
+    CLOCK_HZ,
+    COMMAND_PORT,
+    DATA_PORT,
+    MOTIVE_VERSION,
+    NAT_CONNECT,
+    NAT_DISCONNECT,
+    NAT_KEEPALIVE,
+    NAT_REQUEST,
+    NAT_REQUEST_MODELDEF,
+    NAT_RESPONSE,
+    NAT_UNRECOGNIZED_REQUEST,
+    NATNET_VERSION,
+    frame_packet,
+    model_definition_packet,
+    packet,
+    server_info_packet,
 )
 
-__all__ = ["COMMAND_PORT", "DATA_PORT", "NATNET_VERSION", "MOTIVE_VERSION", "MOTIVE_Y_UP", "FAULTS", "MARKERS",
-           "NatNetServerEmulator", "serve", "parse_fault"]
+__all__ = [
+    "COMMAND_PORT",
+    "DATA_PORT",
+    "FAULTS",
+    "MARKERS",
+    "MOTIVE_VERSION",
+    "MOTIVE_Y_UP",
+    "NATNET_VERSION",
+    "NatNetServerEmulator",
+    "parse_fault",
+    "serve",
+]
 
 #: Motive's default Y-up mocap frame in the Z-up world (+Y_M = +Z_W): roll pi/2.
 MOTIVE_Y_UP = np.array([0.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0])
@@ -112,7 +135,9 @@ class NatNetServerEmulator:
     def __init__(self, host: str = "127.0.0.1", apple=None, rate_hz: float = 240.0, body_name: str = "apple",
                  body_id: int = 1, X_W_M=None, X_B_T=None, latency: float = 0.004, max_seconds: float = 600.0,
                  command_port: int = COMMAND_PORT, data_port: int = DATA_PORT, start: bool = True):
-        from drake_duallqr.drivers.apple_sources import PendulumApple  # scipy, no pydrake
+        from drake_duallqr.drivers.apple_sources import (
+            PendulumApple,  # scipy, no pydrake
+        )
         from drake_duallqr.poses import pose_to_matrix
 
         _check_loopback(host)
@@ -158,7 +183,7 @@ class NatNetServerEmulator:
         return s
 
     # --- control -----------------------------------------------------------------
-    def start(self) -> "NatNetServerEmulator":
+    def start(self) -> NatNetServerEmulator:
         if self._thread is None:
             self.t0 = time.time()
             self._thread = threading.Thread(target=self._run, name=f"natnet-emulator-{self.host}", daemon=True)
@@ -233,7 +258,7 @@ class NatNetServerEmulator:
 
     def frame(self, k: int, t_capture: float, valid: bool = True, present: bool = True) -> bytes:
         """NAT_FRAMEOFDATA for frame ``k`` captured at ``t_capture`` (``time.time()`` s)."""
-        mid, lat = int(round(t_capture * CLOCK_HZ)), int(round(self.latency * CLOCK_HZ))
+        mid, lat = round(t_capture * CLOCK_HZ), round(self.latency * CLOCK_HZ)
         return frame_packet(k, self.body_name, self.body_id, self.body_in_mocap(t_capture), MARKERS, k / self.rate_hz,
                             mid, mid + (3 * lat) // 4, mid + lat, t_capture - self.t0, valid, present)
 
@@ -309,7 +334,7 @@ class NatNetServerEmulator:
                     while True:
                         try:
                             data, addr = sock.recvfrom(65536)
-                        except (BlockingIOError, InterruptedError):
+                        except OSError:  # drained (or an ICMP error report): next time
                             break
                         self._reply(data, addr, now)
                 if now >= t_tick:

@@ -12,8 +12,19 @@ import pytest
 
 pytest.importorskip("natnet", reason="the robot extra")  # installed by .ci/run
 
-from drake_duallqr.drivers.apple_sources import NatNetApple, PendulumApple, load_calibration, parse_apple_spec
-from drake_duallqr.drivers.natnet_server import MOTIVE_Y_UP, NATNET_VERSION, NatNetServerEmulator, serve
+from drake_duallqr.drivers.apple_sources import (
+    NatNetApple,
+    PendulumApple,
+    load_calibration,
+    parse_apple_spec,
+)
+from drake_duallqr.drivers.natnet_server import (
+    MARKERS,
+    MOTIVE_Y_UP,
+    NATNET_VERSION,
+    NatNetServerEmulator,
+    serve,
+)
 from drake_duallqr.drivers.safety import StalePoseWatchdog
 
 REST = np.array([0.6, -0.1, 0.5, 0.0, 0.0, 0.2])
@@ -248,3 +259,38 @@ def test_serve_is_bounded():
     thread.join(5.0)
     assert not thread.is_alive() and time.monotonic() - t < 3.0
     assert result["ticks"] > 0.3 * 240 and math.isfinite(result["seconds"])
+
+
+def test_packets_are_exactly_what_the_client_parses():
+    import natnet
+    from natnet.packet_buffer import PacketBuffer
+
+    from drake_duallqr.drivers.natnet_packets import (
+        frame_packet,
+        model_definition_packet,
+        server_info_packet,
+    )
+
+    version = natnet.Version(*NATNET_VERSION)
+    T = np.eye(4)
+    T[:3, 3] = [0.1, 0.2, 0.3]
+    for valid, present in [(True, True), (False, True), (True, False)]:
+        data = frame_packet(77, "apple", 3, T, MARKERS, 1.5, 10, 20, 30, 3661.5, valid, present)
+        buf = PacketBuffer(data)
+        assert buf.read("<HH") == (7, len(data) - 4)
+        frame = natnet.DataFrame.read_from_buffer(buf, version)
+        assert buf.pointer == len(data) - 4  # all but the int32 end-of-data tag
+        assert frame.prefix.frame_number == 77 and len(frame.rigid_bodies) == int(present)
+        assert frame.suffix.timecode == 1 << 24 | 1 << 16 | 1 << 8 | 15 and frame.suffix.stamp_transmit == 30
+        if present:
+            assert frame.rigid_bodies[0].tracking_valid is valid
+            np.testing.assert_allclose(frame.rigid_bodies[0].pos, [0.1, 0.2, 0.3] if valid else [0, 0, 0], atol=1e-7)
+    data = model_definition_packet("apple", 3, MARKERS)
+    buf = PacketBuffer(data)
+    buf.read("<HH")
+    (desc,) = natnet.DataDescriptions.read_from_buffer(buf, version).rigid_bodies
+    assert buf.pointer == len(data) and (desc.name, desc.id_num, len(desc.markers)) == ("apple", 3, 4)
+    data = server_info_packet(1511)
+    assert len(data) == 4 + 256 + 8 + 8 + 2 + 1 + 4
+    info = natnet.ServerInfo.read_from_buffer(PacketBuffer(data[4:]), None)
+    assert (info.application_name, info.server_version.components) == ("Motive", (2, 3, 0, 0))
