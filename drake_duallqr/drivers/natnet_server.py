@@ -226,6 +226,12 @@ class NatNetServerEmulator:
         """``{"X_W_M", "X_B_T"}`` the client must use (the streamed frame and body)."""
         return {"X_W_M": self.X_W_M.copy(), "X_B_T": self.X_B_T.copy()}
 
+    def write_calibration(self, path) -> None:
+        """Write :meth:`calibration` as YAML for ``load_calibration`` (``--calibration``)."""
+        from pathlib import Path
+
+        Path(path).write_text("".join(f"{k}: {[float(x) for x in v]}\n" for k, v in self.calibration().items()))
+
     def stop(self, timeout: float = 2.0) -> None:
         """Stop streaming and close the sockets (waits at most ``timeout`` s)."""
         self._stop.set()

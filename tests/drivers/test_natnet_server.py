@@ -141,7 +141,7 @@ def test_mocap_frame_and_calibration_file(servers, tmp_path):
     X_B_T = np.array([0.0, 0.0, 0.04, 0.0, 0.0, 0.0])
     server = _server(2, X_W_M=MOTIVE_Y_UP + [1.0, 0.0, 0.0, 0, 0, 0], X_B_T=X_B_T)
     path = tmp_path / "cal.yaml"
-    path.write_text("".join(f"{k}: {v.tolist()}\n" for k, v in server.calibration().items()))
+    server.write_calibration(path)
     source = NatNetApple(server.host, "apple", **load_calibration(path))
     raw = []
     source._client.on_data_frame_received_event.handlers.append(lambda f: raw.append(f.rigid_bodies[0].pos))
@@ -242,6 +242,11 @@ def test_fault_by_natnet_request_and_bad_arguments(servers):
     server, source = servers(10)
     assert source._client.send_command("Emulator,stall:0.3") > 0
     assert _wait(lambda: server.active("stall"), timeout=1.0)
+    server.clear()
+    server.inject("lose_body:0.2", at=server.now() + 0.3)  # at a time: seconds since the start
+    assert not server.active("lose_body")
+    assert _wait(lambda: server.active("lose_body"), timeout=1.0)
+    assert _wait(lambda: not server.active("lose_body"), timeout=1.0)
     with pytest.raises(ValueError, match="loopback"):
         NatNetServerEmulator("192.168.1.5", start=False)
     with pytest.raises(ValueError, match="unknown NatNet fault"):
