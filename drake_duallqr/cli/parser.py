@@ -13,6 +13,7 @@ from pathlib import Path
 
 from drake_duallqr.cli.commands import cmd_demos, cmd_show, cmd_simulate, cmd_train
 from drake_duallqr.cli.experiments import cmd_ablation, cmd_attribution, cmd_beyond, cmd_grasp, cmd_report, cmd_sensitivity, cmd_sweep
+from drake_duallqr.cli.emulate import cmd_emulate
 from drake_duallqr.cli.robot import cmd_execute
 from drake_duallqr.conventions import NAMED, PAPER, SWITCHES
 from drake_duallqr.limits import MAX_DEMO_RATE_HZ, MAX_GRID_VALUES, MAX_REG_COVAR, MAX_SEED, MIN_RHO_STEP
@@ -120,6 +121,18 @@ def _nonnegative_float(s):
     if v < 0:
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {s}")
     return v
+
+
+def _bounded_float(low: float, high: float, unit: str):
+    """A finite number in (low, high] (low exclusive when 0: a duration) or [low, high]."""
+
+    def parse(s):
+        v = _finite_float(s)
+        if not (low < v <= high if low == 0.0 else low <= v <= high):
+            raise argparse.ArgumentTypeError(f"expected a number in {'(' if low == 0.0 else '['}{low:g}, {high:g}] {unit}, got {s}")
+        return v
+
+    return parse
 
 
 def _positive_float(s):
@@ -281,6 +294,18 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
     x.add_argument("--json", action="store_true", help="print the run's metrics as one JSON object on the last line")
     x.set_defaults(func=cmd_execute)
+
+    e = sub.add_parser("emulate", parents=[common], help="rehearse the cell offline: an emulated UR e-Series controller and OptiTrack Motive on a loopback address, "
+                       "for execute's real ur_rtde and natnet clients (docs/robot.md)")
+    e.add_argument("--host", default="127.0.0.1", metavar="ADDRESS", help="loopback address to serve on, 127.0.0.0/8 only (default 127.0.0.1)")
+    e.add_argument("--seconds", type=_bounded_float(0.0, 86400.0, "s"), default=3600.0, help="stop by itself after this long, s (at most a day; default 3600)")
+    e.add_argument("--release-angle", type=_bounded_float(-1.2, 1.2, "rad"), default=0.3, help="the pendulum apple's release angle, rad (|angle| <= 1.2; default 0.3)")
+    e.add_argument("--fault", action="append", metavar="NAME[:VALUE][@SECONDS]",
+                   help="inject a fault SECONDS after start (repeatable): script_silent, program_stop, rtde_drop, protective_stop, emergency_stop, "
+                        "dashboard_refuse, servoj_delay:S, clear (the controller); stall[:S], lose_body[:S], missing_body[:S], late:S, out_of_order[:S], "
+                        "drop_command[:S], drop_modeldef[:S] (the motion capture)")
+    e.add_argument("--quiet", action="store_true", help="print nothing while serving")
+    e.set_defaults(func=cmd_emulate)
 
     w = sub.add_parser("sweep", parents=[common], help="run the paper's simulation factorial (resumable Parquet dataset)")
     w.add_argument("--preset", choices=["paper", "quick"], default="paper", help="paper: the full 13,167-run factorial; quick: a subset for a first look (default paper)")
