@@ -58,16 +58,25 @@ OUTPUT_TYPES = {
     "joint_mode": "VECTOR6INT32",
     **{f"output_int_register_{i}": "INT32" for i in range(48)},
     **{f"output_double_register_{i}": "DOUBLE" for i in range(48)},
+    **dict.fromkeys(["output_bit_registers0_to_31", "output_bit_registers32_to_63"], "UINT32"),
+    **{f"output_bit_register_{i}": "BOOL" for i in range(64, 128)},
+    **{f"input_int_register_{i}": "INT32" for i in range(48)},
+    **{f"input_double_register_{i}": "DOUBLE" for i in range(48)},
+    **dict.fromkeys(["input_bit_registers0_to_31", "input_bit_registers32_to_63"], "UINT32"),
 }
-#: RTDE inputs the server accepts (it acts on the standard digital outputs only).
+#: RTDE inputs the server accepts (this module's robot acts on the standard digital
+#: outputs only; :mod:`drake_duallqr.drivers.ur_emulator` keeps them all in its registers).
 INPUT_TYPES = {
     **dict.fromkeys(["standard_digital_output_mask", "standard_digital_output", "tool_digital_output_mask",
                      "tool_digital_output", "configurable_digital_output_mask", "configurable_digital_output",
                      "standard_analog_output_mask", "standard_analog_output_type"], "UINT8"),
     **dict.fromkeys(["standard_analog_output_0", "standard_analog_output_1", "speed_slider_fraction"], "DOUBLE"),
     "speed_slider_mask": "UINT32",
+    "external_force_torque": "VECTOR6D",
     **{f"input_int_register_{i}": "INT32" for i in range(48)},
     **{f"input_double_register_{i}": "DOUBLE" for i in range(48)},
+    **{f"input_bit_register_{i}": "BOOL" for i in range(64, 128)},
+    **dict.fromkeys(["input_bit_registers0_to_31", "input_bit_registers32_to_63"], "UINT32"),
 }
 _FORMATS = {"DOUBLE": "d", "UINT8": "B", "UINT32": "I", "UINT64": "Q", "INT32": "i", "VECTOR3D": "3d",
             "VECTOR6D": "6d", "VECTOR6INT32": "6i", "BOOL": "?"}
@@ -84,6 +93,31 @@ def _check_loopback(host: str) -> None:
 
 def _values(robot, names) -> list:
     """The current value of every requested output of ``robot`` (zeros where not modelled)."""
+    return flatten(names, _known(robot), OUTPUT_TYPES)
+
+
+def flatten(names, known: dict, types=None) -> list:
+    """The flat values of the outputs ``names`` in recipe order: ``known[name]()`` where
+    given, else 0; vectors broadcast to their length (ints for VECTOR6INT32)."""
+    types = OUTPUT_TYPES if types is None else types
+    out = []
+    for name in names:
+        typ = types[name]
+        v = known[name]() if name in known else 0
+        if typ.startswith("VECTOR"):
+            v = np.broadcast_to(np.asarray(v, dtype=float), (int(typ[6]),))
+            cast = int if "INT" in typ else float
+            out.extend(cast(x) for x in v)
+        elif typ == "DOUBLE":
+            out.append(float(v))
+        elif typ == "BOOL":
+            out.append(bool(v))
+        else:
+            out.append(int(v))
+    return out
+
+
+def _known(robot) -> dict:
     robot.update()
     from drake_duallqr.drivers.kinematics import ur_tcp_pose
 
@@ -103,22 +137,7 @@ def _values(robot, names) -> list:
         "speed_scaling": lambda: 1.0,
         "target_speed_fraction": lambda: 1.0,
     }
-    out = []
-    for name in names:
-        typ = OUTPUT_TYPES[name]
-        if name in known:
-            v = known[name]()
-        else:
-            v = 0
-        if typ.startswith("VECTOR"):
-            v = np.broadcast_to(np.asarray(v, dtype=float), (int(typ[6]),))
-            cast = int if "INT" in typ else float
-            out.extend(cast(x) for x in v)
-        elif typ == "DOUBLE":
-            out.append(float(v))
-        else:
-            out.append(int(v))
-    return out
+    return known
 
 
 def _send(conn, kind: str, payload: bytes = b"") -> None:
@@ -139,9 +158,24 @@ def _recv_exact(conn, n: int, deadline: float) -> bytes:
     return data
 
 
+def _group(names, flat) -> dict:
+    """The values of an input package by name (vectors as tuples) from its flat unpacking."""
+    values, i = {}, 0
+    for name in names:
+        typ = INPUT_TYPES.get(name, "")
+        n = int(typ[6]) if typ.startswith("VECTOR") else 1
+        values[name] = flat[i] if n == 1 else tuple(flat[i:i + n])
+        i += n
+    return values
+
+
 def _session(conn, robot, deadline: float, stop=None) -> None:
     """One client: answer set-up requests; stream data packages while started.
-    ``robot`` is the session's :class:`_Locked` view of the shared robot."""
+
+    ``robot`` is the session's view of the shared robot: ``values(names) -> list`` (the
+    flat values of the outputs, in recipe order) and ``apply(values: dict)`` (a client's
+    input package by name), each taking the robot's lock (:class:`_Locked`; the UR
+    controller emulator has its own). ``stop``: anything with ``is_set()``."""
     outputs, out_fmt, period, started, next_send = [], ">B", 0.008, False, 0.0
     inputs = {}  # recipe id -> (names, struct format)
     while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
@@ -179,9 +213,8 @@ def _session(conn, robot, deadline: float, stop=None) -> None:
                 _send(conn, "P", struct.pack(">B", 1))
             elif kind == "U" and body and body[0] in inputs:
                 names, fmt = inputs[body[0]]
-                values = dict(zip(names, struct.unpack(fmt, body[1:])))
-                if "standard_digital_output_mask" in values:
-                    robot.set_digital_out(values["standard_digital_output_mask"], values["standard_digital_output"])
+                flat = struct.unpack(fmt, body[1:])
+                robot.apply(_group(names, flat))
         if started and time.monotonic() >= next_send:
             _send(conn, "U", struct.pack(out_fmt, 1, *robot.values(outputs)))
             next_send += period
@@ -248,6 +281,10 @@ class _Locked:
     def values(self, names):
         with self._lock:
             return _values(self._robot, names)
+
+    def apply(self, values: dict):
+        if "standard_digital_output_mask" in values:
+            self.set_digital_out(values["standard_digital_output_mask"], values["standard_digital_output"])
 
     def set_digital_out(self, mask, level):
         with self._lock:
