@@ -29,6 +29,7 @@ servoing to its last target).
 from __future__ import annotations
 
 import math
+import re
 from collections import deque
 
 import numpy as np
@@ -50,12 +51,11 @@ STEADY_SPEED = 1e-4  # rad/s: is_steady() and "at rest"
 
 
 def register_offset(script: str) -> int:
-    """The int register offset ur_rtde injected (``global reg_offset_int = 24`` or 0)."""
-    for line in script.splitlines():
-        words = line.replace("=", " = ").split()
-        if words[:4] == ["global", "reg_offset_int", "=", "24"]:
-            return 24
-    return 0
+    """The int register offset ur_rtde injected: it inserts ``24`` (or ``0``) right after
+    the line ``global reg_offset_int = # int register offset``, so the value opens the
+    next line."""
+    match = re.search(r"global\s+reg_offset_int\s*=\s*(?:#[^\n]*\n)?\s*(\d+)", script)
+    return int(match.group(1)) if match else 0
 
 
 class ArmModel(ServoJModel):

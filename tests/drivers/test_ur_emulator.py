@@ -1,0 +1,287 @@
+"""The real ur_rtde 1.6.5 interfaces (control, receive, IO, dashboard) against the UR
+controller emulator (a child process on its own loopback address per test, stopped by
+the fixture), and each injected fault as the client sees it."""
+
+import itertools
+import time
+
+import numpy as np
+import pytest
+
+from drake_duallqr.drivers.ur_emulator import UrControllerEmulator
+from drake_duallqr.protocol import START_Q
+
+rtde_control = pytest.importorskip("rtde_control", reason="the robot extra (ur-rtde)")
+rtde_receive = pytest.importorskip("rtde_receive", reason="the robot extra (ur-rtde)")
+rtde_io = pytest.importorskip("rtde_io", reason="the robot extra (ur-rtde)")
+dashboard_client = pytest.importorskip("dashboard_client", reason="the robot extra (ur-rtde)")
+
+# One loopback address per emulator (UR's ports are fixed); skip addresses another
+# process holds (other worktrees' tests use 127.0.0.1..3).
+_HOSTS = (f"127.0.0.{i}" for i in itertools.count(20))
+TARGET = START_Q + np.array([0.2, -0.1, 0.0, 0.0, 0.0, 0.1])
+
+
+@pytest.fixture
+def emulator():
+    """``emulator(**kwargs) -> UrControllerEmulator`` started on a fresh loopback address;
+    every ur_rtde interface registered with ``.clients`` is disconnected, then every
+    emulator stopped, when the test ends."""
+    started, clients = [], []
+
+    def make(**kwargs):
+        last = None
+        for _ in range(20):
+            host = next(_HOSTS)
+            try:
+                emu = UrControllerEmulator(host, max_seconds=60.0, **kwargs)
+            except OSError as exc:
+                last = exc
+                continue
+            emu.clients = clients
+            started.append(emu)
+            return emu
+        pytest.fail(f"no loopback address could host the emulator: {last}")
+
+    yield make
+    for client in reversed(clients):
+        try:
+            client.disconnect()
+        except Exception:
+            pass
+    for emu in started:
+        emu.stop()
+
+
+def _connect(emu, receive=True, io=False, **control_kwargs):
+    control = rtde_control.RTDEControlInterface(emu.host, **control_kwargs)
+    emu.clients.append(control)
+    out = [control]
+    if receive:
+        out.append(rtde_receive.RTDEReceiveInterface(emu.host))
+        emu.clients.append(out[-1])
+    if io:
+        out.append(rtde_io.RTDEIOInterface(emu.host))
+        emu.clients.append(out[-1])
+    return out
+
+
+def _servo(control, q, seconds, lookahead=0.05, gain=500):
+    """Stream servoJ(q) every 8 ms for ``seconds``; return the results."""
+    results = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        results.append(control.servoJ(list(q), 0.5, 0.5, 0.008, lookahead, gain))
+        time.sleep(0.008)
+    return results
+
+
+def _wait_for(condition, timeout=3.0):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.005)
+    return True
+
+
+def test_real_interfaces_construct_servo_and_stop_blocking(emulator):
+    emu = emulator()
+    assert not emu.state()["program_running"]  # nothing runs until ur_rtde uploads its script
+    control, receive, io = _connect(emu, io=True)
+    dashboard = dashboard_client.DashboardClient(emu.host)
+    dashboard.connect()
+    emu.clients.append(dashboard)
+    assert control.isConnected() and receive.isConnected() and io.isConnected() and dashboard.isConnected()
+    assert control.isProgramRunning() and emu.state()["uploads"] == 1
+    assert dashboard.polyscopeVersion() == "5.11.1.108318" and dashboard.isInRemoteControl()
+    assert dashboard.running() and "PLAYING" in dashboard.programState() and dashboard.robotmode() == "Robotmode: RUNNING"
+    assert receive.getRobotMode() == 7 and receive.getSafetyMode() == 1 and receive.getRuntimeState() == 2
+    # getStepTime is a "real-time" command: ur_rtde reads output double 0 without waiting
+    # for the script, so its first answers are the register's old value (0).
+    assert _wait_for(lambda: control.getStepTime() == pytest.approx(0.002), 1.0)
+    np.testing.assert_allclose(receive.getActualQ(), START_Q, atol=1e-12)
+    assert all(_servo(control, TARGET, 0.6))
+    q = np.array(receive.getActualQ())
+    assert np.all(np.abs(q - TARGET) < np.abs(START_Q - TARGET) * 0.5 + 1e-9)  # well on its way
+    np.testing.assert_allclose(receive.getTargetQ(), TARGET, atol=1e-12)
+    control.stopJ(2.0)  # blocking: returns with the arm at rest
+    np.testing.assert_allclose(receive.getActualQd(), 0.0, atol=1e-9) if _wait_for(
+        lambda: not np.any(receive.getActualQd())) else pytest.fail("joints still moving after a blocking stopJ")
+    assert control.isSteady()
+    state = emu.state()
+    assert state["executed"][34] == 1 and state["executed"][47] == 1 and state["commands"][11] >= 50
+    assert state["arm_mode"] == "idle"
+
+
+def test_speedj_speedstop_and_servostop(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    qd = [0.2, 0.0, 0.0, 0.0, 0.0, -0.1]
+    t_end = time.monotonic() + 0.4
+    while time.monotonic() < t_end:
+        assert control.speedJ(qd, 1.0, 0.008)
+        time.sleep(0.008)
+    np.testing.assert_allclose(receive.getActualQd(), qd, atol=1e-6)
+    assert not control.isSteady()
+    assert control.speedStop(2.0)  # blocks until at rest (0.2 rad/s at 2 rad/s^2: 0.1 s)
+    assert _wait_for(lambda: not np.any(receive.getActualQd()), 0.5)
+    assert control.isSteady()
+    assert all(_servo(control, TARGET, 0.2))
+    assert np.any(np.abs(receive.getActualQd()) > 0.01)
+    assert control.servoStop(5.0)
+    assert _wait_for(lambda: not np.any(receive.getActualQd()), 0.5)
+    executed = emu.state()["executed"]
+    assert executed[15] == 1 and executed[16] == 1 and executed[9] >= 10
+
+
+def test_stop_script_then_reupload(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    control.stopScript()
+    assert _wait_for(lambda: not control.isProgramRunning()) and receive.getRuntimeState() == 1
+    assert control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.05, 500) is False  # nothing runs it
+    assert control.reuploadScript()
+    assert _wait_for(control.isProgramRunning)
+    assert all(_servo(control, TARGET, 0.2))
+    assert emu.state()["uploads"] == 2
+
+
+def test_trigger_protective_stop_is_reported_and_unlocked(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    _servo(control, TARGET, 0.2)
+    control.triggerProtectiveStop()  # the program pauses: ur_rtde never sees "done"
+    assert _wait_for(receive.isProtectiveStopped)
+    assert receive.getSafetyMode() == 3 and not control.isProgramRunning()
+    assert _wait_for(lambda: not np.any(receive.getActualQd()), 1.0)  # halted hard
+    dashboard = dashboard_client.DashboardClient(emu.host)
+    dashboard.connect()
+    emu.clients.append(dashboard)
+    dashboard.unlockProtectiveStop()  # void in the Python binding of 1.6.5
+    assert _wait_for(lambda: receive.getSafetyMode() == 1)
+    assert control.reuploadScript() and _wait_for(control.isProgramRunning)
+    assert all(_servo(control, TARGET, 0.1))
+
+
+def test_script_silent_servoj_fails_after_ur_rtdes_ready_timeout(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    _servo(control, TARGET, 0.1)
+    emu.inject("script_silent")
+    time.sleep(0.05)  # the control interface's 500 Hz state has seen "not ready"
+    t0 = time.monotonic()
+    ok = control.servoJ(list(START_Q), 0.5, 0.5, 0.008, 0.05, 500)  # busy-waits for "ready"
+    waited = time.monotonic() - t0
+    assert ok is False and 3.0 < waited < 6.0  # UR_GET_READY_TIMEOUT: 3 s, counted in whole seconds
+    # The arm kept its last servo target and came to rest there (the new one never acted).
+    state = emu.state()
+    np.testing.assert_allclose(state["q"], TARGET, atol=1e-3)
+    np.testing.assert_allclose(state["qd"], 0.0, atol=1e-6)
+    assert state["program_running"] and state["arm_mode"] == "servo"
+
+
+def test_program_stop_from_the_pendant(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    _servo(control, TARGET, 0.2)
+    emu.inject("program_stop")
+    assert _wait_for(lambda: not control.isProgramRunning())
+    assert receive.getRuntimeState() == 1 and receive.getRobotStatus() == 1
+    t0 = time.monotonic()
+    assert control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.05, 500) is False
+    assert time.monotonic() - t0 < 0.5
+    assert _wait_for(lambda: not np.any(receive.getActualQd()), 1.0)
+
+
+def test_rtde_drop_disconnects_the_clients(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    emu.inject("rtde_drop")  # every session closed; new RTDE connections refused
+    assert _wait_for(lambda: not receive.isConnected(), 2.0)
+    assert _wait_for(lambda: not control.isConnected(), 2.0)
+    with pytest.raises(RuntimeError):
+        rtde_receive.RTDEReceiveInterface(emu.host)
+
+
+def test_emergency_stop_is_reported(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    _servo(control, TARGET, 0.2)
+    emu.inject("emergency_stop")
+    assert _wait_for(receive.isEmergencyStopped)
+    assert receive.getSafetyMode() == 7 and receive.getRobotMode() == 3  # powered off
+    assert not control.isProgramRunning()
+    assert control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.05, 500) is False
+    assert _wait_for(lambda: not np.any(receive.getActualQd()), 1.0)
+    # Released and recovered through the dashboard, the script runs again.
+    emu.inject("clear")
+    dashboard = dashboard_client.DashboardClient(emu.host)
+    dashboard.connect()
+    emu.clients.append(dashboard)
+    dashboard.closeSafetyPopup()
+    dashboard.powerOn()
+    dashboard.brakeRelease()
+    assert _wait_for(lambda: receive.getRobotMode() == 7 and receive.getSafetyMode() == 1)
+    assert control.reuploadScript() and _wait_for(control.isProgramRunning)
+
+
+def test_dashboard_refuse(emulator):
+    emu = emulator()
+    dashboard = dashboard_client.DashboardClient(emu.host)
+    dashboard.connect()
+    emu.clients.append(dashboard)
+    emu.inject("dashboard_refuse")
+    with pytest.raises(Exception):
+        dashboard.polyscopeVersion()
+    with pytest.raises(Exception):
+        rtde_control.RTDEControlInterface(emu.host)  # its constructor asks the dashboard first
+
+
+def test_servoj_delay_moves_the_arm_late(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    emu.inject("servoj_delay:0.3")
+    t0 = time.monotonic()
+    moved = None
+    end = t0 + 0.6
+    while time.monotonic() < end:
+        control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.05, 500)
+        if moved is None and np.any(np.abs(np.array(receive.getActualQ()) - START_Q) > 1e-6):
+            moved = time.monotonic() - t0
+        time.sleep(0.008)
+    assert moved is not None and 0.25 < moved < 0.45
+
+
+def test_upper_range_registers(emulator):
+    emu = emulator()
+    flags = rtde_control.RTDEControlInterface.FLAG_UPLOAD_SCRIPT | rtde_control.RTDEControlInterface.FLAG_UPPER_RANGE_REGISTERS
+    control, receive = _connect(emu, frequency=500.0, flags=flags)
+    assert emu.state()["register_offset"] == 24
+    assert all(_servo(control, TARGET, 0.2))
+    control.stopJ(2.0)
+    assert emu.state()["executed"][34] == 1 and emu.state()["output_int_register_0"] in (1, 2)
+
+
+def test_vacuum_seals_with_the_cup_at_the_apple(emulator):
+    from drake_duallqr.drivers.kinematics import tool_pose
+
+    # The apple hangs at rest (release angle 0) exactly where the cup mouth is at START_Q.
+    emu = emulator(apple=(tool_pose(START_Q), 0.0, time.time()))
+    control, receive, io = _connect(emu, io=True)
+    assert receive.getStandardAnalogInput0() == pytest.approx(1.013)
+    assert io.setStandardDigitalOut(0, True)
+    assert _wait_for(lambda: receive.getStandardAnalogInput0() < 1.0, 1.0)
+    assert emu.state()["sealed"]
+    assert io.setStandardDigitalOut(0, False)
+    assert _wait_for(lambda: receive.getStandardAnalogInput0() > 1.0, 1.0)
+
+
+def test_refusals_without_a_child():
+    with pytest.raises(ValueError, match="loopback"):
+        UrControllerEmulator("192.0.2.1")
+    with pytest.raises(ValueError, match="max_seconds"):
+        UrControllerEmulator("127.0.0.1", max_seconds=0)
+    emu = UrControllerEmulator("127.0.0.1", start=False)
+    with pytest.raises(ValueError, match="unknown fault"):
+        emu.inject("meteor_strike")
