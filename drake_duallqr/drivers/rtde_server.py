@@ -198,11 +198,15 @@ def _session(conn, robot, deadline: float, stop=None) -> None:
                 if "NOT_FOUND" not in types:
                     out_fmt = ">B" + "".join(_FORMATS[t] for t in types)
                 period = 1.0 / min(max(frequency, 1.0), 500.0)
+                if hasattr(robot, "setup"):
+                    robot.setup("outputs", frequency, outputs)
             elif kind == "I":
                 names = [n for n in body.decode().split(",") if n]
                 types = [INPUT_TYPES.get(n, "NOT_FOUND") for n in names]
                 recipe = len(inputs) + 1
                 inputs[recipe] = (names, ">" + "".join(_FORMATS.get(t, "") for t in types))
+                if hasattr(robot, "setup"):  # the emulator records the recipes clients set up
+                    robot.setup("inputs", recipe, names)
                 _send(conn, "I", struct.pack(">B", recipe) + ",".join(types).encode())
             elif kind == "S":
                 started = bool(outputs) and out_fmt != ">B"

@@ -285,3 +285,18 @@ def test_refusals_without_a_child():
     emu = UrControllerEmulator("127.0.0.1", start=False)
     with pytest.raises(ValueError, match="unknown fault"):
         emu.inject("meteor_strike")
+
+
+def test_urcap_mode_the_emulator_requests_the_program(emulator):
+    """FLAG_USE_EXT_UR_CAP: ur_rtde serves its script on ur_cap_port (its ScriptSender binds
+    every interface, ur_rtde's choice) and waits for the program; the emulator plays the
+    External Control URCap, connects over loopback and sends ``request_program``."""
+    emu = emulator()
+    port = 50002 + 20 + int(emu.host.rsplit(".", 1)[1])  # not the default: other worktrees
+    emu.inject(f"urcap_request:{port}")  # the emulator retries until the sender listens (10 s)
+    flags = rtde_control.RTDEControlInterface.FLAG_USE_EXT_UR_CAP
+    control = rtde_control.RTDEControlInterface(emu.host, 500.0, flags, port)
+    emu.clients.append(control)
+    assert control.isProgramRunning()
+    assert all(_servo(control, TARGET, 0.1))
+    assert any("URCap: program received" in text for _, text in emu.state()["events"])

@@ -77,6 +77,7 @@ class Controller:
         self.scheduled = []  # (t since start, fault, argument)
         self.events = []  # (t since start, text)
         self.urcap_requests = []  # ports to connect to (the server loop serves them)
+        self.recipes = {}  # RTDE session number -> [(kind, recipe id or frequency, names)] (the last 8)
 
     def _apple_function(self, apple):
         if apple is None:
@@ -305,4 +306,5 @@ class Controller:
                 "servoj_delay": self.servoj_delay, "dashboard_refused": self.dashboard_refused,
                 "rtde_refused": self.rtde_refused_until is not None, "rtde_generation": self.rtde_generation,
                 "output_int_register_0": self.out_int[self.offset], "events": list(self.events[-30:]),
+                "recipes": {k: list(v) for k, v in self.recipes.items()},
             }

@@ -116,26 +116,41 @@ def _urcap(host: str, port: int, c: Controller, stop, deadline) -> None:
         with conn:
             conn.sendall(b"request_program\n")
             c.log(f"URCap: requested the program from {host}:{port}")
-            _programs(_lines(conn, _Until(stop, c), min(deadline, time.monotonic() + 5.0)), c, "URCap")
+            text = _read_until_quiet(conn, stop, min(deadline, time.monotonic() + 5.0))
+        # The URCap runs what it gets as the body of its program node (ur_rtde sends its
+        # script without the "def rtde_control():" wrapper).
+        if text.strip():
+            c.load_script("def external_control():\n" + text + ("" if text.endswith("\n") else "\n") + "end\n", "URCap")
         return
     c.log(f"URCap: nobody listens on {host}:{port}")
 
 
-class _Until:
-    """Stop reading the URCap socket once a program has been loaded."""
-
-    def __init__(self, stop, c):
-        self.stop, self.c, self.uploads = stop, c, c.uploads
-
-    def is_set(self):
-        return self.stop.is_set() or self.c.uploads != self.uploads
+def _read_until_quiet(conn, stop, deadline, quiet: float = 0.3) -> str:
+    """Everything ``conn`` sends until it closes or stays quiet ``quiet`` s after data."""
+    data, last = b"", None
+    while not stop.is_set() and time.monotonic() < deadline:
+        r, _, _ = select.select([conn], [], [], 0.05)
+        if r:
+            chunk = conn.recv(65536)
+            if not chunk:
+                break
+            data, last = data + chunk, time.monotonic()
+        elif last is not None and time.monotonic() - last > quiet:
+            break
+    return data.decode(errors="replace")
 
 
 class _View:
     """A session's view of the controller for :func:`rtde_server._session`."""
 
-    def __init__(self, c: Controller):
-        self.values, self.apply = c.values, c.apply
+    def __init__(self, c: Controller, session: int):
+        self.values, self.apply, self.c, self.session = c.values, c.apply, c, session
+
+    def setup(self, kind, key, names) -> None:
+        with self.c.lock:
+            self.c.recipes.setdefault(self.session, []).append((kind, key, list(names)))
+            while len(self.c.recipes) > 8:
+                del self.c.recipes[min(self.c.recipes)]
 
 
 def _handle(target, conn, *args) -> None:
@@ -226,7 +241,7 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
                     target, args = _handle, (_script_server, conn, c, _Stop(done), deadline, port)
                 else:
                     c.log(f"RTDE session connected (generation {c.rtde_generation})")
-                    target, args = _client, (conn, _View(c), deadline, _Stop(done, c))
+                    target, args = _client, (conn, _View(c, counts.get(port, 0)), deadline, _Stop(done, c))
                 t = threading.Thread(target=target, args=args, daemon=True)
                 t.port = port
                 t.start()
