@@ -39,6 +39,7 @@ def _format_execution(summary: dict) -> str:
         f"  safety                  {summary['ticks_held']} ticks held, {summary['steps_capped']} steps capped, {summary['targets_refused']} targets refused; "
         f"apple pose age {summary['apple_age_mean_s'] * 1e3:.1f} ms mean, {summary['apple_age_max_s'] * 1e3:.1f} ms max",
         f"  stop                    {stopped}",
+        *([f"  ur_rtde said            {len(said)} line(s), the last: {said[-1]}"] if (said := summary.get("robot_library_messages")) else []),
         f"  status                  {summary['status']}" + (f": {summary['fault']}" if summary["fault"] else ""),
     ]
     return "\n".join(lines)
@@ -62,6 +63,15 @@ def _check_outputs(args) -> None:
         outs[option] = path
 
 
+def _library_output(robot: str):
+    """The robot libraries' own output captured (a real robot), or nothing to capture (sim)."""
+    import contextlib
+
+    from drake_duallqr._native_output import captured
+
+    return captured() if robot != "sim" else contextlib.nullcontext([])
+
+
 def cmd_execute(args) -> int:
     from drake_duallqr.hardware_station import execute
     from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
@@ -70,8 +80,10 @@ def cmd_execute(args) -> int:
     names = ("lookahead_time", "gain", "step_fraction", "workspace_margin", "max_pose_age", "max_stale", "seal_below")
     settings = DriverSettings(dry_run=args.dry_run, **{k: getattr(args, k) for k in names if getattr(args, k) is not None})
     overrides = {k: v for k, v in (("controller", args.controller), ("rho", args.rho), ("model", args.model and str(args.model))) if v is not None}
-    result = execute(args.robot, args.apple, settings, calibration=args.calibration, mocap_latency=args.mocap_latency, **overrides)
+    with _library_output(args.robot) as said:  # ur_rtde prints from C++: kept off stdout and stderr
+        result = execute(args.robot, args.apple, settings, calibration=args.calibration, mocap_latency=args.mocap_latency, **overrides)
     summary = result.summary()
+    summary["robot_library_messages"] = list(said)
     written = {}
     if args.out:
         write_parquet(args.out, result.samples())
