@@ -53,12 +53,12 @@ def _handler(signum, frame):
     raise KeyboardInterrupt
 
 
-def _install(handler) -> dict:
-    """Install ``handler`` for every signal of :data:`SIGNALS`; the previous handlers
-    (empty when not on the main thread, where Python allows no handler)."""
+def _install(handler, signals=SIGNALS) -> dict:
+    """Install ``handler`` for each of ``signals``; the previous handlers (empty when not
+    on the main thread, where Python allows no handler)."""
     previous = {}
     try:
-        for s in SIGNALS:
+        for s in signals:
             previous[s] = signal.signal(s, handler)
     except ValueError:  # not the main thread: Python's own handlers stay
         _restore(previous)
@@ -71,11 +71,25 @@ def _restore(previous: dict) -> None:
         signal.signal(s, h)
 
 
+def _import_native_libraries() -> None:
+    """numpy (and so OpenBLAS) imported before SIGTERM and SIGHUP get a Python handler.
+    A Python handler runs between bytecodes only: a process stuck in C code (OpenBLAS
+    start-up spins forever under a small address-space limit) would then ignore SIGTERM,
+    where the default action ends it at once; numpy's import is where such a spin
+    happens. Ctrl-C keeps its handler throughout."""
+    try:
+        import numpy  # noqa: F401
+    except ImportError:
+        pass
+
+
 @contextmanager
 def watch():
     """Record the signals (each raising KeyboardInterrupt) until the block ends."""
     _SEEN[0] = None
-    previous = _install(_handler)
+    previous = _install(_handler, (signal.SIGINT,))
+    _import_native_libraries()
+    previous.update(_install(_handler, SIGNALS[1:]))
     try:
         yield
     finally:
