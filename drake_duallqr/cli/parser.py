@@ -200,8 +200,24 @@ def _add_executor_args(p) -> None:
     p.add_argument("--scheduler", default=None, help="run on a Dask cluster: tcp://HOST:PORT, or 'local' for a local cluster")
 
 
+#: The exit statuses of every command (cli/entry.py), shown by ``duallqr --help``.
+EXIT_STATUSES = """exit status:
+  0    done
+  1    refused (a bad input, a failed check, the environment), or a robot run's fault
+       whose stop was seen (one line on stderr says which)
+  2    a usage error (argparse)
+  3    a run that ran but did not end ok: ik_stuck, target_nan, nan; late (a robot
+       loop that missed over 1 % of its periods)
+  4    a robot run whose stop was NOT confirmed: the arm was not seen at rest
+  70   a bug (internal error; DUALLQR_DEBUG=1 shows the traceback)
+  130  interrupted by Ctrl-C (SIGINT); 143 by SIGTERM; 129 by SIGHUP (each handled as
+       Ctrl-C: the robot stopped, what was done kept, one line)
+  141  the reader of stdout went away (| head)"""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="duallqr", description="DualLQR: learning from demonstration for grasping oscillating apples, in Drake.")
+    p = _Parser(prog="duallqr", description="DualLQR: learning from demonstration for grasping oscillating apples, in Drake.",
+                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EXIT_STATUSES)
     p.add_argument("--version", action="version", version="%(prog)s " + __import__("drake_duallqr").__version__)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
