@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-__all__ = ["UserError", "EXIT_STOP_UNCONFIRMED", "print_json", "table", "Progress", "Counted", "workers", "note", "conventions", "switches"]
+__all__ = ["UserError", "Interrupted", "EXIT_STOP_UNCONFIRMED", "print_json", "table", "Progress", "Counted", "workers", "note", "conventions", "switches"]
 
 
 class UserError(Exception):
@@ -15,6 +15,11 @@ class UserError(Exception):
     def __init__(self, message: str = "", status: int = 1):
         super().__init__(message)
         self.status = status
+
+
+class Interrupted(KeyboardInterrupt):
+    """A command's interruption with something to say (what was kept); its text follows
+    "interrupted" on the one line."""
 
 
 #: Exit status of a robot run whose stop was not confirmed (the arm not seen at rest).

@@ -19,13 +19,10 @@ import os
 import signal
 import sys
 
-from drake_duallqr.cli.common import UserError
+from drake_duallqr.cli.common import Interrupted, UserError
 from drake_duallqr.cli.parser import build_parser
 
-__all__ = ["main", "Interrupted", "INTERRUPT_STATUSES"]
-
-#: Exit statuses of an interruption: 128 + the signal (SIGINT, SIGTERM, SIGHUP).
-INTERRUPT_STATUSES = {130: signal.SIGINT, 143: signal.SIGTERM, 129: signal.SIGHUP}
+__all__ = ["main"]
 
 _VALUE_OPTIONS = ("--rho", "--goal", "--extra-frame")  # their values may start with '-'
 EXIT_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a tool killed by a closed pipe
@@ -144,11 +141,6 @@ def _main(argv) -> int:
             os.environ.pop("DUALLQR_VERBOSE", None)
         else:
             os.environ["DUALLQR_VERBOSE"] = verbose_before
-
-
-class Interrupted(KeyboardInterrupt):
-    """A command's interruption with something to say (what was kept); its text follows
-    "interrupted" on the one line."""
 
 
 def _interrupted(cmd: str, detail: str) -> int:

@@ -11,7 +11,7 @@ import sys
 from drake_duallqr._atomic import write_parquet
 from drake_duallqr._paths import check_output_file, quote
 from drake_duallqr.cli.commands import PLOT_SUFFIXES
-from drake_duallqr.cli.common import EXIT_STOP_UNCONFIRMED, UserError, print_json
+from drake_duallqr.cli.common import EXIT_STOP_UNCONFIRMED, Interrupted, UserError, print_json
 from drake_duallqr.protocol import REQUIRED_ACCURACY
 
 __all__ = ["cmd_execute"]
@@ -114,7 +114,6 @@ def cmd_execute(args) -> int:
 def _outcome(result, written: list) -> int:
     """The exit status, and the one stderr line of a run that did not end ``ok``. What
     the line says of the arm comes from the stop's readings, never from a command sent."""
-    from drake_duallqr.cli.entry import Interrupted
     from drake_duallqr.hardware_station import MAX_MISSED_FRACTION
 
     stop = result.stop
