@@ -77,6 +77,7 @@ class Controller:
         self.scheduled = []  # (t since start, fault, argument)
         self.events = []  # (t since start, text)
         self.urcap_requests = []  # ports to connect to (the server loop serves them)
+        self._known = self._outputs()
         self.recipes = {}  # RTDE session number -> [(kind, recipe id or frequency, names)] (the last 8)
 
     def _apple_function(self, apple):
@@ -103,36 +104,41 @@ class Controller:
     def offset(self) -> int:
         return self.script.offset if self.script is not None else 0
 
+    def _outputs(self) -> dict:
+        """Output name -> value function (made once; :data:`OUTPUT_TYPES` gives the types)."""
+        robot = self.robot
+        known = {
+            "timestamp": lambda: robot._t,
+            "actual_q": lambda: robot.model.q, "actual_qd": lambda: robot.model.qd,
+            "target_q": lambda: robot.model.target, "target_qd": lambda: robot.model.qd,
+            "actual_TCP_pose": lambda: ur_tcp_pose(robot.model.q),
+            "target_TCP_pose": lambda: ur_tcp_pose(robot.model.target),
+            "robot_mode": lambda: robot.robot_mode, "safety_mode": lambda: robot.safety_mode,
+            "runtime_state": lambda: self.runtime_state,
+            "robot_status_bits": lambda: int(robot.robot_mode >= 4) | int(self.runtime_state == PLAYING) << 1,
+            "safety_status_bits": lambda: safety_status_bits(robot.safety_mode),
+            "standard_analog_input0": lambda: robot.pressure_bar * robot.vacuum.volts_per_bar,
+            "actual_digital_output_bits": lambda: robot.digital_out | self.configurable_out << 8 | robot.tool_digital_out << 16,
+            "speed_scaling": lambda: 1.0, "target_speed_fraction": lambda: self.speed_slider,
+            "joint_mode": lambda: 253 if robot.robot_mode == RUNNING else 257,
+            "actual_main_voltage": lambda: 48.0, "actual_robot_voltage": lambda: 48.0,
+            "output_bit_registers0_to_31": lambda: self.out_bits & 0xFFFFFFFF,
+            "output_bit_registers32_to_63": lambda: self.out_bits >> 32 & 0xFFFFFFFF,
+            "input_bit_registers0_to_31": lambda: self.in_bits & 0xFFFFFFFF,
+            "input_bit_registers32_to_63": lambda: self.in_bits >> 32 & 0xFFFFFFFF,
+        }
+        for i in range(48):
+            known[f"output_int_register_{i}"] = lambda i=i: self.out_int[i]
+            known[f"output_double_register_{i}"] = lambda i=i: self.out_double[i]
+            known[f"input_int_register_{i}"] = lambda i=i: self.in_int[i]
+            known[f"input_double_register_{i}"] = lambda i=i: self.in_double[i]
+        return known
+
     def values(self, names) -> list:
+        """The flat values of the RTDE outputs ``names`` now (a data package's payload)."""
         with self.lock:
-            robot = self.robot
-            robot.update()
-            model = robot.model
-            known = {
-                "timestamp": lambda: robot._t,
-                "actual_q": lambda: model.q, "actual_qd": lambda: model.qd,
-                "target_q": lambda: model.target, "target_qd": lambda: model.qd,
-                "actual_TCP_pose": lambda: ur_tcp_pose(model.q), "target_TCP_pose": lambda: ur_tcp_pose(model.target),
-                "robot_mode": lambda: robot.robot_mode, "safety_mode": lambda: robot.safety_mode,
-                "runtime_state": lambda: self.runtime_state,
-                "robot_status_bits": lambda: int(robot.robot_mode >= 4) | int(self.runtime_state == PLAYING) << 1,
-                "safety_status_bits": lambda: safety_status_bits(robot.safety_mode),
-                "standard_analog_input0": lambda: robot.pressure_bar * robot.vacuum.volts_per_bar,
-                "actual_digital_output_bits": lambda: robot.digital_out | self.configurable_out << 8 | robot.tool_digital_out << 16,
-                "speed_scaling": lambda: 1.0, "target_speed_fraction": lambda: self.speed_slider,
-                "joint_mode": lambda: 253 if robot.robot_mode == RUNNING else 257,
-                "actual_main_voltage": lambda: 48.0, "actual_robot_voltage": lambda: 48.0,
-                "output_bit_registers0_to_31": lambda: self.out_bits & 0xFFFFFFFF,
-                "output_bit_registers32_to_63": lambda: self.out_bits >> 32 & 0xFFFFFFFF,
-                "input_bit_registers0_to_31": lambda: self.in_bits & 0xFFFFFFFF,
-                "input_bit_registers32_to_63": lambda: self.in_bits >> 32 & 0xFFFFFFFF,
-            }
-            for i in range(48):
-                known[f"output_int_register_{i}"] = lambda i=i: self.out_int[i]
-                known[f"output_double_register_{i}"] = lambda i=i: self.out_double[i]
-                known[f"input_int_register_{i}"] = lambda i=i: self.in_int[i]
-                known[f"input_double_register_{i}"] = lambda i=i: self.in_double[i]
-            return flatten(names, known, OUTPUT_TYPES)
+            self.robot.update()
+            return flatten(names, self._known, OUTPUT_TYPES)
 
     def apply(self, values: dict) -> None:
         """A client's RTDE input package (names -> values) into the register file."""

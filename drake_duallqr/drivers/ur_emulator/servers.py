@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import select
 import socket
+import sys
 import threading
 import time
 
@@ -184,6 +185,9 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
     """
     from drake_duallqr.protocol import START_Q
 
+    # Many threads share the GIL; a short switch interval keeps the 500 Hz loop and the
+    # streams on time (the default 5 ms would let one thread hold it for 2.5 periods).
+    sys.setswitchinterval(0.0005)
     ports = {"dashboard": DASHBOARD_PORT, "script": SCRIPT_PORTS, "rtde": RTDE_PORT, **(ports or {})}
     listeners, kinds = {}, {}
     try:
