@@ -5,7 +5,9 @@ real-robot loop runs every tick. Nothing here needs a robot; the optional extras
 
 Modules: :mod:`.kinematics` (tool pose from joints, numpy), :mod:`.rtde_sim` (the
 simulated UR5e and the ur_rtde-shaped interfaces), :mod:`.rtde_server` (a loopback RTDE
-server for the real ``RTDEReceiveInterface``), :mod:`.apple_sources`, :mod:`.safety`.
+server for the real ``RTDEReceiveInterface``), :mod:`.ur_emulator` (a UR controller
+emulator the real ur_rtde control/receive/IO/dashboard clients drive), :mod:`.apple_sources`,
+:mod:`.safety`.
 """
 
 from drake_duallqr._extras import MissingExtraError, require

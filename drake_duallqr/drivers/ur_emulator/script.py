@@ -6,7 +6,8 @@ register offset, 24 with ``FLAG_UPPER_RANGE_REGISTERS``) and answers in
 ``output_int_register_0`` (+ offset): 1 = ready for a command, 2 = done with it.
 
 * Real-time commands (ids 24 servoL, 11 servoJ, 9 speedJ, 10 speedL, 6 force mode, 25
-  tool contact, 26 get step time, 27 joint history, 38 joint torques, 58 flange pose) are
+  tool contact, 26 get step time, 27 joint history, 38 joint torques, 58 flange pose, and
+  in 1.6.5 also 66..71: direct torque, mass matrix, Jacobian, ...) are
   processed *every* period while their id stays in the register, and the script signals
   ready after each; ur_rtde does not wait for "done" for these.
 * Command 0 (ur_rtde's "clear command"): not executing, signal ready.
@@ -44,8 +45,9 @@ __all__ = [
 
 NO_CMD, SPEEDJ, SERVOJ, SPEED_STOP, SERVO_STOP = 0, 9, 11, 15, 16
 GET_STEPTIME, PROTECTIVE_STOP, STOPL, STOPJ, SET_WATCHDOG, IS_STEADY, STOP_SCRIPT = 26, 31, 33, 34, 35, 47, 255
-#: Ids the script processes every period and answers with "ready" (the script's main loop).
-REALTIME_COMMANDS = frozenset({24, 11, 9, 10, 6, 25, 26, 27, 38, 58})
+#: Ids the script processes every period and answers with "ready" (1.6.5's main loop; 1.6.0's
+#: lacks 66..71, the torque/Jacobian commands added since).
+REALTIME_COMMANDS = frozenset({24, 11, 9, 10, 6, 25, 26, 27, 38, 58, 66, 67, 68, 69, 70, 71})
 READY, DONE = 1, 2  # output_int_register_0 (+ offset): UR_CONTROLLER_RDY_FOR_CMD / _DONE_WITH_CMD
 STEADY_SPEED = 1e-4  # rad/s: is_steady() and "at rest"
 
