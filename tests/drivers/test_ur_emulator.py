@@ -105,13 +105,17 @@ def test_real_interfaces_construct_servo_and_stop_blocking(emulator):
     q = np.array(receive.getActualQ())
     assert np.all(np.abs(q - TARGET) < np.abs(START_Q - TARGET) * 0.5 + 1e-9)  # well on its way
     np.testing.assert_allclose(receive.getTargetQ(), TARGET, atol=1e-12)
+    assert all(_servo(control, TARGET + np.array([1.0, 0, 0, 0, 0, 0]), 0.15))  # and on, further
+    assert np.max(np.abs(receive.getActualQd())) > 0.05
+    t0 = time.monotonic()
     control.stopJ(2.0)  # blocking: returns with the arm at rest
-    np.testing.assert_allclose(receive.getActualQd(), 0.0, atol=1e-9) if _wait_for(
-        lambda: not np.any(receive.getActualQd())) else pytest.fail("joints still moving after a blocking stopJ")
+    stopped_in = time.monotonic() - t0
+    state = emu.state()
+    assert state["arm_mode"] == "idle" and not np.any(state["qd"]) and 0.01 < stopped_in < 2.0
+    assert _wait_for(lambda: not np.any(receive.getActualQd()), 0.1)  # the 500 Hz stream's delay
     assert control.isSteady()
     state = emu.state()
     assert state["executed"][34] == 1 and state["executed"][47] == 1 and state["commands"][11] >= 50
-    assert state["arm_mode"] == "idle"
 
 
 def test_speedj_speedstop_and_servostop(emulator):
@@ -202,6 +206,21 @@ def test_rtde_drop_disconnects_the_clients(emulator):
     assert _wait_for(lambda: not control.isConnected(), 2.0)
     with pytest.raises(RuntimeError):
         rtde_receive.RTDEReceiveInterface(emu.host)
+    emu.inject("clear")  # the cable is back
+    receive = rtde_receive.RTDEReceiveInterface(emu.host)
+    emu.clients.append(receive)
+    assert receive.isConnected() and receive.getRuntimeState() == 2  # the script kept running
+
+
+def test_faults_at_a_chosen_time(emulator):
+    emu = emulator()
+    control, receive = _connect(emu)
+    at = emu.state()["t"] + 0.5
+    emu.inject("protective_stop", at=at)
+    assert receive.getSafetyMode() == 1
+    assert _wait_for(receive.isProtectiveStopped, 3.0)
+    events = [(t, text) for t, text in emu.state()["events"] if text == "fault: protective_stop"]
+    assert len(events) == 1 and at <= events[0][0] < at + 0.1
 
 
 def test_emergency_stop_is_reported(emulator):
@@ -300,3 +319,40 @@ def test_urcap_mode_the_emulator_requests_the_program(emulator):
     assert control.isProgramRunning()
     assert all(_servo(control, TARGET, 0.1))
     assert any("URCap: program received" in text for _, text in emu.state()["events"])
+
+
+def test_serve_forever_in_the_foreground_until_max_seconds():
+    """The CLI's entry: listens, takes scheduled faults, ends by itself; a plain socket
+    (no ur_rtde in this process) reads the dashboard."""
+    import socket
+    import threading
+
+    from drake_duallqr.drivers.ur_emulator import serve_forever
+
+    for host in (f"127.0.0.{i}" for i in range(200, 220)):
+        lines, result = [], {}
+        thread = threading.Thread(target=lambda: result.update(
+            state=serve_forever(host, max_seconds=2.0, faults=[("servoj_delay:0.1", None)], log=lines.append)), daemon=True)
+        thread.start()
+        deadline = time.monotonic() + 30.0
+        while not lines and thread.is_alive() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if lines:
+            break
+        thread.join(timeout=10.0)
+    else:
+        pytest.fail("no loopback address could host the emulator")
+    with socket.create_connection((host, 29999), timeout=2.0) as s:
+        f = s.makefile("rw")
+        assert f.readline().strip() == "Connected: Universal Robots Dashboard Server"
+        f.write("robotmode\n")
+        f.flush()
+        assert f.readline().strip() == "Robotmode: RUNNING"
+        f.write("programState\n")
+        f.flush()
+        assert f.readline().strip() == "STOPPED <unnamed>"
+    thread.join(timeout=10.0)
+    assert not thread.is_alive()
+    state = result["state"]
+    assert state["servoj_delay"] == 0.1 and not state["program_running"] and state["connections"] == {29999: 1}
+    assert "stopped" in lines[-1]
