@@ -47,7 +47,7 @@ def emulator():
     for client in reversed(clients):
         try:
             client.disconnect()
-        except Exception:
+        except RuntimeError:
             pass
     for emu in started:
         emu.stop()
@@ -143,7 +143,7 @@ def test_stop_script_then_reupload(emulator):
     emu = emulator()
     control, receive = _connect(emu)
     control.stopScript()
-    assert _wait_for(lambda: not control.isProgramRunning()) and receive.getRuntimeState() == 1
+    assert _wait_for(lambda: not control.isProgramRunning() and receive.getRuntimeState() == 1)
     assert control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.05, 500) is False  # nothing runs it
     assert control.reuploadScript()
     assert _wait_for(control.isProgramRunning)
@@ -170,7 +170,7 @@ def test_trigger_protective_stop_is_reported_and_unlocked(emulator):
 
 def test_script_silent_servoj_fails_after_ur_rtdes_ready_timeout(emulator):
     emu = emulator()
-    control, receive = _connect(emu)
+    (control,) = _connect(emu, receive=False)
     _servo(control, TARGET, 0.1)
     emu.inject("script_silent")
     time.sleep(0.05)  # the control interface's 500 Hz state has seen "not ready"
@@ -190,8 +190,8 @@ def test_program_stop_from_the_pendant(emulator):
     control, receive = _connect(emu)
     _servo(control, TARGET, 0.2)
     emu.inject("program_stop")
-    assert _wait_for(lambda: not control.isProgramRunning())
-    assert receive.getRuntimeState() == 1 and receive.getRobotStatus() == 1
+    assert _wait_for(lambda: not control.isProgramRunning() and receive.getRuntimeState() == 1)
+    assert receive.getRobotStatus() == 1  # powered, no program running
     t0 = time.monotonic()
     assert control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.05, 500) is False
     assert time.monotonic() - t0 < 0.5
@@ -206,15 +206,32 @@ def test_rtde_drop_disconnects_the_clients(emulator):
     assert _wait_for(lambda: not control.isConnected(), 2.0)
     with pytest.raises(RuntimeError):
         rtde_receive.RTDEReceiveInterface(emu.host)
+    # Disconnect the dead clients before the cable is back: a control interface that
+    # reconnects from its own receive thread is racy in ur_rtde itself.
+    for client in (control, receive):
+        client.disconnect()
+        emu.clients.remove(client)
     emu.inject("clear")  # the cable is back
     receive = rtde_receive.RTDEReceiveInterface(emu.host)
     emu.clients.append(receive)
     assert receive.isConnected() and receive.getRuntimeState() == 2  # the script kept running
 
 
+def test_rtde_watchdog_stops_the_program(emulator):
+    emu = emulator()
+    (control,) = _connect(emu, receive=False)
+    assert control.setWatchdog(20.0)  # the script's rtde_set_watchdog(..., 20 Hz, "stop")
+    for _ in range(10):
+        assert control.kickWatchdog()
+        time.sleep(0.02)
+    assert control.isProgramRunning()
+    assert _wait_for(lambda: not control.isProgramRunning(), 1.0)  # no kick for > 50 ms
+    assert any("watchdog" in text for _, text in emu.state()["events"])
+
+
 def test_faults_at_a_chosen_time(emulator):
     emu = emulator()
-    control, receive = _connect(emu)
+    _, receive = _connect(emu)
     at = emu.state()["t"] + 0.5
     emu.inject("protective_stop", at=at)
     assert receive.getSafetyMode() == 1
@@ -251,9 +268,9 @@ def test_dashboard_refuse(emulator):
     dashboard.connect()
     emu.clients.append(dashboard)
     emu.inject("dashboard_refuse")
-    with pytest.raises(Exception):
+    with pytest.raises(RuntimeError):
         dashboard.polyscopeVersion()
-    with pytest.raises(Exception):
+    with pytest.raises(RuntimeError):
         rtde_control.RTDEControlInterface(emu.host)  # its constructor asks the dashboard first
 
 
@@ -275,7 +292,7 @@ def test_servoj_delay_moves_the_arm_late(emulator):
 def test_upper_range_registers(emulator):
     emu = emulator()
     flags = rtde_control.RTDEControlInterface.FLAG_UPLOAD_SCRIPT | rtde_control.RTDEControlInterface.FLAG_UPPER_RANGE_REGISTERS
-    control, receive = _connect(emu, frequency=500.0, flags=flags)
+    control, _ = _connect(emu, frequency=500.0, flags=flags)
     assert emu.state()["register_offset"] == 24
     assert all(_servo(control, TARGET, 0.2))
     control.stopJ(2.0)
@@ -287,7 +304,7 @@ def test_vacuum_seals_with_the_cup_at_the_apple(emulator):
 
     # The apple hangs at rest (release angle 0) exactly where the cup mouth is at START_Q.
     emu = emulator(apple=(tool_pose(START_Q), 0.0, time.time()))
-    control, receive, io = _connect(emu, io=True)
+    _, receive, io = _connect(emu, io=True)
     assert receive.getStandardAnalogInput0() == pytest.approx(1.013)
     assert io.setStandardDigitalOut(0, True)
     assert _wait_for(lambda: receive.getStandardAnalogInput0() < 1.0, 1.0)
@@ -331,8 +348,10 @@ def test_serve_forever_in_the_foreground_until_max_seconds():
 
     for host in (f"127.0.0.{i}" for i in range(200, 220)):
         lines, result = [], {}
-        thread = threading.Thread(target=lambda: result.update(
-            state=serve_forever(host, max_seconds=2.0, faults=[("servoj_delay:0.1", None)], log=lines.append)), daemon=True)
+        def serve(host=host, lines=lines, result=result):
+            result["state"] = serve_forever(host, max_seconds=2.0, faults=[("servoj_delay:0.1", None)], log=lines.append)
+
+        thread = threading.Thread(target=serve, daemon=True)
         thread.start()
         deadline = time.monotonic() + 30.0
         while not lines and thread.is_alive() and time.monotonic() < deadline:

@@ -113,6 +113,9 @@ also end servoing and speeding.
 """
 
 from drake_duallqr.drivers.ur_emulator.controller import FAULTS, Controller
-from drake_duallqr.drivers.ur_emulator.emulator import UrControllerEmulator, serve_forever
+from drake_duallqr.drivers.ur_emulator.emulator import (
+    UrControllerEmulator,
+    serve_forever,
+)
 
 __all__ = ["FAULTS", "Controller", "UrControllerEmulator", "serve_forever"]

@@ -14,7 +14,11 @@ import numpy as np
 from drake_duallqr.drivers.kinematics import ur_tcp_pose
 from drake_duallqr.drivers.rtde_server import OUTPUT_TYPES, flatten
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e, WallClock
-from drake_duallqr.drivers.ur_emulator.script import ArmModel, ControlScript, register_offset
+from drake_duallqr.drivers.ur_emulator.script import (
+    ArmModel,
+    ControlScript,
+    register_offset,
+)
 from drake_duallqr.protocol import START_Q
 
 __all__ = ["Controller", "FAULTS", "POLYSCOPE_VERSION", "SERIAL_NUMBER", "safety_status_bits"]

@@ -11,8 +11,19 @@ searched for ``true``. Unknown commands get the controller's ``could not underst
 from __future__ import annotations
 
 from drake_duallqr.drivers.ur_emulator.controller import (
-    IDLE, NORMAL, PAUSED, PLAYING, POLYSCOPE_VERSION, POWER_OFF, PROTECTIVE_STOP, ROBOT_MODE_NAMES, RUNNING,
-    RUNTIME_NAMES, SAFETY_MODE_NAMES, SERIAL_NUMBER, STOPPED,
+    IDLE,
+    NORMAL,
+    PAUSED,
+    PLAYING,
+    POLYSCOPE_VERSION,
+    POWER_OFF,
+    PROTECTIVE_STOP,
+    ROBOT_MODE_NAMES,
+    RUNNING,
+    RUNTIME_NAMES,
+    SAFETY_MODE_NAMES,
+    SERIAL_NUMBER,
+    STOPPED,
 )
 
 __all__ = ["GREETING", "answer"]

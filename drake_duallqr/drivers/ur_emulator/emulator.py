@@ -57,7 +57,7 @@ class UrControllerEmulator:
         if start:
             self.start()
 
-    def start(self) -> "UrControllerEmulator":
+    def start(self) -> UrControllerEmulator:
         """Start the child; return once every port listens (OSError with the reason if not)."""
         if self._process is not None:
             raise RuntimeError("the emulator is already started")
@@ -136,11 +136,11 @@ class UrControllerEmulator:
     def __exit__(self, *exc):
         self.stop()
 
-    def __del__(self):
+    def __del__(self):  # a forgotten emulator still ends its child (max_seconds bounds it anyway)
         try:
             self.stop(timeout=1.0)
-        except Exception:
-            pass
+        except (AttributeError, OSError, ValueError):
+            return
 
 
 def serve_forever(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 3600.0, faults=(), log=print) -> dict:
