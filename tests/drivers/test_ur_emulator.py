@@ -183,6 +183,11 @@ def test_script_silent_servoj_fails_after_ur_rtdes_ready_timeout(emulator):
     np.testing.assert_allclose(state["q"], TARGET, atol=1e-3)
     np.testing.assert_allclose(state["qd"], 0.0, atol=1e-6)
     assert state["program_running"] and state["arm_mode"] == "servo"
+    # stopJ is void in 1.6.5's Python binding: it gives up as silently, 4 s later, and the
+    # script never ran it, so a stop must be verified on the robot's state.
+    t0 = time.monotonic()
+    assert control.stopJ(2.0) is None
+    assert 3.0 < time.monotonic() - t0 < 6.0 and 34 not in emu.state()["executed"]
 
 
 def test_program_stop_from_the_pendant(emulator):
@@ -203,9 +208,15 @@ def test_rtde_drop_disconnects_the_clients(emulator):
     control, receive = _connect(emu)
     emu.inject("rtde_drop")  # every session closed; new RTDE connections refused
     assert _wait_for(lambda: not receive.isConnected(), 2.0)
-    assert _wait_for(lambda: not control.isConnected(), 2.0)
+    assert _wait_for(lambda: not control.isConnected(), 2.0)  # its reconnect was refused
     with pytest.raises(RuntimeError):
         rtde_receive.RTDEReceiveInterface(emu.host)
+    # ur_rtde 1.6.5 does not raise here: servoJ reads its last (stale) state, "sends" on
+    # the closed socket (a no-op) and returns True. Nothing reaches the controller, so a
+    # driver must check isConnected() itself.
+    sent = emu.state()["commands"].get(11, 0)
+    assert control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.05, 500) is True
+    assert emu.state()["commands"].get(11, 0) == sent
     # Disconnect the dead clients before the cable is back: a control interface that
     # reconnects from its own receive thread is racy in ur_rtde itself.
     for client in (control, receive):
