@@ -324,6 +324,22 @@ def test_vacuum_seals_with_the_cup_at_the_apple(emulator):
     assert _wait_for(lambda: receive.getStandardAnalogInput0() > 1.0, 1.0)
 
 
+def test_the_apple_is_the_shared_pendulum_at_wall_time(emulator):
+    """A second emulator (NatNet) given the same (x_WT_rest, release angle, epoch) agrees."""
+    from drake_duallqr.drivers.apple_sources import PendulumApple
+    from drake_duallqr.drivers.kinematics import tool_pose
+
+    x_rest, angle, epoch = tool_pose(START_Q) + np.array([0.0, -0.2, 0.0, 0.0, 0.0, 0.0]), 0.25, time.time() - 3.0
+    emu = emulator(apple=(x_rest, angle, epoch))
+    pendulum = PendulumApple(x_rest, angle)
+    for _ in range(3):
+        state, now = emu.state(), time.time()
+        assert now - 0.5 < state["wall_time"] <= now
+        np.testing.assert_allclose(state["apple_x_WT"], pendulum.pose_at(state["wall_time"] - epoch), atol=1e-9)
+        time.sleep(0.1)
+    assert not state["sealed"]
+
+
 def test_refusals_without_a_child():
     with pytest.raises(ValueError, match="loopback"):
         UrControllerEmulator("192.0.2.1")

@@ -25,7 +25,9 @@ API
       ``executed`` (commands the script acted on, by id; real-time ones once per 2 ms
       period at most, as on the controller), ``unsupported``, ``last_motion`` (wall time),
       ``digital_out``, ``analog_input0``, ``sealed``, ``uploads``, ``events`` (log),
-      ``recipes`` (the RTDE recipes each session set up), ``ticks``;
+      ``recipes`` (the RTDE recipes each session set up), ``ticks``, ``wall_time``
+      (``time.time()`` of this state) and ``apple_x_WT`` (the apple's true pose then);
+      ``.inspect()`` is the same;
     * ``.stop(timeout=5.0)``: asks the child to stop, terminates it (that child only)
       if it has not ended ``timeout`` s later; idempotent.
 

@@ -60,6 +60,8 @@ class Controller:
         self.t0, self.wall0 = self.clock.now(), time.time()
         self.robot = SimulatedUr5e(q0, clock=self.clock, apple=self._apple_function(apple), program_running=False)
         self.robot.model = ArmModel(q0)
+        # Robot time 0 is now (the pendulum's preparation above may have taken seconds).
+        self.wall0 = time.time() - (self.clock.now() - self.robot._t0)
         self.in_int, self.in_double = [0] * 48, [0.0] * 48
         self.out_int, self.out_double = [0] * 48, [0.0] * 48
         self.in_bits = self.out_bits = 0  # 64 bits each (bit registers 0..63)
@@ -92,8 +94,12 @@ class Controller:
         x_WT_rest, release_angle, epoch = apple
         pendulum = PendulumApple(np.asarray(x_WT_rest, dtype=float), float(release_angle), clock=self.clock)
         pendulum.prepare(max(0.0, time.time() - float(epoch)) + 10.0)
-        # Robot time t (s since t0) is wall time wall0 + t.
-        return lambda t: pendulum.pose_at(self.wall0 + t - float(epoch))
+        # Robot time t (s since the robot was made, ~t0) is wall time wall0 + t.
+        return lambda t: pendulum.pose_at(self.wall_time(t) - float(epoch))
+
+    def wall_time(self, t: float) -> float:
+        """The wall-clock time (``time.time()`` s) of robot time ``t``."""
+        return self.wall0 + t
 
     def now(self) -> float:
         """Seconds since the controller started."""
@@ -317,4 +323,6 @@ class Controller:
                 "rtde_refused": self.rtde_refused_until is not None, "rtde_generation": self.rtde_generation,
                 "output_int_register_0": self.out_int[self.offset], "events": list(self.events[-30:]),
                 "recipes": {k: list(v) for k, v in self.recipes.items()},
+                "wall_time": self.wall_time(robot._t),
+                "apple_x_WT": None if robot.apple is None else np.asarray(robot.apple(robot._t)).tolist(),
             }

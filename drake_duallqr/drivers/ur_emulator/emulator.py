@@ -108,6 +108,8 @@ class UrControllerEmulator:
         time), ``analog_input0``, ``sealed``, ``events``, ... (see Controller.state)."""
         return self._request("state")
 
+    inspect = state
+
     def stop(self, timeout: float = 5.0) -> None:
         """Stop the child (asked first, terminated after ``timeout`` s, this child only)."""
         process, self._process = self._process, None
