@@ -313,14 +313,20 @@ def test_upper_range_registers(emulator):
 def test_vacuum_seals_with_the_cup_at_the_apple(emulator):
     from drake_duallqr.drivers.kinematics import tool_pose
 
-    # The apple hangs at rest (release angle 0) exactly where the cup mouth is at START_Q.
-    emu = emulator(apple=(tool_pose(START_Q), 0.0, time.time()))
-    _, receive, io = _connect(emu, io=True)
-    assert receive.getStandardAnalogInput0() == pytest.approx(1.013)
+    # The apple hangs at rest (release angle 0) where the cup mouth is at TARGET; the arm
+    # starts at START_Q, 0.1 m and more away. Suction on, servo there: the cup seals.
+    emu = emulator(apple=(tool_pose(TARGET), 0.0, time.time()))
+    control, receive, io = _connect(emu, io=True)
     assert io.setStandardDigitalOut(0, True)
-    assert _wait_for(lambda: receive.getStandardAnalogInput0() < 1.0, 1.0)
-    assert emu.state()["sealed"]
-    assert io.setStandardDigitalOut(0, False)
+    assert _wait_for(lambda: receive.getDigitalOutState(0), 0.5)
+    time.sleep(0.2)
+    assert receive.getStandardAnalogInput0() == pytest.approx(1.013) and not emu.state()["sealed"]
+    t0 = time.monotonic()
+    while receive.getStandardAnalogInput0() >= 1.0 and time.monotonic() - t0 < 3.0:
+        control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.03, 600)
+        time.sleep(0.008)
+    assert receive.getStandardAnalogInput0() < 1.0 and emu.state()["sealed"]
+    assert io.setStandardDigitalOut(0, False)  # released
     assert _wait_for(lambda: receive.getStandardAnalogInput0() > 1.0, 1.0)
 
 
