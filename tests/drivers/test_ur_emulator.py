@@ -408,3 +408,20 @@ def test_serve_forever_in_the_foreground_until_max_seconds():
     state = result["state"]
     assert state["servoj_delay"] == 0.1 and not state["program_running"] and state["connections"] == {29999: 1}
     assert "stopped" in lines[-1]
+
+
+def test_the_projects_open_robot_and_readiness_check_on_the_emulator(emulator):
+    """drivers.connection.open_robot builds ur_rtde's three interfaces by host name (the
+    hardware station's path); the safety check reads the robot's words through them."""
+    from drake_duallqr.drivers.connection import open_robot
+    from drake_duallqr.drivers.safety import SafetyFault, check_ready
+
+    emu = emulator()
+    robot = open_robot(emu.host, 120.0)
+    emu.clients.extend([robot.io, robot.receive, robot.control])
+    check_ready(robot.receive, robot.control)
+    np.testing.assert_allclose(robot.receive.getActualQ(), START_Q, atol=1e-12)
+    emu.inject("protective_stop")
+    assert _wait_for(robot.receive.isProtectiveStopped)
+    with pytest.raises(SafetyFault, match="safety mode 3"):
+        check_ready(robot.receive, robot.control)

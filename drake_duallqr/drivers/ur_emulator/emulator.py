@@ -12,6 +12,7 @@ import numpy as np
 from drake_duallqr.drivers.rtde_server import _check_loopback
 from drake_duallqr.drivers.ur_emulator.controller import FAULTS
 from drake_duallqr.drivers.ur_emulator.servers import MAX_SECONDS, run
+from drake_duallqr.protocol import START_Q
 
 __all__ = ["UrControllerEmulator", "serve_forever"]
 
@@ -45,12 +46,15 @@ class UrControllerEmulator:
     start : start at once (else call :meth:`start`).
     """
 
-    def __init__(self, host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0, start: bool = True):
+    def __init__(self, host: str = "127.0.0.1", q0=START_Q, apple=None, max_seconds: float = 60.0, start: bool = True):
         _check_loopback(host)
         if not 0.0 < float(max_seconds) <= MAX_SECONDS:
             raise ValueError(f"max_seconds must be in (0, {MAX_SECONDS:g}], got {max_seconds}")
         self.host = host
-        self.q0 = None if q0 is None else np.asarray(q0, dtype=float).tolist()
+        q0 = np.asarray(START_Q if q0 is None else q0, dtype=float)
+        if q0.shape != (6,) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be 6 finite joint positions (rad), got {q0.tolist()}")
+        self.q0 = q0.tolist()
         self.apple = _apple(apple)
         self.max_seconds = float(max_seconds)
         self._process, self._channel, self._lock = None, None, threading.Lock()
