@@ -54,11 +54,11 @@ class Controller:
     NatNet emulator given the same triple agrees on it.
     """
 
-    def __init__(self, q0=START_Q, apple=None):
+    def __init__(self, q0=START_Q, apple=None, horizon: float = 30.0):
         self.lock = threading.RLock()
         self.clock = WallClock()
         self.t0, self.wall0 = self.clock.now(), time.time()
-        self.robot = SimulatedUr5e(q0, clock=self.clock, apple=self._apple_function(apple), program_running=False)
+        self.robot = SimulatedUr5e(q0, clock=self.clock, apple=self._apple_function(apple, horizon), program_running=False)
         self.robot.model = ArmModel(q0)
         # Robot time 0 is now (the pendulum's preparation above may have taken seconds).
         self.wall0 = time.time() - (self.clock.now() - self.robot._t0)
@@ -86,14 +86,17 @@ class Controller:
         self._known = self._outputs()
         self.recipes = {}  # RTDE session number -> [(kind, recipe id or frequency, names)] (the last 8)
 
-    def _apple_function(self, apple):
+    def _apple_function(self, apple, horizon):
         if apple is None:
             return None
         from drake_duallqr.drivers.apple_sources import PendulumApple
 
         x_WT_rest, release_angle, epoch = apple
         pendulum = PendulumApple(np.asarray(x_WT_rest, dtype=float), float(release_angle), clock=self.clock)
-        pendulum.prepare(max(0.0, time.time() - float(epoch)) + 10.0)
+        # The swing is integrated 10 s at a time (~20-90 ms each): up to ``horizon`` s from
+        # now at start; later segments are integrated when first needed (a pause of the
+        # loop every 10 s while the suction is on).
+        pendulum.prepare(max(0.0, time.time() - float(epoch)) + float(horizon))
         # Robot time t (s since the robot was made, ~t0) is wall time wall0 + t.
         return lambda t: pendulum.pose_at(self.wall_time(t) - float(epoch))
 

@@ -194,7 +194,7 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
         _check_loopback(host)
         if not 0.0 < float(max_seconds) <= MAX_SECONDS:
             raise ValueError(f"max_seconds must be in (0, {MAX_SECONDS:g}], got {max_seconds}")
-        c = Controller(START_Q if q0 is None else q0, apple)
+        c = Controller(START_Q if q0 is None else q0, apple, horizon=min(float(max_seconds), 10.0))
         for kind, port in [("dashboard", ports["dashboard"]), *[("script", p) for p in ports["script"]], ("rtde", ports["rtde"])]:
             s = _listen(host, port)
             listeners[s], kinds[s] = port, kind
@@ -212,7 +212,7 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
         channel.send(("ready", None))
     counts = {}
     try:
-        while time.monotonic() < deadline and not done.is_set() and not (stop is not None and stop.is_set()):
+        def sync_rtde_listener():  # closed while rtde_drop refuses connections
             rtde = [s for s, k in kinds.items() if k == "rtde"]
             if c.rtde_refused() and rtde:
                 rtde[0].close()
@@ -221,6 +221,9 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
                 with contextlib.suppress(OSError):
                     s = _listen(host, ports["rtde"])
                     listeners[s], kinds[s] = ports["rtde"], "rtde"
+
+        while time.monotonic() < deadline and not done.is_set() and not (stop is not None and stop.is_set()):
+            sync_rtde_listener()
             with c.lock:
                 urcap, c.urcap_requests = c.urcap_requests, []
             for port in urcap:
@@ -231,7 +234,7 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
             ready, _, _ = select.select(waitables, [], [], 0.02)
             for s in ready:
                 if s is channel:
-                    _serve_channel(channel, c, done)
+                    _serve_channel(channel, c, done, sync_rtde_listener)
                     continue
                 conn, _ = s.accept()
                 port, kind = listeners[s], kinds[s]
@@ -262,7 +265,7 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
     return state
 
 
-def _serve_channel(channel, c: Controller, done) -> None:
+def _serve_channel(channel, c: Controller, done, after_inject) -> None:
     try:
         message = channel.recv()
     except (EOFError, OSError):
@@ -274,6 +277,7 @@ def _serve_channel(channel, c: Controller, done) -> None:
             channel.send(("ok", None))
         elif message[0] == "inject":
             c.inject(message[1], message[2])
+            after_inject()  # rtde_drop / clear take effect before the caller goes on
             channel.send(("ok", None))
         elif message[0] == "state":
             channel.send(("ok", c.state()))
