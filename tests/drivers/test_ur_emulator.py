@@ -157,7 +157,7 @@ def test_trigger_protective_stop_is_reported_and_unlocked(emulator):
     _servo(control, TARGET, 0.2)
     control.triggerProtectiveStop()  # the program pauses: ur_rtde never sees "done"
     assert _wait_for(receive.isProtectiveStopped)
-    assert receive.getSafetyMode() == 3 and not control.isProgramRunning()
+    assert receive.getSafetyMode() == 3 and _wait_for(lambda: not control.isProgramRunning())
     assert _wait_for(lambda: not np.any(receive.getActualQd()), 1.0)  # halted hard
     dashboard = dashboard_client.DashboardClient(emu.host)
     dashboard.connect()
@@ -258,7 +258,7 @@ def test_emergency_stop_is_reported(emulator):
     emu.inject("emergency_stop")
     assert _wait_for(receive.isEmergencyStopped)
     assert receive.getSafetyMode() == 7 and receive.getRobotMode() == 3  # powered off
-    assert not control.isProgramRunning()
+    assert _wait_for(lambda: not control.isProgramRunning())  # its own stream, ~2 ms apart
     assert control.servoJ(list(TARGET), 0.5, 0.5, 0.008, 0.05, 500) is False
     assert _wait_for(lambda: not np.any(receive.getActualQd()), 1.0)
     # Released and recovered through the dashboard, the script runs again.

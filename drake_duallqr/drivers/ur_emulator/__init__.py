@@ -111,7 +111,15 @@ other ids are answered "done" without motion and counted in ``unsupported``; the
 wait before a protective stop can be unlocked; RTDE's ``IN_USE`` refusal of registers
 another client writes; the primary/secondary/real-time state streams of 30001-30003.
 stopL/servoStop decelerate the joints (not the tool) at the given rate, and stopJ/stopL
-also end servoing and speeding.
+also end servoing and speeding. The pendulum is integrated 10 s ahead at start and then
+10 s at a time when first needed (a pause of some 20-90 ms of the 500 Hz loop, only
+while the suction is on or ``state()`` asks for the apple).
+
+Timing on this 2-core machine under a load of ~4-5 (other engineers' tests): child
+start ~1-2.5 s (imports), RTDEControlInterface() ~0.1 s, a 125 Hz servoJ call ~0.1 ms
+(p99 0.3-0.8 ms), isSteady ~3-12 ms, 500 Hz loop at 499.5 periods/s, the script acting on
+~94 % of 125 Hz servoJ packages (the rest coalesce within a 2 ms period, as on a real
+controller); a silent script makes servoJ/stopJ give up after 4.00 s.
 """
 
 from drake_duallqr.drivers.ur_emulator.controller import FAULTS, Controller
