@@ -149,6 +149,20 @@ def test_stop_script_then_reupload(emulator):
     assert _wait_for(control.isProgramRunning)
     assert all(_servo(control, TARGET, 0.2))
     assert emu.state()["uploads"] == 2
+    # The pendant's buttons through the dashboard (ur_rtde raises unless the replies match).
+    dashboard = dashboard_client.DashboardClient(emu.host)
+    dashboard.connect()
+    emu.clients.append(dashboard)
+    dashboard.pause()
+    assert _wait_for(lambda: receive.getRuntimeState() == 4)  # paused
+    dashboard.play()
+    assert _wait_for(control.isProgramRunning)
+    dashboard.stop()
+    assert _wait_for(lambda: not control.isProgramRunning() and receive.getRuntimeState() == 1)
+    with pytest.raises(RuntimeError, match="Failed to execute: Play"):
+        dashboard.play()  # a stopped script is gone: no program is loaded
+    assert dashboard.getLoadedProgram() == "No program loaded"
+    dashboard.quit()
 
 
 def test_trigger_protective_stop_is_reported_and_unlocked(emulator):

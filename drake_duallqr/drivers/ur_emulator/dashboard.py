@@ -23,7 +23,6 @@ from drake_duallqr.drivers.ur_emulator.controller import (
     RUNTIME_NAMES,
     SAFETY_MODE_NAMES,
     SERIAL_NUMBER,
-    STOPPED,
 )
 
 __all__ = ["GREETING", "answer"]
@@ -58,8 +57,8 @@ def answer(c, line: str) -> tuple[str, bool]:
             return f"{RUNTIME_NAMES.get(c.runtime_state, 'STOPPED')} <unnamed>", False
         if low == "running":
             return f"Program running: {str(c.runtime_state == PLAYING).lower()}", False
-        if low == "get loaded program":
-            return ("Loaded program: <unnamed>" if c._script_text else "No program loaded"), False
+        if low == "get loaded program":  # a script sent to a script port is not a loaded program
+            return "No program loaded", False
         if low == "isprogramsaved":
             return "false <unnamed>", False
         if low == "stop":
@@ -71,14 +70,12 @@ def answer(c, line: str) -> tuple[str, bool]:
                 return "Failed to execute: Pause", False
             c._pause_program("dashboard pause", 10.0)
             return "Pausing program", False
-        if low == "play":
-            if robot.robot_mode != RUNNING or robot.safety_mode != NORMAL or not c._script_text:
+        if low == "play":  # resumes a paused script; a stopped one is gone (no .urp is loaded)
+            if robot.robot_mode != RUNNING or robot.safety_mode != NORMAL or c.script is None:
                 return "Failed to execute: Play", False
-            if c.runtime_state == PAUSED and c.script is not None:
+            if c.runtime_state == PAUSED:
                 c.runtime_state, robot.program_running = PLAYING, True
                 c.log("program resumed (dashboard play)")
-            elif c.runtime_state == STOPPED:
-                c.load_script(c._script_text, "dashboard play")
             return "Starting program", False
         if low == "unlock protective stop":
             if robot.safety_mode != PROTECTIVE_STOP:
