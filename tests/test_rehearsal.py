@@ -140,6 +140,39 @@ def test_each_fault_ends_in_a_stop_seen_from_the_joint_speeds(cell, tmp_path, fa
     assert max(abs(v) for v in c.ur.state()["qd"]) < 0.01  # and the emulator agrees
 
 
+def test_a_control_script_that_never_answers_fails_the_first_servoj_and_the_arm_is_seen_at_rest(cell, tmp_path):
+    """The uploaded program not running its register loop from the start (a common field
+    failure): ur_rtde's servoJ returns False after its timeout, its stopJ does nothing,
+    and the run says only what the joint speeds show."""
+    c = cell()
+    c.inject("script_silent", now=True)
+    rc, s, err = execute(c, tmp_path)
+    assert s is not None and len(err) == 1, err
+    assert (s["status"], rc) == ("fault", 1) and "servoJ failed" in err[0] and "the arm was seen at rest" in err[0], err
+    assert s["ticks_commanded"] <= 1 and c.executed(11) == 0  # nothing moved the arm
+    assert (tmp_path / "run.parquet").is_file()
+
+
+def test_a_dashboard_that_refuses_is_one_line_before_anything_moves(cell, tmp_path):
+    c = cell()
+    c.inject("dashboard_refuse", now=True)
+    rc, s, err = execute(c, tmp_path)
+    state = c.ur.state()
+    if s is None:  # ur_rtde asks the dashboard while it connects: refused there
+        assert rc == 1 and len(err) == 1 and err[0].startswith(f"duallqr execute: error: cannot connect to the robot at {c.host}"), err
+        assert state["executed"].get(11, 0) == 0
+    else:  # it did not need the dashboard: the run goes on, its stops have no last resort
+        assert s["stop_confirmed"], (s["status"], err)
+
+
+def test_servoj_commands_acted_on_late_still_end_in_a_confirmed_stop(cell, tmp_path):
+    c = cell()
+    rc, s, err = execute(c, tmp_path, "servoj_delay:0.05")
+    assert s is not None, err
+    assert s["stop_confirmed"] and "Traceback" not in "".join(err), (s["status"], s["fault"], err)
+    assert rc == {"ok": 0, "late": 3, "ik_stuck": 3, "fault": 1}[s["status"]]
+
+
 def test_rtde_dropped_mid_run_is_a_fault_whose_stop_cannot_be_read_unless_it_reconnects(cell, tmp_path):
     c = cell()
     rc, s, err = execute(c, tmp_path, "rtde_drop")

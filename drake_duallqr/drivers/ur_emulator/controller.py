@@ -14,7 +14,11 @@ import numpy as np
 from drake_duallqr.drivers.kinematics import ur_tcp_pose
 from drake_duallqr.drivers.rtde_server import OUTPUT_TYPES, flatten
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e, WallClock
-from drake_duallqr.drivers.ur_emulator.script import ArmModel, ControlScript, register_offset
+from drake_duallqr.drivers.ur_emulator.script import (
+    ArmModel,
+    ControlScript,
+    register_offset,
+)
 from drake_duallqr.protocol import START_Q
 
 __all__ = ["Controller", "FAULTS", "POLYSCOPE_VERSION", "SERIAL_NUMBER", "safety_status_bits"]
@@ -50,12 +54,14 @@ class Controller:
     NatNet emulator given the same triple agrees on it.
     """
 
-    def __init__(self, q0=START_Q, apple=None):
+    def __init__(self, q0=START_Q, apple=None, horizon: float = 30.0):
         self.lock = threading.RLock()
         self.clock = WallClock()
         self.t0, self.wall0 = self.clock.now(), time.time()
-        self.robot = SimulatedUr5e(q0, clock=self.clock, apple=self._apple_function(apple), program_running=False)
+        self.robot = SimulatedUr5e(q0, clock=self.clock, apple=self._apple_function(apple, horizon), program_running=False)
         self.robot.model = ArmModel(q0)
+        # Robot time 0 is now (the pendulum's preparation above may have taken seconds).
+        self.wall0 = time.time() - (self.clock.now() - self.robot._t0)
         self.in_int, self.in_double = [0] * 48, [0.0] * 48
         self.out_int, self.out_double = [0] * 48, [0.0] * 48
         self.in_bits = self.out_bits = 0  # 64 bits each (bit registers 0..63)
@@ -77,18 +83,26 @@ class Controller:
         self.scheduled = []  # (t since start, fault, argument)
         self.events = []  # (t since start, text)
         self.urcap_requests = []  # ports to connect to (the server loop serves them)
+        self._known = self._outputs()
         self.recipes = {}  # RTDE session number -> [(kind, recipe id or frequency, names)] (the last 8)
 
-    def _apple_function(self, apple):
+    def _apple_function(self, apple, horizon):
         if apple is None:
             return None
         from drake_duallqr.drivers.apple_sources import PendulumApple
 
         x_WT_rest, release_angle, epoch = apple
         pendulum = PendulumApple(np.asarray(x_WT_rest, dtype=float), float(release_angle), clock=self.clock)
-        pendulum.prepare(max(0.0, time.time() - float(epoch)) + 10.0)
-        # Robot time t (s since t0) is wall time wall0 + t.
-        return lambda t: pendulum.pose_at(self.wall0 + t - float(epoch))
+        # The swing is integrated 10 s at a time (~20-90 ms each): up to ``horizon`` s from
+        # now at start; later segments are integrated when first needed (a pause of the
+        # loop every 10 s while the suction is on).
+        pendulum.prepare(max(0.0, time.time() - float(epoch)) + float(horizon))
+        # Robot time t (s since the robot was made, ~t0) is wall time wall0 + t.
+        return lambda t: pendulum.pose_at(self.wall_time(t) - float(epoch))
+
+    def wall_time(self, t: float) -> float:
+        """The wall-clock time (``time.time()`` s) of robot time ``t``."""
+        return self.wall0 + t
 
     def now(self) -> float:
         """Seconds since the controller started."""
@@ -103,36 +117,41 @@ class Controller:
     def offset(self) -> int:
         return self.script.offset if self.script is not None else 0
 
+    def _outputs(self) -> dict:
+        """Output name -> value function (made once; :data:`OUTPUT_TYPES` gives the types)."""
+        robot = self.robot
+        known = {
+            "timestamp": lambda: robot._t,
+            "actual_q": lambda: robot.model.q, "actual_qd": lambda: robot.model.qd,
+            "target_q": lambda: robot.model.target, "target_qd": lambda: robot.model.qd,
+            "actual_TCP_pose": lambda: ur_tcp_pose(robot.model.q),
+            "target_TCP_pose": lambda: ur_tcp_pose(robot.model.target),
+            "robot_mode": lambda: robot.robot_mode, "safety_mode": lambda: robot.safety_mode,
+            "runtime_state": lambda: self.runtime_state,
+            "robot_status_bits": lambda: int(robot.robot_mode >= 4) | int(self.runtime_state == PLAYING) << 1,
+            "safety_status_bits": lambda: safety_status_bits(robot.safety_mode),
+            "standard_analog_input0": lambda: robot.pressure_bar * robot.vacuum.volts_per_bar,
+            "actual_digital_output_bits": lambda: robot.digital_out | self.configurable_out << 8 | robot.tool_digital_out << 16,
+            "speed_scaling": lambda: 1.0, "target_speed_fraction": lambda: self.speed_slider,
+            "joint_mode": lambda: 253 if robot.robot_mode == RUNNING else 257,
+            "actual_main_voltage": lambda: 48.0, "actual_robot_voltage": lambda: 48.0,
+            "output_bit_registers0_to_31": lambda: self.out_bits & 0xFFFFFFFF,
+            "output_bit_registers32_to_63": lambda: self.out_bits >> 32 & 0xFFFFFFFF,
+            "input_bit_registers0_to_31": lambda: self.in_bits & 0xFFFFFFFF,
+            "input_bit_registers32_to_63": lambda: self.in_bits >> 32 & 0xFFFFFFFF,
+        }
+        for i in range(48):
+            known[f"output_int_register_{i}"] = lambda i=i: self.out_int[i]
+            known[f"output_double_register_{i}"] = lambda i=i: self.out_double[i]
+            known[f"input_int_register_{i}"] = lambda i=i: self.in_int[i]
+            known[f"input_double_register_{i}"] = lambda i=i: self.in_double[i]
+        return known
+
     def values(self, names) -> list:
+        """The flat values of the RTDE outputs ``names`` now (a data package's payload)."""
         with self.lock:
-            robot = self.robot
-            robot.update()
-            model = robot.model
-            known = {
-                "timestamp": lambda: robot._t,
-                "actual_q": lambda: model.q, "actual_qd": lambda: model.qd,
-                "target_q": lambda: model.target, "target_qd": lambda: model.qd,
-                "actual_TCP_pose": lambda: ur_tcp_pose(model.q), "target_TCP_pose": lambda: ur_tcp_pose(model.target),
-                "robot_mode": lambda: robot.robot_mode, "safety_mode": lambda: robot.safety_mode,
-                "runtime_state": lambda: self.runtime_state,
-                "robot_status_bits": lambda: int(robot.robot_mode >= 4) | int(self.runtime_state == PLAYING) << 1,
-                "safety_status_bits": lambda: safety_status_bits(robot.safety_mode),
-                "standard_analog_input0": lambda: robot.pressure_bar * robot.vacuum.volts_per_bar,
-                "actual_digital_output_bits": lambda: robot.digital_out | self.configurable_out << 8 | robot.tool_digital_out << 16,
-                "speed_scaling": lambda: 1.0, "target_speed_fraction": lambda: self.speed_slider,
-                "joint_mode": lambda: 253 if robot.robot_mode == RUNNING else 257,
-                "actual_main_voltage": lambda: 48.0, "actual_robot_voltage": lambda: 48.0,
-                "output_bit_registers0_to_31": lambda: self.out_bits & 0xFFFFFFFF,
-                "output_bit_registers32_to_63": lambda: self.out_bits >> 32 & 0xFFFFFFFF,
-                "input_bit_registers0_to_31": lambda: self.in_bits & 0xFFFFFFFF,
-                "input_bit_registers32_to_63": lambda: self.in_bits >> 32 & 0xFFFFFFFF,
-            }
-            for i in range(48):
-                known[f"output_int_register_{i}"] = lambda i=i: self.out_int[i]
-                known[f"output_double_register_{i}"] = lambda i=i: self.out_double[i]
-                known[f"input_int_register_{i}"] = lambda i=i: self.in_int[i]
-                known[f"input_double_register_{i}"] = lambda i=i: self.in_double[i]
-            return flatten(names, known, OUTPUT_TYPES)
+            self.robot.update()
+            return flatten(names, self._known, OUTPUT_TYPES)
 
     def apply(self, values: dict) -> None:
         """A client's RTDE input package (names -> values) into the register file."""
@@ -307,4 +326,6 @@ class Controller:
                 "rtde_refused": self.rtde_refused_until is not None, "rtde_generation": self.rtde_generation,
                 "output_int_register_0": self.out_int[self.offset], "events": list(self.events[-30:]),
                 "recipes": {k: list(v) for k, v in self.recipes.items()},
+                "wall_time": self.wall_time(robot._t),
+                "apple_x_WT": None if robot.apple is None else np.asarray(robot.apple(robot._t)).tolist(),
             }

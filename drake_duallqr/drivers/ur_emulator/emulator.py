@@ -12,6 +12,7 @@ import numpy as np
 from drake_duallqr.drivers.rtde_server import _check_loopback
 from drake_duallqr.drivers.ur_emulator.controller import FAULTS
 from drake_duallqr.drivers.ur_emulator.servers import MAX_SECONDS, run
+from drake_duallqr.protocol import START_Q
 
 __all__ = ["UrControllerEmulator", "serve_forever"]
 
@@ -45,19 +46,22 @@ class UrControllerEmulator:
     start : start at once (else call :meth:`start`).
     """
 
-    def __init__(self, host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0, start: bool = True):
+    def __init__(self, host: str = "127.0.0.1", q0=START_Q, apple=None, max_seconds: float = 60.0, start: bool = True):
         _check_loopback(host)
         if not 0.0 < float(max_seconds) <= MAX_SECONDS:
             raise ValueError(f"max_seconds must be in (0, {MAX_SECONDS:g}], got {max_seconds}")
         self.host = host
-        self.q0 = None if q0 is None else np.asarray(q0, dtype=float).tolist()
+        q0 = np.asarray(START_Q if q0 is None else q0, dtype=float)
+        if q0.shape != (6,) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be 6 finite joint positions (rad), got {q0.tolist()}")
+        self.q0 = q0.tolist()
         self.apple = _apple(apple)
         self.max_seconds = float(max_seconds)
         self._process, self._channel, self._lock = None, None, threading.Lock()
         if start:
             self.start()
 
-    def start(self) -> "UrControllerEmulator":
+    def start(self) -> UrControllerEmulator:
         """Start the child; return once every port listens (OSError with the reason if not)."""
         if self._process is not None:
             raise RuntimeError("the emulator is already started")
@@ -108,6 +112,8 @@ class UrControllerEmulator:
         time), ``analog_input0``, ``sealed``, ``events``, ... (see Controller.state)."""
         return self._request("state")
 
+    inspect = state
+
     def stop(self, timeout: float = 5.0) -> None:
         """Stop the child (asked first, terminated after ``timeout`` s, this child only)."""
         process, self._process = self._process, None
@@ -136,11 +142,11 @@ class UrControllerEmulator:
     def __exit__(self, *exc):
         self.stop()
 
-    def __del__(self):
+    def __del__(self):  # a forgotten emulator still ends its child (max_seconds bounds it anyway)
         try:
             self.stop(timeout=1.0)
-        except Exception:
-            pass
+        except (AttributeError, OSError, ValueError):
+            return
 
 
 def serve_forever(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 3600.0, faults=(), log=print) -> dict:
