@@ -261,3 +261,20 @@ def test_the_baselines_run_on_the_robot_too(controller, system):
     # the commanded and the measured tool), and the joint-step cap binds more often.
     assert result.metrics["success"] and result.fault == "" and result.metrics["steps_capped"] > 10
     assert robot.servo_commands > 1500
+
+
+def test_a_dropped_rtde_connection_is_a_fault_even_though_servoj_still_returns_true():
+    """ur_rtde 1.6.5 on a closed RTDE socket: servoJ returns True, isConnected() False."""
+    class DropAt2s(SimulatedClock):
+        def sleep_until(self, t):
+            super().sleep_until(t)
+            if self.now() >= 2.0:
+                station.scene.driver.control.disconnect()
+
+    clock = DropAt2s()
+    robot, station = rig(clock=clock)
+    result = station.run()
+    assert result.status == "fault" and "RTDE connection lost" in result.fault and "control interface disconnected" in result.fault
+    assert result.metrics["ticks"] == pytest.approx(2.0 * 120, abs=2)
+    # stopJ on the dead link raises, the readings (receive still up) show the arm at rest.
+    assert result.stop.confirmed and result.stop.errors == ("stopJ: RTDE interface is disconnected",)

@@ -7,7 +7,8 @@ instant ``k h`` at which the controllers, PoseCommand and differential IK update
 * **read** at ``k h - lead``: ``getActualQ`` and ``getStandardAnalogInput0`` into the
   state, the tool pose from the project's UR5e kinematics (``drivers/kinematics.py``),
   the seal (the vacuum below ``seal_below`` for ``seal_ticks`` reads), and the robot's
-  own safety state (a protective stop or an e-stop is a fault);
+  own safety state (a protective stop or an e-stop is a fault), and that both RTDE
+  connections are up (ur_rtde's servoJ returns True on a dropped link: a fault);
 * **send** at ``k h + lead``: the IK's joint target through the :class:`SafetyGuard`
   (stale apple pose, workspace box, joint-step cap) and
   ``servoJ(q, speed, acceleration, h, lookahead_time, gain)``; once the seal holds,
@@ -204,6 +205,12 @@ class Ur5eRtdeDriver(LeafSystem):
     # ----------------------------------------------------------------------- events
     def _read(self, context, discrete_state):
         s, rx = self.settings, self.receive
+        if not s.dry_run:
+            # ur_rtde's servoJ returns True on a dropped RTDE link (it sends on the closed
+            # socket) and the receive interface keeps its last values: ask.
+            lost = [name for name, i in (("control", self.control), ("receive", rx)) if not i.isConnected()]
+            if lost:
+                self._fault(f"RTDE connection lost at t = {context.get_time():.3f} s ({' and '.join(lost)} interface disconnected)")
         mode, safety = int(rx.getRobotMode()), int(rx.getSafetyMode())
         if mode != ROBOT_MODE_RUNNING or safety != SAFETY_MODE_NORMAL:
             self._fault(f"robot left normal operation at t = {context.get_time():.3f} s: robot mode {mode} ({ROBOT_MODES.get(mode, 'unknown')}), "
