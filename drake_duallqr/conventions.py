@@ -1,5 +1,5 @@
 """Conventions as data: one named switch per place where the authors' code departs from
-the paper's equations (shared/REFERENCE.md, "The authors' implementation, line by line").
+the paper's equations (docs/protocol.md, "What the authors' code does differently").
 
 Every switch defaults to the paper's value; :data:`PAPER` and :data:`AUTHORS` are the two
 named sets. A :class:`~drake_duallqr.scenario.Scenario` holds one record in its

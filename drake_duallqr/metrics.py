@@ -3,7 +3,7 @@
 Plain numpy (scipy only through :func:`drake_duallqr.poses.rotation_to_quaternion`); no
 pydrake, so analysis scripts and notebooks can use it on logged data.
 
-Definitions (paper, section "Set-up of simulation experiment"; REFERENCE.md, Metrics)
+Definitions (paper, section "Set-up of simulation experiment"; docs/protocol.md, "Metrics")
 ------------------------------------------------------------------------------------
 * ``x_TE``: end-effector pose in the target frame, the *exact* relative pose
   (:func:`drake_duallqr.poses.relative_pose`), sampled over time, shape ``(n, 6)``.

@@ -1,5 +1,5 @@
-"""The paper's protocol, defined once (shared/REFERENCE.md, "Published simulation
-protocol", "Metrics" and "Published apple-grasping experiment").
+"""The paper's protocol, defined once (docs/protocol.md, "Simulation protocol",
+"Metrics" and "Apple-grasping experiment").
 
 Everything that names an axis, an amplitude level, a goal, a control cost, an accuracy
 limit, the 0.88 threshold, the oscillation frequency or the start joints imports it from
@@ -110,6 +110,6 @@ GRASP_LATENCY_S = 0.045
 GRASP_PRESSURE_BAR = 0.9
 #: The real robot's joint command: ur_rtde ``servoJ(q, 3.0, 1.5, 1/120, lookahead, gain)``
 #: with these (the authors' real-robot executor); the look-ahead is reported to add
-#: about 34 ms (REFERENCE.md).
+#: about 34 ms (docs/protocol.md, "Real robot settings").
 GRASP_SERVOJ_LOOKAHEAD_S = 0.03
 GRASP_SERVOJ_GAIN = 600.0

@@ -1,4 +1,4 @@
-"""The paper's protocol (shared/REFERENCE.md), checked once, here, against the source.
+"""The paper's protocol (docs/protocol.md), checked once, here, against the source.
 
 Every other module imports these values from drake_duallqr.protocol; what is checked
 here is the transcription and the relations the paper states between the numbers."""

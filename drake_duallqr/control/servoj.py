@@ -30,7 +30,7 @@ parameters and reproduces the measured delay:
 Its low-frequency delay (the centroid of the step response, ``int (1 - y) dt``, which is
 also the steady lag behind a ramp and what a cross-correlation of slow motion measures)
 is ``lookahead_time + 1 / k``. ``SERVO_RATE_PER_GAIN`` is calibrated once so that the
-authors' setting (look-ahead 0.03 s, gain 600) gives 34 ms, the delay REFERENCE.md cites:
+authors' setting (look-ahead 0.03 s, gain 600) gives 34 ms, the delay docs/protocol.md cites:
 ``k = 250 /s`` at gain 600 (a 4 ms servo lag). The delay grows with the look-ahead and
 shrinks with the gain (:func:`servoj_delay`). A second-order look-ahead with the same
 centroid would be smoother but has no more support in what is published, and a pure

@@ -3,7 +3,7 @@
 
 Source: van de Ven et al., section "Results of simulation experiment", Table
 ``tab:best_models`` (here "Table 1") and the text around it; the same numbers are in
-``REFERENCE.md``. Nothing here is computed: these are the paper's rounded values, so a
+docs/protocol.md, "Published results". Nothing here is computed: these are the paper's rounded values, so a
 percentage recomputed from them can differ in the last digit from the one the paper
 printed (which was presumably computed before rounding).
 
@@ -16,7 +16,7 @@ Keys used across :mod:`drake_duallqr.experiments`
   seven groups in Table 1's row order are :data:`OSCILLATION_GROUPS`.
 * metric: ``"accuracy"`` (final-approach accuracy, 0..1), ``"translation"`` (m),
   ``"rotation"`` (rad). The authors' analysis code summed the quaternion chord for the
-  rotation column (REFERENCE.md, Metrics), so compare it with a ``rotation_chord``
+  rotation column (docs/protocol.md, "Metrics"), so compare it with a ``rotation_chord``
   column.
 """
 

@@ -4,7 +4,7 @@ A demonstration file is a table (CSV or Parquet) with one row per recorded sampl
 the columns ``demo, t, x, y, z, roll, pitch, yaw``: the end-effector pose in the world
 (metres, radians, sxyz), ``t`` in seconds, ``demo`` any label. Each demonstration is
 time-normalised and resampled to a common length N. The start frame of a demonstration
-is its first pose, the end frame its last pose (REFERENCE.md).
+is its first pose, the end frame its last pose (docs/protocol.md, "Learning").
 
 The paper's 40 human demonstrations are not public;
 :func:`drake_duallqr.learning.synthetic.generate_demonstrations` makes a seeded,

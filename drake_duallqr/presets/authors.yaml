@@ -1,5 +1,5 @@
-# The paper preset run the way the authors' code ran it (shared/REFERENCE.md, "The
-# authors' implementation, line by line"): every switch of drake_duallqr.conventions at
+# The paper preset run the way the authors' code ran it (docs/protocol.md, "What the
+# authors' code does differently"): every switch of drake_duallqr.conventions at
 # the authors' value, everything else the paper preset's. With no model file, runs use
 # the shipped model trained under these conventions (drake_duallqr/data/model_authors.npz).
 preset: authors

@@ -1,5 +1,5 @@
-# The apple-grasping experiment (shared/REFERENCE.md, "Published apple-grasping
-# experiment"), simulated: a dynamic UR5e whose joints follow UR's servoJ filter
+# The apple-grasping experiment (docs/protocol.md, "Apple-grasping experiment"),
+# simulated: a dynamic UR5e whose joints follow UR's servoJ filter
 # (look-ahead 0.03 s, gain 600: 34 ms) through a stiff joint PD, the bellows suction cup
 # (Schmalz SPB1 30), the apple on a damped pendulum with a universal pivot released from
 # an extreme, and the latency of the real chain: the motion capture's two frames at

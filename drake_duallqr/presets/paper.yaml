@@ -1,4 +1,4 @@
-# The paper's simulation protocol (shared/REFERENCE.md, "Published simulation protocol"):
+# The paper's simulation protocol (docs/protocol.md, "Simulation protocol"):
 # a kinematic UR5e whose joints follow each command at once, DualLQR at 6 Hz, the target
 # oscillating as a sinusoid in its own frame, no latency. Every field left out takes the
 # default of drake_duallqr.scenario.Scenario, whose numbers come from protocol.py

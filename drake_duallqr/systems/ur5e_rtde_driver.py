@@ -77,7 +77,7 @@ _SEND, _HOLD, _STOP, _SEAL_STOP, _IDLE = range(5)
 @dataclass(frozen=True)
 class DriverSettings:
     """The driver's and the safety checks' settings (defaults: the authors' servoJ values,
-    shared/REFERENCE.md "Real robot"; the safety limits of docs/robot.md).
+    docs/protocol.md, "Real robot settings"; the safety limits of docs/robot.md).
 
     servoJ: ``speed`` and ``acceleration`` (unused by UR's servoj, sent as the authors
     did), ``lookahead_time`` (s) and ``gain``. Safety: ``step_fraction`` of the UR5e joint

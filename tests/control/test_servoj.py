@@ -18,7 +18,8 @@ DT = 1.0 / 120.0
 
 
 def test_delay_at_the_authors_setting_is_34_ms():
-    # REFERENCE.md: look-ahead 0.03 s adds about 34 ms (UR client library issue 86).
+    # docs/protocol.md, "Real robot settings": look-ahead 0.03 s adds about 34 ms
+    # (Universal_Robots_Client_Library issue 86).
     assert servoj_delay(0.03, 600) == pytest.approx(0.034, abs=1e-12)
     assert step_response_delay(0.03, 600, dt=DT) == pytest.approx(0.034, abs=2e-4)
 

@@ -2,7 +2,7 @@
 sources other than itself.
 
 ``data/paper_table1.tex`` is the ``tab:best_models`` environment copied verbatim from the
-paper's LaTeX source (shared/paper/duallqr-paper.tex); it is parsed here with a regular
+paper's LaTeX source (section "Results of simulation experiment"); it is parsed here with a regular
 expression of its own, independently of the report's formatter. The other checks are
 relations the paper states in its text (headline percentages, which method is better
 where) or that its table obeys (bold = Tukey group a, letters follow the means).

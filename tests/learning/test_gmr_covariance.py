@@ -80,7 +80,7 @@ def test_moment_matched_agrees_with_a_monte_carlo_of_the_joint_mixture():
 
 
 def test_on_the_shipped_model_precisions_differ_as_reported():
-    """REFERENCE.md: precisions differ by ~1.05x median, up to ~8x early in the start frame."""
+    """docs/protocol.md (gmr_covariance): precisions differ by ~1.05x median, up to ~8x early in the start frame."""
     model = load_model()
     ratios = []
     for j in range(model.n_frames):
