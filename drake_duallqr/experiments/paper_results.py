@@ -152,7 +152,7 @@ HEADLINE = {
 #: translation decrease against InfLQR; 3.7 is what the rounded Table 1 gives.
 HEADLINE_TRANSLATION_VS_INF_CONCLUSION = -3.7
 
-#: The published apple-grasping experiment on the real UR5e (section "Apple grasping"):
+#: The published apple-grasping experiment on the real UR5e (section "Results of apple grasping experiment"):
 #: 109 of 110 attempts grasped (the failure at rho -0.3), fastest at rho -1.2 with
 #: 14.9 s on average, 15.6 s for the slowest setting.
 GRASP = {"attempts": 110, "successes": 109, "failed_rho": -0.3, "fastest_rho": -1.2, "fastest_time_s": 14.9, "slowest_time_s": 15.6}
