@@ -1,7 +1,7 @@
 """The authors' control ticks, timed: InfLQR and DualLQR as traj_executor_reactive.py
 computes them every 6 Hz tick, and the IK that follows both.
 
-Issue 14 asks what compute delay InfLQR's online maths really costs against DualLQR's
+The authors'-conventions work asks what compute delay InfLQR's online maths really costs against DualLQR's
 table look-ups. This script replays one closed-loop run per controller (goal central,
 target rolling 0.45 rad at 1 rad/s, rho = 0, the shipped model) and times each tick
 written operation by operation as the authors' code does it (facts from their public

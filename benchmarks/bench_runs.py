@@ -8,7 +8,7 @@
            motion-capture delay; the run ends at the grasp (a simulator monitor), so its
            simulated time is read from the Context. ``grasp-lumped``: the same with the
            earlier latency model (45 ms delay + the 30 ms first-order servo) and the rigid
-           cup on a hinged pendulum, the grasp preset before issue 12.
+           cup on a hinged pendulum, the grasp preset before its bellows cup and servoJ filter.
 
 ``reach``  the sweep's per-run reachability check (``Station.check_reachable``: up to 9
            inverse-kinematics solves, cached per pose in ``reach.py``), cold (cache

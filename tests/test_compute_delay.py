@@ -1,5 +1,5 @@
 """A controller's compute delay d reaches the arm d after each control instant, in every
-preset (issue 14: with the IK stepping only at the control instants, any d > 0 missed
+preset (fixed in the authors'-conventions work: with the IK stepping only at the control instants, any d > 0 missed
 its own period and every command reached the arm a whole period late)."""
 
 import numpy as np
@@ -54,7 +54,7 @@ def test_grasp_preset_the_arm_servo_gets_each_command_d_later(d):
 
 
 def test_a_short_and_a_long_delay_are_no_longer_the_same():
-    """The artefact of issue 14: 1 ms and 50 ms gave InfLQR the same orientation accuracy."""
+    """The artefact this fixed: 1 ms and 50 ms gave InfLQR the same orientation accuracy."""
     run = Run(goal="central", axis="yaw", amplitude="high")
     acc = {d: Station(preset("paper", controller="inf", compute_delay_s=d)).run(run).metrics["accuracy"] for d in (0.0, 0.001, 0.05)}
     assert acc[0.0] - acc[0.001] < 0.05  # measured 0.859, 0.824, 0.702

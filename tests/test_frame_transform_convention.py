@@ -77,7 +77,7 @@ def test_mirrored_changes_positions_only(rng):
 
 
 def test_mirrored_is_proper_for_a_frame_without_rotation(rng):
-    """The issue's example: zero frame rotation, mirrored reproduces proper exactly."""
+    """The harmless case: zero frame rotation, mirrored reproduces proper exactly."""
     x = random_poses(rng, 30)
     f = np.column_stack([rng.normal(size=(30, 3)), np.zeros((30, 3))])
     np.testing.assert_array_equal(encode_in_frame(x, f, "mirrored"), encode_in_frame(x, f, "proper"))

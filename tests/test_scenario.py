@@ -245,7 +245,7 @@ def test_run_defaults_are_the_protocols():
 
 
 def test_the_earlier_grasp_preset_is_one_set_of_flat_overrides():
-    """The grasp preset before issue 12 (the lumped 45 ms, the 30 ms first-order servo, the
+    """The grasp preset before its bellows-cup rework (the lumped 45 ms, the 30 ms first-order servo, the
     rigid cup on a hinged pendulum), as the ablation and the predictor measurement use it."""
     s = preset("grasp", servoj=False, latency_s=0.045, latency_period_s=1.0 / 1200.0, cup="rigid", pivot="hinge")
     assert s.arm == ServoArm() and s.latency == Latency() and s.target == Pendulum(pivot="hinge", cup=CupParameters())

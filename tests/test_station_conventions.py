@@ -46,7 +46,7 @@ def one_orientation_models():
 
 @pytest.mark.parametrize("controller", ["dual", "inf", "single"])
 def test_mirrored_is_proper_while_the_frames_keep_their_demonstrated_orientation(one_orientation_models, controller):
-    """The issue's example end to end: no target rotation at run time and one frame
+    """The harmless case end to end: no target rotation at run time and one frame
     orientation in the demonstrations, the mirrored transform (trained and run) gives the
     proper transform's run; a rolling target makes them differ."""
     runs = {}

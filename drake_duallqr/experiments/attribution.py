@@ -1,6 +1,6 @@
 """Attribution: what each convention switch does to the paper's InfLQR-vs-DualLQR ranking.
 
-Issue 14, part 4. The switches of :mod:`drake_duallqr.conventions` (one per place where
+The switches of :mod:`drake_duallqr.conventions` (one per place where
 the authors' code departs from the paper's equations) are ablated one at a time, both
 ways:
 

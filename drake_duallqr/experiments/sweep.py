@@ -59,7 +59,7 @@ class SweepSpec:
     axis2: str = "none"  # a second oscillation axis added to every run (two-axis motion)
     amplitude2: str = "none"  # its level
     model: str = ""  # model file; "" = the shipped model of the conventions' training switches
-    conventions: Conventions = PAPER  # issue 14: the paper's equations, the authors' code, or a mix
+    conventions: Conventions = PAPER  # the paper's equations, the authors' code, or a mix
 
     def validate(self) -> "SweepSpec":
         """Check every field (ValueError, one line naming the value) and return the spec

@@ -35,7 +35,7 @@ def test_integrates_x_plus_dt_u_with_a_first_order_hold():
 
 def test_compute_delay_shifts_the_whole_first_order_ramp_by_the_delay():
     """The stream is the undelayed one, d later: the ramp of the command sampled at t_k
-    runs over [t_k + d, t_{k+1} + d]. (Before issue 14 the ramp was squeezed into
+    runs over [t_k + d, t_{k+1} + d]. (Before the compute-delay fix the ramp was squeezed into
     [t_k + d, t_{k+1}], so an IK sampling at the control instants saw no delay at all.)"""
     x0, u, d = np.zeros(6), np.ones(6), 0.06
     x, _ = simulate(u, x0, 0.05, delay=d)
