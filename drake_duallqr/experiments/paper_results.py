@@ -148,7 +148,7 @@ HEADLINE = {
     ("rotation", "inf"): -2.8,
     ("rotation", "single"): -6.8,
 }
-#: The abstract and conclusion give 3.7 % (not the Results section's 3.9 %) for the
+#: The conclusion gives 3.7 % (not the Results section's 3.9 %) for the
 #: translation decrease against InfLQR; 3.7 is what the rounded Table 1 gives.
 HEADLINE_TRANSLATION_VS_INF_CONCLUSION = -3.7
 

@@ -93,7 +93,7 @@ def test_headline_percentages_follow_from_the_table():
         # Table 1 is rounded, so allow a little more than the printed rounding.
         assert pct == pytest.approx(printed, abs=0.35), (metric, other)
         assert report[(metric, other)] == (pytest.approx(pct, abs=1e-12), 7)
-    # The abstract's 3.7 % is what the rounded table gives; the Results section's 3.9 % is not.
+    # The conclusion's 3.7 % is what the rounded table gives; the Results section's 3.9 % is not.
     assert _plain_headline("translation", "inf") == pytest.approx(P.HEADLINE_TRANSLATION_VS_INF_CONCLUSION, abs=0.05)
 
 

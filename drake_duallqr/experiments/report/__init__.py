@@ -44,7 +44,7 @@ Definitions used throughout
 * *Headline percentage* of DualLQR against method M for a metric:
   ``mean over the oscillation groups g of (mean_dual(g) - mean_M(g)) / mean_M(g) * 100``.
   Applied to the paper's rounded Table 1 it gives +18.1, +7.1, -3.7, -25.7, -2.8, -6.8
-  against the printed +18, +7.0, -3.9 (3.7 in abstract and conclusion), -26, -2.8, -6.8.
+  against the printed +18, +7.0, -3.9 (3.7 in the conclusion), -26, -2.8, -6.8.
 * Confidence bars: the 95 % t-interval of the mean over runs,
   ``t(0.975, n - 1) * sd / sqrt(n)``.
 """

@@ -161,7 +161,7 @@ def format_headline_markdown(hl, title):
         "Formula: `pct = mean over the oscillation groups g of (mean_dual(g) - mean_other(g)) / mean_other(g) * 100`, "
         "each method at its chosen rho (positive = DualLQR higher; for distances negative = DualLQR travelled less). "
         "'paper table' applies the same formula to the paper's rounded Table 1; it reproduces the printed values "
-        f"(the Results section prints -3.9 % for translation against InfLQR, the abstract and conclusion "
+        f"(the Results section prints -3.9 % for translation against InfLQR, the conclusion "
         f"{HEADLINE_TRANSLATION_VS_INF_CONCLUSION:g} %).",
         "",
         "| Metric | DualLQR vs | ours % | groups | paper printed % | paper table % | ours - printed |",

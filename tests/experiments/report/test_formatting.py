@@ -69,7 +69,7 @@ def test_comparison_headline_and_claims_markdown():
     assert "| None | DualLQR | accuracy | n/a±n/a (n/a) | **0.96±0.11**<sup>a</sup> (0) | n/a | n/a | n/a / a | n/a / yes |" in md
     assert "| High, Orientation | InfLQR | accuracy | 0.55±0.25<sup>b</sup> (0) | 0.55±0.25<sup>b</sup> (0) | 0.000 | 0.0 | b / b | no / no |" in md
     hl = format_headline_markdown(headline(paper_as_table1()), "H")
-    assert "| translation | InfLQR | -3.7 | 7 | -3.9 | -3.7 | 0.2 |" in hl and "abstract and conclusion -3.7 %" in hl
+    assert "| translation | InfLQR | -3.7 | 7 | -3.9 | -3.7 | 0.2 |" in hl and "the conclusion -3.7 %" in hl
     claims = format_claims_markdown([{"claim": "(a) x", "holds": True, "evidence": "e1"}, {"claim": "(b) y", "holds": False, "evidence": "e2"}])
     assert claims.splitlines()[2:] == ["- **holds**: (a) x.  ", "  Evidence: e1", "- **does not hold**: (b) y.  ", "  Evidence: e2"]
 
