@@ -28,7 +28,17 @@ time_index         paper: one model step     authors: ``int(t/T (N-2))``   run (
 phase              zero                      random: from the run id       run (the target)
 ik                 differential: DiffIK,     position: ``solve_ik`` to     run (the arm)
                    UR5e velocity limits      convergence, applied at once
+inf_frame          world: frames, product,   start: all of it in the start run (InfLQR)
+                   GMR, DARE and u in the    frame S, each frame moved by
+                   world                     its exact pose in S, the goal
+                                             ``x_SE + dt u`` taken to the
+                                             world
 =================  ========================  ============================  ================
+
+``frame_transform`` says how a frame's Gaussians are moved (by ``R`` or ``R^T``);
+``inf_frame`` says by which poses InfLQR moves them and in which coordinates it
+regresses and solves its DARE (the frames' world poses, or their poses in S). The two are
+separate departures: the authors' code has both, and either can be switched alone.
 
 The training switches (:data:`TRAINING`) are what a model file records
 (:attr:`~drake_duallqr.learning.tpgmm.TPGMM.training_conventions` and its K); a run takes
@@ -38,7 +48,8 @@ the shipped model its training switches name (:func:`shipped_model_path`).
 
 Pure Python: the value names are written here (tests check them against the kernels that
 implement them: ``poses.FRAME_TRANSFORMS``, ``gaussians.GMR_COVARIANCES``,
-``tpgmm.EM_INITS``, ``demos.PAIRINGS``, ``timing.TIME_INDEX_RULES``, ``timing.PHASE_RULES``).
+``tpgmm.EM_INITS``, ``demos.PAIRINGS``, ``timing.TIME_INDEX_RULES``, ``timing.PHASE_RULES``,
+``systems.inf_lqr.INF_FRAMES``).
 """
 
 # (No ``from __future__ import annotations``: pydrake's YAML loader reads the field types.)
@@ -60,11 +71,12 @@ SWITCHES = {
     "time_index": ("paper", "authors"),
     "phase": ("zero", "random"),
     "ik": ("differential", "position"),
+    "inf_frame": ("world", "start"),
 }
 #: Switches that act when a model is trained (a model file records them).
 TRAINING = ("frame_transform", "em_init", "n_components", "pairing")
 #: Switches that act when a model is run.
-RUN_TIME = ("frame_transform", "dual_end_state", "gmr_covariance", "time_index", "phase", "ik")
+RUN_TIME = ("frame_transform", "dual_end_state", "gmr_covariance", "time_index", "phase", "ik", "inf_frame")
 # pbdlib's EM limits, which go with its random start (tpgmm.AUTHORS_FIT_OPTIONS).
 _PBDLIB_EM = {"max_iter": 100, "tol": 1e-5}
 _DATA = Path(__file__).resolve().parent / "data"
@@ -83,6 +95,7 @@ class Conventions:
     time_index: str = "paper"
     phase: str = "zero"
     ik: str = "differential"
+    inf_frame: str = "world"
 
     def validate(self) -> "Conventions":
         """ValueError with one line naming the switch and the value. Returns self."""

@@ -102,13 +102,14 @@ def add_controllers(builder, scenario: Scenario, model: TPGMM, n_control: int, t
     frame into a PrecisionWeightedCombiner, or with ``dual_end_state=moving_frame`` one
     MovingFrameDualLqrController (its ``u_W`` port's system needs
     ``set_initial_target`` per run). ``single``: the target frame's alone. Every one
-    takes the scenario's frame transform, GMR covariance and time index conventions."""
+    takes the scenario's frame transform, GMR covariance and time index conventions;
+    InfLQR its ``inf_frame`` too (the world, or the authors' start frame)."""
     s, conv = scenario, scenario.conventions
     opts = {"transform": conv.frame_transform, "time_index": conv.time_index_rule}
     (_, x_WS, _), (_, x_WT, _) = task_frames[:2]
     if s.controller == "inf":
         names = [name for _, _, name in task_frames]
-        ctrl = builder.AddNamedSystem("inf_lqr", InfLqrController(model, s.control_rate_hz, n_control, s.rho, frame_names=names, covariance=conv.gmr_covariance, **opts))
+        ctrl = builder.AddNamedSystem("inf_lqr", InfLqrController(model, s.control_rate_hz, n_control, s.rho, frame_names=names, covariance=conv.gmr_covariance, frame=conv.inf_frame, **opts))
         builder.Connect(x_WE, ctrl.GetInputPort("x_WE"))
         for j, port, _ in task_frames:
             builder.Connect(port, ctrl.frame_input(j))
@@ -222,9 +223,14 @@ def check_reachable(scenario: Scenario, run: Run, x_WS=None) -> None:
 
 
 class Station:
-    """The Diagram for one :class:`Scenario`, built once; :meth:`run` resets and runs it."""
+    """The Diagram for one :class:`Scenario`, built once; :meth:`run` resets and runs it.
 
-    def __init__(self, scenario: Scenario, model: TPGMM | None = None, meshcat=None):
+    ``x_WS``: the start frame S in the world (6,), default the tool pose at the start
+    joints (the paper's). The arm starts at the start joints either way and the goals
+    are poses in S, so another ``x_WS`` is a start frame the tool does not start at (e.g.
+    a rotated one, for tests of the frames)."""
+
+    def __init__(self, scenario: Scenario, model: TPGMM | None = None, meshcat=None, x_WS=None):
         self.scenario = s = scenario.validate()
         path = None if model is not None else (s.model or shipped_model_path(s.conventions))
         self.model = m = model or load_model(path)
@@ -232,7 +238,9 @@ class Station:
         # What the runs really use: the run-time conventions, the model's training ones.
         self.conventions = s.conventions.effective(m)
         self.duration, self.n_control = check_station(s, m)
-        self.x_WS = M.start_tool_pose()
+        self.x_WS = M.start_tool_pose() if x_WS is None else np.array(x_WS, dtype=float)
+        if self.x_WS.shape != (6,) or not np.all(np.isfinite(self.x_WS)):
+            raise ValueError(f"x_WS must be 6 finite numbers x,y,z,roll,pitch,yaw, got {x_WS!r}")
         self._build(meshcat)
 
     def _build(self, meshcat) -> None:

@@ -10,7 +10,7 @@ duallqr report "$out/paper"                                  # -> $out/paper/_re
 duallqr report "$out/paper" --out "$out/paper/_report_chord" --rotation rotation_chord  # the authors' chord variant
 duallqr sweep --preset paper --conventions authors --out "$out/authors"   # the same 13,167 runs under the authors' conventions
 duallqr report "$out/authors"                                # -> $out/authors/_report: claims (a)-(e) under the authors' conventions
-duallqr attribution "$out/attribution" --paper "$out/paper" --authors "$out/authors"  # each switch both ways (22 variants x 627 runs) + Table 1 in four columns
+duallqr attribution "$out/attribution" --paper "$out/paper" --authors "$out/authors"  # each switch both ways (25 variants x 627 runs) + Table 1 in four columns
 # The authors' EM starts at random: the two sets and the authors' two training-switch
 # removals that move the gap most, with every model retrained at EM seeds 0-4.
 duallqr attribution "$out/em_seeds" --em-seeds 0:4 --variant paper --variant authors \

@@ -30,9 +30,11 @@ def test_the_values_are_the_kernels_own():
     from drake_duallqr.learning.tpgmm import AUTHORS_FIT_OPTIONS, EM_INITS
     from drake_duallqr.poses import FRAME_TRANSFORMS
     from drake_duallqr.scenes.ur5e import IK_MODES
+    from drake_duallqr.systems.inf_lqr import INF_FRAMES
 
     assert SWITCHES["frame_transform"] == FRAME_TRANSFORMS and SWITCHES["gmr_covariance"] == GMR_COVARIANCES
     assert SWITCHES["em_init"] == EM_INITS and SWITCHES["pairing"] == PAIRINGS and SWITCHES["phase"] == PHASE_RULES
+    assert SWITCHES["inf_frame"] == INF_FRAMES
     assert SWITCHES["ik"] == IK_MODES and [Conventions(time_index=v).time_index_rule for v in SWITCHES["time_index"]] == list(TIME_INDEX_RULES)
     # Training the authors' way is AUTHORS_FIT_OPTIONS, the record's switches and pbdlib's EM limits.
     assert AUTHORS.fit_options() == AUTHORS_FIT_OPTIONS

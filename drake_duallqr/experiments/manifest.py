@@ -68,7 +68,8 @@ def _short(sha: str) -> str:
 def check_resume(out_dir, manifest: dict, legacy: dict | None = None) -> str:
     """Refuse to resume into ``out_dir`` unless its manifest matches ``manifest``.
 
-    ``legacy``: design fields older manifests lack, with the value they meant. Returns a
+    ``legacy``: design fields older manifests lack, with the value they meant (for a
+    mapping, also its keys an older manifest's mapping lacks). Returns a
     note for the user ("" when there is nothing to say): a manifest from before inputs
     were recorded is accepted when the design matches. Raises ValueError with one line
     saying what differs and how to start fresh."""
@@ -83,7 +84,9 @@ def check_resume(out_dir, manifest: dict, legacy: dict | None = None) -> str:
         raise ValueError(f"{quote(path)} is not a sweep manifest ({type(exc).__name__}); {fresh}") from None
     if not isinstance(old, dict):
         raise ValueError(f"{quote(path)} is not a sweep manifest; {fresh}")
-    old = {**(legacy or {}), **old}
+    # A legacy mapping fills the keys of a recorded mapping too: a manifest written before
+    # a convention switch existed ran that switch's then only (the paper's) value.
+    old = {**(legacy or {}), **old, **{k: {**v, **old[k]} for k, v in (legacy or {}).items() if isinstance(v, dict) and isinstance(old.get(k), dict)}}
     design = {k: v for k, v in manifest.items() if k not in ("n_runs", "inputs")}
     diff = sorted(k for k in design if old.get(k) != design[k])
     if diff:

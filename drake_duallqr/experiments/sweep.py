@@ -299,7 +299,7 @@ def check_sweep(spec: SweepSpec, out_dir):
     check_output_dir(out_dir, "--out", create_parents=True)
     conventions_key(spec)  # loads the model: a missing, bad or mismatched one fails here, before any file
     manifest = make_manifest(spec, sweep_inputs(spec))
-    # (a manifest written before the conventions existed is the paper's)
+    # (a manifest written before the conventions, or one of their switches, existed is the paper's)
     note = check_resume(out_dir, manifest, legacy={"conventions": dataclasses.asdict(PAPER)})
     _check_contents(out_dir)
     return spec, manifest, note

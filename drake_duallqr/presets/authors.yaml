@@ -17,3 +17,4 @@ conventions:
   time_index: authors
   phase: random
   ik: position
+  inf_frame: start

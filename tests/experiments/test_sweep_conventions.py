@@ -45,6 +45,23 @@ def test_a_manifest_from_before_the_conventions_is_the_papers(tmp_path):
         run_sweep(tiny(conventions=AUTHORS), tmp_path, workers=1)
 
 
+def test_a_manifest_from_before_a_switch_existed_ran_its_papers_value(tmp_path):
+    """A manifest whose conventions lack a later switch (inf_frame) ran that switch's
+    paper value: a paper sweep resumes, and an authors sweep of then (InfLQR in the world)
+    is not the authors' set of now."""
+    for conventions, resumes in ((PAPER, True), (AUTHORS, False)):
+        spec, out = tiny(conventions=conventions), tmp_path / conventions.label
+        old = json.loads(json.dumps(dataclasses.asdict(spec)))
+        del old["conventions"]["inf_frame"]
+        out.mkdir()
+        (out / "_sweep.json").write_text(json.dumps(old))
+        if resumes:
+            assert run_sweep(spec, out, workers=1)["ran"] == 1
+        else:
+            with pytest.raises(ValueError, match="different sweep.*inf_frame': 'world'"):
+                run_sweep(spec, out, workers=1)
+
+
 def test_bad_convention_settings_are_one_line_errors(tmp_path):
     with pytest.raises(ValueError, match="random_phase and the random-phase convention both set the phase"):
         sweep_spec("quick", random_phase=True, conventions=AUTHORS)
