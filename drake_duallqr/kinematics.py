@@ -131,7 +131,30 @@ def solve_ik(x_WE_goal, q_seed, max_iterations: int = 30, max_searches: int = 10
 
     ``x_WE_goal``: a pose vector (6,) or a transform (4, 4). ``rng``: a
     ``numpy.random.Generator`` or seed for the restarts (default seed 0).
+
+    The searches are the sequential ones of the module docstring, and the answer is
+    theirs bit for bit (:func:`_solve_ik_sequential` is that loop, kept as the
+    reference): the first search, from the seed, runs alone; if it fails, the restarts
+    run side by side, one batched Levenberg-Marquardt step per iteration
+    (:func:`_restarts_batched`, the same floating-point operations per search), and the
+    answer is the first restart, in order, that converges. A Generator passed as ``rng``
+    is left where the sequential searches would leave it.
     """
+    X_goal, q = _check_ik_args(x_WE_goal, q_seed, max_iterations, max_searches, tol, damping)
+    q, ok, i, E = _search(q, X_goal, max_iterations, tol, damping)
+    if ok or max_searches == 1:
+        return IkResult(q, ok, i, 1, E)
+    rng = np.random.default_rng(0 if rng is None else rng)  # (only now: making one costs more than a search)
+    state = rng.bit_generator.state
+    starts = rng.uniform(-restart_limit, restart_limit, (max_searches - 1, 6))
+    q_r, ok_r, used, total_r, E_r = _restarts_batched(starts, X_goal, max_iterations, tol, damping)
+    # Leave the Generator where drawing one restart at a time would have left it.
+    rng.bit_generator.state = state
+    rng.uniform(-restart_limit, restart_limit, (used, 6))
+    return IkResult(q_r, ok_r, i + total_r, 1 + used, E_r)
+
+
+def _check_ik_args(x_WE_goal, q_seed, max_iterations, max_searches, tol, damping):
     X_goal = np.asarray(x_WE_goal, dtype=float)
     if X_goal.shape == (6,):
         X_goal = pose_to_matrix(X_goal)
@@ -140,25 +163,157 @@ def solve_ik(x_WE_goal, q_seed, max_iterations: int = 30, max_searches: int = 10
     q = _joints(q_seed).copy()
     if max_iterations < 1 or max_searches < 1 or not tol > 0 or not damping >= 0:
         raise ValueError(f"need max_iterations >= 1, max_searches >= 1, tol > 0 and damping >= 0, got {max_iterations}, {max_searches}, {tol}, {damping}")
+    return X_goal, q
+
+
+def _search(q, X_goal, max_iterations, tol, damping):
+    """One search from ``q``: ``(q, converged, steps, E)``; the steps a failed search
+    counts (a singular step counts as one), as :func:`_solve_ik_sequential` adds them."""
+    E = math.inf
+    for i in range(max_iterations + 1):
+        frames = joint_frames(q)
+        X = frames[6] @ X_TOOL0_TOOL
+        e = pose_error(X, X_goal)
+        E = 0.5 * float(e @ e)
+        if E < tol:
+            return q, True, i, E
+        if i == max_iterations:
+            break
+        J = _jacobian(frames, X[:3, 3])
+        try:
+            q = q + np.linalg.solve(J.T @ J + damping * E * np.eye(6), J.T @ e)
+        except np.linalg.LinAlgError:  # a singular step: abandon this search, as rtb does
+            i += 1
+            break
+    return q, False, i, E
+
+
+def _solve_ik_sequential(x_WE_goal, q_seed, max_iterations: int = 30, max_searches: int = 100, tol: float = 1e-6, damping: float = 0.1, restart_limit: float = UR5E_POSITION_LIMIT, rng=None) -> IkResult:
+    """:func:`solve_ik` one search after another (the reference the batched restarts
+    are tested against, tests/test_kinematics.py)."""
+    X_goal, q = _check_ik_args(x_WE_goal, q_seed, max_iterations, max_searches, tol, damping)
     rng = np.random.default_rng(0 if rng is None else rng)
     total, E = 0, math.inf
     for search in range(1, max_searches + 1):
         if search > 1:
             q = rng.uniform(-restart_limit, restart_limit, 6)
-        for i in range(max_iterations + 1):
-            frames = joint_frames(q)
-            X = frames[6] @ X_TOOL0_TOOL
-            e = pose_error(X, X_goal)
-            E = 0.5 * float(e @ e)
-            if E < tol:
-                return IkResult(q, True, total + i, search, E)
-            if i == max_iterations:
-                break
-            J = _jacobian(frames, X[:3, 3])
-            try:
-                q = q + np.linalg.solve(J.T @ J + damping * E * np.eye(6), J.T @ e)
-            except np.linalg.LinAlgError:  # a singular step: abandon this search, as rtb does
-                i += 1
-                break
+        q, ok, i, E = _search(q, X_goal, max_iterations, tol, damping)
+        if ok:
+            return IkResult(q, True, total + i, search, E)
         total += i
     return IkResult(q, False, total, max_searches, E)
+
+
+# ------------------------------------------------------------------ batched restarts
+# Each function below evaluates, for a stack of n searches, exactly the floating-point
+# operations its one-search counterpart does (math's cos, sin and atan2 element by
+# element; numpy's matmul, which calls the same BLAS routine per matrix as for one
+# matrix; elementwise arithmetic in the same order), so that every search's iterates
+# are the sequential ones bit for bit. tests/test_kinematics.py checks this.
+
+_TRIG = (math.cos, math.sin)
+
+
+def _joint_frames_batched(q) -> np.ndarray:
+    """:func:`joint_frames` of ``q`` (n, 6): ``X_W_i`` (n, 7, 4, 4)."""
+    n = q.shape[0]
+    out = np.empty((n, 7, 4, 4))
+    out[:, 0] = X_W_BASE
+    flat = q.T.ravel().tolist()  # joint by joint
+    cos = np.fromiter(map(math.cos, flat), float, 6 * n).reshape(6, n)
+    sin = np.fromiter(map(math.sin, flat), float, 6 * n).reshape(6, n)
+    A = np.zeros((n, 4, 4))
+    A[:, 3, 3] = 1.0
+    for i in range(6):
+        ct, st = cos[i], sin[i]
+        a, d, ca, sa = UR5E_DH.a[i], UR5E_DH.d[i], _CA[i], _SA[i]
+        A[:, 0, 0], A[:, 0, 1], A[:, 0, 2], A[:, 0, 3] = ct, -st * ca, st * sa, a * ct
+        A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = st, ct * ca, -ct * sa, a * st
+        A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = sa, ca, d
+        np.matmul(out[:, i], A, out=out[:, i + 1])
+    return out
+
+
+def _jacobian_batched(frames, p_E) -> np.ndarray:
+    """:func:`_jacobian` of frames (n, 7, 4, 4) and tool positions (n, 3): (n, 6, 6)."""
+    z = np.swapaxes(frames[:, :6, :3, 2], 1, 2)  # (n, 3, 6)
+    r = p_E[:, :, None] - np.swapaxes(frames[:, :6, :3, 3], 1, 2)
+    J = np.empty((frames.shape[0], 6, 6))
+    J[:, 0] = z[:, 1] * r[:, 2] - z[:, 2] * r[:, 1]
+    J[:, 1] = z[:, 2] * r[:, 0] - z[:, 0] * r[:, 2]
+    J[:, 2] = z[:, 0] * r[:, 1] - z[:, 1] * r[:, 0]
+    J[:, 3:] = z
+    return J
+
+
+def _dot_rows(a) -> np.ndarray:
+    """``a[k] @ a[k]`` for every row of ``a`` (n, m). numpy's matmul of a (1, m) by an
+    (m, 1) stack calls its 1-D dot per pair, as ``a[k] @ a[k]`` does."""
+    return np.matmul(a[:, None, :], a[:, :, None])[:, 0, 0]
+
+
+def _pose_error_batched(X, X_goal) -> np.ndarray:
+    """:func:`pose_error` of transforms (n, 4, 4) against one goal (4, 4): (n, 6)."""
+    n = X.shape[0]
+    e = np.empty((n, 6))
+    e[:, :3] = X_goal[:3, 3] - X[:, :3, 3]
+    R = X_goal[:3, :3] @ np.swapaxes(X[:, :3, :3], 1, 2)
+    li = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
+    norm = np.sqrt(_dot_rows(li))
+    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    angle = np.fromiter(map(math.atan2, norm.tolist(), (tr - 1.0).tolist()), float, n)
+    e[:, 3:] = angle[:, None] * li / norm[:, None]
+    for k in np.flatnonzero(~(norm >= 1e-6)):  # below 1e-6 rad, or near a half turn
+        e[k, 3:] = 0.5 * li[k] if tr[k] > 0.0 else Rotation.from_matrix(R[k]).as_rotvec()
+    return e
+
+
+def _restarts_batched(starts, X_goal, max_iterations, tol, damping):
+    """The restarts from ``starts`` (m, 6), side by side. Returns ``(q, converged,
+    searches used, steps over them, E)`` of what :func:`_solve_ik_sequential` returns
+    after its first search: the first restart in order that converges, or the last one's
+    final iterate."""
+    m = starts.shape[0]
+    q = starts.copy()
+    E = np.full(m, math.inf)
+    steps = np.full(m, max_iterations)  # what a search that fails counts
+    done_at = np.full(m, -1)  # the iteration at which a search converged
+    active = np.ones(m, dtype=bool)
+    eye = np.eye(6)
+    for i in range(max_iterations + 1):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        qa = q[idx]
+        frames = _joint_frames_batched(qa)
+        X = frames[:, 6] @ X_TOOL0_TOOL
+        e = _pose_error_batched(X, X_goal)
+        Ea = 0.5 * _dot_rows(e)
+        E[idx] = Ea
+        conv = Ea < tol
+        done_at[idx[conv]], steps[idx[conv]] = i, i
+        active[idx[conv]] = False
+        first = np.flatnonzero(done_at >= 0)
+        if first.size and not active[: first[0]].any():
+            break  # every search before the first converged one has failed: the answer is known
+        if i == max_iterations:
+            break
+        keep = ~conv
+        idx, e, Ea, frames, X = idx[keep], e[keep], Ea[keep], frames[keep], X[keep]
+        J = _jacobian_batched(frames, X[:, :3, 3])
+        Jt = np.swapaxes(J, 1, 2)
+        lhs = Jt @ J + (damping * Ea)[:, None, None] * eye
+        rhs = Jt @ e[:, :, None]  # (n, 6, 1): numpy 2 solves (..., M, K) right-hand sides
+        try:
+            q[idx] = q[idx] + np.linalg.solve(lhs, rhs)[:, :, 0]
+        except np.linalg.LinAlgError:  # some step is singular: that search is abandoned, one step counted
+            for k, row in enumerate(idx):
+                try:
+                    q[row] = q[row] + np.linalg.solve(lhs[k], rhs[k, :, 0])
+                except np.linalg.LinAlgError:
+                    active[row], steps[row] = False, i + 1
+    first = np.flatnonzero(done_at >= 0)
+    if first.size:
+        s = first[0]
+        return q[s], True, s + 1, int(steps[:s].sum()) + int(done_at[s]), float(E[s])
+    return q[m - 1], False, m, int(steps.sum()), float(E[m - 1])

@@ -122,6 +122,79 @@ def test_unreachable_goal_uses_every_search_and_is_seeded():
     np.testing.assert_array_equal(a.q, b.q)
 
 
+def _ik_cases():
+    """Goals of every kind the searches meet: reached by the first search, reached by a
+    restart, and out of reach (every search to the iteration cap)."""
+    rng = np.random.default_rng(11)
+    x0 = tool_pose(START_Q)
+    cases = []
+    for k in range(24):
+        q = START_Q + rng.normal(0.0, 0.3, 6)
+        kind = k % 3
+        if kind == 0:
+            goal = tool_pose(START_Q + rng.normal(0.0, 0.05, 6))
+        elif kind == 1:
+            goal = tool_pose(rng.uniform(-3.0, 3.0, 6))
+        else:
+            goal = x0 + np.r_[rng.normal(0.0, 1.5, 3), rng.normal(0.0, 1.0, 3)]
+        cases.append((goal, q))
+    return cases
+
+
+def test_the_batched_restarts_are_the_searches_one_by_one_bit_for_bit():
+    """solve_ik runs its restarts side by side; the answer (joints, success, steps,
+    searches, residual) is the one-search-after-another loop's exactly, on first-search
+    successes, restart successes and goals out of reach."""
+    from drake_duallqr.kinematics import _solve_ik_sequential
+
+    kinds = set()
+    for goal, q in _ik_cases():
+        a, b = _solve_ik_sequential(goal, q), solve_ik(goal, q)
+        np.testing.assert_array_equal(a.q, b.q)
+        assert (a.success, a.iterations, a.searches, a.residual) == (b.success, b.iterations, b.searches, b.residual)
+        kinds.add("first" if a.success and a.searches == 1 else "restart" if a.success else "failed")
+    assert kinds == {"first", "restart", "failed"}  # the cases cover all three
+    # Fewer searches and iterations: the stopping rule is the same at every cap.
+    goal, q = _ik_cases()[2]
+    for its, searches in ((1, 2), (5, 7), (30, 3)):
+        a, b = _solve_ik_sequential(goal, q, max_iterations=its, max_searches=searches), solve_ik(goal, q, max_iterations=its, max_searches=searches)
+        np.testing.assert_array_equal(a.q, b.q)
+        assert (a.success, a.iterations, a.searches, a.residual) == (b.success, b.iterations, b.searches, b.residual)
+
+
+def test_a_generator_is_left_where_the_searches_one_by_one_leave_it():
+    from drake_duallqr.kinematics import _solve_ik_sequential
+
+    for goal, q in _ik_cases()[:6]:
+        g1, g2 = np.random.default_rng(3), np.random.default_rng(3)
+        _solve_ik_sequential(goal, q, rng=g1)
+        solve_ik(goal, q, rng=g2)
+        assert g1.bit_generator.state == g2.bit_generator.state
+
+
+def test_a_singular_step_abandons_that_restart_only(monkeypatch):
+    """Where np.linalg.solve refuses a step, the one-by-one loop abandons that search and
+    counts the step; the batched restarts do the same for the one restart."""
+    from drake_duallqr import kinematics as K
+
+    goal, q = _ik_cases()[2]
+    real = np.linalg.solve
+    calls = {"n": 0}
+
+    def flaky(a, b):  # every matrix whose (0, 0) entry has a given last bit is singular
+        bad = (a[..., 0, 0].view(np.int64) & 7) == 3
+        if np.any(bad):
+            raise np.linalg.LinAlgError("singular")
+        calls["n"] += 1
+        return real(a, b)
+
+    monkeypatch.setattr(K.np.linalg, "solve", flaky)
+    a, b = K._solve_ik_sequential(goal, q), K.solve_ik(goal, q)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert (a.success, a.iterations, a.searches, a.residual) == (b.success, b.iterations, b.searches, b.residual)
+    assert a.iterations < 30 * 100  # some searches were abandoned early
+
+
 def test_bad_inputs_are_one_clear_error():
     with pytest.raises(ValueError, match="x_WE_goal must be a finite pose vector"):
         solve_ik(np.zeros(5), START_Q)
