@@ -5,7 +5,7 @@ measured under load says so):
 
     python benchmarks/run_all.py [--json benchmarks/results.json] [--quick]
 
-``--quick`` shortens every part (fewer repeats, a 114-run sweep subset, 120 memory runs)
+``--quick`` shortens every part (fewer repeats, a 24-run conventions sample, a 114-run sweep subset, 120 memory runs)
 for a smoke check; the published figures in docs/performance.md use the defaults.
 """
 
@@ -19,6 +19,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import bench_control_step  # noqa: E402
+import bench_conventions  # noqa: E402
 import bench_runs  # noqa: E402
 import bench_sweep  # noqa: E402
 
@@ -34,10 +35,12 @@ def main(argv=None):
     if args.quick:
         bench_control_step.main(["--repeat", "3", "--closed-loop-runs", "2", *j])
         bench_runs.main(["--repeat", "4", *j])
+        bench_conventions.main(["--sample", "24", *j])
         sweep = ["--rhos", "0.0", "--goals", "central", "y+", "--memory-runs", "120"]
     else:
         bench_control_step.main(j)
         bench_runs.main(j)
+        bench_conventions.main(j)
         sweep = []
     if args.log:
         sweep += ["--log", args.log] + (["--results", args.results] if args.results else [])

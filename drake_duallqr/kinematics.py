@@ -47,6 +47,9 @@ for _a in (X_W_BASE, X_TOOL0_TOOL):
 
 _CA = [math.cos(a) for a in UR5E_DH.alpha]
 _SA = [math.sin(a) for a in UR5E_DH.alpha]
+_DH = list(zip(UR5E_DH.a, UR5E_DH.d, _CA, _SA))
+_EYE6 = np.eye(6)
+_EYE6.setflags(write=False)
 
 
 def _joints(q) -> np.ndarray:
@@ -59,14 +62,17 @@ def _joints(q) -> np.ndarray:
 def joint_frames(q) -> np.ndarray:
     """``X_W_i`` (7, 4, 4): the DH base (i = 0) and the frame after each joint (i = 1..6,
     frame 6 is tool0). Joint i turns about the z axis of frame i - 1."""
-    q = _joints(q)
     out = np.empty((7, 4, 4))
     out[0] = X_W_BASE
-    for i in range(6):
-        ct, st = math.cos(q[i]), math.sin(q[i])
-        a, d, ca, sa = UR5E_DH.a[i], UR5E_DH.d[i], _CA[i], _SA[i]
-        A = np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
-        out[i + 1] = out[i] @ A
+    A = np.zeros((4, 4))
+    A[3, 3] = 1.0
+    for i, v in enumerate(_joints(q).tolist()):
+        ct, st = math.cos(v), math.sin(v)
+        a, d, ca, sa = _DH[i]
+        A[0] = (ct, -st * ca, st * sa, a * ct)
+        A[1] = (st, ct * ca, -ct * sa, a * st)
+        A[2, 1:] = (sa, ca, d)
+        np.matmul(out[i], A, out=out[i + 1])
     return out
 
 
@@ -181,7 +187,7 @@ def _search(q, X_goal, max_iterations, tol, damping):
             break
         J = _jacobian(frames, X[:3, 3])
         try:
-            q = q + np.linalg.solve(J.T @ J + damping * E * np.eye(6), J.T @ e)
+            q = q + np.linalg.solve(J.T @ J + damping * E * _EYE6, J.T @ e)
         except np.linalg.LinAlgError:  # a singular step: abandon this search, as rtb does
             i += 1
             break
@@ -279,33 +285,38 @@ def _restarts_batched(starts, X_goal, max_iterations, tol, damping):
     steps = np.full(m, max_iterations)  # what a search that fails counts
     done_at = np.full(m, -1)  # the iteration at which a search converged
     active = np.ones(m, dtype=bool)
-    eye = np.eye(6)
+    eye = _EYE6
     for i in range(max_iterations + 1):
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
-        qa = q[idx]
-        frames = _joint_frames_batched(qa)
+        every = idx.size == m  # (the usual case on a goal out of reach: no gathers)
+        frames = _joint_frames_batched(q if every else q[idx])
         X = frames[:, 6] @ X_TOOL0_TOOL
         e = _pose_error_batched(X, X_goal)
         Ea = 0.5 * _dot_rows(e)
         E[idx] = Ea
         conv = Ea < tol
-        done_at[idx[conv]], steps[idx[conv]] = i, i
-        active[idx[conv]] = False
-        first = np.flatnonzero(done_at >= 0)
-        if first.size and not active[: first[0]].any():
-            break  # every search before the first converged one has failed: the answer is known
+        if conv.any():
+            done_at[idx[conv]], steps[idx[conv]] = i, i
+            active[idx[conv]] = False
+            s = idx[conv][0]
+            active[s + 1 :] = False  # a later search cannot be the answer any more
+            if not active[:s].any():
+                break  # every search before the first converged one has failed: the answer is known
+            keep = ~conv
+            idx, e, Ea, frames, X, every = idx[keep], e[keep], Ea[keep], frames[keep], X[keep], False
         if i == max_iterations:
             break
-        keep = ~conv
-        idx, e, Ea, frames, X = idx[keep], e[keep], Ea[keep], frames[keep], X[keep]
         J = _jacobian_batched(frames, X[:, :3, 3])
         Jt = np.swapaxes(J, 1, 2)
         lhs = Jt @ J + (damping * Ea)[:, None, None] * eye
         rhs = Jt @ e[:, :, None]  # (n, 6, 1): numpy 2 solves (..., M, K) right-hand sides
         try:
-            q[idx] = q[idx] + np.linalg.solve(lhs, rhs)[:, :, 0]
+            if every:
+                q = q + np.linalg.solve(lhs, rhs)[:, :, 0]
+            else:
+                q[idx] = q[idx] + np.linalg.solve(lhs, rhs)[:, :, 0]
         except np.linalg.LinAlgError:  # some step is singular: that search is abandoned, one step counted
             for k, row in enumerate(idx):
                 try:

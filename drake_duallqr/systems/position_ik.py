@@ -48,4 +48,6 @@ class PositionIk(LeafSystem):
     def _solve(self, context, discrete_state):
         z = context.get_discrete_state(self._state).get_value()
         result = solve_ik(self._X.Eval(context).GetAsMatrix4(), z[:6], **self._options)
-        discrete_state.set_value(self._state, np.r_[result.q, z[6] + (not result.success)])
+        state = np.empty(7)
+        state[:6], state[6] = result.q, z[6] + (not result.success)
+        discrete_state.set_value(self._state, state)
