@@ -82,6 +82,17 @@ def test_every_goal_is_the_authors_tick_on_the_logged_states(station, run):
     assert np.max(np.abs(np.diff(goals[:, :3, 3], axis=0))) > 1e-3
 
 
+def test_every_goal_is_the_authors_tick_with_the_protocols_start_frame():
+    """The factorial's own set-up: S is the tool's start pose (the tool starts at S)."""
+    station = Station(preset("authors", controller="inf"))
+    res = station.run(Run(goal="x+", axis="yaw", amplitude="high"))
+    rows, goals = _replica_goals(station.model, res, station.x_WS, station.scenario.control_rate_hz)
+    assert rows.size == station.n_control + 1
+    ours = pose_to_matrix(res.x_WE_desired[rows])
+    assert np.max(np.abs(ours[:, :3, 3] - goals[:, :3, 3])) <= 1e-9 * np.max(np.abs(goals[:, :3, 3]))
+    assert np.max(np.abs(ours[:, :3, :3] - goals[:, :3, :3])) <= 1e-9
+
+
 def test_the_world_convention_is_not_the_authors_tick_in_a_rotated_start_frame(station):
     """The check above can fail: InfLQR in the world (everything else the authors') misses
     their goals by far more than round-off once S is rotated."""
