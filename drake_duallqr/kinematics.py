@@ -150,7 +150,7 @@ def solve_ik(x_WE_goal, q_seed, max_iterations: int = 30, max_searches: int = 10
     q, ok, i, E = _search(q, X_goal, max_iterations, tol, damping)
     if ok or max_searches == 1:
         return IkResult(q, ok, i, 1, E)
-    rng = np.random.default_rng(0 if rng is None else rng)  # (only now: making one costs more than a search)
+    rng = np.random.default_rng(0 if rng is None else rng)  # only now: making one costs ~26 us, a tenth of a one-step search
     state = rng.bit_generator.state
     starts = rng.uniform(-restart_limit, restart_limit, (max_searches - 1, 6))
     q_r, ok_r, used, total_r, E_r = _restarts_batched(starts, X_goal, max_iterations, tol, damping)
