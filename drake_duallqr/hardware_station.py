@@ -323,12 +323,20 @@ def open_rig(robot: str, apple: str, clock=None, calibration=None, mocap_latency
     return interfaces, source, {"robot": robot, "apple": apple if kind[0] != "replay" else f"replay:{kind[1]}"}
 
 
+#: How long one interface's disconnect may take before it is left behind (s): ur_rtde's
+#: control interface stops its script on disconnect and waits for an answer.
+DISCONNECT_TIMEOUT_S = 5.0
+
+
 def close_rig(interfaces, source) -> None:
-    """Disconnect the robot's interfaces and the apple source (errors ignored: best effort)."""
+    """Disconnect the robot's interfaces and the apple source (errors ignored: best effort;
+    a disconnect that does not return within DISCONNECT_TIMEOUT_S is left in its thread)."""
+    from drake_duallqr.drivers.stopping import call_with_timeout
+
     for closer in ([source.close] if source is not None else []) + [getattr(i, "disconnect", None) for i in interfaces]:
         if closer is not None:
             try:
-                closer()
+                call_with_timeout(closer, DISCONNECT_TIMEOUT_S)
             except Exception:  # a dead connection cannot be closed more
                 pass
 

@@ -278,3 +278,21 @@ def test_a_dropped_rtde_connection_is_a_fault_even_though_servoj_still_returns_t
     assert result.metrics["ticks"] == pytest.approx(2.0 * 120, abs=2)
     # stopJ on the dead link raises, the readings (receive still up) show the arm at rest.
     assert result.stop.confirmed and result.stop.errors == ("stopJ: RTDE interface is disconnected",)
+
+
+def test_an_arm_that_does_not_follow_servoj_that_returned_true_is_a_fault():
+    """ur_rtde's servoJ returned True for 16 s to a control script that never acted on its
+    registers (measured against the emulator): only the joints show it."""
+    class FrozenAt2s(SimulatedClock):
+        def sleep_until(self, t):
+            super().sleep_until(t)
+            if self.now() >= 2.0:
+                robot.model.servo = lambda *a, **k: None  # accepted, never acted on
+
+    robot, station = rig(clock=FrozenAt2s())
+    result = station.run()
+    assert result.status == "fault" and "the arm does not follow its commands" in result.fault
+    assert "> 0.107 rad" in result.fault and result.stop.confirmed
+    # Caught when the targets have run 0.107 rad ahead: 2.0 s after freezing here, the approach being slow then.
+    assert 2.0 < result.metrics["ticks"] / 120.0 < 5.0
+    assert DriverSettings(lookahead_time=0.2).tracking_limit() == pytest.approx(2 * 0.5 * np.pi * 0.2042, rel=1e-3)  # scales with the filter's lag

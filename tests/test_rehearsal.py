@@ -123,7 +123,7 @@ def test_emulate_refuses_in_one_line(args, says):
 FAULTS = [
     ("protective_stop", "fault", 1, "safety mode 3 (protective stop)"),
     ("emergency_stop", "fault", 1, "emergency stop"),
-    ("program_stop", "fault", 1, ""),
+    ("program_stop", "fault", 1, "program not running"),
     ("script_silent", "fault", 1, "servoJ failed"),
     ("stall:5", "fault", 1, "apple pose stale"),
     ("lose_body", "fault", 1, "apple pose stale"),
@@ -143,16 +143,18 @@ def test_each_fault_ends_in_a_stop_seen_from_the_joint_speeds(cell, tmp_path, fa
     assert max(abs(v) for v in c.ur.state()["qd"]) < 0.01  # and the emulator agrees
 
 
-def test_a_control_script_that_never_answers_fails_the_first_servoj_and_the_arm_is_seen_at_rest(cell, tmp_path):
+def test_a_control_script_that_never_answers_is_a_fault_from_the_joints_and_the_arm_is_seen_at_rest(cell, tmp_path):
     """The uploaded program not running its register loop from the start (a common field
-    failure): ur_rtde's servoJ returns False after its timeout, its stopJ does nothing,
-    and the run says only what the joint speeds show."""
+    failure): ur_rtde's stopJ to it never returns (it is left in its thread), and the run
+    says only what the joint speeds show."""
     c = cell()
     c.inject("script_silent", now=True)
     rc, s, err = execute(c, tmp_path)
     assert s is not None and len(err) == 1, err
-    assert (s["status"], rc) == ("fault", 1) and "servoJ failed" in err[0] and "the arm was seen at rest" in err[0], err
-    assert s["ticks_commanded"] <= 1 and c.executed(11) == 0  # nothing moved the arm
+    # ur_rtde's servoJ returns True all along (measured: 1,920 ticks of an unmoving arm, the
+    # run ending ik_stuck, before the tracking check): the joints not following say it.
+    assert (s["status"], rc) == ("fault", 1) and "the arm does not follow its commands" in err[0] and "the arm was seen at rest" in err[0], err
+    assert s["translation_m"] < 0.01 and c.executed(11) == 0  # nothing moved the arm
     assert (tmp_path / "run.parquet").is_file()
 
 

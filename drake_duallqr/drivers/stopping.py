@@ -5,8 +5,8 @@ answering it does nothing either: a stop that was *sent* is not a stop. So every
 here is followed by readings of the arm's own state over RTDE (``getActualQd``: joint
 speeds) until the arm is seen at rest, within a deadline, and escalated when it is not:
 
-1. ``stopJ(deceleration)`` (blocking in ur_rtde; on a real robot it returns once the
-   control script reports the move done);
+1. ``stopJ(deceleration, asynchronous=True)`` (sent, not waited for: ur_rtde's blocking
+   form waits 4 s for a control script that does not answer, and returns nothing either way);
 2. if the arm is not seen at rest: ``triggerProtectiveStop()`` (the controller halts the
    arm in its safety system; also over the control script);
 3. if still not: the dashboard server's ``stop`` (port 29999, a separate TCP connection:
@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["StopSettings", "StopReport", "read_joint_speed", "wait_at_rest", "stop_and_confirm"]
+__all__ = ["StopSettings", "StopReport", "read_joint_speed", "wait_at_rest", "stop_and_confirm", "call_with_timeout"]
 
 ESCALATION = ("stopJ", "protective_stop", "dashboard_stop")
 
@@ -37,7 +37,8 @@ class StopSettings:
     row) for "at rest"; ``timeout`` (s) to see the arm at rest after stopJ is sent (the
     UR5e stops from its top joint speed, pi rad/s, in 1.6 s at 2 rad/s^2), ``escalation_timeout``
     (s) after each further step; ``poll`` (s) between readings (the RTDE stream's 500 Hz
-    period is 0.002 s)."""
+    period is 0.002 s); ``call_timeout`` (s): how long a step's call may take before the
+    readings go on without it (it is left running in its thread)."""
 
     deceleration: float = 2.0
     speed_threshold: float = 0.01
@@ -45,9 +46,10 @@ class StopSettings:
     timeout: float = 2.0
     escalation_timeout: float = 1.0
     poll: float = 0.004
+    call_timeout: float = 0.5
 
     def __post_init__(self):
-        for name in ("deceleration", "speed_threshold", "timeout", "escalation_timeout", "poll"):
+        for name in ("deceleration", "speed_threshold", "timeout", "escalation_timeout", "poll", "call_timeout"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
                 raise ValueError(f"stop setting {name} must be a positive number, got {v!r}")
@@ -134,21 +136,40 @@ def wait_at_rest(receive, clock, timeout: float, settings: StopSettings = StopSe
         clock.sleep_until(clock.now() + settings.poll)
 
 
+def call_with_timeout(fn, timeout: float) -> str:
+    """Call ``fn`` in a thread of its own and wait at most ``timeout`` s: '' when it
+    returned, else its error's first line, or that it did not answer. ur_rtde's calls
+    release the GIL while they wait, and some never return (an asynchronous stopJ to a
+    control script that does not answer waits for ever): the stop must not wait with them."""
+    import threading
+
+    outcome = []
+
+    def run():
+        try:
+            fn()
+            outcome.append("")
+        except (RuntimeError, OSError) as exc:
+            outcome.append(_first_line(exc))
+
+    worker = threading.Thread(target=run, name="stop-step", daemon=True)
+    worker.start()
+    worker.join(timeout)
+    return outcome[0] if outcome else f"no answer within {timeout:g} s"
+
+
 def _send(step: str, robot, settings: StopSettings) -> str:
-    """Send one escalation step; '' or the error's first line."""
-    try:
-        if step == "stopJ":
-            robot.control.stopJ(settings.deceleration)
-        elif step == "protective_stop":
-            robot.control.triggerProtectiveStop()
-        else:
-            dashboard = getattr(robot, "dashboard", None)
-            if dashboard is None:
-                return "no dashboard connection"
-            dashboard.stop()
-    except (RuntimeError, OSError) as exc:
-        return _first_line(exc)
-    return ""
+    """Send one escalation step; '' or why it failed."""
+    if step == "stopJ":
+        # Asynchronous: ur_rtde's blocking stopJ waits 4 s for a script that does not
+        # answer, and what it returns says nothing anyway; the readings decide.
+        return call_with_timeout(lambda: robot.control.stopJ(settings.deceleration, True), settings.call_timeout)
+    if step == "protective_stop":
+        return call_with_timeout(robot.control.triggerProtectiveStop, settings.call_timeout)
+    dashboard = getattr(robot, "dashboard", None)
+    if dashboard is None:
+        return "no dashboard connection"
+    return call_with_timeout(dashboard.stop, settings.call_timeout)
 
 
 def stop_and_confirm(robot, clock, reason: str, settings: StopSettings = StopSettings()) -> StopReport:

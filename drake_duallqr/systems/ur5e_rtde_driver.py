@@ -7,8 +7,9 @@ instant ``k h`` at which the controllers, PoseCommand and differential IK update
 * **read** at ``k h - lead``: ``getActualQ`` and ``getStandardAnalogInput0`` into the
   state, the tool pose from the project's UR5e kinematics (``drivers/kinematics.py``),
   the seal (the vacuum below ``seal_below`` for ``seal_ticks`` reads), and the robot's
-  own safety state (a protective stop or an e-stop is a fault), and that both RTDE
-  connections are up (ur_rtde's servoJ returns True on a dropped link: a fault);
+  own safety state (a protective stop or an e-stop is a fault), that both RTDE
+  connections are up (ur_rtde's servoJ returns True on a dropped link: a fault), and
+  that the joints follow the last target (within ``DriverSettings.tracking_limit``);
 * **send** at ``k h + lead``: the IK's joint target through the :class:`SafetyGuard`
   (stale apple pose, workspace box, joint-step cap) and
   ``servoJ(q, speed, acceleration, h, lookahead_time, gain)``; once the seal holds,
@@ -50,7 +51,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_duallqr._interrupt import held
-from drake_duallqr.control.servoj import check_servoj_arguments
+from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS, check_servoj_arguments, servoj_delay
 from drake_duallqr.drivers.kinematics import tool_pose
 from drake_duallqr.drivers.rtde_sim import RobotInterfaces, WallClock
 from drake_duallqr.drivers.safety import (
@@ -85,7 +86,10 @@ class DriverSettings:
     apple pose, ``max_pose_age`` (hold above it, s) and ``max_stale`` (stop after that
     long stale, s), ``stop_deceleration`` for stopJ (rad/s^2); a stop is confirmed
     when every joint is slower than ``stop_speed_threshold`` (rad/s), within
-    ``stop_timeout`` (s) of stopJ, else escalated. Vacuum:
+    ``stop_timeout`` (s) of stopJ, else escalated; ``max_tracking_error`` (rad): a fault
+    when a measured joint is further than this from the last target sent (the arm not
+    following); None: :meth:`tracking_limit`, twice the servoJ filter's lag at the step
+    cap. Vacuum:
     ``suction_output`` (standard digital output), ``seal_below`` (the reading of
     standard analog input 0 under which the cup is sealed; the authors stop below 1.0),
     ``seal_ticks`` (reads in a row), ``bar_per_unit`` (reading -> bar).
@@ -100,6 +104,7 @@ class DriverSettings:
     max_pose_age: float = 0.1
     max_stale: float = 1.0
     stop_deceleration: float = 2.0
+    max_tracking_error: float | None = None
     stop_speed_threshold: float = 0.01
     stop_timeout: float = 2.0
     suction_output: int = 0
@@ -113,6 +118,9 @@ class DriverSettings:
         JointStepLimiter(1.0, fraction=self.step_fraction)  # validates the fraction
         StalePoseWatchdog(self.max_pose_age, self.max_stale)  # validates the ages
         self.stop_settings()  # validates the stop settings
+        if self.max_tracking_error is not None and not (isinstance(self.max_tracking_error, (int, float)) and math.isfinite(self.max_tracking_error)
+                                                        and self.max_tracking_error > 0.0):
+            raise ValueError(f"driver setting max_tracking_error must be a positive number (rad), got {self.max_tracking_error!r}")
         for name in ("speed", "acceleration", "workspace_margin", "stop_deceleration", "seal_below", "bar_per_unit"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
@@ -121,6 +129,15 @@ class DriverSettings:
             raise ValueError(f"suction_output must be a standard digital output 0..7, got {self.suction_output!r}")
         if not (isinstance(self.seal_ticks, int) and self.seal_ticks >= 1):
             raise ValueError(f"seal_ticks must be a positive integer, got {self.seal_ticks!r}")
+
+    def tracking_limit(self) -> float:
+        """How far (rad) a measured joint may be from the last target sent:
+        ``max_tracking_error``, or twice the lag of the servoJ filter at the step cap's
+        speed (0.107 rad at the defaults; the simulated runs' largest lag is 0.047 rad)."""
+        if self.max_tracking_error is not None:
+            return float(self.max_tracking_error)
+        speed = self.step_fraction * float(np.max(UR5E_JOINT_VELOCITY_LIMITS))
+        return 2.0 * speed * servoj_delay(self.lookahead_time, self.gain)
 
     def stop_settings(self) -> StopSettings:
         return StopSettings(deceleration=self.stop_deceleration, speed_threshold=self.stop_speed_threshold, timeout=self.stop_timeout)
@@ -142,6 +159,7 @@ class Ur5eRtdeDriver(LeafSystem):
         self.control, self.receive, self.io = robot.control, robot.receive, robot.io
         self.clock = clock if clock is not None else WallClock()
         self.settings, self.period, self.lead = settings, float(period), float(lead)
+        self._tracking_limit = settings.tracking_limit()
         self.guard = None
         self.stopped = False  # a stop was asked for (a fault, Ctrl-C, the end of the run)
         self.sealed = False  # servoStop called: the seal holds
@@ -216,7 +234,14 @@ class Ur5eRtdeDriver(LeafSystem):
             self._fault(f"robot left normal operation at t = {context.get_time():.3f} s: robot mode {mode} ({ROBOT_MODES.get(mode, 'unknown')}), "
                         f"safety mode {safety} ({SAFETY_MODES.get(safety, 'unknown')})")
         meas = context.get_discrete_state(self._meas).get_value()
-        q = context.get_discrete_state(self._cmd).get_value() if s.dry_run else np.asarray(rx.getActualQ(), dtype=float)
+        q_cmd = context.get_discrete_state(self._cmd).get_value()
+        q = q_cmd if s.dry_run else np.asarray(rx.getActualQ(), dtype=float)
+        lag = float(np.max(np.abs(q_cmd - q))) if q.shape == (6,) else math.inf
+        if not self.sealed and not lag <= self._tracking_limit:
+            # servoJ returning True does not mean the arm follows (a control script that
+            # does not act on its registers, the speed slider at 0): the joints say.
+            self._fault(f"the arm does not follow its commands at t = {context.get_time():.3f} s: measured joints {lag:.3f} rad from the last target "
+                        f"(> {self._tracking_limit:.3f} rad; {self._robot_state()})")
         reading = float(rx.getStandardAnalogInput0())
         seal_reads = meas[14] + 1.0 if reading < s.seal_below else 0.0
         grasped, t_grasp = meas[13], meas[15]
@@ -256,9 +281,26 @@ class Ur5eRtdeDriver(LeafSystem):
                     why = "servoJ returned False"
                 if not ok:
                     self._note(k, t, _STOP, q)
-                    self._fault(f"servoJ failed at t = {t:.3f} s: {why}")
+                    self._fault(f"servoJ failed at t = {t:.3f} s: {why} ({self._robot_state()})")
         self._note(k, t, action, q)
         discrete_state.get_mutable_value(int(self._cmd))[:] = q
+
+    def _robot_state(self) -> str:
+        """The robot's own words on why a command failed: its modes and the program, as read now."""
+        words = []
+        for what, read in (("robot mode", lambda: int(self.receive.getRobotMode())), ("safety mode", lambda: int(self.receive.getSafetyMode()))):
+            try:
+                v = read()
+            except (RuntimeError, OSError):
+                words.append(f"{what} unreadable")
+                continue
+            names = ROBOT_MODES if what == "robot mode" else SAFETY_MODES
+            words.append(f"{what} {v} ({names.get(v, 'unknown')})")
+        try:
+            words.append("program running" if self.control.isProgramRunning() else "program not running")
+        except (RuntimeError, OSError):
+            words.append("program state unreadable")
+        return ", ".join(words)
 
     def _note(self, k, t, action, q) -> None:
         times, actions, qs, counter = self._record

@@ -91,7 +91,7 @@ def test_readings_that_fail_are_never_taken_for_rest():
             Dead.reconnects += 1
             return False
 
-        def stopJ(self, a=2.0):
+        def stopJ(self, a=2.0, asynchronous=False):
             raise RuntimeError("RTDEControlInterface: RTDE control script is not running!")
 
         def triggerProtectiveStop(self):
