@@ -44,7 +44,8 @@ def cmd_sweep(args) -> int:
     n = workers(args)
     if not args.quiet:
         print(f"sweep '{args.preset}': {spec.n_runs} runs -> {out}", file=sys.stderr)
-    summary = run_sweep(spec, out, workers=n, progress=Progress("sweep", args.quiet), scheduler=args.scheduler)
+    summary = run_sweep(spec, out, workers=n, progress=Progress("sweep", args.quiet), scheduler=args.scheduler,
+                        notify=lambda text: note(args, text.removeprefix("note: ")))
     if summary.get("note"):
         note(args, summary["note"].removeprefix("note: "))
     if args.json:

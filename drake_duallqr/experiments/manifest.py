@@ -44,14 +44,15 @@ def scenario_sha256(preset: str) -> str:
     return h.hexdigest()
 
 
-def sweep_inputs(spec) -> dict:
+def sweep_inputs(spec, model_sha256: str | None = None) -> dict:
     """``{"model": {path, sha256}, "scenario": {preset, sha256}}`` of a validated spec (the
-    model: its file, or the shipped model of its conventions)."""
+    model: its file, or the shipped model of its conventions). ``model_sha256``: the hash
+    of the bytes the caller read (and will run), instead of reading the file again."""
     from drake_duallqr.conventions import shipped_model_path
 
     model = Path(spec.model) if spec.model else Path(shipped_model_path(spec.conventions))
     return {
-        "model": {"path": str(model), "sha256": file_sha256(model)},
+        "model": {"path": str(model), "sha256": model_sha256 or file_sha256(model)},
         "scenario": {"preset": spec.preset, "sha256": scenario_sha256(spec.preset)},
     }
 
@@ -59,6 +60,17 @@ def sweep_inputs(spec) -> dict:
 def make_manifest(spec, inputs: dict) -> dict:
     """The manifest of a validated spec: its fields, ``n_runs`` and ``inputs``."""
     return {**json.loads(json.dumps(dataclasses.asdict(spec))), "n_runs": spec.n_runs, "inputs": inputs}
+
+
+#: Design fields that are sets of values: their order only orders the runs, whose ids do
+#: not depend on it, so a resume listing them in another order is the same sweep.
+SET_FIELDS = ("controllers", "rhos", "axes", "amplitudes", "goals")
+
+
+def _canonical(name: str, value):
+    if name in SET_FIELDS and isinstance(value, list):
+        return sorted(set(json.dumps(v, sort_keys=True) for v in value))
+    return value
 
 
 def _short(sha: str) -> str:
@@ -85,7 +97,7 @@ def check_resume(out_dir, manifest: dict, legacy: dict | None = None) -> str:
         raise ValueError(f"{quote(path)} is not a sweep manifest; {fresh}")
     old = {**(legacy or {}), **old}
     design = {k: v for k, v in manifest.items() if k not in ("n_runs", "inputs")}
-    diff = sorted(k for k in design if old.get(k) != design[k])
+    diff = sorted(k for k in design if _canonical(k, old.get(k)) != _canonical(k, design[k]))
     if diff:
         k = diff[0]
         raise ValueError(f"{quote(out_dir)} holds a different sweep ({k} {old.get(k)!r} there, {design[k]!r} here; see {quote(path)}); {fresh}")

@@ -112,17 +112,34 @@ def _read_all(path):
     # Files are read one by one: a part whose all-None column was stored as null type
     # would make a whole-directory read fail on the schema merge.
     frames = []
-    for f in files:
+    for attempt in range(_RELIST):
         try:
-            frames.append(pd.read_parquet(f))
-        except Exception as e:  # pyarrow raises several types; the user needs one message
-            raise ValueError(f"cannot read results {f} as Parquet: {type(e).__name__}: {e}") from None
+            frames = [_read_part(f) for f in files]
+            break
+        except FileNotFoundError:
+            # A running sweep compacted its parts into one file (written before the parts
+            # are deleted) while this reader went through them: list again.
+            if not p.is_dir() or attempt == _RELIST - 1:
+                raise
+            files = part_files(p)
     if not frames:
         return pd.DataFrame(), files
     full = [f for f in frames if len(f)]
     if not full:
         return frames[0], files
     return (pd.concat(full, ignore_index=True) if len(full) > 1 else full[0]), files
+
+
+_RELIST = 5  # listings of a directory a reader tries while a sweep compacts it
+
+
+def _read_part(f):
+    try:
+        return pd.read_parquet(f)
+    except FileNotFoundError:
+        raise
+    except Exception as e:  # pyarrow raises several types; the user needs one message
+        raise ValueError(f"cannot read results {f} as Parquet: {type(e).__name__}: {e}") from None
 
 
 def _drop_repeats(df):

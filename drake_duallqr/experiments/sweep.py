@@ -256,6 +256,21 @@ def _check_contents(out_dir: Path) -> None:
                          "choose a new or empty --out")
 
 
+def _set_aside_damaged(out_dir: Path) -> list:
+    """Rename every own Parquet file of ``out_dir`` that does not read (zero bytes or cut
+    short: what a power cut can leave) to ``NAME.damaged``, out of the readers' sight, so
+    a resume runs its runs again; ``[(old name, new name)]``."""
+    moved = []
+    for f in _parts(out_dir):
+        try:
+            _results._read_part(f)
+        except (ValueError, OSError):
+            aside = f.with_name(f.name + ".damaged")
+            f.rename(aside)
+            moved.append((f.name, aside.name))
+    return moved
+
+
 def read_results(path) -> pd.DataFrame:
     """All finished rows of a sweep directory (or one file), one row per run_id.
 
@@ -272,7 +287,7 @@ def completed_ids(out_dir: Path) -> set:
 def _compact(out_dir: Path) -> Path:
     # Temporary files of writes a crash interrupted; readers never see them. The sweep is
     # complete here, so nothing still writes one.
-    for stale in list(out_dir.glob(".part-*.parquet.tmp")) + list(out_dir.glob(".results-*.parquet.tmp")):
+    for stale in list(out_dir.glob(".part-*.tmp*")) + list(out_dir.glob(".results-*.tmp*")):
         stale.unlink(missing_ok=True)
     parts = _parts(out_dir)
     if len(parts) <= 1:
@@ -287,6 +302,50 @@ def _compact(out_dir: Path) -> Path:
 
 
 # ----------------------------------------------------------------------------- driver
+def _read_model(spec: SweepSpec):
+    """``(path, bytes)`` of the sweep's model file, read once: the manifest's hash is of
+    these bytes and the runs use them (:func:`_snapshot`), so a model rewritten in place
+    while the sweep runs changes neither."""
+    from drake_duallqr.conventions import shipped_model_path
+    from drake_duallqr.learning.tpgmm import load_model
+
+    path = Path(spec.model or shipped_model_path(spec.conventions))
+    if path.is_dir():
+        raise IsADirectoryError(f"model file is a directory: {path}")
+    if not path.is_file():
+        raise FileNotFoundError(f"model file not found: {path}")
+    content = path.read_bytes()
+    spec.conventions.check_model(load_model(path, content), f"model {path}")  # a bad or mismatched model fails here
+    return path, content
+
+
+def _snapshot(out_dir: Path, content: bytes) -> Path:
+    """The sweep's private copy of its model, ``_inputs/model-SHA.npz`` in its directory
+    (hidden from Parquet readers), written once; workers load this file, never the user's."""
+    import hashlib
+
+    snap = out_dir / "_inputs" / f"model-{hashlib.sha256(content).hexdigest()[:16]}.npz"
+    if not (snap.is_file() and snap.read_bytes() == content):
+        snap.parent.mkdir(exist_ok=True)
+        with atomic_path(snap) as tmp:
+            tmp.write_bytes(content)
+    return snap
+
+
+def _check(spec: SweepSpec, out_dir):
+    import hashlib
+
+    spec = spec.validate()
+    out_dir = Path(out_dir)
+    check_output_dir(out_dir, "--out", create_parents=True)
+    _, content = _read_model(spec)
+    manifest = make_manifest(spec, sweep_inputs(spec, hashlib.sha256(content).hexdigest()))
+    # (a manifest written before the conventions existed is the paper's)
+    note = check_resume(out_dir, manifest, legacy={"conventions": dataclasses.asdict(PAPER)})
+    _check_contents(out_dir)
+    return spec, manifest, note, content
+
+
 def check_sweep(spec: SweepSpec, out_dir):
     """Everything :func:`run_sweep` checks before it touches ``out_dir``, touching
     nothing: the spec, the model file (it must load), the directory (writable, no Parquet
@@ -294,37 +353,41 @@ def check_sweep(spec: SweepSpec, out_dir):
     (:func:`~drake_duallqr.experiments.manifest.check_resume`: the same design and the
     same inputs, byte for byte). Returns ``(validated spec, manifest, note)``; the note
     says when an older manifest will be upgraded ("" otherwise)."""
-    spec = spec.validate()
-    out_dir = Path(out_dir)
-    check_output_dir(out_dir, "--out", create_parents=True)
-    conventions_key(spec)  # loads the model: a missing, bad or mismatched one fails here, before any file
-    manifest = make_manifest(spec, sweep_inputs(spec))
-    # (a manifest written before the conventions existed is the paper's)
-    note = check_resume(out_dir, manifest, legacy={"conventions": dataclasses.asdict(PAPER)})
-    _check_contents(out_dir)
-    return spec, manifest, note
+    return _check(spec, out_dir)[:3]
 
 
-def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=None, scheduler: str | None = None) -> dict:
+def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=None, scheduler: str | None = None, notify=None) -> dict:
     """Run every run of ``spec`` not yet in ``out_dir``; returns a summary dict.
 
     ``progress(RunProgress)`` is called after each chunk. ``workers`` local processes
     (default: the core count; 1 runs in this process), or a Dask ``scheduler``.
     Everything is checked before the directory is touched (:func:`check_sweep`); the
-    summary's ``note`` says when an older manifest was upgraded.
+    summary's ``note`` says when an older manifest was upgraded. Part files that do not
+    read are set aside (``NAME.damaged``, listed in the summary's ``set_aside``) and their
+    runs run again; ``notify(text)`` is told at once, in one line.
     """
     out_dir = Path(out_dir)
-    spec, manifest, note = check_sweep(spec, out_dir)
-    key = conventions_key(spec)
+    spec, manifest, note, content = _check(spec, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    # The runs use the bytes the manifest hashed, from a private copy (the manifest keeps
+    # the user's path: a resume compares that file with the hash).
+    runs_spec = dataclasses.replace(spec, model=str(_snapshot(out_dir, content)))
+    key = conventions_key(runs_spec)
     write_text(out_dir / MANIFEST, json.dumps(manifest, sort_keys=True))
+    damaged = _set_aside_damaged(out_dir)
+    if damaged:
+        more = f" and {len(damaged) - 1} more" if len(damaged) > 1 else ""
+        aside = (f"note: {quote(out_dir)}: {quote(damaged[0][0])}{more} did not read (damaged: zero bytes or cut short), "
+                 f"set aside as {quote(damaged[0][1])}{more and ' ...'}; its runs run again")
+        if notify:
+            notify(aside)
 
     done = completed_ids(out_dir)
     tasks = []
     for chunk, runs in plan_runs(spec):
         todo = [r for r in runs if run_id(spec.preset, *chunk, *r, key) not in done]
         if todo:
-            tasks.append(chunk_task(spec, chunk, todo))
+            tasks.append(chunk_task(runs_spec, chunk, todo))
     skipped = spec.n_runs - sum(len(t.runs) for t in tasks)
     t0 = time.perf_counter()
     try:
@@ -345,4 +408,5 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
         "wall_time_s": time.perf_counter() - t0,
         "file": str(final) if final else None,
         "note": note,
+        "set_aside": [new for _, new in damaged],
     }

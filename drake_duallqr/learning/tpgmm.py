@@ -198,15 +198,20 @@ _NUMERIC = _REQUIRED + ("reg_covar", "log_likelihood", "n_data", "seed")
 _KNOWN = _NUMERIC + tuple(_CONVENTIONS)
 
 
-def load_model(path=None) -> TPGMM:
-    """Load and validate a model file; ValueError with one clear reason otherwise."""
+def load_model(path=None, content: bytes | None = None) -> TPGMM:
+    """Load and validate a model file; ValueError with one clear reason otherwise.
+
+    ``content``: the file's bytes, read once by the caller (who hashed them), parsed
+    instead of reading ``path`` again; ``path`` then only names the model in messages."""
+    import io
+
     path = Path(path) if path is not None else default_model_path()
-    if path.is_dir():
+    if content is None and path.is_dir():
         raise IsADirectoryError(f"model file is a directory: {path}")
-    if not path.is_file():
+    if content is None and not path.is_file():
         raise FileNotFoundError(f"model file not found: {path}")
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with np.load(path if content is None else io.BytesIO(content), allow_pickle=False) as z:
             # Only the arrays this version reads are decompressed, each after its size
             # in the zip directory is checked: a crafted file cannot fill the memory.
             sizes = {i.filename.removesuffix(".npy"): i.file_size for i in z.zip.infolist()}
