@@ -11,6 +11,7 @@ __all__ = [
     "MAX_MODEL_RATE_HZ", "MAX_MODEL_STEPS", "MAX_TASK_DURATION_S", "MAX_CONTROL_RATE_HZ", "MAX_LOG_RATE_HZ",
     "MAX_IK_RATE_HZ", "MAX_CONTROL_STEPS", "MAX_PLANT_STEPS_PER_CONTROL", "MIN_LATENCY_PERIOD_S",
     "MAX_MODEL_ARRAY_BYTES", "MAX_REG_COVAR", "MAX_SEED", "MAX_EXTRA_FRAMES", "MAX_ANGLE_RAD",
+    "MAX_TRAINING_POINTS", "MAX_POSE_LOG_ROWS", "MAX_POSE_LOG_REACH_M",
 ]
 
 #: Values in one list or grid of a command line (rho values, goals ...) [21 rhos].
@@ -19,8 +20,11 @@ MAX_GRID_VALUES = 1000
 MIN_RHO_STEP = 1e-6
 #: Trials per control cost of the grasp experiment [10].
 MAX_TRIALS = 1000
-#: Demonstrations ``duallqr demos --n`` generates [40].
+#: Demonstrations ``duallqr demos --n`` generates, and a demonstration file may hold [40].
 MAX_DEMOS = 10_000
+#: Points EM fits: demonstrations x samples, x demonstrations again under the authors'
+#: cross pairing [40 x 96 = 3,840; cross 153,600].
+MAX_TRAINING_POINTS = 1_000_000
 #: Recording rate of generated demonstrations, and the rate bags are resampled at [20 Hz].
 MAX_DEMO_RATE_HZ = 10_000.0
 #: Samples ``duallqr demos`` generates in all, demonstrations x ~17 s x rate [14,000].
@@ -52,3 +56,8 @@ MAX_SEED = 2**32 - 1
 MAX_EXTRA_FRAMES = 8
 #: Largest |roll|, |pitch|, |yaw| of a demonstration (2 pi: angles in degrees are refused).
 MAX_ANGLE_RAD = 6.283185307179586
+#: Rows of a replayed pose log (``execute --apple replay:FILE``) [30 s at 120 Hz = 3,600].
+MAX_POSE_LOG_ROWS = 10_000_000
+#: Largest distance of a replayed apple from the robot's base: twice the UR5e's reach of
+#: 0.85 m, so a log in millimetres (or centimetres) is refused [0.5-0.9 m].
+MAX_POSE_LOG_REACH_M = 2.0

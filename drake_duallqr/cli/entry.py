@@ -95,6 +95,10 @@ def _error(command: str, text: str, status: int = 1) -> int:
 
 def _os_error(command: str, exc: OSError) -> int:
     reason = (exc.strerror or str(exc)).lower()
+    if exc.errno in (errno.EMFILE, errno.ENFILE):  # say which limit
+        from drake_duallqr._limits_os import descriptor_limit
+
+        reason += f" (the limit, ulimit -n, is {descriptor_limit()})"
     if exc.errno is not None and exc.filename is not None:  # e.g. raised by a library, naming its file
         return _error(command, f"{exc.filename!r}: {reason}")
     return _error(command, str(exc) if exc.errno is None else reason)
@@ -166,6 +170,10 @@ def _failed(cmd: str, exc: BaseException, interrupted: bool) -> int:
     """The one line and the exit status of a command that raised ``exc``."""
     from drake_duallqr.experiments.runner import RunAborted, RunInterrupted  # stdlib only: cheap for every command
 
+    from drake_duallqr._limits_os import is_out_of_memory, out_of_memory
+
+    if is_out_of_memory(exc):  # first: what follows imports modules, which needs memory
+        return _error(cmd, out_of_memory())
     if isinstance(exc, StdoutError):
         _detach_stdout()
         if exc.errno == errno.EPIPE:  # the reader went away: quiet, as Unix tools are

@@ -205,12 +205,31 @@ def _start_helpers_deaf_to_sighup(ctx) -> None:
         signal.signal(signal.SIGHUP, previous)
 
 
+def descriptors_needed(workers: int) -> int:
+    """File descriptors a pool of ``workers`` processes needs, with a margin: the
+    interpreter's own, the fork server's and resource tracker's pipes, two pipes and a
+    sentinel per worker (2 workers ran under ``ulimit -n 20`` and failed under 16)."""
+    return 24 + 4 * workers
+
+
+def _check_descriptors(workers: int) -> None:
+    """Refuse, before any process starts, a pool the descriptor limit cannot hold: past
+    it the fork server fails half-way and prints its own EOFError traceback."""
+    from drake_duallqr._limits_os import descriptor_limit
+
+    limit, need = descriptor_limit(), descriptors_needed(workers)
+    if limit is not None and limit < need:
+        raise OSError(f"{workers} worker processes need about {need} open files; the limit (ulimit -n) is {limit}: "
+                      "raise it or run with --workers 1")
+
+
 def _local_processes(fn: Callable, tasks: list, workers: int) -> Iterator:
     import multiprocessing as mp
 
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
+    _check_descriptors(workers)
     ctx = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
     _start_helpers_deaf_to_sighup(ctx)
     # Not multiprocessing.Pool: it silently replaces a killed worker and then waits

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from drake_duallqr._atomic import atomic_path
-from drake_duallqr.limits import MAX_ANGLE_RAD
+from drake_duallqr.limits import MAX_ANGLE_RAD, MAX_DEMOS, MAX_TRAINING_POINTS
 from drake_duallqr.poses import encode_in_frame, relative_pose, unwrap_pose_angles
 
 __all__ = [
@@ -33,6 +33,8 @@ __all__ = [
     "write_demonstration_table",
     "demonstration_statistics",
     "default_demonstrations_path",
+    "check_variation",
+    "check_training_size",
 ]
 
 POSE_COLUMNS = ["x", "y", "z", "roll", "pitch", "yaw"]
@@ -204,6 +206,8 @@ def validate_demonstration_table(df: pd.DataFrame, source: str = "table") -> pd.
     groups = df.groupby("demo", sort=False)
     if groups.ngroups < 2:
         raise ValueError(f"{source}: {groups.ngroups} demonstration(s); at least 2 are needed")
+    if groups.ngroups > MAX_DEMOS:  # before any per-demonstration work: 1e5 of them took 5 GB and minutes
+        raise ValueError(f"{source}: {groups.ngroups:,} demonstrations; at most {MAX_DEMOS:,} are read (limits.MAX_DEMOS)")
     for label, g in groups:
         if len(g) < MIN_SAMPLES:
             raise ValueError(f"{source}: demo {_label(label)} has {len(g)} samples; at least {MIN_SAMPLES} are needed")
@@ -241,6 +245,29 @@ def demonstrations_from_table(df: pd.DataFrame, n_samples: int = DEFAULT_N) -> D
         durations=np.asarray(durations),
         labels=tuple(labels),
     )
+
+
+def check_training_size(n_demos: int, n_samples: int, pairing: str = "matched") -> None:
+    """Refuse, before any array is made, more EM points than limits.MAX_TRAINING_POINTS."""
+    n = n_demos * n_samples * (n_demos if pairing == "cross" else 1)
+    if n > MAX_TRAINING_POINTS:
+        how = f"{n_demos} x {n_demos} pairs" if pairing == "cross" else f"{n_demos} demonstrations"
+        raise ValueError(f"{how} x {n_samples} samples are {n:,} points to fit; at most {MAX_TRAINING_POINTS:,} (limits.MAX_TRAINING_POINTS)")
+
+
+def check_variation(demos: Demonstrations, tol: float = 1e-9) -> None:
+    """Refuse a set EM cannot learn from: no demonstration moves (every covariance would
+    be zero), or every demonstration is the same trajectory (one demonstration repeated:
+    its covariances are singular, held up by the regulariser alone, and the model's
+    variances say nothing). ValueError, one line."""
+    moves = np.ptp(demos.x_W, axis=1).max(axis=1) > tol  # (M,)
+    if not moves.any():
+        raise ValueError(f"none of the {demos.n_demos} demonstrations moves (each holds one pose throughout): "
+                         "there is no motion to learn; record demonstrations of the task")
+    same = np.abs(demos.x_W - demos.x_W[:1]).max(axis=(1, 2)) <= tol
+    if same.all():
+        raise ValueError(f"the {demos.n_demos} demonstrations are one trajectory repeated (identical after resampling): "
+                         "a TP-GMM learns its variances from how demonstrations differ; at least 2 different ones are needed")
 
 
 def load_demonstrations(path=None, n_samples: int = DEFAULT_N) -> Demonstrations:

@@ -360,7 +360,11 @@ def fit_tpgmm(
 
     if init not in EM_INITS:
         raise ValueError(f"EM init must be one of {', '.join(EM_INITS)}, got {init!r}")
+    from drake_duallqr.learning.demos import check_training_size, check_variation
+
     check_timing(demos.n_samples, rate_hz, "train")
+    check_training_size(demos.n_demos, demos.n_samples, pairing)
+    check_variation(demos)
     X = demos.encoding(extra_frames, frame_transform, pairing)
     if init == "kbins":
         w, m, c = kbins_init(X, X.shape[0] // demos.n_samples, n_components, reg_covar)
