@@ -6,16 +6,57 @@ from pathlib import Path
 
 from drake_duallqr._atomic import atomic_path
 
-__all__ = ["approach_plot", "save_figure"]
+__all__ = ["approach_plot", "save_figure", "check_plotting"]
+
+
+def _config_dir_usable() -> bool:
+    """Whether matplotlib's default configuration directory can be made and written."""
+    import os
+
+    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    path = os.path.join(base, "matplotlib")
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(path, os.W_OK | os.X_OK)
 
 
 def _pyplot():
+    import os
+
+    if "matplotlib" not in __import__("sys").modules and not os.environ.get("MPLCONFIGDIR") and not _config_dir_usable():
+        # A read-only HOME: matplotlib would make a temporary directory itself, and print
+        # a warning about it on stderr. Give it one quietly (removed at exit).
+        import atexit
+        import shutil
+        import tempfile
+
+        os.environ["MPLCONFIGDIR"] = d = tempfile.mkdtemp(prefix="duallqr-matplotlib-")
+        atexit.register(shutil.rmtree, d, True)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def check_plotting() -> None:
+    """Load matplotlib, before any work, as a command that will draw a figure needs it:
+    ValueError, one line, otherwise. The figures are drawn with Agg whatever MPLBACKEND
+    says, but matplotlib refuses to load under an MPLBACKEND it does not know."""
+    import os
+
+    try:
+        _pyplot()
+    except (ValueError, ImportError) as exc:
+        reason = (str(exc).splitlines() or [""])[0]
+        backend = os.environ.get("MPLBACKEND")
+        if backend is not None and "backend" in reason.lower():
+            raise ValueError(f"cannot draw figures: the environment variable MPLBACKEND={backend!r} is not a matplotlib backend; "
+                             "unset it or set MPLBACKEND=agg (figures are drawn with agg)") from None
+        raise ValueError(f"cannot draw figures: matplotlib does not load ({type(exc).__name__}: {reason})") from None
 
 
 def save_figure(fig, path, **savefig_kw) -> Path:

@@ -21,6 +21,7 @@ def main(argv=None) -> int:
     """``duallqr ARGS`` (default ``sys.argv[1:]``); returns the exit status."""
     from drake_duallqr import _limits_os
 
+    _hold_closed_standard_descriptors()
     args = sys.argv[1:] if argv is None else [str(a) for a in argv]
     cmd = next((a for a in args if not a.startswith("-")), "")
     too_small = _limits_os.check_address_space()
@@ -40,6 +41,23 @@ def main(argv=None) -> int:
             raise
         print(f"duallqr{' ' + cmd if cmd else ''}: error: {_limits_os.out_of_memory()}", file=sys.stderr)
         return 1
+
+
+def _hold_closed_standard_descriptors() -> None:
+    """Put /dev/null on a closed descriptor 0, 1 or 2 (``duallqr ... >&-``): the next file
+    opened would otherwise get that number, and anything written to "stdout" (a C
+    library's printf, a child process) would land in that file. Python has already set
+    ``sys.stdout`` to None; writing to it is then the one-line stdout error."""
+    import os
+
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            null = os.open(os.devnull, os.O_RDWR)  # the lowest free number: fd itself
+            if null != fd:
+                os.dup2(null, fd)
+                os.close(null)
 
 
 def run() -> None:

@@ -214,6 +214,9 @@ def _simulate_outputs(args, scenario) -> None:
         check_output_file(args.out, "--out", (".parquet",), inputs)
     if args.plot:
         check_output_file(args.plot, "--plot", PLOT_SUFFIXES, inputs)
+        from drake_duallqr.plots import check_plotting
+
+        check_plotting()  # MPLBACKEND: before the run, not after the replay and samples are written
 
 
 def cmd_simulate(args) -> int:

@@ -58,7 +58,7 @@ def _detach_stdout() -> None:
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError):
+    except (OSError, ValueError, AttributeError):  # AttributeError: no stdout at all (>&-)
         pass
 
 
@@ -73,12 +73,16 @@ class _GuardedStdout:
         self._stream = stream
 
     def write(self, text):
+        if self._stream is None:  # started with stdout closed (>&-): Python made it None
+            raise StdoutError(errno.EBADF, "it is closed")
         try:
             return self._stream.write(text)
         except OSError as exc:
             raise StdoutError(exc.errno, exc.strerror or str(exc)) from None
 
     def flush(self):
+        if self._stream is None:
+            return
         try:
             self._stream.flush()
         except OSError as exc:
@@ -88,7 +92,17 @@ class _GuardedStdout:
         return getattr(self._stream, name)
 
 
+def _cwd_gone() -> bool:
+    try:
+        os.getcwd()
+    except FileNotFoundError:  # the directory the command was started in has been deleted
+        return True
+    return False
+
+
 def _error(command: str, text: str, status: int = 1) -> int:
+    if _cwd_gone():  # every relative path fails, with a reason that does not say why
+        text = f"{text} (the current directory has been deleted: cd to an existing one, or give absolute paths)"
     print(f"duallqr{' ' + command if command else ''}: error: {one_line(text)}", file=sys.stderr)
     return status
 

@@ -146,7 +146,10 @@ def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int =
 def run_grasp(out_dir, rhos=None, **kw) -> dict:
     """The whole grasp experiment: the trials (:func:`run_grasp_experiment`, same
     keywords), the figures and ``summary.json``; returns the summary."""
+    from drake_duallqr.plots import check_plotting
+
     out_dir = Path(out_dir)
+    check_plotting()  # the figures come after the trials: MPLBACKEND is checked before them
     df, kept = run_grasp_experiment(out_dir, rhos=rhos or GRASP_RHOS, **kw)
     summary = grasp_summary(df)
     summary["latency_model"] = kw.get("latency_model", "chain")
@@ -192,10 +195,9 @@ def grasp_figures(df: pd.DataFrame, kept: dict, out_dir) -> list:
     """Boxplots (accuracy, translation, time to grasp against rho; failures as X), the
     time to grasp beside the paper's published facts, the contacts before the seal per
     rho, and the X/Y approach plots of the kept runs. Returns the PNG paths."""
-    import matplotlib
+    from drake_duallqr.plots import _pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()  # Agg, and a configuration directory under a read-only HOME
 
     from drake_duallqr.plots import approach_plot, save_figure
 

@@ -79,10 +79,9 @@ def arm_step_response(servoj: bool = True, duration: float = 0.25):
 def step_response_figure(path) -> dict:
     """The figure (PNG at ``path``) and the delays (s): the servoJ model, the arm behind
     the servoJ filter, the first-order arm."""
-    import matplotlib
+    from drake_duallqr.plots import _pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()  # Agg, and a configuration directory under a read-only HOME
 
     from drake_duallqr.control.servoj import servoj_delay
     from drake_duallqr.plots import save_figure

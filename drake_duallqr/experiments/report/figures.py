@@ -16,12 +16,9 @@ __all__ = ["plot_accuracy_distance"]
 
 
 def _pyplot():
-    import matplotlib
+    from drake_duallqr.plots import _pyplot  # Agg, and a configuration directory under a read-only HOME
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return _pyplot()
 
 
 def plot_accuracy_distance(df, path, rotation_metric="rotation_rad", required=REQUIRED_ACCURACY, dpi=100):

@@ -130,6 +130,9 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
     out = Path(default_report_dir(results_path) if out_dir is None else out_dir)
     _check_out_dir(results_path, out)
     check_output_dir(out, "the report directory", {"RESULTS": results_path}, create_parents=True)
+    from drake_duallqr.plots import check_plotting
+
+    check_plotting()  # its figure: MPLBACKEND, before any file is written
     raw = load_results(results_path)
     planned = planned_runs(results_path)
     missing = planned - len(raw) if planned is not None and planned > len(raw) else 0
