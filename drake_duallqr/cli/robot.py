@@ -60,6 +60,10 @@ def _check_outputs(args) -> None:
         if same:
             raise UserError(f"{option} and {same[0]} are the same file {quote(path)}: one would overwrite the other")
         outs[option] = path
+    if replay:  # the pose log is checked (units, workspace, time) before anything connects
+        from drake_duallqr.drivers.apple_sources import read_pose_log
+
+        read_pose_log(replay)
     if args.plot:  # matplotlib must load (MPLBACKEND) before the arm moves
         from drake_duallqr.plots import check_plotting
 

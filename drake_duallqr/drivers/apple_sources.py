@@ -170,13 +170,22 @@ class PendulumApple(_Timed):
 
 
 def read_pose_log(path) -> pd.DataFrame:
-    """Read and validate a pose log (CSV or Parquet, :data:`POSE_LOG_COLUMNS`); one-line errors."""
+    """Read and validate a pose log (CSV or Parquet, :data:`POSE_LOG_COLUMNS`); one-line errors.
+
+    Checked like a demonstration file (:mod:`drake_duallqr.learning.demos`), before the
+    arm gets a command: its size, every value a finite number, ``t`` increasing and in
+    seconds, positions in metres within a plausible workspace, angles in radians."""
+    from drake_duallqr.learning.demos import MAX_FILE_BYTES
+    from drake_duallqr.limits import MAX_ANGLE_RAD, MAX_POSE_LOG_REACH_M, MAX_POSE_LOG_ROWS
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"pose log not found: {path}")
     suffix = path.suffix.lower()
     if suffix not in (".csv", ".parquet"):
         raise ValueError(f"pose log {path}: unsupported type '{suffix}' (expected .csv or .parquet)")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise ValueError(f"pose log {path} is {path.stat().st_size / 1e9:.2f} GB; at most {MAX_FILE_BYTES / 1e9:.2f} GB is read")
     try:
         df = pd.read_parquet(path) if suffix == ".parquet" else pd.read_csv(path)
     except Exception as exc:  # pandas/pyarrow raise many types for corrupt files
@@ -187,6 +196,8 @@ def read_pose_log(path) -> pd.DataFrame:
         raise ValueError(f"pose log {path}: missing columns {', '.join(missing)} (expected {', '.join(POSE_LOG_COLUMNS)})")
     if len(df) < 2:
         raise ValueError(f"pose log {path}: {len(df)} rows; at least 2 are needed")
+    if len(df) > MAX_POSE_LOG_ROWS:
+        raise ValueError(f"pose log {path}: {len(df):,} rows; at most {MAX_POSE_LOG_ROWS:,} (limits.MAX_POSE_LOG_ROWS)")
     values = df[POSE_LOG_COLUMNS].apply(pd.to_numeric, errors="coerce").to_numpy(dtype=float)
     bad = ~np.isfinite(values)
     if bad.any():
@@ -196,6 +207,19 @@ def read_pose_log(path) -> pd.DataFrame:
     if np.any(dt <= 0):
         i = int(np.argmax(dt <= 0))
         raise ValueError(f"pose log {path}: t is not increasing at row {i + 1} ({values[i, 0]:g} -> {values[i + 1, 0]:g})")
+    if np.median(dt) > 1.0:  # a tracker streams at tens of Hz or more
+        raise ValueError(f"pose log {path}: t is in seconds and its median step is {np.median(dt):g} s (milliseconds?)")
+    reach = np.linalg.norm(values[:, 1:4], axis=1)
+    if np.any(reach > MAX_POSE_LOG_REACH_M):
+        r = int(np.argmax(reach > MAX_POSE_LOG_REACH_M))
+        raise ValueError(f"pose log {path}: the apple at row {r} is {reach[r]:g} m from the robot's base; positions are in metres "
+                         f"and at most {MAX_POSE_LOG_REACH_M:g} m away (millimetres?)")
+    angles = np.abs(values[:, 4:7])
+    if np.any(angles > MAX_ANGLE_RAD):
+        r, c = np.argwhere(angles > MAX_ANGLE_RAD)[0]
+        name = POSE_LOG_COLUMNS[4 + c]
+        raise ValueError(f"pose log {path}: column '{name}' has {values[r, 4 + c]:g} at row {r}; angles are in radians and "
+                         f"|{name}| must be at most 2 pi = {MAX_ANGLE_RAD:.4g} (degrees?)")
     return pd.DataFrame(values, columns=POSE_LOG_COLUMNS)
 
 
