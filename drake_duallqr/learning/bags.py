@@ -158,6 +158,19 @@ def read_bag_poses(bag, topic: str, frame: str | None = None):
     return t, unwrap_pose_angles(x)
 
 
+def resampling_grid(t_end: float, rate_hz: float) -> np.ndarray:
+    """Times ``0, 1/rate, 2/rate, ...`` and then ``t_end`` itself, so a resampled
+    demonstration ends at its recorded final pose (the grasp pose its end frame learns
+    from). Grid points within half a step of ``t_end`` give way to it, so the last step
+    lies between half a step and one and a half. (``arange(0, t_end + step / 2, step)`` kept
+    where ``<= t_end`` lost the last pose whenever ``t_end`` was off the grid, and to
+    rounding even when it was on it: 200 poses at 20 Hz ended at 9.9 s, not 9.95 s.)"""
+    step = 1.0 / rate_hz
+    n = int(np.floor(t_end / step + 0.5))  # the points k * step with k * step < t_end - step / 2
+    grid = np.arange(n) * step
+    return np.append(grid[grid < t_end - 0.5 * step], t_end)
+
+
 def demonstrations_from_bags(bags, topic: str, frame: str | None = None, rate_hz: float = 20.0) -> pd.DataFrame:
     """The demonstration table (:data:`~drake_duallqr.learning.demos.COLUMNS`) of ``bags``,
     one demonstration each, resampled at ``rate_hz`` (t from 0 in each)."""
@@ -167,8 +180,7 @@ def demonstrations_from_bags(bags, topic: str, frame: str | None = None, rate_hz
     for bag in bags:
         t, x = read_bag_poses(bag, topic, frame)
         t = t - t[0]
-        grid = np.arange(0.0, t[-1] + 0.5 / rate_hz, 1.0 / rate_hz)
-        grid = grid[grid <= t[-1]]
+        grid = resampling_grid(t[-1], rate_hz)
         if len(grid) < MIN_SAMPLES:
             raise ValueError(f"{bag}: {t[-1]:.3f} s of poses give {len(grid)} samples at {rate_hz:g} Hz; at least {MIN_SAMPLES} are needed")
         label = Path(bag).name if Path(bag).is_dir() else Path(bag).parent.name

@@ -74,9 +74,11 @@ def test_bags_become_a_demonstration_table_resampled(tmp_path):
     df = demonstrations_from_bags(bags, "/tool_pose", rate_hz=10.0)
     assert list(df["demo"].unique()) == ["run0", "run1", "run2"]
     g = df[df["demo"] == "run1"]
-    np.testing.assert_allclose(np.diff(g["t"]), 0.1, atol=1e-12)
+    np.testing.assert_allclose(np.diff(g["t"])[:-1], 0.1, atol=1e-12)  # at the rate, then the last recorded time
     t, x = demos[1]
-    np.testing.assert_allclose(g[["x", "y", "z"]].to_numpy(), x[::2, :3][: len(g)], atol=1e-8)
+    np.testing.assert_allclose(g[["x", "y", "z"]].to_numpy()[:-1], x[::2, :3][: len(g) - 1], atol=1e-8)
+    np.testing.assert_allclose(g[["x", "y", "z"]].to_numpy()[-1], x[-1, :3], atol=1e-8)  # ends at the final pose
+    assert g["t"].iloc[-1] == pytest.approx(t[-1] - t[0], abs=1e-6)
 
 
 def test_tf_chain_via_a_base_frame(tmp_path):
