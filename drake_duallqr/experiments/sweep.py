@@ -14,7 +14,6 @@ import dataclasses
 import functools
 import json
 import math
-import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,11 +21,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from drake_duallqr._atomic import atomic_path
 from drake_duallqr._paths import check_output_dir, quote
 from drake_duallqr.conventions import PAPER, Conventions
 from drake_duallqr.experiments import results as _results
 from drake_duallqr.experiments.manifest import MANIFEST, check_resume, make_manifest, sweep_inputs
+from drake_duallqr.experiments.sweep_dir import check_contents, check_unlocked, compact, locked, own_files, read_model, set_aside_damaged, snapshot
 from drake_duallqr.experiments.runner import RunAborted, RunInterrupted, Task, make_task, run_task, run_tasks, write_part, write_text
 from drake_duallqr.limits import MAX_GRID_VALUES
 from drake_duallqr.protocol import CONTROLLERS, GOAL_NAMES, GOALS, OSCILLATION_AXES, OSCILLATION_LEVELS, RHOS
@@ -230,47 +229,6 @@ def _frame(rows) -> pd.DataFrame:
     return df
 
 
-#: The names the sweep gives its files: parts, and the compacted results.
-_OWN_FILE = re.compile(r"(part|results)-[^/]+\.parquet")
-
-
-def _parts(out_dir: Path):
-    """The sweep's own Parquet files in ``out_dir`` (never a file it did not write)."""
-    return [f for f in _results.part_files(out_dir) if f.parent == out_dir and _OWN_FILE.fullmatch(f.name)]
-
-
-def _check_contents(out_dir: Path) -> None:
-    """Refuse a directory whose Parquet data the sweep did not write: it would read them
-    as its results, and compaction would fold them into its own file."""
-    if not out_dir.is_dir():
-        return
-    files = _results.part_files(out_dir)
-    own = set(_parts(out_dir))
-    foreign = [f for f in files if f not in own]
-    if foreign:
-        more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
-        raise ValueError(f"{quote(out_dir)} holds Parquet files no sweep wrote ({quote(foreign[0].relative_to(out_dir))}{more}); "
-                         "a sweep would read them as its results: choose a new or empty --out")
-    if files and not (out_dir / MANIFEST).exists():
-        raise ValueError(f"{quote(out_dir)} holds sweep results but no {MANIFEST}, so nothing says which sweep they belong to; "
-                         "choose a new or empty --out")
-
-
-def _set_aside_damaged(out_dir: Path) -> list:
-    """Rename every own Parquet file of ``out_dir`` that does not read (zero bytes or cut
-    short: what a power cut can leave) to ``NAME.damaged``, out of the readers' sight, so
-    a resume runs its runs again; ``[(old name, new name)]``."""
-    moved = []
-    for f in _parts(out_dir):
-        try:
-            _results._read_part(f)
-        except (ValueError, OSError):
-            aside = f.with_name(f.name + ".damaged")
-            f.rename(aside)
-            moved.append((f.name, aside.name))
-    return moved
-
-
 def read_results(path) -> pd.DataFrame:
     """All finished rows of a sweep directory (or one file), one row per run_id.
 
@@ -284,65 +242,20 @@ def completed_ids(out_dir: Path) -> set:
     return _results.run_ids(out_dir)
 
 
-def _compact(out_dir: Path) -> Path:
-    # Temporary files of writes a crash interrupted; readers never see them. The sweep is
-    # complete here, so nothing still writes one.
-    for stale in list(out_dir.glob(".part-*.tmp*")) + list(out_dir.glob(".results-*.tmp*")):
-        stale.unlink(missing_ok=True)
-    parts = _parts(out_dir)
-    if len(parts) <= 1:
-        return parts[0] if parts else None
-    df = read_results(out_dir)
-    final = out_dir / f"results-{time.time_ns()}.parquet"
-    with atomic_path(final) as tmp:
-        df.to_parquet(tmp, index=False)
-    for p in parts:
-        p.unlink()
-    return final
-
-
 # ----------------------------------------------------------------------------- driver
-def _read_model(spec: SweepSpec):
-    """``(path, bytes)`` of the sweep's model file, read once: the manifest's hash is of
-    these bytes and the runs use them (:func:`_snapshot`), so a model rewritten in place
-    while the sweep runs changes neither."""
-    from drake_duallqr.conventions import shipped_model_path
-    from drake_duallqr.learning.tpgmm import load_model
-
-    path = Path(spec.model or shipped_model_path(spec.conventions))
-    if path.is_dir():
-        raise IsADirectoryError(f"model file is a directory: {path}")
-    if not path.is_file():
-        raise FileNotFoundError(f"model file not found: {path}")
-    content = path.read_bytes()
-    spec.conventions.check_model(load_model(path, content), f"model {path}")  # a bad or mismatched model fails here
-    return path, content
-
-
-def _snapshot(out_dir: Path, content: bytes) -> Path:
-    """The sweep's private copy of its model, ``_inputs/model-SHA.npz`` in its directory
-    (hidden from Parquet readers), written once; workers load this file, never the user's."""
-    import hashlib
-
-    snap = out_dir / "_inputs" / f"model-{hashlib.sha256(content).hexdigest()[:16]}.npz"
-    if not (snap.is_file() and snap.read_bytes() == content):
-        snap.parent.mkdir(exist_ok=True)
-        with atomic_path(snap) as tmp:
-            tmp.write_bytes(content)
-    return snap
-
-
-def _check(spec: SweepSpec, out_dir):
+def _check(spec: SweepSpec, out_dir, holding_lock: bool = False):
     import hashlib
 
     spec = spec.validate()
     out_dir = Path(out_dir)
     check_output_dir(out_dir, "--out", create_parents=True)
-    _, content = _read_model(spec)
+    if not holding_lock:
+        check_unlocked(out_dir)
+    _, content = read_model(spec)
     manifest = make_manifest(spec, sweep_inputs(spec, hashlib.sha256(content).hexdigest()))
     # (a manifest written before the conventions existed is the paper's)
     note = check_resume(out_dir, manifest, legacy={"conventions": dataclasses.asdict(PAPER)})
-    _check_contents(out_dir)
+    check_contents(out_dir)
     return spec, manifest, note, content
 
 
@@ -367,14 +280,23 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
     runs run again; ``notify(text)`` is told at once, in one line.
     """
     out_dir = Path(out_dir)
-    spec, manifest, note, content = _check(spec, out_dir)
+    _check(spec, out_dir)  # everything, before the directory is touched
     out_dir.mkdir(parents=True, exist_ok=True)
+    with locked(out_dir):
+        return _run_locked(spec, out_dir, workers, progress, scheduler, notify)
+
+
+_parts = own_files  # (the name tests know)
+
+
+def _run_locked(spec, out_dir, workers, progress, scheduler, notify) -> dict:
+    spec, manifest, note, content = _check(spec, out_dir, holding_lock=True)  # again, now that no other sweep can write here
     # The runs use the bytes the manifest hashed, from a private copy (the manifest keeps
     # the user's path: a resume compares that file with the hash).
-    runs_spec = dataclasses.replace(spec, model=str(_snapshot(out_dir, content)))
+    runs_spec = dataclasses.replace(spec, model=str(snapshot(out_dir, content)))
     key = conventions_key(runs_spec)
     write_text(out_dir / MANIFEST, json.dumps(manifest, sort_keys=True))
-    damaged = _set_aside_damaged(out_dir)
+    damaged = set_aside_damaged(out_dir)
     if damaged:
         more = f" and {len(damaged) - 1} more" if len(damaged) > 1 else ""
         aside = (f"note: {quote(out_dir)}: {quote(damaged[0][0])}{more} did not read (damaged: zero bytes or cut short), "
@@ -398,7 +320,7 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
         saved = len(completed_ids(out_dir))
         raise RunInterrupted(f"with {saved} of {spec.n_runs} runs saved in {quote(out_dir)}: rerun the same command to continue") from None
     ran = sum(len(r.rows) for r in results)
-    final = _compact(out_dir) if skipped + ran == spec.n_runs else None
+    final = compact(out_dir, read_results) if skipped + ran == spec.n_runs else None
     return {
         "out": str(out_dir),
         "runs": spec.n_runs,

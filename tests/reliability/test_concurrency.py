@@ -156,3 +156,40 @@ def test_a_reader_while_the_sweep_compacts_sees_every_run_once(tmp_path, monkeyp
     monkeypatch.setattr(R.pd, "read_parquet", read)
     df = R.read_results(out)
     assert sorted(df["run_id"]) == ["r0", "r1", "r2"]
+
+
+def test_a_second_sweep_in_a_directory_a_sweep_is_running_in_is_refused(tmp_path, refused):
+    """Before: both checked the directory, both wrote their manifest (the last won) and
+    both ran every run, or two designs' parts mixed in one directory."""
+    from drake_duallqr.experiments.sweep_dir import locked
+
+    out = tmp_path / "s"
+    out.mkdir()
+    one = ["--controllers", "dual", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+    with locked(out):  # as a running sweep holds it
+        line = refused("sweep", "--rho=0", *one, "--out", out, keep=[out])
+    assert line.endswith("another sweep is running in '" + str(out) + "': wait for it to end, or choose another --out "
+                         "(two sweeps in one directory would run every run twice)"), line
+    with locked(out):
+        with pytest.raises(ValueError, match="another sweep is running"):
+            run_sweep(SweepSpec(**TINY), out, workers=1)
+    run_sweep(SweepSpec(**{**TINY, "rhos": (0.0,)}), out, workers=1)  # free again: it runs
+    assert len(read_results(out)) == 2
+
+
+def test_a_running_sweep_holds_the_lock_until_it_ends(tmp_path):
+    from drake_duallqr.experiments.sweep_dir import check_unlocked
+
+    out = tmp_path / "s"
+    seen = []
+
+    def progress(p):
+        try:
+            check_unlocked(out)
+            seen.append("free")
+        except ValueError:
+            seen.append("held")
+
+    run_sweep(SweepSpec(**TINY), out, workers=1, progress=progress)
+    assert set(seen) == {"held"}
+    check_unlocked(out)  # released

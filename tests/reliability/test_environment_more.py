@@ -6,7 +6,6 @@ import os
 import subprocess
 import sys
 
-import pytest
 
 
 def _run(args, env=None, timeout=300, **kw):
