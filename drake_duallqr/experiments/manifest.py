@@ -96,7 +96,11 @@ def check_resume(out_dir, manifest: dict, legacy: dict | None = None) -> str:
     if not isinstance(old, dict):
         raise ValueError(f"{quote(path)} is not a sweep manifest; {fresh}")
     old = {**(legacy or {}), **old}
-    design = {k: v for k, v in manifest.items() if k not in ("n_runs", "inputs")}
+    pinned = isinstance(old.get("inputs"), dict) and "sha256" in old["inputs"].get("model", {})
+    # A model pinned by its bytes is compared by them below, not by how its path was
+    # spelled ('m.npz', './m.npz', an absolute path, a copy, "" for the shipped file).
+    skip = ("n_runs", "inputs") + (("model",) if pinned else ())
+    design = {k: v for k, v in manifest.items() if k not in skip}
     diff = sorted(k for k in design if _canonical(k, old.get(k)) != _canonical(k, design[k]))
     if diff:
         k = diff[0]
@@ -107,6 +111,10 @@ def check_resume(out_dir, manifest: dict, legacy: dict | None = None) -> str:
         then, now = old["inputs"].get(name, {}), manifest["inputs"][name]
         if then.get("sha256") != now["sha256"]:
             where = quote(now.get("path", now.get("preset", "")))
+            if name == "model" and Path(str(then.get("path"))).absolute() != Path(now["path"]).absolute():
+                raise ValueError(
+                    f"{quote(out_dir)} holds a sweep of another model ({quote(then.get('path'))} there, sha256 {_short(str(then.get('sha256')))}; "
+                    f"{where} here, sha256 {_short(now['sha256'])}): its results would mix two models; {fresh}")
             raise ValueError(
                 f"{label} {where} has changed since the sweep in {quote(out_dir)} started (sha256 {_short(str(then.get('sha256')))} then, "
                 f"{_short(now['sha256'])} now): its results would mix two {name}s; {fresh}"

@@ -2,6 +2,7 @@
 same sweep; another set is still refused."""
 
 import dataclasses
+import re
 import json
 
 import pandas as pd
@@ -44,3 +45,35 @@ def test_a_resume_listing_the_rhos_in_another_order_goes_on(tmp_path, cli_main):
     summary = json.loads(r.out.splitlines()[-1])
     assert (summary["ran"], summary["skipped"]) == (0, 4)
     pd.testing.assert_frame_equal(read_results(out), rows)
+
+
+def test_the_same_model_under_another_spelling_is_the_same_sweep(tmp_path, cli_main, monkeypatch):
+    """Before: '... holds a different sweep (model 'm.npz' there, '/.../m.npz' here ...)'
+    for one file. The model is pinned by its bytes, so its path's spelling does not matter."""
+    import shutil
+
+    from drake_duallqr.learning.tpgmm import default_model_path
+
+    monkeypatch.chdir(tmp_path)
+    shutil.copy(default_model_path(), tmp_path / "m.npz")
+    one = ["--rho=0", "--controllers", "dual", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+    assert cli_main("sweep", *one, "--out", "s", "--model", "m.npz").rc == 0
+    for spelling in ("./m.npz", tmp_path / "m.npz"):
+        r = cli_main("sweep", *one, "--out", "s", "--model", spelling, "--json")
+        assert r.rc == 0, r.err
+        assert json.loads(r.out.splitlines()[-1])["skipped"] == 2
+
+
+def test_another_model_file_is_named_as_another_model(tmp_path, cli_main, refused, monkeypatch):
+    import shutil
+
+    from drake_duallqr.learning.tpgmm import default_model_path
+
+    monkeypatch.chdir(tmp_path)
+    shutil.copy(default_model_path(), tmp_path / "m.npz")
+    one = ["--rho=0", "--controllers", "dual", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+    assert cli_main("sweep", *one, "--out", "s", "--model", "m.npz").rc == 0
+    assert cli_main("train", "--out", "k3.npz", "-K", "3", "--quiet").rc == 0
+    line = refused("sweep", *one, "--out", "s", "--model", "k3.npz", keep=[tmp_path / "s"])
+    assert re.search(r"'s' holds a sweep of another model \('m\.npz' there, sha256 \w{12}; 'k3\.npz' here, sha256 \w{12}\): "
+                     r"its results would mix two models; to start fresh", line), line
