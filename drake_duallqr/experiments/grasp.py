@@ -132,10 +132,14 @@ def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int =
     ``overrides`` as in :func:`grasp_tasks`. Every option, the model and the output
     directory are checked first (:func:`check_options`); the directory is created only
     when the trials are done."""
+    from drake_duallqr.experiments.inputs import pinned_model
+
     rhos = check_options(rhos, trials, controller, model)
     out_dir = check_output_dir(out_dir, "--out", create_parents=True)
-    tasks = grasp_tasks(rhos, trials, seed, controller, keep_runs, model, latency_model=latency_model, **overrides)
-    results = run_tasks(tasks, workers=workers, scheduler=scheduler, progress=progress, label="grasp")
+    # The model's bytes are read once; the trials load that copy, never the path again.
+    with pinned_model(model, local=scheduler in (None, "local")) as (pinned, _):
+        tasks = grasp_tasks(rhos, trials, seed, controller, keep_runs, pinned, latency_model=latency_model, **overrides)
+        results = run_tasks(tasks, workers=workers, scheduler=scheduler, progress=progress, label="grasp")
     out_dir.mkdir(parents=True, exist_ok=True)
     df = trials_table([row for r in results for row in r.rows])
     kept = {float(res.scenario.rho): res for r in results for res in r.kept.values()}

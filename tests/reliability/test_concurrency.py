@@ -1,6 +1,7 @@
 """Concurrency (P rows): an input rewritten while a command uses it, two commands writing
 one output at once, a reader while a sweep writes."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -193,3 +194,39 @@ def test_a_running_sweep_holds_the_lock_until_it_ends(tmp_path):
     run_sweep(SweepSpec(**TINY), out, workers=1, progress=progress)
     assert set(seen) == {"held"}
     check_unlocked(out)  # released
+
+
+def test_a_model_rewritten_while_grasp_runs_changes_none_of_its_trials(tmp_path, other_model):
+    """grasp's workers loaded --model by its path when their first trial came: the same
+    mixing as the sweep's. They now load a private copy of the bytes read at the start."""
+    from drake_duallqr.experiments.grasp import run_grasp_experiment
+
+    model = tmp_path / "m.npz"
+    shutil.copy(default_model_path(), model)
+    old = model.read_bytes()
+
+    def rewrite(progress):
+        if progress.done == 1 and model.read_bytes() == old:
+            shutil.copy(other_model, model)
+
+    kw = dict(rhos=(-1.2, 0.0), trials=1, workers=1, keep_runs=())
+    df, _ = run_grasp_experiment(tmp_path / "g", model=str(model), progress=rewrite, **kw)
+    assert model.read_bytes() != old
+    shutil.copy(default_model_path(), tmp_path / "ref.npz")
+    ref, _ = run_grasp_experiment(tmp_path / "ref", model=str(tmp_path / "ref.npz"), **kw)
+    cols = [c for c in df.columns if "wall" not in c]
+    pd.testing.assert_frame_equal(df[cols], ref[cols], check_exact=True)
+
+
+def test_a_pinned_model_is_a_private_copy_removed_afterwards(tmp_path):
+    from drake_duallqr.experiments.inputs import pinned_model
+
+    model = tmp_path / "m.npz"
+    shutil.copy(default_model_path(), model)
+    with pinned_model(model) as (copy, sha):
+        assert copy != str(model) and open(copy, "rb").read() == model.read_bytes() and sha == file_sha256(model)
+        model.write_bytes(b"rewritten")
+        assert open(copy, "rb").read() != b"rewritten"
+    assert not os.path.exists(copy)
+    with pinned_model("") as (copy, sha):  # the shipped model: used as it is
+        assert (copy, sha) == ("", None)
