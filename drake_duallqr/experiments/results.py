@@ -116,6 +116,10 @@ def _read_all(path):
         try:
             frames = [_read_part(f) for f in files]
             break
+        except ValueError as exc:
+            if p.is_dir() and (p / "_sweep.json").is_file():  # a sweep's part, damaged (a power cut)
+                raise ValueError(f"{exc} (a damaged part: rerun the sweep's command, which sets it aside and runs its runs again)") from None
+            raise
         except FileNotFoundError:
             # A running sweep compacted its parts into one file (written before the parts
             # are deleted) while this reader went through them: list again.

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from drake_duallqr.learning.demos import COLUMNS, MIN_SAMPLES, POSE_COLUMNS, validate_demonstration_table
+from drake_duallqr.limits import MAX_DEMOS, MAX_GENERATED_SAMPLES
 from drake_duallqr.poses import matrix_to_rpy, unwrap_pose_angles
 
 __all__ = ["POSE_STAMPED", "TF_MESSAGE", "read_bag_poses", "demonstrations_from_bags"]
@@ -176,10 +177,17 @@ def demonstrations_from_bags(bags, topic: str, frame: str | None = None, rate_hz
     one demonstration each, resampled at ``rate_hz`` (t from 0 in each)."""
     if not (np.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"resampling rate must be positive (Hz), got {rate_hz}")
-    frames, labels = [], set()
+    bags = list(bags)
+    if len(bags) > MAX_DEMOS:  # one bag is one demonstration
+        raise ValueError(f"{len(bags):,} bags; at most {MAX_DEMOS:,} demonstrations are read (limits.MAX_DEMOS)")
+    frames, labels, total = [], set(), 0
     for bag in bags:
         t, x = read_bag_poses(bag, topic, frame)
         t = t - t[0]
+        total += int(t[-1] * rate_hz) + 2
+        if total > MAX_GENERATED_SAMPLES:  # before the grid is made: hours of poses at a high rate
+            raise ValueError(f"{bag}: the bags so far resample to more than {MAX_GENERATED_SAMPLES:.0e} samples at {rate_hz:g} Hz "
+                             f"(limits.MAX_GENERATED_SAMPLES); resample at a lower --rate")
         grid = resampling_grid(t[-1], rate_hz)
         if len(grid) < MIN_SAMPLES:
             raise ValueError(f"{bag}: {t[-1]:.3f} s of poses give {len(grid)} samples at {rate_hz:g} Hz; at least {MIN_SAMPLES} are needed")

@@ -74,3 +74,10 @@ def test_a_file_demonstration_ends_at_its_recorded_final_pose(n, rate):
     for d, (_, g) in enumerate(table.groupby("demo")):
         assert np.array_equal(demos.x_W[d, -1], g[POSE_COLUMNS].to_numpy()[-1])
         assert np.array_equal(demos.x_W[d, 0], g[POSE_COLUMNS].to_numpy()[0])
+
+
+def test_more_bags_than_demonstrations_are_read_is_refused_before_any_is_opened(tmp_path):
+    from drake_duallqr.learning.bags import demonstrations_from_bags
+
+    with pytest.raises(ValueError, match=r"10,001 bags; at most 10,000 demonstrations are read \(limits.MAX_DEMOS\)"):
+        demonstrations_from_bags([tmp_path / f"missing{i}" for i in range(10_001)], "/tool_pose")

@@ -54,3 +54,14 @@ def test_the_cli_says_so_in_one_note_line(tmp_path, cli_main):
     notes = [line for line in r.lines if ": note: " in line]
     assert len(notes) == 1 and notes[0].startswith("duallqr sweep: note: ") and "set aside as" in notes[0] and "Traceback" not in r.err
     assert len(read_results(out)) == 4
+
+
+def test_a_report_on_a_damaged_part_says_how_to_mend_it(tmp_path, cli_main):
+    out = tmp_path / "s"
+    run_sweep(TINY, out, workers=1)
+    (final,) = out.glob("results-*.parquet")
+    final.write_bytes(final.read_bytes()[:100])
+    r = cli_main("report", out, "--out", tmp_path / "rep")
+    line = r.one_line_error()
+    assert re.search(r"cannot read results .*results-\d+\.parquet as Parquet: ArrowInvalid: .* \(a damaged part: rerun the sweep's "
+                     r"command, which sets it aside and runs its runs again\)$", line), line
