@@ -10,16 +10,20 @@ __all__ = ["approach_plot", "save_figure", "check_plotting"]
 
 
 def _config_dir_usable() -> bool:
-    """Whether matplotlib's default configuration directory can be made and written."""
+    """Whether matplotlib's default configuration and cache directories (XDG, under HOME)
+    can be made and written."""
     import os
 
-    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
-    path = os.path.join(base, "matplotlib")
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError:
-        return False
-    return os.access(path, os.W_OK | os.X_OK)
+    home = os.path.expanduser("~")
+    for var, default in (("XDG_CONFIG_HOME", ".config"), ("XDG_CACHE_HOME", ".cache")):
+        path = os.path.join(os.environ.get(var) or os.path.join(home, default), "matplotlib")
+        try:
+            os.makedirs(path, exist_ok=True)
+        except OSError:
+            return False
+        if not os.access(path, os.W_OK | os.X_OK):
+            return False
+    return True
 
 
 def _pyplot():

@@ -97,9 +97,19 @@ def test_a_read_only_home_adds_no_matplotlib_warning(tmp_path, read_only_dir):
     """Before: two 'WARNING:matplotlib:' lines (mkdir -p failed ...; created a temporary
     cache directory ...) on every plotting command."""
     before = hashlib.sha256((read_only_dir / "kept.txt").read_bytes()).hexdigest()
-    r = _run(["simulate", "--plot", "p.png"], {"HOME": str(read_only_dir), "MPLCONFIGDIR": None, "XDG_CONFIG_HOME": None}, cwd=tmp_path)
+    r = _run(["simulate", "--plot", "p.png"], {"HOME": str(read_only_dir), "MPLCONFIGDIR": None, "XDG_CONFIG_HOME": None, "XDG_CACHE_HOME": None}, cwd=tmp_path)
     assert r.returncode == 0 and r.stderr == "", r.stderr
     assert (tmp_path / "p.png").is_file()
     assert hashlib.sha256((read_only_dir / "kept.txt").read_bytes()).hexdigest() == before
     leftovers = [p for p in os.listdir("/tmp") if p.startswith("duallqr-matplotlib-")]
     assert not leftovers, leftovers  # the private configuration directory is removed at exit
+
+
+def test_a_read_only_cache_directory_alone_adds_no_warning_either(tmp_path, read_only_dir):
+    """HOME writable, XDG_CACHE_HOME read-only: matplotlib warned about its cache."""
+    (tmp_path / "home").mkdir()
+    env = {"HOME": str(tmp_path / "home"), "MPLCONFIGDIR": None, "XDG_CONFIG_HOME": None, "XDG_CACHE_HOME": str(read_only_dir)}
+    r = _run(["report", "--help"], env, cwd=tmp_path)  # no figure: matplotlib is not even loaded
+    assert r.returncode == 0 and r.stderr == ""
+    r = _run(["simulate", "--plot", "p.png"], env, cwd=tmp_path)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
