@@ -97,3 +97,13 @@ def test_the_authors_cross_pairing_is_bounded_before_it_is_made():
     check_training_size(40, 96, "cross")  # the shipped set: 153,600 points
     with pytest.raises(ValueError, match=r"200 x 200 pairs x 96 samples are 3,840,000 points to fit; at most 1,000,000"):
         check_training_size(200, 96, "cross")
+
+
+def test_a_file_size_limit_is_one_line_and_the_old_file_is_kept(tmp_path):
+    """ulimit -f: Python ignores SIGXFSZ, so the write fails with EFBIG; the atomic writer
+    names the target and removes its temporary."""
+    (tmp_path / "d.csv").write_text("the old demonstrations")
+    r, took = _limited(["demos", "--out", "d.csv", "--n", "40"], resource.RLIMIT_FSIZE, 64 << 10, timeout=60, cwd=tmp_path)
+    assert _one_line(r) == "duallqr demos: error: cannot write 'd.csv': file too large"
+    assert (tmp_path / "d.csv").read_text() == "the old demonstrations"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.csv"]
