@@ -12,6 +12,7 @@ __all__ = [
     "MAX_IK_RATE_HZ", "MAX_CONTROL_STEPS", "MAX_PLANT_STEPS_PER_CONTROL", "MIN_LATENCY_PERIOD_S",
     "MAX_MODEL_ARRAY_BYTES", "MAX_REG_COVAR", "MAX_SEED", "MAX_EXTRA_FRAMES", "MAX_ANGLE_RAD",
     "MAX_TRAINING_POINTS", "MAX_POSE_LOG_ROWS", "MAX_POSE_LOG_REACH_M",
+    "MAX_MOCAP_LATENCY_S", "MAX_WORKSPACE_MARGIN_M", "MAX_POSE_AGE_S", "MAX_STALE_S",
 ]
 
 #: Values in one list or grid of a command line (rho values, goals ...) [21 rhos].
@@ -61,3 +62,12 @@ MAX_POSE_LOG_ROWS = 10_000_000
 #: Largest distance of a replayed apple from the robot's base: twice the UR5e's reach of
 #: 0.85 m, so a log in millimetres (or centimetres) is refused [0.5-0.9 m].
 MAX_POSE_LOG_REACH_M = 2.0
+#: execute's safety settings: beyond these a watchdog or a box no longer guards anything.
+#: Motion-capture latency added to each pose's age [Motive: 0.011 s].
+MAX_MOCAP_LATENCY_S = 1.0
+#: Workspace box margin around the start pose and the first apple pose; more than the
+#: UR5e's 0.85 m reach bounds nothing [0.25 m].
+MAX_WORKSPACE_MARGIN_M = 1.0
+#: Apple pose age under which the arm moves [0.1 s], and stale time before the stop [1 s].
+MAX_POSE_AGE_S = 1.0
+MAX_STALE_S = 10.0

@@ -81,7 +81,7 @@ def test_a_dry_run_sends_nothing(tmp_path, capsys, monkeypatch):
     (["--apple", "moon"], "apple source 'moon': expected sim, replay:FILE or natnet:SERVER[,BODY]"),
     (["--apple", "replay:/nonexistent.csv"], "pose log not found"),
     (["--gain", "5000"], "servoJ gain must be in [100, 2000]"),
-    (["--max-pose-age", "2", "--max-stale", "1"], "max stale time"),
+    (["--max-pose-age", "0.5", "--max-stale", "0.2"], "max stale time"),
     (["--robot", "127.0.0.1", "--apple", "sim"], "cannot connect to the robot at 127.0.0.1"),
 ])
 def test_errors_are_one_line(args, message, tmp_path):

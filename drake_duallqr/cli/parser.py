@@ -15,7 +15,10 @@ from drake_duallqr.cli.commands import cmd_demos, cmd_show, cmd_simulate, cmd_tr
 from drake_duallqr.cli.experiments import cmd_ablation, cmd_attribution, cmd_beyond, cmd_grasp, cmd_report, cmd_sensitivity, cmd_sweep
 from drake_duallqr.cli.robot import cmd_execute
 from drake_duallqr.conventions import NAMED, PAPER, SWITCHES
-from drake_duallqr.limits import MAX_DEMO_RATE_HZ, MAX_GRID_VALUES, MAX_REG_COVAR, MAX_SEED, MIN_RHO_STEP
+from drake_duallqr.limits import (
+    MAX_DEMO_RATE_HZ, MAX_GRID_VALUES, MAX_MOCAP_LATENCY_S, MAX_POSE_AGE_S, MAX_REG_COVAR, MAX_SEED, MAX_STALE_S, MAX_WORKSPACE_MARGIN_M,
+    MIN_RHO_STEP,
+)
 
 __all__ = ["build_parser", "cli_reference"]
 
@@ -143,6 +146,17 @@ def _rate(top):
     return parse
 
 
+def _at_most(top, unit, parse=None):
+    """A number of ``parse`` (default positive), at most ``top`` (a safety bound of limits)."""
+    def bounded(s):
+        v = (parse or _positive_float)(s)
+        if v > top:
+            raise argparse.ArgumentTypeError(f"expected at most {top:g} {unit} (limits), got {s}")
+        return v
+
+    return bounded
+
+
 def _seed(s):
     """A random seed: an integer in 0 .. 2**32 - 1 (what numpy and scikit-learn take)."""
     v = _integer(s)
@@ -267,13 +281,13 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--model", type=Path, help="model file (default the shipped model)")
     x.add_argument("--dry-run", action="store_true", help="compute, check and log every command, send none (no servoJ, no IO); the log shows the arm as if it followed")
     x.add_argument("--calibration", type=Path, help="natnet: YAML/JSON with X_W_M (mocap frame in the robot world) and X_B_T (target in the rigid body)")
-    x.add_argument("--mocap-latency", type=_nonnegative_float, default=None, help="added to every apple pose's age, s (natnet: Motive's reported latency; sim default 0.011)")
+    x.add_argument("--mocap-latency", type=_at_most(MAX_MOCAP_LATENCY_S, "s", _nonnegative_float), default=None, help="added to every apple pose's age, s (natnet: Motive's reported latency; sim default 0.011)")
     x.add_argument("--lookahead", dest="lookahead_time", type=_positive_float, default=None, help="servoJ look-ahead time, s (0.03..0.2; default 0.03)")
     x.add_argument("--gain", type=_positive_float, default=None, help="servoJ gain (100..2000; default 600)")
     x.add_argument("--step-fraction", type=_positive_float, default=None, help="joint step cap per tick as a fraction of the UR5e speed limits (default 0.5)")
-    x.add_argument("--workspace-margin", type=_positive_float, default=None, help="workspace box margin around the start pose and the first apple pose, m (default 0.25)")
-    x.add_argument("--max-pose-age", type=_positive_float, default=None, help="hold the arm while the apple pose is older than this, s (default 0.1)")
-    x.add_argument("--max-stale", type=_positive_float, default=None, help="stop (stopJ) once the apple pose has been stale this long, s (default 1.0)")
+    x.add_argument("--workspace-margin", type=_at_most(MAX_WORKSPACE_MARGIN_M, "m"), default=None, help="workspace box margin around the start pose and the first apple pose, m (default 0.25)")
+    x.add_argument("--max-pose-age", type=_at_most(MAX_POSE_AGE_S, "s"), default=None, help="hold the arm while the apple pose is older than this, s (default 0.1)")
+    x.add_argument("--max-stale", type=_at_most(MAX_STALE_S, "s"), default=None, help="stop (stopJ) once the apple pose has been stale this long, s (default 1.0)")
     x.add_argument("--seal-below", type=_positive_float, default=None, help="vacuum reading (analog input 0) under which the cup is sealed and the servo stops (default 1.0)")
     x.add_argument("--out", type=Path, help="write the 30 Hz samples (simulate's columns + joints, commanded joints, apple age) to FILE.parquet")
     x.add_argument("--commands", type=Path, help="write every tick's command (t, action, q0..q5) to FILE.parquet")

@@ -59,3 +59,29 @@ def test_execute_refuses_it_before_anything_connects(tmp_path, cli_main, monkeyp
     line = r.one_line_error()
     assert r.rc == 1 and line.startswith("duallqr execute: error: pose log ") and "(millimetres?)" in line, line
     assert not (tmp_path / "run.parquet").exists()
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--workspace-margin", "1000", "expected at most 1 m (limits), got 1000"),
+    ("--max-pose-age", "1e9", "expected at most 1 s (limits), got 1e9"),
+    ("--max-stale", "3600", "expected at most 10 s (limits), got 3600"),
+    ("--mocap-latency", "5", "expected at most 1 s (limits), got 5"),
+])
+def test_a_safety_setting_that_would_guard_nothing_is_refused(tmp_path, cli_main, monkeypatch, option, value, message):
+    """Before: a 1000 m workspace margin, or a watchdog that waits 1e9 s, ran the arm
+    with that guard gone."""
+    import drake_duallqr.hardware_station as hs
+
+    monkeypatch.setattr(hs, "open_rig", lambda *a, **k: (_ for _ in ()).throw(AssertionError("the robot was connected")))
+    r = cli_main("execute", "--robot", "sim", "--apple", "sim", option, value)
+    assert r.rc == 2 and r.one_line_error() == f"duallqr execute: error: argument {option}: {message} (see duallqr execute --help)"
+
+
+def test_the_defaults_and_the_paper_settings_are_within_the_bounds():
+    from drake_duallqr import limits
+    from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
+
+    d = DriverSettings()
+    assert d.workspace_margin * 4 <= limits.MAX_WORKSPACE_MARGIN_M
+    assert d.max_pose_age * 10 <= limits.MAX_POSE_AGE_S and d.max_stale * 10 <= limits.MAX_STALE_S
+    assert 0.011 * 50 <= limits.MAX_MOCAP_LATENCY_S
