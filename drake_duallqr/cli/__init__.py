@@ -19,28 +19,36 @@ __all__ = ["main", "run", "build_parser", "cli_reference"]
 
 def main(argv=None) -> int:
     """``duallqr ARGS`` (default ``sys.argv[1:]``); returns the exit status."""
-    from drake_duallqr import _limits_os
-
-    _hold_closed_standard_descriptors()
     args = sys.argv[1:] if argv is None else [str(a) for a in argv]
     cmd = next((a for a in args if not a.startswith("-")), "")
-    too_small = _limits_os.check_address_space()
-    if too_small:  # OpenBLAS's start-up would spin or exit in its own words
-        print(f"duallqr{' ' + cmd if cmd else ''}: error: {too_small}", file=sys.stderr)
-        return 1
-    _limits_os.fit_threads_to_the_address_space()  # before anything imports numpy
     try:
-        from drake_duallqr.cli.entry import main as run
+        from drake_duallqr import _limits_os
 
-        return run(argv)
+        _hold_closed_standard_descriptors()
+        too_small = _limits_os.check_address_space()
+        if too_small:  # OpenBLAS's start-up would spin or exit in its own words
+            print(f"duallqr{' ' + cmd if cmd else ''}: error: {too_small}", file=sys.stderr)
+            return 1
+        _limits_os.fit_threads_to_the_address_space()  # before anything imports numpy
+        from drake_duallqr.cli.entry import main as run
     except KeyboardInterrupt:
         print("duallqr: interrupted", file=sys.stderr)
         return 130
-    except (MemoryError, ImportError, OSError) as exc:  # memory ran out while loading, or while reporting
-        if not _limits_os.is_out_of_memory(exc):
-            raise
-        print(f"duallqr{' ' + cmd if cmd else ''}: error: {_limits_os.out_of_memory()}", file=sys.stderr)
-        return 1
+    except (MemoryError, ImportError, OSError) as exc:  # memory ran out while loading
+        return _out_of_memory(cmd, exc)
+    try:
+        return run(argv)
+    except (MemoryError, ImportError, OSError) as exc:  # ... or while reporting another failure
+        return _out_of_memory(cmd, exc)
+
+
+def _out_of_memory(cmd: str, exc: BaseException) -> int:
+    from drake_duallqr import _limits_os
+
+    if not _limits_os.is_out_of_memory(exc):
+        raise exc
+    print(f"duallqr{' ' + cmd if cmd else ''}: error: {_limits_os.out_of_memory()}", file=sys.stderr)
+    return 1
 
 
 def _hold_closed_standard_descriptors() -> None:
