@@ -55,7 +55,7 @@ def _detach_stdout() -> None:
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError):
+    except (OSError, ValueError, AttributeError):  # AttributeError: no stdout at all (>&-)
         pass
 
 
@@ -70,12 +70,16 @@ class _GuardedStdout:
         self._stream = stream
 
     def write(self, text):
+        if self._stream is None:  # started with stdout closed (>&-): Python made it None
+            raise StdoutError(errno.EBADF, "it is closed")
         try:
             return self._stream.write(text)
         except OSError as exc:
             raise StdoutError(exc.errno, exc.strerror or str(exc)) from None
 
     def flush(self):
+        if self._stream is None:
+            return
         try:
             self._stream.flush()
         except OSError as exc:
@@ -85,13 +89,27 @@ class _GuardedStdout:
         return getattr(self._stream, name)
 
 
+def _cwd_gone() -> bool:
+    try:
+        os.getcwd()
+    except FileNotFoundError:  # the directory the command was started in has been deleted
+        return True
+    return False
+
+
 def _error(command: str, text: str, status: int = 1) -> int:
+    if _cwd_gone():  # every relative path fails, with a reason that does not say why
+        text = f"{text} (the current directory has been deleted: cd to an existing one, or give absolute paths)"
     print(f"duallqr{' ' + command if command else ''}: error: {one_line(text)}", file=sys.stderr)
     return status
 
 
 def _os_error(command: str, exc: OSError) -> int:
     reason = (exc.strerror or str(exc)).lower()
+    if exc.errno in (errno.EMFILE, errno.ENFILE):  # say which limit
+        from drake_duallqr._limits_os import descriptor_limit
+
+        reason += f" (the limit, ulimit -n, is {descriptor_limit()})"
     if exc.errno is not None and exc.filename is not None:  # e.g. raised by a library, naming its file
         return _error(command, f"{exc.filename!r}: {reason}")
     return _error(command, str(exc) if exc.errno is None else reason)
@@ -158,6 +176,10 @@ def _failed(cmd: str, exc: BaseException, interrupted: bool) -> int:
     """The one line and the exit status of a command that raised ``exc``."""
     from drake_duallqr.experiments.runner import RunAborted, RunInterrupted  # stdlib only: cheap for every command
 
+    from drake_duallqr._limits_os import is_out_of_memory, out_of_memory
+
+    if is_out_of_memory(exc):  # first: what follows imports modules, which needs memory
+        return _error(cmd, out_of_memory())
     if isinstance(exc, StdoutError):
         _detach_stdout()
         if exc.errno == errno.EPIPE:  # the reader went away: quiet, as Unix tools are

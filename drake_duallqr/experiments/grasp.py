@@ -132,10 +132,14 @@ def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int =
     ``overrides`` as in :func:`grasp_tasks`. Every option, the model and the output
     directory are checked first (:func:`check_options`); the directory is created only
     when the trials are done."""
+    from drake_duallqr.experiments.inputs import pinned_model
+
     rhos = check_options(rhos, trials, controller, model)
     out_dir = check_output_dir(out_dir, "--out", create_parents=True)
-    tasks = grasp_tasks(rhos, trials, seed, controller, keep_runs, model, latency_model=latency_model, **overrides)
-    results = run_tasks(tasks, workers=workers, scheduler=scheduler, progress=progress, label="grasp")
+    # The model's bytes are read once; the trials load that copy, never the path again.
+    with pinned_model(model, local=scheduler in (None, "local")) as (pinned, _):
+        tasks = grasp_tasks(rhos, trials, seed, controller, keep_runs, pinned, latency_model=latency_model, **overrides)
+        results = run_tasks(tasks, workers=workers, scheduler=scheduler, progress=progress, label="grasp")
     out_dir.mkdir(parents=True, exist_ok=True)
     df = trials_table([row for r in results for row in r.rows])
     kept = {float(res.scenario.rho): res for r in results for res in r.kept.values()}
@@ -146,7 +150,10 @@ def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int =
 def run_grasp(out_dir, rhos=None, **kw) -> dict:
     """The whole grasp experiment: the trials (:func:`run_grasp_experiment`, same
     keywords), the figures and ``summary.json``; returns the summary."""
+    from drake_duallqr.plots import check_plotting
+
     out_dir = Path(out_dir)
+    check_plotting()  # the figures come after the trials: MPLBACKEND is checked before them
     df, kept = run_grasp_experiment(out_dir, rhos=rhos or GRASP_RHOS, **kw)
     summary = grasp_summary(df)
     summary["latency_model"] = kw.get("latency_model", "chain")
@@ -192,10 +199,9 @@ def grasp_figures(df: pd.DataFrame, kept: dict, out_dir) -> list:
     """Boxplots (accuracy, translation, time to grasp against rho; failures as X), the
     time to grasp beside the paper's published facts, the contacts before the seal per
     rho, and the X/Y approach plots of the kept runs. Returns the PNG paths."""
-    import matplotlib
+    from drake_duallqr.plots import _pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()  # Agg, and a configuration directory under a read-only HOME
 
     from drake_duallqr.plots import approach_plot, save_figure
 

@@ -14,7 +14,6 @@ import dataclasses
 import functools
 import json
 import math
-import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,11 +21,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from drake_duallqr._atomic import atomic_path
 from drake_duallqr._paths import check_output_dir, quote
 from drake_duallqr.conventions import PAPER, Conventions
 from drake_duallqr.experiments import results as _results
 from drake_duallqr.experiments.manifest import MANIFEST, check_resume, make_manifest, sweep_inputs
+from drake_duallqr.experiments.sweep_dir import check_contents, check_unlocked, compact, locked, own_files, read_model, set_aside_damaged, snapshot
 from drake_duallqr.experiments.runner import RunAborted, RunInterrupted, Task, make_task, run_task, run_tasks, write_part, write_text
 from drake_duallqr.limits import MAX_GRID_VALUES
 from drake_duallqr.protocol import CONTROLLERS, GOAL_NAMES, GOALS, OSCILLATION_AXES, OSCILLATION_LEVELS, RHOS
@@ -230,32 +229,6 @@ def _frame(rows) -> pd.DataFrame:
     return df
 
 
-#: The names the sweep gives its files: parts, and the compacted results.
-_OWN_FILE = re.compile(r"(part|results)-[^/]+\.parquet")
-
-
-def _parts(out_dir: Path):
-    """The sweep's own Parquet files in ``out_dir`` (never a file it did not write)."""
-    return [f for f in _results.part_files(out_dir) if f.parent == out_dir and _OWN_FILE.fullmatch(f.name)]
-
-
-def _check_contents(out_dir: Path) -> None:
-    """Refuse a directory whose Parquet data the sweep did not write: it would read them
-    as its results, and compaction would fold them into its own file."""
-    if not out_dir.is_dir():
-        return
-    files = _results.part_files(out_dir)
-    own = set(_parts(out_dir))
-    foreign = [f for f in files if f not in own]
-    if foreign:
-        more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
-        raise ValueError(f"{quote(out_dir)} holds Parquet files no sweep wrote ({quote(foreign[0].relative_to(out_dir))}{more}); "
-                         "a sweep would read them as its results: choose a new or empty --out")
-    if files and not (out_dir / MANIFEST).exists():
-        raise ValueError(f"{quote(out_dir)} holds sweep results but no {MANIFEST}, so nothing says which sweep they belong to; "
-                         "choose a new or empty --out")
-
-
 def read_results(path) -> pd.DataFrame:
     """All finished rows of a sweep directory (or one file), one row per run_id.
 
@@ -269,24 +242,23 @@ def completed_ids(out_dir: Path) -> set:
     return _results.run_ids(out_dir)
 
 
-def _compact(out_dir: Path) -> Path:
-    # Temporary files of writes a crash interrupted; readers never see them. The sweep is
-    # complete here, so nothing still writes one.
-    for stale in list(out_dir.glob(".part-*.parquet.tmp")) + list(out_dir.glob(".results-*.parquet.tmp")):
-        stale.unlink(missing_ok=True)
-    parts = _parts(out_dir)
-    if len(parts) <= 1:
-        return parts[0] if parts else None
-    df = read_results(out_dir)
-    final = out_dir / f"results-{time.time_ns()}.parquet"
-    with atomic_path(final) as tmp:
-        df.to_parquet(tmp, index=False)
-    for p in parts:
-        p.unlink()
-    return final
-
-
 # ----------------------------------------------------------------------------- driver
+def _check(spec: SweepSpec, out_dir, holding_lock: bool = False):
+    import hashlib
+
+    spec = spec.validate()
+    out_dir = Path(out_dir)
+    check_output_dir(out_dir, "--out", create_parents=True)
+    if not holding_lock:
+        check_unlocked(out_dir)
+    _, content = read_model(spec)
+    manifest = make_manifest(spec, sweep_inputs(spec, hashlib.sha256(content).hexdigest()))
+    # (a manifest written before the conventions, or one of their switches, existed is the paper's)
+    note = check_resume(out_dir, manifest, legacy={"conventions": dataclasses.asdict(PAPER)})
+    check_contents(out_dir)
+    return spec, manifest, note, content
+
+
 def check_sweep(spec: SweepSpec, out_dir):
     """Everything :func:`run_sweep` checks before it touches ``out_dir``, touching
     nothing: the spec, the model file (it must load), the directory (writable, no Parquet
@@ -294,37 +266,50 @@ def check_sweep(spec: SweepSpec, out_dir):
     (:func:`~drake_duallqr.experiments.manifest.check_resume`: the same design and the
     same inputs, byte for byte). Returns ``(validated spec, manifest, note)``; the note
     says when an older manifest will be upgraded ("" otherwise)."""
-    spec = spec.validate()
-    out_dir = Path(out_dir)
-    check_output_dir(out_dir, "--out", create_parents=True)
-    conventions_key(spec)  # loads the model: a missing, bad or mismatched one fails here, before any file
-    manifest = make_manifest(spec, sweep_inputs(spec))
-    # (a manifest written before the conventions, or one of their switches, existed is the paper's)
-    note = check_resume(out_dir, manifest, legacy={"conventions": dataclasses.asdict(PAPER)})
-    _check_contents(out_dir)
-    return spec, manifest, note
+    return _check(spec, out_dir)[:3]
 
 
-def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=None, scheduler: str | None = None) -> dict:
+def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=None, scheduler: str | None = None, notify=None) -> dict:
     """Run every run of ``spec`` not yet in ``out_dir``; returns a summary dict.
 
     ``progress(RunProgress)`` is called after each chunk. ``workers`` local processes
     (default: the core count; 1 runs in this process), or a Dask ``scheduler``.
     Everything is checked before the directory is touched (:func:`check_sweep`); the
-    summary's ``note`` says when an older manifest was upgraded.
+    summary's ``note`` says when an older manifest was upgraded. Part files that do not
+    read are set aside (``NAME.damaged``, listed in the summary's ``set_aside``) and their
+    runs run again; ``notify(text)`` is told at once, in one line.
     """
     out_dir = Path(out_dir)
-    spec, manifest, note = check_sweep(spec, out_dir)
-    key = conventions_key(spec)
+    _check(spec, out_dir)  # everything, before the directory is touched
     out_dir.mkdir(parents=True, exist_ok=True)
+    with locked(out_dir):
+        return _run_locked(spec, out_dir, workers, progress, scheduler, notify)
+
+
+_parts = own_files  # (the name tests know)
+
+
+def _run_locked(spec, out_dir, workers, progress, scheduler, notify) -> dict:
+    spec, manifest, note, content = _check(spec, out_dir, holding_lock=True)  # again, now that no other sweep can write here
+    # The runs use the bytes the manifest hashed, from a private copy (the manifest keeps
+    # the user's path: a resume compares that file with the hash).
+    runs_spec = dataclasses.replace(spec, model=str(snapshot(out_dir, content)))
+    key = conventions_key(runs_spec)
     write_text(out_dir / MANIFEST, json.dumps(manifest, sort_keys=True))
+    damaged = set_aside_damaged(out_dir)
+    if damaged:
+        more = f" and {len(damaged) - 1} more" if len(damaged) > 1 else ""
+        aside = (f"note: {quote(out_dir)}: {quote(damaged[0][0])}{more} did not read (damaged: zero bytes or cut short), "
+                 f"set aside as {quote(damaged[0][1])}{more and ' ...'}; its runs run again")
+        if notify:
+            notify(aside)
 
     done = completed_ids(out_dir)
     tasks = []
     for chunk, runs in plan_runs(spec):
         todo = [r for r in runs if run_id(spec.preset, *chunk, *r, key) not in done]
         if todo:
-            tasks.append(chunk_task(spec, chunk, todo))
+            tasks.append(chunk_task(runs_spec, chunk, todo))
     skipped = spec.n_runs - sum(len(t.runs) for t in tasks)
     t0 = time.perf_counter()
     try:
@@ -335,7 +320,7 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
         saved = len(completed_ids(out_dir))
         raise RunInterrupted(f"with {saved} of {spec.n_runs} runs saved in {quote(out_dir)}: rerun the same command to continue") from None
     ran = sum(len(r.rows) for r in results)
-    final = _compact(out_dir) if skipped + ran == spec.n_runs else None
+    final = compact(out_dir, read_results) if skipped + ran == spec.n_runs else None
     return {
         "out": str(out_dir),
         "runs": spec.n_runs,
@@ -345,4 +330,5 @@ def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=Non
         "wall_time_s": time.perf_counter() - t0,
         "file": str(final) if final else None,
         "note": note,
+        "set_aside": [new for _, new in damaged],
     }

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from drake_duallqr.learning.demos import COLUMNS, MIN_SAMPLES, POSE_COLUMNS, validate_demonstration_table
+from drake_duallqr.limits import MAX_DEMOS, MAX_GENERATED_SAMPLES
 from drake_duallqr.poses import matrix_to_rpy, unwrap_pose_angles
 
 __all__ = ["POSE_STAMPED", "TF_MESSAGE", "read_bag_poses", "demonstrations_from_bags"]
@@ -158,17 +159,36 @@ def read_bag_poses(bag, topic: str, frame: str | None = None):
     return t, unwrap_pose_angles(x)
 
 
+def resampling_grid(t_end: float, rate_hz: float) -> np.ndarray:
+    """Times ``0, 1/rate, 2/rate, ...`` and then ``t_end`` itself, so a resampled
+    demonstration ends at its recorded final pose (the grasp pose its end frame learns
+    from). Grid points within half a step of ``t_end`` give way to it, so the last step
+    lies between half a step and one and a half. (``arange(0, t_end + step / 2, step)`` kept
+    where ``<= t_end`` lost the last pose whenever ``t_end`` was off the grid, and to
+    rounding even when it was on it: 200 poses at 20 Hz ended at 9.9 s, not 9.95 s.)"""
+    step = 1.0 / rate_hz
+    n = int(np.floor(t_end / step + 0.5))  # the points k * step with k * step < t_end - step / 2
+    grid = np.arange(n) * step
+    return np.append(grid[grid < t_end - 0.5 * step], t_end)
+
+
 def demonstrations_from_bags(bags, topic: str, frame: str | None = None, rate_hz: float = 20.0) -> pd.DataFrame:
     """The demonstration table (:data:`~drake_duallqr.learning.demos.COLUMNS`) of ``bags``,
     one demonstration each, resampled at ``rate_hz`` (t from 0 in each)."""
     if not (np.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"resampling rate must be positive (Hz), got {rate_hz}")
-    frames, labels = [], set()
+    bags = list(bags)
+    if len(bags) > MAX_DEMOS:  # one bag is one demonstration
+        raise ValueError(f"{len(bags):,} bags; at most {MAX_DEMOS:,} demonstrations are read (limits.MAX_DEMOS)")
+    frames, labels, total = [], set(), 0
     for bag in bags:
         t, x = read_bag_poses(bag, topic, frame)
         t = t - t[0]
-        grid = np.arange(0.0, t[-1] + 0.5 / rate_hz, 1.0 / rate_hz)
-        grid = grid[grid <= t[-1]]
+        total += int(t[-1] * rate_hz) + 2
+        if total > MAX_GENERATED_SAMPLES:  # before the grid is made: hours of poses at a high rate
+            raise ValueError(f"{bag}: the bags so far resample to more than {MAX_GENERATED_SAMPLES:.0e} samples at {rate_hz:g} Hz "
+                             f"(limits.MAX_GENERATED_SAMPLES); resample at a lower --rate")
+        grid = resampling_grid(t[-1], rate_hz)
         if len(grid) < MIN_SAMPLES:
             raise ValueError(f"{bag}: {t[-1]:.3f} s of poses give {len(grid)} samples at {rate_hz:g} Hz; at least {MIN_SAMPLES} are needed")
         label = Path(bag).name if Path(bag).is_dir() else Path(bag).parent.name
