@@ -78,7 +78,7 @@ def test_the_station_sits_below_the_experiments_and_the_cli():
 # The layers of docs/architecture.md, bottom to top. A module may import its own layer
 # and the ones below, never above; every top-level module or package must be placed.
 LAYERS = (
-    ("drake_duallqr", "data", "presets", "protocol", "conventions", "limits", "poses", "_atomic", "_paths", "_extras", "_quiet", "_interrupt", "_native_output"),
+    ("drake_duallqr", "data", "presets", "protocol", "conventions", "limits", "poses", "_atomic", "_paths", "_extras", "_quiet", "_interrupt", "_native_output", "_limits_os"),
     ("models", "metrics", "suction"),
     ("learning", "control", "estimation", "kinematics"),
     ("systems", "reach", "plots", "scenario", "run_result", "drivers"),
