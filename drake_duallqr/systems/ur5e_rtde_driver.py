@@ -285,8 +285,11 @@ class Ur5eRtdeDriver(LeafSystem):
         self._note(k, t, action, q)
         discrete_state.get_mutable_value(int(self._cmd))[:] = q
 
-    def _robot_state(self) -> str:
-        """The robot's own words on why a command failed: its modes and the program, as read now."""
+    def _robot_state(self, settle: float = 0.02) -> str:
+        """The robot's own words on why a command failed: its modes and the program, read
+        ``settle`` s later (ten packets of the 500 Hz RTDE stream: the receive interface's
+        values lag the controller's, and servoJ can fail before they show a protective stop)."""
+        self.clock.sleep_until(self.clock.now() + settle)
         words = []
         for what, read in (("robot mode", lambda: int(self.receive.getRobotMode())), ("safety mode", lambda: int(self.receive.getSafetyMode()))):
             try:
