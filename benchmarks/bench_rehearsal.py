@@ -17,7 +17,6 @@ import itertools
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 from tempfile import TemporaryDirectory
 
@@ -39,10 +38,7 @@ def one_run(fault: str | None, after_servoj: int = 240) -> dict:
                                  "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=d)
         try:
             if fault:
-                deadline = time.monotonic() + 90.0
-                while cell.executed(11) < after_servoj and proc.poll() is None and time.monotonic() < deadline:
-                    time.sleep(0.02)
-                cell.inject(fault, now=True)
+                cell.inject_after(fault, after_servoj, proc)
             out, err = proc.communicate(timeout=150)
         finally:
             if proc.poll() is None:

@@ -13,7 +13,6 @@ import json
 import signal
 import subprocess
 import sys
-import time
 
 import pandas as pd
 import pytest
@@ -57,11 +56,7 @@ def execute(cell, tmp_path, fault=None, after_servoj=240, extra=()):
                              "--json", "--out", "run.parquet", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     try:
         if fault is not None:
-            deadline = time.monotonic() + 90.0
-            while cell.executed(11) < after_servoj and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.05)
-            assert proc.poll() is None, proc.communicate()[1]
-            cell.inject(fault, now=True)
+            assert cell.inject_after(fault, after_servoj, proc), proc.communicate()[1]
         out, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:

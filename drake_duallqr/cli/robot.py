@@ -32,7 +32,7 @@ def _format_execution(summary: dict) -> str:
     lines = [
         f"{summary['controller']} LQR, rho {summary['rho']:g}, {mode}robot {summary['robot']}, apple {summary['apple']}",
         f"  final-approach accuracy {acc:.3f} ({'meets' if acc >= REQUIRED_ACCURACY else 'below'} the required {REQUIRED_ACCURACY:g}; {summary['n_final']} samples)",
-        f"  grasp                   " + (f"sealed, time {ttg:.2f} s" if summary["success"] else "none") + f" (min pressure {summary['min_pressure_bar']:.3f} bar)",
+        "  grasp                   " + (f"sealed, time {ttg:.2f} s" if summary["success"] else "none") + f" (min pressure {summary['min_pressure_bar']:.3f} bar)",
         f"  distance travelled      {summary['translation_m']:.3f} m, {summary['rotation_rad']:.3f} rad",
         f"  real time               {summary['ticks']} ticks, {late} missed periods ({summary['missed_fraction']:.1%}; slip {summary['schedule_slip_s'] * 1e3:.1f} ms, longest tick {summary['tick_work_max_s'] * 1e3:.2f} ms), "
         f"send jitter p50 {summary['send_jitter_p50_ms']:.2f} ms, p99 {summary['send_jitter_p99_ms']:.2f} ms",

@@ -74,6 +74,20 @@ class EmulatedCell:
         """How many commands of ``command_id`` the emulated control script has run (11: servoJ)."""
         return self.ur.state()["executed"].get(command_id, 0)
 
+    def inject_after(self, spec: str, servoj: int, proc, timeout: float = 90.0) -> bool:
+        """Inject ``spec`` once the control script has run ``servoj`` servoJ commands (a
+        client's run under way), unless the client process ``proc`` ended first or
+        ``timeout`` s passed. True when injected."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while self.executed(11) < servoj and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if proc.poll() is not None:
+            return False
+        self.inject(spec, now=True)
+        return True
+
     def stop(self) -> None:
         try:
             self.mocap.stop()

@@ -48,7 +48,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from drake_duallqr._interrupt import held
 from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS, check_servoj_arguments, servoj_delay
