@@ -276,8 +276,12 @@ def test_a_dropped_rtde_connection_is_a_fault_even_though_servoj_still_returns_t
     result = station.run()
     assert result.status == "fault" and "RTDE connection lost" in result.fault and "control interface disconnected" in result.fault
     assert result.metrics["ticks"] == pytest.approx(2.0 * 120, abs=2)
-    # stopJ on the dead link raises, the readings (receive still up) show the arm at rest.
-    assert result.stop.confirmed and result.stop.errors == ("stopJ: RTDE interface is disconnected",)
+    # Nothing is sent into a disconnected control interface; the readings (receive still up)
+    # show the arm at rest, and the report does not say a stopJ did it.
+    # The simulated arm came to rest on its last target by itself, within the first wait.
+    assert result.stop.confirmed and result.stop.steps == () and result.stop.by == ""
+    assert result.stop.errors == ("stopJ: not sent: the control interface is disconnected",)
+    assert "no stop command could be sent" in result.stop.line()
 
 
 def test_an_arm_that_does_not_follow_servoj_that_returned_true_is_a_fault():

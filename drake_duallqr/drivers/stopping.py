@@ -29,6 +29,7 @@ import numpy as np
 __all__ = ["StopSettings", "StopReport", "read_joint_speed", "wait_at_rest", "stop_and_confirm", "call_with_timeout"]
 
 ESCALATION = ("stopJ", "protective_stop", "dashboard_stop")
+NOT_SENT = "not sent: "
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,8 @@ class StopReport:
     dashboard_stop; '' if never), ``seconds`` (request to the confirming reading; NaN if
     unconfirmed), ``max_joint_speed`` (rad/s: the largest of the confirming readings, or
     the last reading; NaN if none could be read), ``threshold`` (rad/s, "at rest"),
-    ``steps`` (what was sent, in order) and ``errors`` (what failed, one line each)."""
+    ``steps`` (what was sent, in order; a step that could not be sent is only in
+    ``errors``) and ``errors`` (what failed, one line each)."""
 
     reason: str
     confirmed: bool = False
@@ -78,7 +80,8 @@ class StopReport:
     def line(self) -> str:
         """One line for a person: what was seen, never what was only sent."""
         if self.confirmed:
-            return (f"the arm was seen at rest {self.seconds:.3f} s after the stop request (after {self.by}: "
+            after = f"after {self.by}" if self.by else "no stop command could be sent"
+            return (f"the arm was seen at rest {self.seconds:.3f} s after the stop request ({after}: "
                     f"every joint under {self.threshold:g} rad/s, the fastest {self.max_joint_speed:.4f} rad/s)")
         seen = "no joint speed could be read" if math.isnan(self.max_joint_speed) else f"last joint speed read {self.max_joint_speed:.4f} rad/s"
         sent = ", ".join(self.steps) or "nothing"
@@ -96,8 +99,11 @@ def _first_line(exc: BaseException) -> str:
 
 def read_joint_speed(receive) -> float:
     """The largest joint speed now (rad/s), from ``getActualQd``; NaN if it cannot be read
-    (a dropped connection, a malformed reading)."""
+    (a dropped connection: ur_rtde's receive interface then keeps giving its last values,
+    so a disconnected one is no reading; a malformed reading)."""
     try:
+        if hasattr(receive, "isConnected") and not receive.isConnected():
+            return math.nan
         qd = np.asarray(receive.getActualQd(), dtype=float)
     except (RuntimeError, OSError, ValueError, TypeError):
         return math.nan
@@ -106,24 +112,33 @@ def read_joint_speed(receive) -> float:
     return float(np.max(np.abs(qd)))
 
 
+def _fresh(receive, last):
+    """``(stamp, fresh)``: the receive interface's controller timestamp, and whether it
+    moved on since ``last`` (a stream that stopped repeats its last packet). An interface
+    without timestamps counts every reading as fresh."""
+    try:
+        stamp = float(receive.getTimestamp())
+    except (AttributeError, RuntimeError, OSError, TypeError, ValueError):
+        return last, True
+    return stamp, last is None or stamp > last
+
+
 def wait_at_rest(receive, clock, timeout: float, settings: StopSettings = StopSettings()):
     """Read joint speeds every ``settings.poll`` s on ``clock`` until ``settings.reads``
     readings in a row are under the threshold, or ``timeout`` s pass. Returns
     ``(at_rest, largest speed of the confirming readings or the last reading)``; a failed
-    reading resets the count (and one ``reconnect`` of the receive interface is tried)."""
+    reading resets the count, and a repeated packet (the controller's timestamp not moving
+    on) does not count."""
     deadline = clock.now() + timeout
-    run, last, reconnected, peak = 0, math.nan, False, 0.0
+    run, last, peak, stamp = 0, math.nan, 0.0, None
     while True:
         speed = read_joint_speed(receive)
+        stamp, fresh = _fresh(receive, stamp)
         if math.isnan(speed):
+            # No reconnect from here: ur_rtde 1.6.5's receive reconnect after the controller
+            # dropped the link aborted the process (SIGABRT, measured against the emulator).
             run, peak = 0, 0.0
-            if not reconnected and hasattr(receive, "reconnect"):
-                reconnected = True
-                try:
-                    receive.reconnect()
-                except (RuntimeError, OSError):
-                    pass
-        else:
+        elif fresh:  # (a repeated packet is no new measurement)
             last = speed
             if speed < settings.speed_threshold:
                 run, peak = run + 1, max(peak, speed)
@@ -134,6 +149,13 @@ def wait_at_rest(receive, clock, timeout: float, settings: StopSettings = StopSe
         if clock.now() >= deadline:
             return False, last
         clock.sleep_until(clock.now() + settings.poll)
+
+
+def _connected(interface) -> bool:
+    try:
+        return bool(interface.isConnected())
+    except (RuntimeError, OSError):
+        return False
 
 
 def call_with_timeout(fn, timeout: float) -> str:
@@ -159,7 +181,11 @@ def call_with_timeout(fn, timeout: float) -> str:
 
 
 def _send(step: str, robot, settings: StopSettings) -> str:
-    """Send one escalation step; '' or why it failed."""
+    """Send one escalation step; '' or why it failed. A control interface that reports
+    itself disconnected is not called (ur_rtde 1.6.5 crashed the process when called
+    while its own thread reconnected after the controller dropped the link)."""
+    if step != "dashboard_stop" and hasattr(robot.control, "isConnected") and not _connected(robot.control):
+        return NOT_SENT + "the control interface is disconnected"
     if step == "stopJ":
         # Asynchronous: ur_rtde's blocking stopJ waits 4 s for a script that does not
         # answer, and what it returns says nothing anyway; the readings decide.
@@ -168,7 +194,7 @@ def _send(step: str, robot, settings: StopSettings) -> str:
         return call_with_timeout(robot.control.triggerProtectiveStop, settings.call_timeout)
     dashboard = getattr(robot, "dashboard", None)
     if dashboard is None:
-        return "no dashboard connection"
+        return NOT_SENT + "no dashboard connection"
     return call_with_timeout(dashboard.stop, settings.call_timeout)
 
 
@@ -180,10 +206,12 @@ def stop_and_confirm(robot, clock, reason: str, settings: StopSettings = StopSet
     steps, errors, speed = [], [], math.nan
     for i, step in enumerate(ESCALATION):
         error = _send(step, robot, settings)
-        steps.append(step)
+        if not error.startswith(NOT_SENT):
+            steps.append(step)
         if error:
             errors.append(f"{step}: {error}")
         at_rest, speed = wait_at_rest(robot.receive, clock, settings.timeout if i == 0 else settings.escalation_timeout, settings)
         if at_rest:
-            return StopReport(reason, True, step, clock.now() - t0, speed, settings.speed_threshold, tuple(steps), tuple(errors))
+            by = steps[-1] if steps else ""
+            return StopReport(reason, True, by, clock.now() - t0, speed, settings.speed_threshold, tuple(steps), tuple(errors))
     return StopReport(reason, False, "", math.nan, speed, settings.speed_threshold, tuple(steps), tuple(errors))

@@ -273,6 +273,9 @@ class Ur5eRtdeDriver(LeafSystem):
                 self._fault(f"safety stop at t = {t:.3f} s: {decision.reason}")
             action = _SEND if decision.action == "send" else _HOLD
             if not s.dry_run:
+                if not self.control.isConnected():  # never call into ur_rtde while it reconnects
+                    self._note(k, t, _STOP, q)
+                    self._fault(f"RTDE connection lost at t = {t:.3f} s (control interface disconnected)")
                 try:
                     ok = self.control.servoJ(q.tolist(), s.speed, s.acceleration, self.period, s.lookahead_time, s.gain)
                 except RuntimeError as exc:  # ur_rtde: the control script is not running

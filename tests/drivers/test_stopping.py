@@ -75,8 +75,8 @@ def test_an_arm_that_never_shows_rest_is_reported_unconfirmed():
     arm = Arm(clock, effective=())
     report = stop_and_confirm(robot_of(arm, dashboard=False), clock, "fault")
     assert not report.confirmed and report.by == "" and math.isnan(report.seconds)
-    assert report.steps == ("stopJ", "protective_stop", "dashboard_stop")
-    assert report.errors == ("dashboard_stop: no dashboard connection",)
+    assert report.steps == ("stopJ", "protective_stop")  # the dashboard step could not be sent
+    assert report.errors == ("dashboard_stop: not sent: no dashboard connection",)
     assert report.max_joint_speed == 0.5 and "STOP UNCONFIRMED" in report.line() and "0.5000 rad/s" in report.line()
 
 
@@ -103,7 +103,7 @@ def test_readings_that_fail_are_never_taken_for_rest():
     assert not report.confirmed and math.isnan(report.max_joint_speed)
     assert "no joint speed could be read" in report.line()
     assert report.errors[0] == "stopJ: RTDEControlInterface: RTDE control script is not running!"
-    assert Dead.reconnects == 3  # one reconnect tried per wait
+    assert Dead.reconnects == 0  # never from the stop: ur_rtde's reconnect after a drop aborted the process
     assert clock.now() == pytest.approx(2.0 + 1.0 + 1.0, abs=0.01)  # bounded: the three deadlines
 
 
@@ -132,3 +132,28 @@ def test_rest_needs_the_readings_in_a_row():
 def test_bad_stop_settings_are_refused(field, value):
     with pytest.raises(ValueError, match=field):
         StopSettings(**{field: value})
+
+
+def test_a_stream_that_stopped_or_a_dropped_link_is_never_taken_for_rest():
+    """ur_rtde's receive interface keeps its last values when the link drops: an arm still
+    at the drop would read at rest for ever. Readings count only while connected and
+    while the controller's timestamp moves on."""
+    class Frozen:
+        connected = True
+
+        def isConnected(self):
+            return self.connected
+
+        def getTimestamp(self):
+            return 12.5  # the last packet, repeated
+
+        def getActualQd(self):
+            return [0.0] * 6
+
+    clock = SimulatedClock()
+    frozen = Frozen()
+    assert wait_at_rest(frozen, clock, 0.5)[0] is False  # one packet is one reading, not three
+    frozen.connected = False
+    assert math.isnan(read_joint_speed(frozen))
+    report = stop_and_confirm(RobotInterfaces(Arm(clock), frozen, None, None), clock, "link dropped")
+    assert not report.confirmed
