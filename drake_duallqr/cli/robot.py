@@ -21,13 +21,7 @@ def _format_execution(summary: dict) -> str:
     acc, late = summary["accuracy"], summary["missed_periods"]
     ttg = summary["time_to_grasp_s"]
     stop = summary["stop"]
-    if stop is None:
-        stopped = "nothing sent (dry run)"
-    elif stop["confirmed"]:
-        stopped = (f"seen at rest {stop['seconds']:.3f} s after the stop request (after {stop['by']}: every joint under {stop['threshold']:g} rad/s, "
-                   f"the fastest {stop['max_joint_speed']:.4f})")
-    else:
-        stopped = f"NOT CONFIRMED (sent {', '.join(stop['steps'])})"
+    stopped = "nothing sent (dry run)" if stop is None else stop["line"]
     mode = "DRY RUN (nothing sent), " if summary["dry_run"] else ""
     lines = [
         f"{summary['controller']} LQR, rho {summary['rho']:g}, {mode}robot {summary['robot']}, apple {summary['apple']}",

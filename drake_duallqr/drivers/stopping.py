@@ -88,8 +88,9 @@ class StopReport:
         return f"STOP UNCONFIRMED: the arm was NOT seen at rest ({seen}; sent {sent}): check the robot now"
 
     def as_dict(self) -> dict:
+        """The fields, and ``line``: :meth:`line`, so every printer says the same."""
         d = asdict(self)
-        d["steps"], d["errors"] = list(self.steps), list(self.errors)
+        d["steps"], d["errors"], d["line"] = list(self.steps), list(self.errors), self.line()
         return d
 
 
