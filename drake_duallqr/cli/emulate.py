@@ -49,10 +49,15 @@ def cmd_emulate(args) -> int:
     with cell:
         for spec, _ in faults:
             cell.inject(spec)
-        return _serve(args, cell, faults)
+        why, seconds = _serve(args, cell, faults)
+        stats = cell.mocap.stats()
+    if not args.quiet:  # said once both have been stopped (leaving the block)
+        print(f"emulators stopped {why}, {seconds:.1f} s after start ({stats['frames']} NatNet frames sent, {stats['connects']} NatNet connects)", flush=True)
+    return 0
 
 
-def _serve(args, cell, faults) -> int:
+def _serve(args, cell, faults) -> tuple:
+    """Serve until ``--seconds`` or an interruption; ``(why it ended, seconds served)``."""
     from drake_duallqr.drivers.emulated_cell import MOCAP_FAULTS, ROBOT_FAULTS
 
     host = args.host
@@ -86,6 +91,4 @@ def _serve(args, cell, faults) -> int:
         from drake_duallqr import _interrupt
 
         why = f"by {_interrupt.name(_interrupt.received())}"
-    stats = cell.mocap.stats()
-    say(f"emulators stopped {why}, {time.monotonic() - start:.1f} s after start ({stats['frames']} NatNet frames sent, {stats['connects']} NatNet connects)")
-    return 0
+    return why, time.monotonic() - start
