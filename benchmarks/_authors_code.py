@@ -29,7 +29,9 @@ def quat2mat(q):
     s = 2.0 / n
     X, Y, Z = x * s, y * s, z * s
     wX, wY, wZ, xX, xY, xZ, yY, yZ, zZ = w * X, w * Y, w * Z, x * X, x * Y, x * Z, y * Y, y * Z, z * Z
-    return np.array([[1.0 - (yY + zZ), xY - wZ, xZ + wY], [xY + wZ, 1.0 - (xX + zZ), yZ - wX], [xZ - wY, yZ + wX, 1.0 - (xX + yY)]])
+    return np.array(
+        [[1.0 - (yY + zZ), xY - wZ, xZ + wY], [xY + wZ, 1.0 - (xX + zZ), yZ - wX], [xZ - wY, yZ + wX, 1.0 - (xX + yY)]]
+    )
 
 
 def tf_pose_array(tf):
@@ -103,7 +105,9 @@ def condition(priors, mu, sigma, t):
     for i in range(K):
         dx = mu[i, 0:1] - t[:, None]
         lam = np.linalg.inv(sigma[i, 0:1, 0:1])
-        h[i] = -0.5 * np.einsum("...j,...j", dx, np.einsum("...jk,...j->...k", lam, dx)) - 0.5 * (np.log(2 * np.pi) + np.linalg.slogdet(sigma[i, 0:1, 0:1])[1])
+        h[i] = -0.5 * np.einsum("...j,...j", dx, np.einsum("...jk,...j->...k", lam, dx)) - 0.5 * (
+            np.log(2 * np.pi) + np.linalg.slogdet(sigma[i, 0:1, 0:1])[1]
+        )
     h += np.log(priors)[:, None]
     h = np.exp(h).T
     h /= np.sum(h, axis=1, keepdims=True) + np.finfo(np.float64).tiny
@@ -128,7 +132,7 @@ def time_index(t_s, horizon):
 DIM1, DIM2 = np.array([0, 1, 2, 3, 4, 5, 6]), np.array([0, 7, 8, 9, 10, 11, 12])
 
 
-def inf_product(model, pose_n, initial_pose=np.zeros(6)):
+def inf_product(model, pose_n, initial_pose=(0.0,) * 6):
     """Both marginals moved by their inv_for_lintrans and multiplied: mean, covariance."""
     A0, b0 = inv_for_lintrans7(initial_pose)
     An, bn = inv_for_lintrans7(pose_n)

@@ -48,7 +48,20 @@ import numpy as np
 import scipy.linalg
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _authors_code import DT, RHO, TOOL_QUAT, condition, dual_arrays, dual_tick, inf_gain, inf_product, inf_tick, quat2mat, tf_pose_array, time_index  # noqa: E402
+from _authors_code import (  # noqa: E402
+    DT,
+    RHO,
+    TOOL_QUAT,
+    condition,
+    dual_arrays,
+    dual_tick,
+    inf_gain,
+    inf_product,
+    inf_tick,
+    quat2mat,
+    tf_pose_array,
+    time_index,
+)
 from _bench import add_common_args, load_average, write_json  # noqa: E402
 
 from drake_duallqr.control import infinite_horizon_control  # noqa: E402
@@ -56,9 +69,14 @@ from drake_duallqr.control.authors_dual import MovingFrameDualLqr, initial_poses
 from drake_duallqr.kinematics import X_TOOL0_TOOL, X_W_BASE, solve_ik, tool_pose  # noqa: E402
 from drake_duallqr.learning.gaussians import gmr, lintrans, product_of_gaussians  # noqa: E402
 from drake_duallqr.learning.tpgmm import load_model  # noqa: E402
-from drake_duallqr.poses import compose_pose, frame_transform_parameters, pose_to_matrix, relative_pose, rotation_to_quaternion  # noqa: E402
+from drake_duallqr.poses import (  # noqa: E402
+    compose_pose,
+    frame_transform_parameters,
+    pose_to_matrix,
+    relative_pose,
+    rotation_to_quaternion,
+)
 from drake_duallqr.protocol import AMPLITUDES, CENTRAL_GOAL, START_Q  # noqa: E402
-
 
 # ------------------------------------------------------------------ one closed-loop run each
 
@@ -85,7 +103,10 @@ def record_runs(model):
     # The arm is driven under the frame transform the model was trained with; the check
     # (and the timed replicas) use the authors' mirrored transform and moment matching.
     drive_tr = model.frame_transform
-    refs = {key: (model.moved_frame_trajectory(0, x_ME0, *key), model.moved_frame_trajectory(1, x_MT0, *key)) for key in ((drive_tr, "paper"), ("mirrored", "moment_matched"))}
+    refs = {
+        key: (model.moved_frame_trajectory(0, x_ME0, *key), model.moved_frame_trajectory(1, x_MT0, *key))
+        for key in ((drive_tr, "paper"), ("mirrored", "moment_matched"))
+    }
     drive = MovingFrameDualLqr.fit(*refs[drive_tr, "paper"], x_TM, DT, RHO)
     check = MovingFrameDualLqr.fit(*refs["mirrored", "moment_matched"], x_TM, DT, RHO)
     runs = {"inf": [], "dual": []}
@@ -100,7 +121,13 @@ def record_runs(model):
             tf_MS = _tf(relative_pose(x_WM, x_WS))
             if name == "inf":
                 A, b = frame_transform_parameters(np.stack([np.zeros(6), x_ST]), drive_tr)
-                mu, sigma = gmr(model.priors, *product_of_gaussians(*[np.stack(z) for z in zip(*[lintrans(*model.marginal(i), A[i], b[i]) for i in range(2)])]), model.time_axis[k])
+                mu, sigma = gmr(
+                    model.priors,
+                    *product_of_gaussians(
+                        *[np.stack(z) for z in zip(*[lintrans(*model.marginal(i), A[i], b[i]) for i in range(2)])]
+                    ),
+                    model.time_axis[k],
+                )
                 goal = compose_pose(x_WS, x_SE + DT * infinite_horizon_control(mu[0], sigma[0], x_SE, DT, RHO))
                 inputs = (t, _tf(x_SE), _tf(x_ST), tf_MS, _tf(x_WS))
             else:
@@ -121,9 +148,16 @@ def cross_check(model, runs, check, dual_lqr):
         _, u, (mu_t, sig_t) = inf_tick(model, np.zeros(6), model.time_axis, *rec["inputs"], [])
         A, b = frame_transform_parameters(np.stack([np.zeros(6), tf_pose_array(tf_ST)]), "mirrored")
         moved = [lintrans(*model.marginal(i), A[i], b[i]) for i in range(2)]
-        mu, sigma = gmr(model.priors, *product_of_gaussians(np.stack([m for m, _ in moved]), np.stack([c for _, c in moved])), model.time_axis[rec["k"]], covariance="moment_matched")
+        mu, sigma = gmr(
+            model.priors,
+            *product_of_gaussians(np.stack([m for m, _ in moved]), np.stack([c for _, c in moved])),
+            model.time_axis[rec["k"]],
+            covariance="moment_matched",
+        )
         worst["inf_mu"] = max(worst["inf_mu"], float(np.max(np.abs(mu[0] - mu_t))))
-        worst["inf_sigma_rel"] = max(worst["inf_sigma_rel"], float(np.max(np.abs(sigma[0] - sig_t)) / np.max(np.abs(sig_t))))
+        worst["inf_sigma_rel"] = max(
+            worst["inf_sigma_rel"], float(np.max(np.abs(sigma[0] - sig_t)) / np.max(np.abs(sig_t)))
+        )
         u_lib = infinite_horizon_control(mu[0], sigma[0], tf_pose_array(tf_SE), DT, RHO)
         worst["inf_u"] = max(worst["inf_u"], float(np.max(np.abs(u_lib - u))))
     for rec in runs["dual"]:
@@ -148,9 +182,16 @@ def rtb_ik_solver():
 
     tool = np.eye(4)
     tool[:3, :3] = quat2mat(TOOL_QUAT)
-    links = [rtb.RevoluteDH(d=d, a=a, alpha=al, qlim=[-2 * np.pi, 2 * np.pi]) for a, d, al in zip(M.UR5E_DH.a, M.UR5E_DH.d, M.UR5E_DH.alpha)]
-    ets = rtb.DHRobot(links, base=SE3(X_W_BASE, check=False), tool=SE3(X_TOOL0_TOOL @ np.linalg.inv(tool), check=False)).ets()
-    return lambda goal, q0: ets.ik_LM(goal, q0=q0, ilimit=30, slimit=100, tol=1e-6, k=0.1, joint_limits=False, method="chan")
+    links = [
+        rtb.RevoluteDH(d=d, a=a, alpha=al, qlim=[-2 * np.pi, 2 * np.pi])
+        for a, d, al in zip(M.UR5E_DH.a, M.UR5E_DH.d, M.UR5E_DH.alpha)
+    ]
+    ets = rtb.DHRobot(
+        links, base=SE3(X_W_BASE, check=False), tool=SE3(X_TOOL0_TOOL @ np.linalg.inv(tool), check=False)
+    ).ets()
+    return lambda goal, q0: ets.ik_LM(
+        goal, q0=q0, ilimit=30, slimit=100, tol=1e-6, k=0.1, joint_limits=False, method="chan"
+    )
 
 
 def _ns(fn, *args):
@@ -161,7 +202,14 @@ def _ns(fn, *args):
 
 def summary_us(ns) -> dict:
     v = np.asarray(ns, dtype=float) / 1e3
-    return {"median_us": float(np.median(v)), "p95_us": float(np.percentile(v, 95)), "mean_us": float(v.mean()), "min_us": float(v.min()), "max_us": float(v.max()), "n": int(v.size)}
+    return {
+        "median_us": float(np.median(v)),
+        "p95_us": float(np.percentile(v, 95)),
+        "mean_us": float(v.mean()),
+        "min_us": float(v.min()),
+        "max_us": float(v.max()),
+        "n": int(v.size),
+    }
 
 
 def time_ticks(model, runs, dual_lqr, ik_rtb, rounds) -> dict:
@@ -215,16 +263,26 @@ def main(argv=None) -> dict:
     for rec in runs["inf"]:
         rec["goal"] = inf_tick(model, np.zeros(6), model.time_axis, *rec["inputs"], [])[0]
     if ik_rtb is not None:  # both IKs reach the same joints
-        worst["ik_q"] = max(float(np.max(np.abs(ik_rtb(r["goal"], r["q_prev"]).q - solve_ik(r["goal"] @ tool, r["q_prev"]).q))) for r in runs["inf"])
+        worst["ik_q"] = max(
+            float(np.max(np.abs(ik_rtb(r["goal"], r["q_prev"]).q - solve_ik(r["goal"] @ tool, r["q_prev"]).q)))
+            for r in runs["inf"]
+        )
     print("replica vs library (max abs diff): " + ", ".join(f"{k} {v:.2g}" for k, v in worst.items()))
     blas = threadpool_info()
     default_threads = max((i["num_threads"] for i in blas if i["user_api"] == "blas"), default=1)
     figures = {
         "control_period_ms": 1e3 * DT,
         "setup": {
-            "model": str(args.model or "shipped model.npz"), "components": model.n_components, "time_axis": model.n_steps, "rounds": args.rounds,
-            "run": "goal central, roll oscillation 0.45 rad at 1 rad/s, rho 0", "roboticstoolbox": _version("roboticstoolbox-python"),
-            "scipy": scipy.__version__, "cores": os.cpu_count(), "blas_default_threads": default_threads, "ik_failures_in_the_recorded_runs": runs.get("ik_failures", 0),
+            "model": str(args.model or "shipped model.npz"),
+            "components": model.n_components,
+            "time_axis": model.n_steps,
+            "rounds": args.rounds,
+            "run": "goal central, roll oscillation 0.45 rad at 1 rad/s, rho 0",
+            "roboticstoolbox": _version("roboticstoolbox-python"),
+            "scipy": scipy.__version__,
+            "cores": os.cpu_count(),
+            "blas_default_threads": default_threads,
+            "ik_failures_in_the_recorded_runs": runs.get("ik_failures", 0),
         },
         "replica_vs_library_max_abs": worst,
     }
@@ -248,14 +306,26 @@ def _version(dist) -> str:
 
 
 def _print(title, f) -> None:
-    rows = [("InfLQR tick", "inf"), ("  alone: transforms + product", "inf_product"), ("  alone: GMR, whole time axis", "inf_gmr"), ("  alone: inv, DARE, gain", "inf_dare")]
-    rows += [("DualLQR tick", "dual"), ("InfLQR - DualLQR (paired)", "diff"), ("IK: rtb ik_LM", "ik_rtb"), ("IK: kinematics.solve_ik", "ik_numpy")]
+    rows = [
+        ("InfLQR tick", "inf"),
+        ("  alone: transforms + product", "inf_product"),
+        ("  alone: GMR, whole time axis", "inf_gmr"),
+        ("  alone: inv, DARE, gain", "inf_dare"),
+    ]
+    rows += [
+        ("DualLQR tick", "dual"),
+        ("InfLQR - DualLQR (paired)", "diff"),
+        ("IK: rtb ik_LM", "ik_rtb"),
+        ("IK: kinematics.solve_ik", "ik_numpy"),
+    ]
     print(f"\n{title}\n{'per tick':34s} {'median us':>10s} {'p95 us':>10s} {'n':>7s}")
     for label, key in rows:
         if key in f:
             print(f"{label:34s} {f[key]['median_us']:10.1f} {f[key]['p95_us']:10.1f} {f[key]['n']:7d}")
     ld = f["load"]
-    print(f"InfLQR - DualLQR: {f['inf_minus_dual_median_us'] / 1e3:.3f} ms median, {f['inf_minus_dual_p95_us'] / 1e3:.3f} ms p95 of a {1e3 * DT:.1f} ms period")
+    print(
+        f"InfLQR - DualLQR: {f['inf_minus_dual_median_us'] / 1e3:.3f} ms median, {f['inf_minus_dual_p95_us'] / 1e3:.3f} ms p95 of a {1e3 * DT:.1f} ms period"
+    )
     print(f"load {ld['load_average_start']} -> {ld['load_average_end']}, cpu/wall {ld['cpu_over_wall']:.2f}")
 
 

@@ -75,9 +75,9 @@ def controller_diagram(station, controller):
     Returns (diagram, {input name: port}, u_W output port)."""
     from pydrake.systems.framework import DiagramBuilder
 
+    from drake_duallqr.station import frame_lqr_gains
     from drake_duallqr.systems.combiner import PrecisionWeightedCombiner
     from drake_duallqr.systems.frame_lqr import FrameLqrController
-    from drake_duallqr.station import frame_lqr_gains
     from drake_duallqr.systems.inf_lqr import InfLqrController
 
     s = station.scenario
@@ -90,7 +90,12 @@ def controller_diagram(station, controller):
         b.ExportOutput(c.GetOutputPort("u_W"), "u_W")
     else:
         frames = [(1, "T")] if controller == "single" else [(0, "S"), (1, "T")]
-        lqrs = [b.AddSystem(FrameLqrController(frame_lqr_gains(station.model, j, station.n_control, s), s.control_rate_hz, name)) for j, name in frames]
+        lqrs = [
+            b.AddSystem(
+                FrameLqrController(frame_lqr_gains(station.model, j, station.n_control, s), s.control_rate_hz, name)
+            )
+            for j, name in frames
+        ]
         i_we = b.ExportInput(lqrs[0].GetInputPort("x_WE"), "x_WE")
         for c in lqrs[1:]:
             b.ConnectInput(i_we, c.GetInputPort("x_WE"))
@@ -217,7 +222,9 @@ def recorded_predictor(n_warm=480, n=240):
     predictor = TargetPredictor(PREDICTOR_LATENCY_S, dt, frequency_bounds=(0.3, min(30.0, 1.2 / dt)))
     t = np.arange(n_warm + n) * dt
     x_default = np.array([0.55, -0.05, 0.42, 0.0, 0.0, 1.46])
-    y = oscillating_pose(t - PREDICTOR_LATENCY_S, x_default, "x", 0.1, 5.4, 0.3, decay_tau=12.0, axis2="pitch", amplitude2=0.3)
+    y = oscillating_pose(
+        t - PREDICTOR_LATENCY_S, x_default, "x", 0.1, 5.4, 0.3, decay_tau=12.0, axis2="pitch", amplitude2=0.3
+    )
     ctx = predictor.CreateDefaultContext()
     predictor.initialize(ctx, y[0])
     fixed = predictor.get_input_port_measured().FixValue(ctx, y[0])
@@ -311,8 +318,11 @@ def main(argv=None) -> dict:
         st.run(run)  # warm
         r = time_per_call(lambda i, st=st: st.run(run), args.closed_loop_runs, max(3, args.repeat // 2), warmup=0)
         figures[c]["closed_loop"] = {
-            "us_min": r["min"] / st.n_control * 1e6, "us_median": r["median"] / st.n_control * 1e6,
-            "run_ms_min": r["min"] * 1e3, "run_ms_median": r["median"] * 1e3, "control_steps": st.n_control,
+            "us_min": r["min"] / st.n_control * 1e6,
+            "us_median": r["median"] / st.n_control * 1e6,
+            "run_ms_min": r["min"] * 1e3,
+            "run_ms_median": r["median"] * 1e3,
+            "control_steps": st.n_control,
         }
     levels = [lv for lv in ("maths", "library", "system", "closed_loop") if lv in figures["dual"]]
     print(f"control step, us per step (min / median of {args.repeat} repeats); load {machine()['load_average']}")
@@ -322,8 +332,12 @@ def main(argv=None) -> dict:
         print(f"{lv:<12}{cells}{figures['inf'][lv]['us_min'] / figures['dual'][lv]['us_min']:>9.1f}x")
     figures["ratio_inf_over_dual"] = {lv: figures["inf"][lv]["us_min"] / figures["dual"][lv]["us_min"] for lv in levels}
     figures["predictor"] = pred = time_predictor(args.repeat)
-    print(f"predictor (TargetPredictor, {PREDICTOR_RATE_HZ:g} Hz, {pred['maths']['filters']} filters x 6), us per update (min / median): "
-          + ", ".join(f"{lv} {pred[lv]['us_min']:.1f} / {pred[lv]['us_median']:.1f}" for lv in ("maths", "library", "system")))
+    print(
+        f"predictor (TargetPredictor, {PREDICTOR_RATE_HZ:g} Hz, {pred['maths']['filters']} filters x 6), us per update (min / median): "
+        + ", ".join(
+            f"{lv} {pred[lv]['us_min']:.1f} / {pred[lv]['us_median']:.1f}" for lv in ("maths", "library", "system")
+        )
+    )
     write_json(args.json, "control_step", figures)
     return figures
 

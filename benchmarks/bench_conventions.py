@@ -137,8 +137,11 @@ def measure(groups: dict, sequential: bool) -> dict:
         c, st = np.asarray(cpu[s]), np.asarray(status[s])
         stuck = st == "ik_stuck"
         out["sets"][s] = {
-            "cpu_runs_s": float(c.sum()), "cpu_per_run_ms": 1e3 * float(c.mean()), "cpu_per_run_median_ms": 1e3 * float(np.median(c)),
-            "ik_stuck_runs": int(stuck.sum()), "cpu_in_ik_stuck_runs_s": float(c[stuck].sum()),
+            "cpu_runs_s": float(c.sum()),
+            "cpu_per_run_ms": 1e3 * float(c.mean()),
+            "cpu_per_run_median_ms": 1e3 * float(np.median(c)),
+            "ik_stuck_runs": int(stuck.sum()),
+            "cpu_in_ik_stuck_runs_s": float(c[stuck].sum()),
             "station_build_mean_s": float(np.mean(build[s])),
             # the full factorial on one worker: its runs at the sample's mean, 63 Station builds
             "extrapolated_full_cpu_s": float(c.mean()) * FULL_RUNS + float(np.mean(build[s])) * 63,
@@ -169,15 +172,25 @@ def main(argv=None) -> dict:
     with threadpool_limits(limits=1, user_api="blas"):
         figures.update(measure(groups, not args.no_sequential))
     figures["machine_at_end"] = machine()
-    print(f"{figures['runs']} runs of the factorial ({figures['unreachable_left_out']} out of reach left out), {figures['stations_per_set']} Stations per set; CPU time, one worker")
-    print(f"{'':24s} {'runs s':>8s} {'ms/run':>8s} {'median':>8s} {'ik_stuck':>8s} {'in stuck s':>10s} {'build s':>8s} {'x paper':>8s} {'full, EXTRAPOLATED':>20s}")
+    print(
+        f"{figures['runs']} runs of the factorial ({figures['unreachable_left_out']} out of reach left out), {figures['stations_per_set']} Stations per set; CPU time, one worker"
+    )
+    print(
+        f"{'':24s} {'runs s':>8s} {'ms/run':>8s} {'median':>8s} {'ik_stuck':>8s} {'in stuck s':>10s} {'build s':>8s} {'x paper':>8s} {'full, EXTRAPOLATED':>20s}"
+    )
     for s, f in figures["sets"].items():
         ratio = f.get("cpu_runs_over_paper", 1.0)
-        print(f"{s:24s} {f['cpu_runs_s']:8.1f} {f['cpu_per_run_ms']:8.1f} {f['cpu_per_run_median_ms']:8.1f} {f['ik_stuck_runs']:8d} {f['cpu_in_ik_stuck_runs_s']:10.1f} "
-              f"{f['station_build_mean_s']:8.2f} {ratio:8.2f} {f['extrapolated_full_cpu_s']:12.0f} s ({f.get('extrapolated_full_over_paper', 1.0):.2f}x)")
+        print(
+            f"{s:24s} {f['cpu_runs_s']:8.1f} {f['cpu_per_run_ms']:8.1f} {f['cpu_per_run_median_ms']:8.1f} {f['ik_stuck_runs']:8d} {f['cpu_in_ik_stuck_runs_s']:10.1f} "
+            f"{f['station_build_mean_s']:8.2f} {ratio:8.2f} {f['extrapolated_full_cpu_s']:12.0f} s ({f.get('extrapolated_full_over_paper', 1.0):.2f}x)"
+        )
     if "authors_batched_vs_sequential_largest_relative_difference" in figures:
-        print(f"authors, batched vs one-by-one IK: largest relative difference in any logged array or metric {figures['authors_batched_vs_sequential_largest_relative_difference']:.3g}")
-    print(f"load average {figures['machine_at_start']['load_average']} at start, {figures['machine_at_end']['load_average']} at end")
+        print(
+            f"authors, batched vs one-by-one IK: largest relative difference in any logged array or metric {figures['authors_batched_vs_sequential_largest_relative_difference']:.3g}"
+        )
+    print(
+        f"load average {figures['machine_at_start']['load_average']} at start, {figures['machine_at_end']['load_average']} at end"
+    )
     write_json(args.json, "conventions", figures)
     return figures
 

@@ -27,15 +27,45 @@ from _bench import load_average, machine, write_json  # noqa: E402
 
 from drake_duallqr.drivers.emulated_cell import EmulatedCell  # noqa: E402
 
-FIELDS = ("status", "success", "time_to_grasp_s", "ticks", "missed_periods", "missed_fraction", "send_jitter_p50_ms", "send_jitter_p99_ms",
-          "send_jitter_max_ms", "tick_work_max_s", "apple_age_mean_s", "apple_age_max_s", "fault_to_stop_s", "stop_confirmed", "fault")
+FIELDS = (
+    "status",
+    "success",
+    "time_to_grasp_s",
+    "ticks",
+    "missed_periods",
+    "missed_fraction",
+    "send_jitter_p50_ms",
+    "send_jitter_p99_ms",
+    "send_jitter_max_ms",
+    "tick_work_max_s",
+    "apple_age_mean_s",
+    "apple_age_max_s",
+    "fault_to_stop_s",
+    "stop_confirmed",
+    "fault",
+)
 _HOSTS = (f"127.0.2.{i}" for i in itertools.count(10))
 
 
 def one_run(fault: str | None, after_servoj: int = 240) -> dict:
     with EmulatedCell(next(_HOSTS), max_seconds=120.0) as cell, TemporaryDirectory() as d:
-        proc = subprocess.Popen([sys.executable, "-m", "drake_duallqr.cli", "execute", "--robot", cell.host, "--apple", f"natnet:{cell.host},apple",
-                                 "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=d)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "drake_duallqr.cli",
+                "execute",
+                "--robot",
+                cell.host,
+                "--apple",
+                f"natnet:{cell.host},apple",
+                "--json",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=d,
+        )
         try:
             if fault:
                 cell.inject_after(fault, after_servoj, proc)
@@ -62,14 +92,18 @@ def main(argv=None) -> dict:
     faults = [one_run(f) for f in args.faults.split(",") if f]
     load_end = load_average()
     print(f"load average at start {load_start}, at end {load_end}")
-    print("grasp runs: status, missed (fraction), send jitter p50 / p99 / max ms, longest tick ms, apple age mean / max ms")
+    print(
+        "grasp runs: status, missed (fraction), send jitter p50 / p99 / max ms, longest tick ms, apple age mean / max ms"
+    )
     for r in grasps:
         if "ticks" not in r:
             print(f"  {r['status']}: {r['fault']}")
             continue
-        print(f"  {r['status']:>6} {r['missed_periods']:5d} ({r['missed_fraction']:.1%})  {r['send_jitter_p50_ms']:.2f} / {r['send_jitter_p99_ms']:.2f} / "
-              f"{r['send_jitter_max_ms']:.2f}  {r['tick_work_max_s'] * 1e3:.1f}  {r['apple_age_mean_s'] * 1e3:.1f} / {r['apple_age_max_s'] * 1e3:.1f}"
-              f"  grasp {r['time_to_grasp_s']}")
+        print(
+            f"  {r['status']:>6} {r['missed_periods']:5d} ({r['missed_fraction']:.1%})  {r['send_jitter_p50_ms']:.2f} / {r['send_jitter_p99_ms']:.2f} / "
+            f"{r['send_jitter_max_ms']:.2f}  {r['tick_work_max_s'] * 1e3:.1f}  {r['apple_age_mean_s'] * 1e3:.1f} / {r['apple_age_max_s'] * 1e3:.1f}"
+            f"  grasp {r['time_to_grasp_s']}"
+        )
     print("faults: injected, status (exit), fault-to-confirmed-stop s")
     for r in faults:
         print(f"  {r['injected']:>16}  {r['status']} ({r.get('exit')})  {r.get('fault_to_stop_s')}")

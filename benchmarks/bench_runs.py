@@ -62,11 +62,19 @@ def time_preset(name: str, repeat: int, profile: bool, **overrides) -> dict:
         sims.append(station.context.get_time())
     sim = statistics.median(sims)
     out = {
-        "build_s": build, "first_run_s": first_s, "status": first.status, "accuracy": first.metrics.get("accuracy"),
-        "simulated_s": sim, "wall_ms_min": min(walls) * 1e3, "wall_ms_median": statistics.median(walls) * 1e3,
-        "realtime_multiple_min_wall": sim / min(walls), "realtime_multiple_median_wall": sim / statistics.median(walls),
-        "cpu_ms_min": min(cpus) * 1e3, "realtime_multiple_min_cpu": sim / min(cpus),
-        "repeat": repeat, "steps": station.simulator.get_num_steps_taken(),
+        "build_s": build,
+        "first_run_s": first_s,
+        "status": first.status,
+        "accuracy": first.metrics.get("accuracy"),
+        "simulated_s": sim,
+        "wall_ms_min": min(walls) * 1e3,
+        "wall_ms_median": statistics.median(walls) * 1e3,
+        "realtime_multiple_min_wall": sim / min(walls),
+        "realtime_multiple_median_wall": sim / statistics.median(walls),
+        "cpu_ms_min": min(cpus) * 1e3,
+        "realtime_multiple_min_cpu": sim / min(cpus),
+        "repeat": repeat,
+        "steps": station.simulator.get_num_steps_taken(),
     }
     if prof:
         import io
@@ -94,13 +102,23 @@ def time_reach(repeat: int) -> dict:
         t0 = time.perf_counter()
         station.check_reachable(run)
         warm.append(time.perf_counter() - t0)
-    return {"cold_ms_min": min(cold) * 1e3, "cold_ms_median": statistics.median(cold) * 1e3,
-            "warm_ms_min": min(warm) * 1e3, "warm_ms_median": statistics.median(warm) * 1e3, "repeat": repeat}
+    return {
+        "cold_ms_min": min(cold) * 1e3,
+        "cold_ms_median": statistics.median(cold) * 1e3,
+        "warm_ms_min": min(warm) * 1e3,
+        "warm_ms_median": statistics.median(warm) * 1e3,
+        "repeat": repeat,
+    }
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--repeat", type=int, default=20, help="timed paper-preset runs (the grasp preset runs a quarter as many, at least 3)")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=20,
+        help="timed paper-preset runs (the grasp preset runs a quarter as many, at least 3)",
+    )
     ap.add_argument("--profile", action="store_true", help="print a cProfile table of the timed runs")
     ap.add_argument("--only", choices=("paper", "grasp", "grasp-lumped", "reach"), help="time one part only")
     add_common_args(ap)
@@ -114,12 +132,22 @@ def main(argv=None) -> dict:
     if args.only in (None, "grasp-lumped"):
         from drake_duallqr.scenario import CupParameters, Pendulum
 
-        figures["grasp-lumped"] = time_preset("grasp", max(3, args.repeat // 4), args.profile, rho=-1.2, servoj=False, latency_s=0.045,
-                                              latency_period_s=1.0 / 1200.0, target=Pendulum(cup=CupParameters(), pivot="hinge"))
+        figures["grasp-lumped"] = time_preset(
+            "grasp",
+            max(3, args.repeat // 4),
+            args.profile,
+            rho=-1.2,
+            servoj=False,
+            latency_s=0.045,
+            latency_period_s=1.0 / 1200.0,
+            target=Pendulum(cup=CupParameters(), pivot="hinge"),
+        )
     reach = time_reach(max(3, args.repeat // 2)) if args.only in (None, "reach") else None
     print(f"single runs (min / median wall); load {machine()['load_average']}")
     if reach:
-        print(f"  reach  check_reachable: cold {reach['cold_ms_min']:.1f} / {reach['cold_ms_median']:.1f} ms, warm {reach['warm_ms_min']:.2f} / {reach['warm_ms_median']:.2f} ms")
+        print(
+            f"  reach  check_reachable: cold {reach['cold_ms_min']:.1f} / {reach['cold_ms_median']:.1f} ms, warm {reach['warm_ms_min']:.2f} / {reach['warm_ms_median']:.2f} ms"
+        )
     for name, f in figures.items():
         print(
             f"  {name:12s} {f['wall_ms_min']:8.1f} / {f['wall_ms_median']:8.1f} ms for {f['simulated_s']:.2f} s simulated"

@@ -61,9 +61,9 @@ print(json.dumps({"runs": done, "wall_s": time.perf_counter() - t0, "trace": tra
 
 
 def subset(rhos, goals, workers, scheduler) -> dict:
+    from drake_duallqr.experiments.sweep import read_results, run_sweep, sweep_spec
     from drake_duallqr.scenario import preset
     from drake_duallqr.station import Station
-    from drake_duallqr.experiments.sweep import read_results, run_sweep, sweep_spec
 
     spec = sweep_spec("paper", rhos=tuple(rhos), goals=tuple(goals))
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
@@ -82,12 +82,21 @@ def subset(rhos, goals, workers, scheduler) -> dict:
     full = sweep_spec("paper")
     per_controller = full.n_runs // len(full.controllers)
     w = 1 if (workers == 1 and not scheduler) else (workers or os.cpu_count() or 1)
-    model_s = (sum(per_run[c] * per_controller for c in full.controllers)
-               + sum(builds[c] * len(full.rhos) * w for c in full.controllers)) / w
+    model_s = (
+        sum(per_run[c] * per_controller for c in full.controllers)
+        + sum(builds[c] * len(full.rhos) * w for c in full.controllers)
+    ) / w
     return {
-        "runs": n, "wall_s": wall, "runs_per_s": rate, "workers": w, "scheduler": scheduler or "processes",
-        "not_ok": int(summary["not_ok"]), "per_run_s_by_controller": per_run, "station_build_s": builds,
-        "extrapolated_full_wall_s_by_rate": FULL_RUNS / rate, "extrapolated_full_wall_s_by_model": model_s,
+        "runs": n,
+        "wall_s": wall,
+        "runs_per_s": rate,
+        "workers": w,
+        "scheduler": scheduler or "processes",
+        "not_ok": int(summary["not_ok"]),
+        "per_run_s_by_controller": per_run,
+        "station_build_s": builds,
+        "extrapolated_full_wall_s_by_rate": FULL_RUNS / rate,
+        "extrapolated_full_wall_s_by_model": model_s,
         "spec": {"rhos": list(rhos), "goals": list(goals)},
     }
 
@@ -110,20 +119,36 @@ def what_if_reach_cache(rhos, goals, size, workers) -> dict:
         reach._solve = original
     w = workers or os.cpu_count() or 1
     rate = summary["ran"] / wall
-    return {"reach_cache": size, "runs": summary["ran"], "serial_wall_s": wall, "serial_runs_per_s": rate, "workers": w,
-            "extrapolated_full_wall_s": FULL_RUNS / (rate * w)}
+    return {
+        "reach_cache": size,
+        "runs": summary["ran"],
+        "serial_wall_s": wall,
+        "serial_runs_per_s": rate,
+        "workers": w,
+        "extrapolated_full_wall_s": FULL_RUNS / (rate * w),
+    }
 
 
 def memory(rhos, goals, runs) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, "-c", _WORKER, json.dumps([rhos, goals, runs])], capture_output=True, text=True, env=env, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", _WORKER, json.dumps([rhos, goals, runs])],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
     r = json.loads(out.stdout.strip().splitlines()[-1])
     trace = r["trace"]
     kb = [t[3] for t in trace]  # Linux: ru_maxrss in KiB
     first_station = [t for t in trace if (t[1], t[2]) == (trace[0][1], trace[0][2])][-1][3]
     return {
-        "runs": r["runs"], "wall_s": r["wall_s"], "peak_mb": max(kb) / 1024, "after_first_station_mb": first_station / 1024,
-        "stations": len({(t[1], t[2]) for t in trace}), "trace_mb": [[t[0], t[1], t[2], round(t[3] / 1024, 1)] for t in trace],
+        "runs": r["runs"],
+        "wall_s": r["wall_s"],
+        "peak_mb": max(kb) / 1024,
+        "after_first_station_mb": first_station / 1024,
+        "stations": len({(t[1], t[2]) for t in trace}),
+        "trace_mb": [[t[0], t[1], t[2], round(t[3] / 1024, 1)] for t in trace],
     }
 
 
@@ -133,14 +158,26 @@ def from_log(log: Path, results: Path | None) -> dict:
     if lines:
         m = re.match(r"sweep: (\d+)/(\d+) runs, ([\d.]+) runs/s", lines[-1])
         done, total, rate = int(m[1]), int(m[2]), float(m[3])
-        out.update({"done": done, "total": total, "runs_per_s": rate, "full_wall_s_at_that_rate": total / rate if rate else None})
+        out.update(
+            {
+                "done": done,
+                "total": total,
+                "runs_per_s": rate,
+                "full_wall_s_at_that_rate": total / rate if rate else None,
+            }
+        )
     if results is not None:
         from drake_duallqr.experiments.sweep import read_results
 
         df = read_results(results)
-        out.update({"rows": len(df), "mean_run_wall_s": float(df["wall_time_s"].mean()),
-                    "per_run_s_by_controller": df.groupby("controller")["wall_time_s"].mean().to_dict(),
-                    "status_counts": df["status"].value_counts().to_dict()})
+        out.update(
+            {
+                "rows": len(df),
+                "mean_run_wall_s": float(df["wall_time_s"].mean()),
+                "per_run_s_by_controller": df.groupby("controller")["wall_time_s"].mean().to_dict(),
+                "status_counts": df["status"].value_counts().to_dict(),
+            }
+        )
         files = sorted(results.glob("*.parquet"))
         if files:  # the span of part-file times bounds the sweep's wall time from below
             mt = [f.stat().st_mtime for f in files]
@@ -157,7 +194,12 @@ def main(argv=None) -> dict:
     ap.add_argument("--scheduler", default=None, help="time the subset on Dask: local or tcp://HOST:PORT")
     ap.add_argument("--no-subset", action="store_true")
     ap.add_argument("--memory-runs", type=int, default=300, help="runs of the memory worker (0: skip)")
-    ap.add_argument("--reach-cache", type=int, default=0, help="what-if: rerun the subset serially with reach.py's cache this large (0: skip)")
+    ap.add_argument(
+        "--reach-cache",
+        type=int,
+        default=0,
+        help="what-if: rerun the subset serially with reach.py's cache this large (0: skip)",
+    )
     ap.add_argument("--log", type=Path, help="a full sweep's log: report its last progress line")
     ap.add_argument("--results", type=Path, help="with --log: that sweep's results directory")
     add_common_args(ap)
@@ -166,18 +208,30 @@ def main(argv=None) -> dict:
     figures = {"machine_at_start": machine()}
     if not args.no_subset:
         s = figures["subset"] = subset(args.rhos, args.goals, args.workers, args.scheduler)
-        print(f"subset: {s['runs']} runs in {s['wall_s']:.1f} s = {s['runs_per_s']:.1f} runs/s on {s['workers']} {s['scheduler']} workers ({s['not_ok']} not ok)")
-        print("  per run (s): " + ", ".join(f"{c} {v * 1e3:.1f} ms" for c, v in s["per_run_s_by_controller"].items())
-              + "; Station build: " + ", ".join(f"{c} {v:.2f} s" for c, v in s["station_build_s"].items()))
-        print(f"  EXTRAPOLATED to {FULL_RUNS} runs: {s['extrapolated_full_wall_s_by_rate']:.0f} s by rate, {s['extrapolated_full_wall_s_by_model']:.0f} s by cost model")
+        print(
+            f"subset: {s['runs']} runs in {s['wall_s']:.1f} s = {s['runs_per_s']:.1f} runs/s on {s['workers']} {s['scheduler']} workers ({s['not_ok']} not ok)"
+        )
+        print(
+            "  per run (s): "
+            + ", ".join(f"{c} {v * 1e3:.1f} ms" for c, v in s["per_run_s_by_controller"].items())
+            + "; Station build: "
+            + ", ".join(f"{c} {v:.2f} s" for c, v in s["station_build_s"].items())
+        )
+        print(
+            f"  EXTRAPOLATED to {FULL_RUNS} runs: {s['extrapolated_full_wall_s_by_rate']:.0f} s by rate, {s['extrapolated_full_wall_s_by_model']:.0f} s by cost model"
+        )
     if args.reach_cache > 0:
         wi = figures["what_if_reach_cache"] = what_if_reach_cache(args.rhos, args.goals, args.reach_cache, args.workers)
-        print(f"WHAT-IF reach cache {wi['reach_cache']}: serial {wi['serial_runs_per_s']:.1f} runs/s; x {wi['workers']} workers "
-              f"EXTRAPOLATED to {FULL_RUNS} runs: {wi['extrapolated_full_wall_s']:.0f} s")
+        print(
+            f"WHAT-IF reach cache {wi['reach_cache']}: serial {wi['serial_runs_per_s']:.1f} runs/s; x {wi['workers']} workers "
+            f"EXTRAPOLATED to {FULL_RUNS} runs: {wi['extrapolated_full_wall_s']:.0f} s"
+        )
     if args.memory_runs > 0:
         m = figures["memory"] = memory(args.rhos, args.goals, args.memory_runs)
-        print(f"memory: one worker, {m['runs']} runs over {m['stations']} Stations: peak ru_maxrss {m['peak_mb']:.0f} MB "
-              f"({m['after_first_station_mb']:.0f} MB after the first Station's runs)")
+        print(
+            f"memory: one worker, {m['runs']} runs over {m['stations']} Stations: peak ru_maxrss {m['peak_mb']:.0f} MB "
+            f"({m['after_first_station_mb']:.0f} MB after the first Station's runs)"
+        )
     if args.log:
         lg = figures["full_sweep_log"] = from_log(args.log, args.results)
         print(f"full sweep log: {lg.get('last_progress')}")

@@ -93,7 +93,11 @@ def soak(n_runs: int, controller: str, rho: float, warmup: int, every: int, prog
             samples.append((done, rss_kb()))
             if progress:
                 el = time.perf_counter() - t0
-                print(f"  {done:5d} runs  RSS {samples[-1][1] / 1024:7.1f} MB  {el / done * 1e3:6.1f} ms/run", file=sys.stderr, flush=True)
+                print(
+                    f"  {done:5d} runs  RSS {samples[-1][1] / 1024:7.1f} MB  {el / done * 1e3:6.1f} ms/run",
+                    file=sys.stderr,
+                    flush=True,
+                )
     wall = time.perf_counter() - t0
     (axis, level, goal), metrics0, x0 = first
     again = station.run(Run(goal=goal, axis=axis, amplitude=level))
@@ -137,7 +141,10 @@ def main(argv=None) -> int:
     if not 1 <= args.warmup < args.runs:
         p.error(f"--warmup must be in 1..runs-1, got {args.warmup}")
     m = machine()
-    print(f"soak: {args.runs} runs, {args.controller} LQR, rho {args.rho:g}, one Station; {m['cpu']}, {m['cores']} cores, load {m['load_average']}", file=sys.stderr)
+    print(
+        f"soak: {args.runs} runs, {args.controller} LQR, rho {args.rho:g}, one Station; {m['cpu']}, {m['cores']} cores, load {m['load_average']}",
+        file=sys.stderr,
+    )
     f = soak(args.runs, args.controller, args.rho, args.warmup, args.every)
     rows = [
         ("runs", f"{f['runs']}", f"{f['wall_s']:.0f} s, {f['ms_per_run']:.0f} ms/run"),

@@ -19,7 +19,15 @@ from __future__ import annotations
 import os
 import resource
 
-__all__ = ["MIN_ADDRESS_SPACE", "address_space_limit", "check_address_space", "fit_threads_to_the_address_space", "is_out_of_memory", "out_of_memory", "descriptor_limit"]
+__all__ = [
+    "MIN_ADDRESS_SPACE",
+    "address_space_limit",
+    "check_address_space",
+    "fit_threads_to_the_address_space",
+    "is_out_of_memory",
+    "out_of_memory",
+    "descriptor_limit",
+]
 
 _THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS",)
 #: The smallest address space the program starts in: 450 MiB (``ulimit -v 460800``),
@@ -50,8 +58,10 @@ def check_address_space():
     """The one line's reason when the address-space limit is below :data:`MIN_ADDRESS_SPACE`, else None."""
     limit = address_space_limit()
     if limit is not None and limit < MIN_ADDRESS_SPACE:
-        return (f"the address-space limit (ulimit -v) is {limit / 1e6:.0f} MB; duallqr needs at least "
-                f"{MIN_ADDRESS_SPACE / 1e6:.0f} MB (ulimit -v {MIN_ADDRESS_SPACE >> 10}) to start, its simulations more")
+        return (
+            f"the address-space limit (ulimit -v) is {limit / 1e6:.0f} MB; duallqr needs at least "
+            f"{MIN_ADDRESS_SPACE / 1e6:.0f} MB (ulimit -v {MIN_ADDRESS_SPACE >> 10}) to start, its simulations more"
+        )
     return None
 
 
@@ -60,7 +70,9 @@ def is_out_of_memory(exc: BaseException) -> bool:
     if isinstance(exc, MemoryError):
         return True
     text = str(exc).lower()
-    return isinstance(exc, (ImportError, OSError)) and ("failed to map segment" in text or "cannot allocate memory" in text)
+    return isinstance(exc, (ImportError, OSError)) and (
+        "failed to map segment" in text or "cannot allocate memory" in text
+    )
 
 
 def out_of_memory() -> str:

@@ -72,7 +72,9 @@ def check_not_input(path, what: str, inputs) -> None:
     through any link counts, None entries are skipped)."""
     for label, src in inputs.items():
         if src is not None and same_file(path, src):
-            raise ValueError(f"{what} is the input {label} {quote(src)}: an output never overwrites an input; choose another name")
+            raise ValueError(
+                f"{what} is the input {label} {quote(src)}: an output never overwrites an input; choose another name"
+            )
 
 
 def check_output_file(path, option: str, suffixes, inputs=None) -> Path:
@@ -90,7 +92,9 @@ def check_output_file(path, option: str, suffixes, inputs=None) -> Path:
     check_not_input(p, what, inputs or {})
     suffix = p.suffix.lower()
     if suffix not in suffixes:
-        raise ValueError(f"unsupported output type {suffix or '(none)'!r} (expected {' or '.join(suffixes)}) for {what}")
+        raise ValueError(
+            f"unsupported output type {suffix or '(none)'!r} (expected {' or '.join(suffixes)}) for {what}"
+        )
     if p.is_dir():
         raise ValueError(f"cannot write {what}: it is a directory")
     check_writable_dir(p.parent, what)

@@ -57,7 +57,19 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["Conventions", "SWITCHES", "TRAINING", "RUN_TIME", "PAPER", "AUTHORS", "NAMED", "named", "as_conventions", "shipped_model_path", "SHIPPED_MODELS"]
+__all__ = [
+    "Conventions",
+    "SWITCHES",
+    "TRAINING",
+    "RUN_TIME",
+    "PAPER",
+    "AUTHORS",
+    "NAMED",
+    "named",
+    "as_conventions",
+    "shipped_model_path",
+    "SHIPPED_MODELS",
+]
 
 #: Each switch and its values, the paper's first, the authors' second. ``n_components``
 #: takes any positive integer; 6 and 5 are the two sets' values.
@@ -160,7 +172,12 @@ class Conventions:
     def fit_options(self) -> dict:
         """Keyword arguments of :func:`~drake_duallqr.learning.tpgmm.fit_tpgmm` that train
         under these conventions (the random start brings pbdlib's EM limits with it)."""
-        opts = {"n_components": self.n_components, "frame_transform": self.frame_transform, "init": self.em_init, "pairing": self.pairing}
+        opts = {
+            "n_components": self.n_components,
+            "frame_transform": self.frame_transform,
+            "init": self.em_init,
+            "pairing": self.pairing,
+        }
         return {**opts, **(_PBDLIB_EM if self.em_init == "random" else {})}
 
     @staticmethod
@@ -225,4 +242,6 @@ def shipped_model_path(conventions: Conventions) -> Path:
         if c.training() == conventions.training():
             return _DATA / SHIPPED_MODELS[name]
     given = ", ".join(f"{k}={v}" for k, v in conventions.training().items())
-    raise ValueError(f"no shipped model was trained with {given}: train one (duallqr train --convention ...) and pass it with --model")
+    raise ValueError(
+        f"no shipped model was trained with {given}: train one (duallqr train --convention ...) and pass it with --model"
+    )

@@ -40,10 +40,27 @@ from drake_duallqr.poses import compose_pose
 from drake_duallqr.protocol import CENTRAL_GOAL, GRASP_LATENCY_S
 from drake_duallqr.scenario import Run, Scenario, preset
 from drake_duallqr.scenes.hardware import HardwareScene
-from drake_duallqr.station import RunResult, Station, add_controllers, add_loggers, add_pose_command, add_reference, add_task_frames
+from drake_duallqr.station import (
+    RunResult,
+    Station,
+    add_controllers,
+    add_loggers,
+    add_pose_command,
+    add_reference,
+    add_task_frames,
+)
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 
-__all__ = ["MAX_MISSED_FRACTION", "SIM_MOCAP_LATENCY_S", "hardware_scenario", "make_apple_source", "attach_simulated_apple", "PacedLoop", "ExecutionResult", "HardwareStation"]
+__all__ = [
+    "MAX_MISSED_FRACTION",
+    "SIM_MOCAP_LATENCY_S",
+    "hardware_scenario",
+    "make_apple_source",
+    "attach_simulated_apple",
+    "PacedLoop",
+    "ExecutionResult",
+    "HardwareStation",
+]
 
 #: Motion-capture latency of the simulated apple: the experiment's ~45 ms from target
 #: motion to arm action less the servoJ model's own delay (34 ms at the authors' setting).
@@ -72,7 +89,9 @@ def make_apple_source(spec: str, clock, x_WS, calibration: dict | None = None, l
     kind = parse_apple_spec(spec)
     if kind[0] == "sim":
         rest = compose_pose(np.asarray(x_WS, dtype=float), CENTRAL_GOAL)
-        return PendulumApple(rest, SIM_RELEASE_ANGLE, latency=SIM_MOCAP_LATENCY_S if latency is None else latency, clock=clock)
+        return PendulumApple(
+            rest, SIM_RELEASE_ANGLE, latency=SIM_MOCAP_LATENCY_S if latency is None else latency, clock=clock
+        )
     if kind[0] == "replay":
         return ReplayApple(kind[1], clock=clock)
     return NatNetApple(kind[1], kind[2], **(calibration or {}), latency=latency or 0.0, clock=clock)
@@ -130,10 +149,17 @@ class PacedLoop:
         """Counts, and the jitter of the send instants: p50, p99 and max of
         ``|interval between successive tick starts - period|``, ms."""
         jitter = np.abs(np.diff(np.asarray(self.began)) - self.period) * 1e3 if len(self.began) > 1 else np.zeros(1)
-        return {"ticks": self.ticks, "missed_periods": self.missed, "missed_fraction": self.missed / max(self.ticks, 1),
-                "missed_at_s": list(self.missed_at), "schedule_slip_s": self.slip_s, "tick_work_max_s": self.work_max_s,
-                "send_jitter_p50_ms": float(np.percentile(jitter, 50)), "send_jitter_p99_ms": float(np.percentile(jitter, 99)),
-                "send_jitter_max_ms": float(np.max(jitter))}
+        return {
+            "ticks": self.ticks,
+            "missed_periods": self.missed,
+            "missed_fraction": self.missed / max(self.ticks, 1),
+            "missed_at_s": list(self.missed_at),
+            "schedule_slip_s": self.slip_s,
+            "tick_work_max_s": self.work_max_s,
+            "send_jitter_p50_ms": float(np.percentile(jitter, 50)),
+            "send_jitter_p99_ms": float(np.percentile(jitter, 99)),
+            "send_jitter_max_ms": float(np.max(jitter)),
+        }
 
 
 @dataclass
@@ -161,10 +187,20 @@ class ExecutionResult(RunResult):
         if not m.get("success"):
             m["time_to_grasp_s"] = None
         stop = self.stop.as_dict() if self.stop is not None else None
-        return {"controller": s.controller, "rho": s.rho, "preset": s.preset, **self.info, **m,
-                "status": self.status, "fault": self.fault, "interrupted": self.interrupted, "stop": stop,
-                "stop_confirmed": None if stop is None else stop["confirmed"], "fault_to_stop_s": None if stop is None or not stop["confirmed"] else stop["seconds"],
-                "wall_time_s": self.wall_time_s}
+        return {
+            "controller": s.controller,
+            "rho": s.rho,
+            "preset": s.preset,
+            **self.info,
+            **m,
+            "status": self.status,
+            "fault": self.fault,
+            "interrupted": self.interrupted,
+            "stop": stop,
+            "stop_confirmed": None if stop is None else stop["confirmed"],
+            "fault_to_stop_s": None if stop is None or not stop["confirmed"] else stop["seconds"],
+            "wall_time_s": self.wall_time_s,
+        }
 
     def samples(self):
         df = super().samples()
@@ -195,8 +231,17 @@ class HardwareStation(Station):
     info : what to report about the set-up (robot, apple).
     """
 
-    def __init__(self, scenario: Scenario, robot, apple, settings: DriverSettings = DriverSettings(), clock=None, model=None,
-                 first_pose_timeout: float = 2.0, info: dict | None = None):
+    def __init__(
+        self,
+        scenario: Scenario,
+        robot,
+        apple,
+        settings: DriverSettings = DriverSettings(),
+        clock=None,
+        model=None,
+        first_pose_timeout: float = 2.0,
+        info: dict | None = None,
+    ):
         if clock is None:
             from drake_duallqr.drivers.rtde_sim import WallClock
 
@@ -215,9 +260,22 @@ class HardwareStation(Station):
         self._adopt_controller(u_W)
         self._cmd = add_pose_command(b, s, scene.x_WE, u_W, scene.X_WE_desired)
         period = 1.0 / s.log_rate_hz
-        self._logs = add_loggers(b, period, {"x_WE": scene.x_WE, "x_WT": scene.x_WT, "x_WT_measured": scene.x_WT, "x_WE_desired": self._cmd.GetOutputPort("x_WE_desired"),
-                                             "u_W": self._cmd.GetOutputPort("u_W_sampled"), "pressure": scene.pressure, "grasped": scene.grasped,
-                                             "q": scene.q, "q_commanded": scene.q_commanded, "apple_age": scene.apple_age})
+        self._logs = add_loggers(
+            b,
+            period,
+            {
+                "x_WE": scene.x_WE,
+                "x_WT": scene.x_WT,
+                "x_WT_measured": scene.x_WT,
+                "x_WE_desired": self._cmd.GetOutputPort("x_WE_desired"),
+                "u_W": self._cmd.GetOutputPort("u_W_sampled"),
+                "pressure": scene.pressure,
+                "grasped": scene.grasped,
+                "q": scene.q,
+                "q_commanded": scene.q_commanded,
+                "apple_age": scene.apple_age,
+            },
+        )
         if s.log_reference:
             self._logs.update(add_loggers(b, period, add_reference(b, s, self.model, self.n_control, frames)))
         self.visualizer = None
@@ -232,7 +290,7 @@ class HardwareStation(Station):
     def _set_start_frame(self, x_WS) -> None:
         """The start frame (and any extra frames, given in it) from the measured tool pose."""
         poses = [x_WS] + [compose_pose(x_WS, np.asarray(f, dtype=float)) for f in self.scenario.extra_frames]
-        for (j, port, _), x in zip([f for f in self._frames if f[0] != 1], poses):
+        for (_, port, _), x in zip([f for f in self._frames if f[0] != 1], poses):
             source = port.get_system()
             source.get_mutable_source_value(source.GetMyMutableContextFromRoot(self.context)).set_value(x)
 
@@ -276,8 +334,13 @@ class HardwareStation(Station):
         extra = {k: self._logs[k].FindLog(self.context).data().T[:n].copy() for k in ("q", "q_commanded", "apple_age")}
         age = extra["apple_age"][:, 0]
         driver = self.scene.driver
-        metrics = {**base.metrics, **pacing, **driver.counts(), "apple_age_mean_s": float(np.mean(age)) if n else math.nan,
-                   "apple_age_max_s": float(np.max(age)) if n else math.nan}
+        metrics = {
+            **base.metrics,
+            **pacing,
+            **driver.counts(),
+            "apple_age_mean_s": float(np.mean(age)) if n else math.nan,
+            "apple_age_max_s": float(np.max(age)) if n else math.nan,
+        }
         fields = {k: getattr(base, k) for k in RunResult.__dataclass_fields__}
         stop = driver.stop_report
         if stop is not None and not stop.confirmed:
@@ -291,8 +354,17 @@ class HardwareStation(Station):
         else:
             status = base.status
         fields.update(metrics=metrics, status=status)
-        return ExecutionResult(**fields, q=extra["q"], q_commanded=extra["q_commanded"], apple_age=age, commands=driver.commands(), info=dict(self.info),
-                               fault=fault, stop=stop, interrupted=interrupted)
+        return ExecutionResult(
+            **fields,
+            q=extra["q"],
+            q_commanded=extra["q_commanded"],
+            apple_age=age,
+            commands=driver.commands(),
+            info=dict(self.info),
+            fault=fault,
+            stop=stop,
+            interrupted=interrupted,
+        )
 
 
 # --------------------------------------------------------------------------- one run
@@ -341,8 +413,15 @@ def close_rig(interfaces, source) -> None:
                 pass
 
 
-def execute(robot: str = "sim", apple: str = "sim", settings: DriverSettings = DriverSettings(), clock=None, calibration=None,
-            mocap_latency: float | None = None, **scenario_overrides) -> ExecutionResult:
+def execute(
+    robot: str = "sim",
+    apple: str = "sim",
+    settings: DriverSettings = DriverSettings(),
+    clock=None,
+    calibration=None,
+    mocap_latency: float | None = None,
+    **scenario_overrides,
+) -> ExecutionResult:
     """One run of ``duallqr execute``: connect, run the controller in real time, stop,
     disconnect. ``scenario_overrides``: fields of :func:`hardware_scenario` (controller,
     rho, model). Raises SafetyFault when the robot is not ready, ConnectionError /
@@ -351,7 +430,9 @@ def execute(robot: str = "sim", apple: str = "sim", settings: DriverSettings = D
     scenario = hardware_scenario(**scenario_overrides)
     interfaces, source, info = open_rig(robot, apple, clock, calibration, mocap_latency)
     try:
-        station = HardwareStation(scenario, interfaces, source, settings, clock if clock is not None else source.clock, info=info)
+        station = HardwareStation(
+            scenario, interfaces, source, settings, clock if clock is not None else source.clock, info=info
+        )
         return station.run()
     finally:
         close_rig(interfaces, source)

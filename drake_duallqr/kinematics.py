@@ -34,10 +34,27 @@ from scipy.spatial.transform import Rotation
 from drake_duallqr.models import CUP_LENGTH, R_TOOL0_TOOL, UR5E_DH, UR5E_POSITION_LIMIT
 from drake_duallqr.poses import matrix_to_pose, pose_to_matrix
 
-__all__ = ["X_W_BASE", "X_TOOL0_TOOL", "joint_frames", "forward_kinematics", "tool_pose", "jacobian", "pose_error", "IkResult", "solve_ik"]
+__all__ = [
+    "X_W_BASE",
+    "X_TOOL0_TOOL",
+    "joint_frames",
+    "forward_kinematics",
+    "tool_pose",
+    "jacobian",
+    "pose_error",
+    "IkResult",
+    "solve_ik",
+]
 
 #: The DH base in the world: Rz(pi), with Drake's cos/sin of pi.
-X_W_BASE = np.array([[math.cos(math.pi), -math.sin(math.pi), 0.0, 0.0], [math.sin(math.pi), math.cos(math.pi), 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+X_W_BASE = np.array(
+    [
+        [math.cos(math.pi), -math.sin(math.pi), 0.0, 0.0],
+        [math.sin(math.pi), math.cos(math.pi), 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
+)
 #: The tool frame E (cup mouth) in tool0.
 X_TOOL0_TOOL = np.eye(4)
 X_TOOL0_TOOL[:3, :3] = R_TOOL0_TOOL
@@ -131,7 +148,16 @@ class IkResult(NamedTuple):
     residual: float  # E = e'e / 2 at q
 
 
-def solve_ik(x_WE_goal, q_seed, max_iterations: int = 30, max_searches: int = 100, tol: float = 1e-6, damping: float = 0.1, restart_limit: float = UR5E_POSITION_LIMIT, rng=None) -> IkResult:
+def solve_ik(
+    x_WE_goal,
+    q_seed,
+    max_iterations: int = 30,
+    max_searches: int = 100,
+    tol: float = 1e-6,
+    damping: float = 0.1,
+    restart_limit: float = UR5E_POSITION_LIMIT,
+    rng=None,
+) -> IkResult:
     """Position-level IK of the tool to ``x_WE_goal`` by Levenberg-Marquardt (module
     docstring), starting at ``q_seed`` (6,).
 
@@ -150,7 +176,9 @@ def solve_ik(x_WE_goal, q_seed, max_iterations: int = 30, max_searches: int = 10
     q, ok, i, E = _search(q, X_goal, max_iterations, tol, damping)
     if ok or max_searches == 1:
         return IkResult(q, ok, i, 1, E)
-    rng = np.random.default_rng(0 if rng is None else rng)  # only now: making one costs ~26 us, a tenth of a one-step search
+    rng = np.random.default_rng(
+        0 if rng is None else rng
+    )  # only now: making one costs ~26 us, a tenth of a one-step search
     state = rng.bit_generator.state
     starts = rng.uniform(-restart_limit, restart_limit, (max_searches - 1, 6))
     q_r, ok_r, used, total_r, E_r = _restarts_batched(starts, X_goal, max_iterations, tol, damping)
@@ -165,10 +193,14 @@ def _check_ik_args(x_WE_goal, q_seed, max_iterations, max_searches, tol, damping
     if X_goal.shape == (6,):
         X_goal = pose_to_matrix(X_goal)
     if X_goal.shape != (4, 4) or not np.all(np.isfinite(X_goal)):
-        raise ValueError(f"x_WE_goal must be a finite pose vector (6,) or transform (4, 4), got shape {np.shape(x_WE_goal)}")
+        raise ValueError(
+            f"x_WE_goal must be a finite pose vector (6,) or transform (4, 4), got shape {np.shape(x_WE_goal)}"
+        )
     q = _joints(q_seed).copy()
     if max_iterations < 1 or max_searches < 1 or not tol > 0 or not damping >= 0:
-        raise ValueError(f"need max_iterations >= 1, max_searches >= 1, tol > 0 and damping >= 0, got {max_iterations}, {max_searches}, {tol}, {damping}")
+        raise ValueError(
+            f"need max_iterations >= 1, max_searches >= 1, tol > 0 and damping >= 0, got {max_iterations}, {max_searches}, {tol}, {damping}"
+        )
     return X_goal, q
 
 
@@ -194,7 +226,16 @@ def _search(q, X_goal, max_iterations, tol, damping):
     return q, False, i, E
 
 
-def _solve_ik_sequential(x_WE_goal, q_seed, max_iterations: int = 30, max_searches: int = 100, tol: float = 1e-6, damping: float = 0.1, restart_limit: float = UR5E_POSITION_LIMIT, rng=None) -> IkResult:
+def _solve_ik_sequential(
+    x_WE_goal,
+    q_seed,
+    max_iterations: int = 30,
+    max_searches: int = 100,
+    tol: float = 1e-6,
+    damping: float = 0.1,
+    restart_limit: float = UR5E_POSITION_LIMIT,
+    rng=None,
+) -> IkResult:
     """:func:`solve_ik` one search after another (the reference the batched restarts
     are tested against, tests/test_kinematics.py)."""
     X_goal, q = _check_ik_args(x_WE_goal, q_seed, max_iterations, max_searches, tol, damping)

@@ -251,9 +251,7 @@ def compute_metrics(t, x_WE, x_TE, grasped=None):
     x_WE = _check_poses(x_WE, "x_WE")
     x_TE = _check_poses(x_TE, "x_TE")
     if not (x_WE.shape[0] == x_TE.shape[0] == t.size):
-        raise ValueError(
-            f"lengths differ: t {t.size}, x_WE {x_WE.shape[0]}, x_TE {x_TE.shape[0]}"
-        )
+        raise ValueError(f"lengths differ: t {t.size}, x_WE {x_WE.shape[0]}, x_TE {x_TE.shape[0]}")
     accuracy, n_final = final_approach_accuracy(x_TE)
     translation, rotation = path_distance(x_WE, "angle")
     _, rotation_chord = path_distance(x_WE, "chord")

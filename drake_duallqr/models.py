@@ -133,7 +133,9 @@ def _models_dir() -> Path:
     importlib.resources.
     """
     sibling = Path(__file__).resolve().parent.parent / "models"
-    if (sibling / "package.xml").is_file() and f"<name>{MODELS_PACKAGE}</name>" in (sibling / "package.xml").read_text():
+    if (sibling / "package.xml").is_file() and f"<name>{MODELS_PACKAGE}</name>" in (
+        sibling / "package.xml"
+    ).read_text():
         return sibling
     try:
         root = importlib.resources.files(MODELS_PACKAGE)
@@ -146,8 +148,7 @@ def _models_dir() -> Path:
         if isinstance(root, Path) or hasattr(root, "__fspath__"):
             return Path(os.fspath(root))
         raise FileNotFoundError(
-            f"the {MODELS_PACKAGE} package is not on the file system ({root!r}); "
-            "install drake_duallqr unzipped"
+            f"the {MODELS_PACKAGE} package is not on the file system ({root!r}); install drake_duallqr unzipped"
         )
     raise FileNotFoundError(
         f"cannot locate the {MODELS_PACKAGE!r} data package: it is not importable and "
@@ -165,8 +166,7 @@ def model_path(name: str) -> str:
     if not path.is_file():
         available = sorted(p.name for p in directory.iterdir() if p.is_file())
         raise FileNotFoundError(
-            f"model file {name!r} not found in the {MODELS_PACKAGE} package "
-            f"({directory}); available: {available}"
+            f"model file {name!r} not found in the {MODELS_PACKAGE} package ({directory}); available: {available}"
         )
     return str(path)
 

@@ -29,7 +29,11 @@ def _config_dir_usable() -> bool:
 def _pyplot():
     import os
 
-    if "matplotlib" not in __import__("sys").modules and not os.environ.get("MPLCONFIGDIR") and not _config_dir_usable():
+    if (
+        "matplotlib" not in __import__("sys").modules
+        and not os.environ.get("MPLCONFIGDIR")
+        and not _config_dir_usable()
+    ):
         # A read-only HOME: matplotlib would make a temporary directory itself, and print
         # a warning about it on stderr. Give it one quietly (removed at exit).
         import atexit
@@ -58,8 +62,10 @@ def check_plotting() -> None:
         reason = (str(exc).splitlines() or [""])[0]
         backend = os.environ.get("MPLBACKEND")
         if backend is not None and "backend" in reason.lower():
-            raise ValueError(f"cannot draw figures: the environment variable MPLBACKEND={backend!r} is not a matplotlib backend; "
-                             "unset it or set MPLBACKEND=agg (figures are drawn with agg)") from None
+            raise ValueError(
+                f"cannot draw figures: the environment variable MPLBACKEND={backend!r} is not a matplotlib backend; "
+                "unset it or set MPLBACKEND=agg (figures are drawn with agg)"
+            ) from None
         raise ValueError(f"cannot draw figures: matplotlib does not load ({type(exc).__name__}: {reason})") from None
 
 

@@ -244,10 +244,16 @@ def to_frame(x_W, x_frame):
         (px, py, pz, a, b, c), (fx, fy, fz, fa, fb, fc) = x_W.tolist(), x_frame.tolist()
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rpy_to_rows(fa, fb, fc)
         dx, dy, dz = px - fx, py - fy, pz - fz
-        return np.array([
-            r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz,
-            wrap_angle_scalar(a - fa), wrap_angle_scalar(b - fb), wrap_angle_scalar(c - fc),
-        ])
+        return np.array(
+            [
+                r00 * dx + r10 * dy + r20 * dz,
+                r01 * dx + r11 * dy + r21 * dz,
+                r02 * dx + r12 * dy + r22 * dz,
+                wrap_angle_scalar(a - fa),
+                wrap_angle_scalar(b - fb),
+                wrap_angle_scalar(c - fc),
+            ]
+        )
     R = rpy_to_matrix(x_frame[..., 3:6])
     out = np.empty(np.broadcast_shapes(x_W.shape, x_frame.shape))
     out[..., :3] = np.einsum("...ji,...j->...i", R, x_W[..., :3] - x_frame[..., :3])

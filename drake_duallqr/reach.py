@@ -61,7 +61,11 @@ def check_reachable(poses, labels) -> None:
         x = np.asarray(x, dtype=float)
         dist = float(np.linalg.norm(x[:3] - shoulder))
         if dist > _MAX_REACH_M:
-            raise ValueError(f"{label} is out of the UR5e's reach: {dist:.2f} m from the shoulder (at most {_MAX_REACH_M:.2f} m)")
+            raise ValueError(
+                f"{label} is out of the UR5e's reach: {dist:.2f} m from the shoulder (at most {_MAX_REACH_M:.2f} m)"
+            )
         ok, _ = solve_tool_ik(x)
         if not ok:
-            raise ValueError(f"{label} [{', '.join(f'{v:.3f}' for v in x)}] is not reachable by the UR5e (inverse kinematics failed)")
+            raise ValueError(
+                f"{label} [{', '.join(f'{v:.3f}' for v in x)}] is not reachable by the UR5e (inverse kinematics failed)"
+            )

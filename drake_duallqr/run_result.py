@@ -73,7 +73,14 @@ class RunResult:
         import pandas as pd
 
         cols = {"t": self.t}
-        for name, arr in (("ee", self.x_WE), ("target", self.x_WT), ("target_measured", self.x_WT_measured), ("ee_desired", self.x_WE_desired), ("ee_in_target", self.x_TE), ("u", self.u_W)):
+        for name, arr in (
+            ("ee", self.x_WE),
+            ("target", self.x_WT),
+            ("target_measured", self.x_WT_measured),
+            ("ee_desired", self.x_WE_desired),
+            ("ee_in_target", self.x_TE),
+            ("u", self.u_W),
+        ):
             for i, c in enumerate(("x", "y", "z", "roll", "pitch", "yaw")):
                 cols[f"{name}_{c}"] = arr[:, i]
         if self.pressure is not None:

@@ -43,7 +43,24 @@ from drake_duallqr.systems.pose_command import PoseCommand
 from drake_duallqr.systems.target_predictor import TargetPredictor
 from drake_duallqr.visualization import add_scene_visualizer
 
-__all__ = ["RunResult", "Station", "check_station", "check_reachable", "run_oscillation", "run_phase", "run_key", "add_scene", "add_target_measurement", "add_task_frames", "add_controllers", "add_pose_command", "add_loggers", "add_reference", "frame_lqr_gains", "STUCK_POSITION_M"]
+__all__ = [
+    "RunResult",
+    "Station",
+    "check_station",
+    "check_reachable",
+    "run_oscillation",
+    "run_phase",
+    "run_key",
+    "add_scene",
+    "add_target_measurement",
+    "add_task_frames",
+    "add_controllers",
+    "add_pose_command",
+    "add_loggers",
+    "add_reference",
+    "frame_lqr_gains",
+    "STUCK_POSITION_M",
+]
 
 # IK tracking error above which a run is reported as stuck (the arm did not follow).
 STUCK_POSITION_M = 0.02
@@ -52,7 +69,9 @@ STUCK_POSITION_M = 0.02
 # ------------------------------------------------------------------------ builders
 def add_scene(builder, scenario: Scenario) -> Scene:
     """The scene of the scenario's arm: kinematic (the paper's) or the servo arm's."""
-    return KinematicScene(builder, scenario) if isinstance(scenario.arm, KinematicArm) else GraspScene(builder, scenario)
+    return (
+        KinematicScene(builder, scenario) if isinstance(scenario.arm, KinematicArm) else GraspScene(builder, scenario)
+    )
 
 
 def add_target_measurement(builder, scenario: Scenario, x_WT):
@@ -70,7 +89,12 @@ def add_target_measurement(builder, scenario: Scenario, x_WT):
     if p is None:
         return delay, None, x_WT_meas, x_WT_meas
     dt = 1.0 / scenario.control_rate_hz
-    predictor = builder.AddNamedSystem("target_predictor", TargetPredictor(lat.delay_s + p.extra_periods * dt, dt, frequency_bounds=(p.min_frequency, min(p.max_frequency, 1.2 / dt))))
+    predictor = builder.AddNamedSystem(
+        "target_predictor",
+        TargetPredictor(
+            lat.delay_s + p.extra_periods * dt, dt, frequency_bounds=(p.min_frequency, min(p.max_frequency, 1.2 / dt))
+        ),
+    )
     builder.Connect(x_WT_meas, predictor.get_input_port_measured())
     return delay, predictor, x_WT_meas, predictor.get_output_port_predicted()
 
@@ -82,7 +106,9 @@ def add_task_frames(builder, x_WS, x_WT, extra_frames) -> list:
     start = builder.AddNamedSystem("start_frame", ConstantVectorSource(x_WS))
     frames = [(0, start.get_output_port(), "S"), (1, x_WT, "T")]
     for j, x_SF in enumerate(extra_frames, start=2):
-        src = builder.AddNamedSystem(f"frame_{j}", ConstantVectorSource(compose_pose(x_WS, np.asarray(x_SF, dtype=float))))
+        src = builder.AddNamedSystem(
+            f"frame_{j}", ConstantVectorSource(compose_pose(x_WS, np.asarray(x_SF, dtype=float)))
+        )
         frames.append((j, src.get_output_port(), f"F{j}"))
     return frames
 
@@ -109,19 +135,38 @@ def add_controllers(builder, scenario: Scenario, model: TPGMM, n_control: int, t
     (_, x_WS, _), (_, x_WT, _) = task_frames[:2]
     if s.controller == "inf":
         names = [name for _, _, name in task_frames]
-        ctrl = builder.AddNamedSystem("inf_lqr", InfLqrController(model, s.control_rate_hz, n_control, s.rho, frame_names=names, covariance=conv.gmr_covariance, frame=conv.inf_frame, **opts))
+        ctrl = builder.AddNamedSystem(
+            "inf_lqr",
+            InfLqrController(
+                model,
+                s.control_rate_hz,
+                n_control,
+                s.rho,
+                frame_names=names,
+                covariance=conv.gmr_covariance,
+                frame=conv.inf_frame,
+                **opts,
+            ),
+        )
         builder.Connect(x_WE, ctrl.GetInputPort("x_WE"))
         for j, port, _ in task_frames:
             builder.Connect(port, ctrl.frame_input(j))
         return ctrl.GetOutputPort("u_W")
     if s.controller == "dual" and conv.dual_end_state == "moving_frame":
-        ctrl = builder.AddNamedSystem("dual_moving_frame", MovingFrameDualLqrController(model, s.control_rate_hz, n_control, s.rho, covariance=conv.gmr_covariance, **opts))
+        ctrl = builder.AddNamedSystem(
+            "dual_moving_frame",
+            MovingFrameDualLqrController(
+                model, s.control_rate_hz, n_control, s.rho, covariance=conv.gmr_covariance, **opts
+            ),
+        )
         for name, port in (("x_WE", x_WE), ("x_WS", x_WS), ("x_WT", x_WT)):
             builder.Connect(port, ctrl.GetInputPort(name))
         return ctrl.GetOutputPort("u_W")
     lqrs = []
     for j, port, name in task_frames[1:2] if s.controller == "single" else task_frames:
-        c = builder.AddNamedSystem(f"lqr_{name}", FrameLqrController(frame_lqr_gains(model, j, n_control, s), s.control_rate_hz, name, **opts))
+        c = builder.AddNamedSystem(
+            f"lqr_{name}", FrameLqrController(frame_lqr_gains(model, j, n_control, s), s.control_rate_hz, name, **opts)
+        )
         builder.Connect(x_WE, c.GetInputPort("x_WE"))
         builder.Connect(port, c.GetInputPort(f"x_W{name}"))
         lqrs.append(c)
@@ -137,7 +182,9 @@ def add_controllers(builder, scenario: Scenario, model: TPGMM, n_control: int, t
 def add_pose_command(builder, scenario: Scenario, x_WE, u_W, X_WE_desired) -> PoseCommand:
     """PoseCommand (``x + dt u``, the arm's hold) from ``x_WE`` and ``u_W`` into the scene's
     ``X_WE_desired`` input."""
-    cmd = builder.AddNamedSystem("pose_command", PoseCommand(scenario.control_rate_hz, scenario.compute_delay_s, scenario.arm.hold))
+    cmd = builder.AddNamedSystem(
+        "pose_command", PoseCommand(scenario.control_rate_hz, scenario.compute_delay_s, scenario.arm.hold)
+    )
     builder.Connect(x_WE, cmd.GetInputPort("x_WE"))
     builder.Connect(u_W, cmd.GetInputPort("u_W"))
     builder.Connect(cmd.GetOutputPort("X_WE_desired"), X_WE_desired)
@@ -159,7 +206,18 @@ def add_reference(builder, scenario: Scenario, model: TPGMM, n_control: int, tas
     ``{mu_W_S, mu_W_T}`` ports."""
     names = [name for _, _, name in task_frames]
     c = scenario.conventions
-    ref = builder.AddNamedSystem("gmr_reference", GmrTrajectorySource(model, scenario.control_rate_hz, n_control, frame_names=names, transform=c.frame_transform, covariance=c.gmr_covariance, time_index=c.time_index_rule))
+    ref = builder.AddNamedSystem(
+        "gmr_reference",
+        GmrTrajectorySource(
+            model,
+            scenario.control_rate_hz,
+            n_control,
+            frame_names=names,
+            transform=c.frame_transform,
+            covariance=c.gmr_covariance,
+            time_index=c.time_index_rule,
+        ),
+    )
     for _, port, name in task_frames:
         builder.Connect(port, ref.GetInputPort(f"x_W{name}"))
     return {f"mu_W_{name}": ref.GetOutputPort(f"mu_W_{name}") for name in ("S", "T")}
@@ -170,11 +228,15 @@ def check_station(scenario: Scenario, model: TPGMM):
     """What :class:`Station` refuses before building, without building: the model's
     frames against the scenario's, and the run's length. Returns ``(duration_s, n_control)``."""
     if model.n_frames != 2 + len(scenario.extra_frames):
-        raise ValueError(f"the model has {model.n_frames} task frames; the scenario gives 2 + {len(scenario.extra_frames)} extra")
+        raise ValueError(
+            f"the model has {model.n_frames} task frames; the scenario gives 2 + {len(scenario.extra_frames)} extra"
+        )
     duration = model.n_steps / model.rate_hz
     n_control = int(round(duration * scenario.control_rate_hz))
     if n_control > MAX_CONTROL_STEPS:
-        raise ValueError(f"{duration:g} s at {scenario.control_rate_hz:g} Hz is {n_control} control steps; at most {MAX_CONTROL_STEPS} (limits.MAX_CONTROL_STEPS)")
+        raise ValueError(
+            f"{duration:g} s at {scenario.control_rate_hz:g} Hz is {n_control} control steps; at most {MAX_CONTROL_STEPS} (limits.MAX_CONTROL_STEPS)"
+        )
     return duration, n_control
 
 
@@ -190,7 +252,9 @@ def run_phase(scenario: Scenario, run: Run) -> float:
     if scenario.conventions.phase == "zero":
         return run.phase
     if run.phase != 0.0:
-        raise ValueError(f"the random-phase convention draws the phase from the run id; the run's own phase must be 0, got {run.phase}")
+        raise ValueError(
+            f"the random-phase convention draws the phase from the run id; the run's own phase must be 0, got {run.phase}"
+        )
     return oscillation_phase(run_key(scenario, run), "random")
 
 
@@ -252,14 +316,24 @@ class Station:
         self._adopt_controller(u_W)
         self._cmd = add_pose_command(b, s, scene.x_WE, u_W, scene.X_WE_desired)
         period = 1.0 / s.log_rate_hz
-        self._logs = add_loggers(b, period, {"x_WE": scene.x_WE, "x_WT": scene.x_WT, "x_WT_measured": x_WT_meas, "x_WE_desired": self._cmd.GetOutputPort("x_WE_desired"), "u_W": self._cmd.GetOutputPort("u_W_sampled")})
+        self._logs = add_loggers(
+            b,
+            period,
+            {
+                "x_WE": scene.x_WE,
+                "x_WT": scene.x_WT,
+                "x_WT_measured": x_WT_meas,
+                "x_WE_desired": self._cmd.GetOutputPort("x_WE_desired"),
+                "u_W": self._cmd.GetOutputPort("u_W_sampled"),
+            },
+        )
         if s.log_reference:
             self._logs.update(add_loggers(b, period, add_reference(b, s, self.model, self.n_control, frames)))
         if scene.grasped is not None:
             self._logs.update(add_loggers(b, period, {"pressure": scene.pressure, "grasped": scene.grasped}))
         self.visualizer = None
         if meshcat is not None:
-            self.visualizer, self._scene_plant = add_scene_visualizer(b, meshcat, scene.q, scene.x_WT)
+            self.visualizer, _ = add_scene_visualizer(b, meshcat, scene.q, scene.x_WT)
         self.diagram = b.Build()
         self.diagram.set_name(f"duallqr_{s.preset}_{s.controller}")
         self.simulator = Simulator(self.diagram)
@@ -354,7 +428,9 @@ class Station:
             metrics = {"accuracy": float("nan")}
         else:
             x_TE[known] = relative_pose(data["x_WT"][known], data["x_WE"][known])
-            metrics = compute_metrics(t[known], data["x_WE"][known], x_TE[known], None if grasped is None else grasped[known]).as_dict()
+            metrics = compute_metrics(
+                t[known], data["x_WE"][known], x_TE[known], None if grasped is None else grasped[known]
+            ).as_dict()
             if pressure is not None:
                 metrics["min_pressure_bar"] = float(pressure.min())
             metrics["ik_error_max_m"] = self._ik_error_max(t, data["x_WE_desired"], data["x_WE"])
@@ -366,7 +442,25 @@ class Station:
         run_metrics = getattr(self.scene, "run_metrics", None)
         if run_metrics is not None:  # e.g. the grasp scene's contacts and bounces
             metrics.update(run_metrics(ctx))
-        return RunResult(self.scenario, run, t, data["x_WE"], data["x_WT"], data["x_WT_measured"], data["x_WE_desired"], data["u_W"], x_TE, metrics, status, wall, pressure, grasped, reference, self.conventions.label, self.phase(run))
+        return RunResult(
+            self.scenario,
+            run,
+            t,
+            data["x_WE"],
+            data["x_WT"],
+            data["x_WT_measured"],
+            data["x_WE_desired"],
+            data["u_W"],
+            x_TE,
+            metrics,
+            status,
+            wall,
+            pressure,
+            grasped,
+            reference,
+            self.conventions.label,
+            self.phase(run),
+        )
 
     def _ik_error_max(self, t, x_WE_desired, x_WE) -> float:
         """Did the arm follow? The largest distance between desired and achieved tool

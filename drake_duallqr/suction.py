@@ -79,15 +79,32 @@ from drake_duallqr.models import APPLE_RADIUS, CUP_MOUTH_RADIUS
 from drake_duallqr.protocol import GRASP_PRESSURE_BAR
 
 __all__ = [
-    "PASCAL_PER_BAR", "SPB1_30", "HOSE_VOLUME_M3", "SuctionCupParams", "BellowsCupParams", "seal_geometry", "lip_ring_gaps",
-    "lip_seal", "segment_distance", "pressure_decays",
+    "PASCAL_PER_BAR",
+    "SPB1_30",
+    "HOSE_VOLUME_M3",
+    "SuctionCupParams",
+    "BellowsCupParams",
+    "seal_geometry",
+    "lip_ring_gaps",
+    "lip_seal",
+    "segment_distance",
+    "pressure_decays",
 ]
 
 PASCAL_PER_BAR = 1e5
 #: Schmalz SPB1 30 datasheet figures (SI units): suction force at -0.6 bar (N), pull-off
 #: force (N), lateral force (N), volume (m^3), stroke (m), min. convex radius (m), d2, Ds (m).
-SPB1_30 = {"suction_force_n": 20.7, "pull_off_force_n": 30.6, "lateral_force_n": 15.5, "volume_m3": 8.0e-6, "stroke_m": 0.013,
-           "min_convex_radius_m": 0.025, "d2_m": 0.0200, "ds_m": 0.0314, "rated_vacuum_pa": 0.6e5}
+SPB1_30 = {
+    "suction_force_n": 20.7,
+    "pull_off_force_n": 30.6,
+    "lateral_force_n": 15.5,
+    "volume_m3": 8.0e-6,
+    "stroke_m": 0.013,
+    "min_convex_radius_m": 0.025,
+    "d2_m": 0.0200,
+    "ds_m": 0.0314,
+    "rated_vacuum_pa": 0.6e5,
+}
 _D_MEAN = 0.5 * (SPB1_30["d2_m"] + SPB1_30["ds_m"])
 _K_AXIAL = SPB1_30["suction_force_n"] / SPB1_30["stroke_m"]
 _C_AXIAL = 2.0
@@ -106,8 +123,10 @@ def _require(params, positive=(), non_negative=()) -> None:
         if not (np.isfinite(value) and value >= 0.0):
             raise ValueError(f"{cls}.{name} must be finite and >= 0, got {value}")
     if not params.vacuum_bar < params.grasp_threshold_bar < params.ambient_bar:
-        raise ValueError(f"{cls}: need vacuum_bar < grasp_threshold_bar < ambient_bar, got "
-                         f"{params.vacuum_bar} < {params.grasp_threshold_bar} < {params.ambient_bar}")
+        raise ValueError(
+            f"{cls}: need vacuum_bar < grasp_threshold_bar < ambient_bar, got "
+            f"{params.vacuum_bar} < {params.grasp_threshold_bar} < {params.ambient_bar}"
+        )
 
 
 @dataclass(frozen=True)
@@ -134,8 +153,27 @@ class SuctionCupParams:
     react_on_tool: bool = True
 
     def __post_init__(self):
-        _require(self, ("apple_radius", "mouth_radius", "max_lateral", "max_gap", "max_tilt", "ambient_bar", "seal_time_constant", "leak_time_constant"),
-                 ("vacuum_bar", "suction_efficiency", "hold_stiffness", "hold_damping", "hold_rotational_stiffness", "hold_rotational_damping"))
+        _require(
+            self,
+            (
+                "apple_radius",
+                "mouth_radius",
+                "max_lateral",
+                "max_gap",
+                "max_tilt",
+                "ambient_bar",
+                "seal_time_constant",
+                "leak_time_constant",
+            ),
+            (
+                "vacuum_bar",
+                "suction_efficiency",
+                "hold_stiffness",
+                "hold_damping",
+                "hold_rotational_stiffness",
+                "hold_rotational_damping",
+            ),
+        )
         if self.max_tilt >= np.pi:
             raise ValueError(f"max_tilt must be < pi rad, got {self.max_tilt}")
 
@@ -170,15 +208,39 @@ class BellowsCupParams:
     contact_debounce_s: float = 0.02
 
     def __post_init__(self):
-        _require(self, ("apple_radius", "seal_radius", "lip_sphere_radius", "lip_outer_radius", "suction_area", "stroke", "bellows_length", "lip_mass",
-                        "axial_stiffness", "bend_stiffness", "max_bend", "lip_tolerance", "lip_reach", "chamber_volume", "ambient_bar", "seal_time_constant", "leak_time_constant",
-                        "contact_debounce_s"),
-                 ("extension", "axial_damping", "bend_damping", "lip_friction", "vacuum_bar"))
+        _require(
+            self,
+            (
+                "apple_radius",
+                "seal_radius",
+                "lip_sphere_radius",
+                "lip_outer_radius",
+                "suction_area",
+                "stroke",
+                "bellows_length",
+                "lip_mass",
+                "axial_stiffness",
+                "bend_stiffness",
+                "max_bend",
+                "lip_tolerance",
+                "lip_reach",
+                "chamber_volume",
+                "ambient_bar",
+                "seal_time_constant",
+                "leak_time_constant",
+                "contact_debounce_s",
+            ),
+            ("extension", "axial_damping", "bend_damping", "lip_friction", "vacuum_bar"),
+        )
         if self.seal_radius + self.lip_sphere_radius > self.lip_outer_radius + 1e-12:
-            raise ValueError(f"BellowsCupParams: the lip ring (seal_radius + lip_sphere_radius = {self.seal_radius + self.lip_sphere_radius:g} m) "
-                             f"must fit inside lip_outer_radius = {self.lip_outer_radius:g} m")
+            raise ValueError(
+                f"BellowsCupParams: the lip ring (seal_radius + lip_sphere_radius = {self.seal_radius + self.lip_sphere_radius:g} m) "
+                f"must fit inside lip_outer_radius = {self.lip_outer_radius:g} m"
+            )
         if self.seal_radius >= self.apple_radius:
-            raise ValueError(f"BellowsCupParams.seal_radius must be < apple_radius, got {self.seal_radius} >= {self.apple_radius}")
+            raise ValueError(
+                f"BellowsCupParams.seal_radius must be < apple_radius, got {self.seal_radius} >= {self.apple_radius}"
+            )
         if self.max_bend >= 0.5 * np.pi:
             raise ValueError(f"BellowsCupParams.max_bend must be < pi/2 rad, got {self.max_bend}")
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
@@ -52,7 +51,9 @@ def add_scene_visualizer(builder, meshcat: Meshcat, q_port, x_WT_port, publish_p
     positions = builder.AddNamedSystem("scene_positions", ScenePositions(X_TApple))
     builder.Connect(q_port, positions.GetInputPort("q"))
     builder.Connect(x_WT_port, positions.GetInputPort("x_WT"))
-    to_pose = builder.AddNamedSystem("scene_to_pose", MultibodyPositionToGeometryPose(plant, input_multibody_state=False))
+    to_pose = builder.AddNamedSystem(
+        "scene_to_pose", MultibodyPositionToGeometryPose(plant, input_multibody_state=False)
+    )
     builder.Connect(positions.get_output_port(), to_pose.get_input_port())
     builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
     # Frame the arm at the start and the apple on the central goal (a run can refine it).

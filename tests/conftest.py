@@ -27,9 +27,25 @@ def replay_view(tmp_path):
 
     def view(html):
         shot = tmp_path / "shot.png"
-        cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-               "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync",
-               f"--user-data-dir={tmp_path / 'profile'}", "--window-size=800,600", "--virtual-time-budget=8000", f"--screenshot={shot}", html.as_uri()]
+        cmd = [
+            exe,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--use-gl=angle",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}",
+            "--window-size=800,600",
+            "--virtual-time-budget=8000",
+            f"--screenshot={shot}",
+            html.as_uri(),
+        ]
         subprocess.run(cmd, capture_output=True, timeout=120)
         assert shot.is_file()
         import matplotlib.image
@@ -39,7 +55,13 @@ def replay_view(tmp_path):
         arm = img[..., 2] - img[..., 0] > 0.15  # the links' light blue; the background is grey
         ys, xs = np.nonzero(red | arm)
         span = lambda v, n: float(v.max() - v.min()) / n if v.size else 0.0
-        return {"image": img, "red": int(red.sum()), "dark": int((img.mean(axis=-1) < 0.3).sum()), "arm": float(arm.mean()),
-                "width": span(xs, img.shape[1]), "height": span(ys, img.shape[0])}
+        return {
+            "image": img,
+            "red": int(red.sum()),
+            "dark": int((img.mean(axis=-1) < 0.3).sum()),
+            "arm": float(arm.mean()),
+            "width": span(xs, img.shape[1]),
+            "height": span(ys, img.shape[0]),
+        }
 
     return view

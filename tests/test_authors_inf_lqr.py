@@ -66,7 +66,14 @@ def station():
     return Station(preset("authors", controller="inf"), x_WS=X_WS_ROTATED)
 
 
-@pytest.mark.parametrize("run", [Run(goal="central", axis="roll", amplitude="high"), Run(goal="yaw-", axis="x", amplitude="medium"), Run(goal="z+", axis="pitch", amplitude="high")])
+@pytest.mark.parametrize(
+    "run",
+    [
+        Run(goal="central", axis="roll", amplitude="high"),
+        Run(goal="yaw-", axis="x", amplitude="medium"),
+        Run(goal="z+", axis="pitch", amplitude="high"),
+    ],
+)
 def test_every_goal_is_the_authors_tick_on_the_logged_states(station, run):
     assert station.conventions.inf_frame == "start" and station.conventions.label == "authors"
     res = station.run(run)

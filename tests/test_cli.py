@@ -5,9 +5,10 @@ import subprocess
 import sys
 
 
-
 def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "drake_duallqr.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "drake_duallqr.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
 
 
 def assert_one_line_error(r):
@@ -73,7 +74,9 @@ def test_cli_reference_in_docs_is_current():
     from drake_duallqr.cli import cli_reference
 
     doc = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
-    assert doc.read_text() == cli_reference(), "regenerate docs/cli.md: python -c 'from drake_duallqr.cli import cli_reference; open(\"docs/cli.md\",\"w\").write(cli_reference())'"
+    assert doc.read_text() == cli_reference(), (
+        'regenerate docs/cli.md: python -c \'from drake_duallqr.cli import cli_reference; open("docs/cli.md","w").write(cli_reference())\''
+    )
 
 
 def test_train_a_via_frame_and_simulate_with_it(tmp_path):
@@ -83,7 +86,18 @@ def test_train_a_via_frame_and_simulate_with_it(tmp_path):
     out = json.loads(r.stdout.strip().splitlines()[-1])
     (pose,) = out["extra_frames_in_start_frame"]
     assert len(pose) == 6
-    r = run("simulate", "--model", str(model), "--extra-frame", ",".join(map(str, pose)), "--axis", "none", "--no-replay", "--json", cwd=tmp_path)
+    r = run(
+        "simulate",
+        "--model",
+        str(model),
+        "--extra-frame",
+        ",".join(map(str, pose)),
+        "--axis",
+        "none",
+        "--no-replay",
+        "--json",
+        cwd=tmp_path,
+    )
     assert r.returncode in (0, 3), r.stderr
     assert json.loads(r.stdout.strip().splitlines()[-1])["n_final"] > 0
     r = run("simulate", "--model", str(model), "--no-replay", cwd=tmp_path)

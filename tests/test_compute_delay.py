@@ -38,7 +38,9 @@ def test_paper_preset_the_arm_moves_at_t_k_plus_d(d):
     assert moves_between(station, d - EPS, d + EPS)  # the command of t = 0 arrives at d, not at 1/6 s
     assert not moves_between(station, d + EPS, dt + d - EPS)  # zero-order hold: one step per command
     assert moves_between(station, dt + d - EPS, dt + d + EPS)  # and the next one at 1/6 + d
-    assert np.max(np.abs(joint_commands(Station(preset("paper")), (EPS,))[0] - START_Q)) > 1e-9  # without a delay: at once
+    assert (
+        np.max(np.abs(joint_commands(Station(preset("paper")), (EPS,))[0] - START_Q)) > 1e-9
+    )  # without a delay: at once
 
 
 @pytest.mark.parametrize("d", [0.001, 0.005])
@@ -47,15 +49,23 @@ def test_grasp_preset_the_arm_servo_gets_each_command_d_later(d):
     one 120 Hz period after the control instant; a delay d (shorter than the 8.3 ms
     period) makes it exactly d later."""
     dt = 1.0 / 120.0
-    base, delayed = Station(preset("grasp", target="sinusoid")), Station(preset("grasp", target="sinusoid", compute_delay_s=d))
+    base, delayed = (
+        Station(preset("grasp", target="sinusoid")),
+        Station(preset("grasp", target="sinusoid", compute_delay_s=d)),
+    )
     assert not moves_between(base, 0.0, dt - EPS) and moves_between(base, dt - EPS, dt + EPS)
     assert not moves_between(delayed, 0.0, dt + d - EPS) and moves_between(delayed, dt + d - EPS, dt + d + EPS)
-    assert not moves_between(delayed, dt + d + EPS, 2 * dt + d - EPS) and moves_between(delayed, 2 * dt + d - EPS, 2 * dt + d + EPS)
+    assert not moves_between(delayed, dt + d + EPS, 2 * dt + d - EPS) and moves_between(
+        delayed, 2 * dt + d - EPS, 2 * dt + d + EPS
+    )
 
 
 def test_a_short_and_a_long_delay_are_no_longer_the_same():
     """The artefact this fixed: 1 ms and 50 ms gave InfLQR the same orientation accuracy."""
     run = Run(goal="central", axis="yaw", amplitude="high")
-    acc = {d: Station(preset("paper", controller="inf", compute_delay_s=d)).run(run).metrics["accuracy"] for d in (0.0, 0.001, 0.05)}
+    acc = {
+        d: Station(preset("paper", controller="inf", compute_delay_s=d)).run(run).metrics["accuracy"]
+        for d in (0.0, 0.001, 0.05)
+    }
     assert acc[0.0] - acc[0.001] < 0.05  # measured 0.859, 0.824, 0.702
     assert acc[0.001] - acc[0.05] > 0.05

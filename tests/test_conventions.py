@@ -20,7 +20,9 @@ def test_every_switch_defaults_to_the_paper_and_authors_sets_every_one():
     for name, (paper, authors) in SWITCHES.items():
         assert getattr(PAPER, name) == paper and getattr(AUTHORS, name) == authors
     assert PAPER.differences() == {} and set(AUTHORS.differences()) == set(SWITCHES)
-    assert set(C.TRAINING) | set(C.RUN_TIME) == set(SWITCHES) and set(C.TRAINING) & set(C.RUN_TIME) == {"frame_transform"}
+    assert set(C.TRAINING) | set(C.RUN_TIME) == set(SWITCHES) and set(C.TRAINING) & set(C.RUN_TIME) == {
+        "frame_transform"
+    }
 
 
 def test_the_values_are_the_kernels_own():
@@ -35,15 +37,27 @@ def test_the_values_are_the_kernels_own():
     assert SWITCHES["frame_transform"] == FRAME_TRANSFORMS and SWITCHES["gmr_covariance"] == GMR_COVARIANCES
     assert SWITCHES["em_init"] == EM_INITS and SWITCHES["pairing"] == PAIRINGS and SWITCHES["phase"] == PHASE_RULES
     assert SWITCHES["inf_frame"] == INF_FRAMES
-    assert SWITCHES["ik"] == IK_MODES and [Conventions(time_index=v).time_index_rule for v in SWITCHES["time_index"]] == list(TIME_INDEX_RULES)
+    assert SWITCHES["ik"] == IK_MODES and [
+        Conventions(time_index=v).time_index_rule for v in SWITCHES["time_index"]
+    ] == list(TIME_INDEX_RULES)
     # Training the authors' way is AUTHORS_FIT_OPTIONS, the record's switches and pbdlib's EM limits.
     assert AUTHORS.fit_options() == AUTHORS_FIT_OPTIONS
-    assert PAPER.fit_options() == {"n_components": 6, "frame_transform": "proper", "init": "kbins", "pairing": "matched"}
+    assert PAPER.fit_options() == {
+        "n_components": 6,
+        "frame_transform": "proper",
+        "init": "kbins",
+        "pairing": "matched",
+    }
 
 
 def test_each_training_switch_changes_its_fit_option_only():
     base = PAPER.fit_options()
-    option = {"frame_transform": "frame_transform", "em_init": "init", "n_components": "n_components", "pairing": "pairing"}
+    option = {
+        "frame_transform": "frame_transform",
+        "em_init": "init",
+        "n_components": "n_components",
+        "pairing": "pairing",
+    }
     for name in C.TRAINING:
         opts = PAPER.with_assignments([(name, SWITCHES[name][1])]).fit_options()
         changed = {k for k in set(opts) | set(base) if opts.get(k) != base.get(k)}
@@ -59,17 +73,25 @@ def test_labels_and_keys_name_the_set_or_its_differences():
     assert (one.label, one.key) == ("custom", "paper+gmr_covariance=moment_matched")
     minus = AUTHORS.with_assignments(["em_init=kbins", "n_components=6"])
     assert (minus.label, minus.key) == ("custom", "authors+em_init=kbins,n_components=6")
-    keys = {PAPER.with_assignments([f"{n}={v[1]}"]).key for n, v in SWITCHES.items()} | {AUTHORS.with_assignments([f"{n}={v[0]}"]).key for n, v in SWITCHES.items()}
+    keys = {PAPER.with_assignments([f"{n}={v[1]}"]).key for n, v in SWITCHES.items()} | {
+        AUTHORS.with_assignments([f"{n}={v[0]}"]).key for n, v in SWITCHES.items()
+    }
     assert len(keys) == 2 * len(SWITCHES)  # every single-switch ablation has its own key
 
 
-@pytest.mark.parametrize("assignment, match", [
-    ("frame_transform=sideways", "unknown value 'sideways' for convention frame_transform \\(expected proper or mirrored\\)"),
-    ("colour=red", "unknown convention 'colour' \\(expected one of frame_transform, "),
-    ("ik", "a convention is NAME=VALUE, got 'ik'"),
-    ("n_components=five", "convention n_components must be a positive integer, got 'five'"),
-    ("n_components=0", "convention n_components must be a positive integer, got 0"),
-])
+@pytest.mark.parametrize(
+    "assignment, match",
+    [
+        (
+            "frame_transform=sideways",
+            "unknown value 'sideways' for convention frame_transform \\(expected proper or mirrored\\)",
+        ),
+        ("colour=red", "unknown convention 'colour' \\(expected one of frame_transform, "),
+        ("ik", "a convention is NAME=VALUE, got 'ik'"),
+        ("n_components=five", "convention n_components must be a positive integer, got 'five'"),
+        ("n_components=0", "convention n_components must be a positive integer, got 0"),
+    ],
+)
 def test_a_bad_assignment_is_one_line_naming_it(assignment, match):
     with pytest.raises(ValueError, match=match) as info:
         PAPER.with_assignments([assignment])
@@ -90,7 +112,10 @@ def test_shipped_models_by_training_switches():
     assert shipped_model_path(PAPER).name == "model.npz" and shipped_model_path(AUTHORS).name == "model_authors.npz"
     # The run-time switches do not choose the model.
     assert shipped_model_path(AUTHORS.with_assignments(["ik=differential", "phase=zero"])).name == "model_authors.npz"
-    with pytest.raises(ValueError, match="no shipped model was trained with frame_transform=mirrored, em_init=kbins, n_components=6, pairing=matched"):
+    with pytest.raises(
+        ValueError,
+        match="no shipped model was trained with frame_transform=mirrored, em_init=kbins, n_components=6, pairing=matched",
+    ):
         shipped_model_path(PAPER.with_assignments(["frame_transform=mirrored"]))
 
 
@@ -98,8 +123,13 @@ def test_a_model_of_another_frame_transform_is_refused_and_training_switches_com
     from drake_duallqr.learning.tpgmm import load_model
 
     paper, authors = load_model(shipped_model_path(PAPER)), load_model(shipped_model_path(AUTHORS))
-    assert Conventions.model_record(authors) == AUTHORS.training() and Conventions.model_record(paper) == PAPER.training()
-    with pytest.raises(ValueError, match="^model m.npz was trained with frame_transform=proper, but the run's conventions say frame_transform=mirrored") as info:
+    assert (
+        Conventions.model_record(authors) == AUTHORS.training() and Conventions.model_record(paper) == PAPER.training()
+    )
+    with pytest.raises(
+        ValueError,
+        match="^model m.npz was trained with frame_transform=proper, but the run's conventions say frame_transform=mirrored",
+    ) as info:
         AUTHORS.check_model(paper, "model m.npz")
     assert "\n" not in str(info.value)
     assert PAPER.effective(paper) == PAPER and AUTHORS.effective(authors) == AUTHORS
@@ -116,7 +146,9 @@ def test_the_authors_preset_is_the_paper_preset_with_every_switch_the_authors():
 
 def test_overrides_take_a_named_set_a_mapping_or_assignments():
     assert preset("paper", conventions="authors").conventions == AUTHORS
-    assert preset("authors", conventions={"em_init": "kbins"}).conventions == dataclasses.replace(AUTHORS, em_init="kbins")
+    assert preset("authors", conventions={"em_init": "kbins"}).conventions == dataclasses.replace(
+        AUTHORS, em_init="kbins"
+    )
     assert preset("authors", conventions=["ik=differential"]).conventions.ik == "differential"
     with pytest.raises(ValueError, match="unknown value 'x' for convention ik"):
         preset("paper", conventions={"ik": "x"})
@@ -127,10 +159,14 @@ def test_overrides_take_a_named_set_a_mapping_or_assignments():
 def test_yaml_sets_switches_on_top_of_the_preset(tmp_path):
     s = _load(tmp_path, "preset: authors\nconventions: {em_init: kbins, n_components: 6}\n")
     assert s.conventions == dataclasses.replace(AUTHORS, em_init="kbins", n_components=6)
-    assert _load(tmp_path, "conventions:\n  gmr_covariance: moment_matched\n").conventions == PAPER.with_assignments(["gmr_covariance=moment_matched"])
+    assert _load(tmp_path, "conventions:\n  gmr_covariance: moment_matched\n").conventions == PAPER.with_assignments(
+        ["gmr_covariance=moment_matched"]
+    )
     assert Scenario.from_yaml(_write(tmp_path, preset("authors").to_yaml())) == preset("authors")
-    for text, match in (("conventions: {phase: sometimes}\n", "s.yaml: unknown value 'sometimes' for convention phase"),
-                        ("conventions: {phases: random}\n", "s.yaml: .*'phases'.* unknown")):
+    for text, match in (
+        ("conventions: {phase: sometimes}\n", "s.yaml: unknown value 'sometimes' for convention phase"),
+        ("conventions: {phases: random}\n", "s.yaml: .*'phases'.* unknown"),
+    ):
         with pytest.raises(ValueError, match=match) as info:
             _load(tmp_path, text)
         assert "\n" not in str(info.value)

@@ -11,16 +11,55 @@ import pytest
 import drake_duallqr.drivers.rtde_sim as rtde_sim
 from drake_duallqr.cli import main
 
-REPORTED = ("accuracy", "time_to_grasp_s", "success", "missed_periods", "ticks", "schedule_slip_s", "ticks_held", "steps_capped",
-            "targets_refused", "apple_age_mean_s", "apple_age_max_s", "status", "fault", "robot", "apple", "dry_run")
+REPORTED = (
+    "accuracy",
+    "time_to_grasp_s",
+    "success",
+    "missed_periods",
+    "ticks",
+    "schedule_slip_s",
+    "ticks_held",
+    "steps_capped",
+    "targets_refused",
+    "apple_age_mean_s",
+    "apple_age_max_s",
+    "status",
+    "fault",
+    "robot",
+    "apple",
+    "dry_run",
+)
 
 
 @pytest.fixture(scope="module")
 def realtime_run(tmp_path_factory):
     """The acceptance run: the simulated UR5e and apple on the wall clock (~16 s)."""
     d = tmp_path_factory.mktemp("execute")
-    r = subprocess.run([sys.executable, "-m", "drake_duallqr.cli", "execute", "--robot", "sim", "--apple", "sim", "--rho", "-1.2", "--json",
-                        "--out", "run.parquet", "--record", "run.html", "--commands", "commands.parquet"], capture_output=True, text=True, cwd=d, timeout=240)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "drake_duallqr.cli",
+            "execute",
+            "--robot",
+            "sim",
+            "--apple",
+            "sim",
+            "--rho",
+            "-1.2",
+            "--json",
+            "--out",
+            "run.parquet",
+            "--record",
+            "run.html",
+            "--commands",
+            "commands.parquet",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=d,
+        timeout=240,
+    )
     out = json.loads(r.stdout.strip().splitlines()[-1])
     # A loaded host misses periods; the run then says so (status late, exit 3, one line),
     # which is what this test holds it to, rather than to the host's speed.
@@ -43,7 +82,9 @@ def test_execute_runs_end_to_end_in_real_time_and_reports(realtime_run):
     assert out["wall_time_s"] >= out["ticks"] / 120.0 - 0.1
     assert out["missed_periods"] >= 0 and out["ticks"] > 1200
     samples = pd.read_parquet(d / "run.parquet")
-    assert {"t", "ee_x", "target_yaw", "ee_in_target_y", "pressure_bar", "grasped", "q0", "apple_age_s"} <= set(samples.columns)
+    assert {"t", "ee_x", "target_yaw", "ee_in_target_y", "pressure_bar", "grasped", "q0", "apple_age_s"} <= set(
+        samples.columns
+    )
     commands = pd.read_parquet(d / "commands.parquet")
     assert (commands["action"] == "send").sum() == out["ticks_commanded"]
     assert "Traceback" not in r.stderr
@@ -77,15 +118,24 @@ def test_a_dry_run_sends_nothing(tmp_path, capsys, monkeypatch):
     assert len(pd.read_parquet(tmp_path / "dry.parquet")) > 400
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--apple", "moon"], "apple source 'moon': expected sim, replay:FILE or natnet:SERVER[,BODY]"),
-    (["--apple", "replay:/nonexistent.csv"], "pose log not found"),
-    (["--gain", "5000"], "servoJ gain must be in [100, 2000]"),
-    (["--max-pose-age", "0.5", "--max-stale", "0.2"], "max stale time"),
-    (["--robot", "127.0.0.1", "--apple", "sim"], "cannot connect to the robot at 127.0.0.1"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--apple", "moon"], "apple source 'moon': expected sim, replay:FILE or natnet:SERVER[,BODY]"),
+        (["--apple", "replay:/nonexistent.csv"], "pose log not found"),
+        (["--gain", "5000"], "servoJ gain must be in [100, 2000]"),
+        (["--max-pose-age", "0.5", "--max-stale", "0.2"], "max stale time"),
+        (["--robot", "127.0.0.1", "--apple", "sim"], "cannot connect to the robot at 127.0.0.1"),
+    ],
+)
 def test_errors_are_one_line(args, message, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "drake_duallqr.cli", "execute", *args], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "drake_duallqr.cli", "execute", *args],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert r.returncode == 1
     ours = [l for l in r.stderr.splitlines() if l.startswith("duallqr execute:")]
     assert len(ours) == 1 and message in ours[0], r.stderr
@@ -107,7 +157,9 @@ def test_a_robot_that_is_not_ready_is_refused_in_one_line(capsys, monkeypatch):
 def test_a_fault_during_the_run_writes_the_log_and_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(rtde_sim, "WallClock", rtde_sim.SimulatedClock)
     log = tmp_path / "short.csv"
-    pd.DataFrame({"t": [0.0, 0.5, 1.0], "x": 0.5, "y": 0.0, "z": 0.3, "roll": 0.0, "pitch": 0.0, "yaw": 0.0}).to_csv(log, index=False)
+    pd.DataFrame({"t": [0.0, 0.5, 1.0], "x": 0.5, "y": 0.0, "z": 0.3, "roll": 0.0, "pitch": 0.0, "yaw": 0.0}).to_csv(
+        log, index=False
+    )
     assert main(["execute", "--apple", f"replay:{log}", "--out", str(tmp_path / "s.parquet")]) == 1
     captured = capsys.readouterr()
     assert "status                  fault" in captured.out

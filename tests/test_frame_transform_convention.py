@@ -17,7 +17,14 @@ from drake_duallqr.poses import (
 
 
 def random_poses(rng, n):
-    return np.column_stack([rng.normal(size=(n, 3)), rng.uniform(-np.pi, np.pi, n), rng.uniform(-1.4, 1.4, n), rng.uniform(-np.pi, np.pi, n)])
+    return np.column_stack(
+        [
+            rng.normal(size=(n, 3)),
+            rng.uniform(-np.pi, np.pi, n),
+            rng.uniform(-1.4, 1.4, n),
+            rng.uniform(-np.pi, np.pi, n),
+        ]
+    )
 
 
 @pytest.fixture
@@ -73,7 +80,9 @@ def test_mirrored_changes_positions_only(rng):
     np.testing.assert_allclose(np.linalg.norm(m[:, :3], axis=1), np.linalg.norm(p[:, :3], axis=1), rtol=1e-12)
     assert np.max(np.abs(m[:, :3] - p[:, :3])) > 0.1
     local = random_poses(rng, 100)
-    np.testing.assert_array_equal(decode_from_frame(local, f, "mirrored")[:, 3:], decode_from_frame(local, f, "proper")[:, 3:])
+    np.testing.assert_array_equal(
+        decode_from_frame(local, f, "mirrored")[:, 3:], decode_from_frame(local, f, "proper")[:, 3:]
+    )
 
 
 def test_mirrored_is_proper_for_a_frame_without_rotation(rng):
@@ -124,12 +133,18 @@ def test_offset_about_the_frames_own_axis_costs_two_r_sin_theta(theta):
     x = np.r_[f0[:3] + rpy_to_matrix(f0[3:]) @ r, 0.1, -0.2, 0.3]
     mir = decode_from_frame(encode_in_frame(x, f0, "mirrored"), f1, "mirrored")
     prop = decode_from_frame(encode_in_frame(x, f0, "proper"), f1, "proper")
-    np.testing.assert_allclose(np.linalg.norm(mir[:3] - prop[:3]), 2.0 * np.sin(theta) * np.hypot(r[0], r[1]), rtol=1e-12)
+    np.testing.assert_allclose(
+        np.linalg.norm(mir[:3] - prop[:3]), 2.0 * np.sin(theta) * np.hypot(r[0], r[1]), rtol=1e-12
+    )
     np.testing.assert_array_equal(mir[3:], prop[3:])
 
 
 def test_unknown_transform_is_one_clear_error():
-    for fn in (lambda: encode_in_frame(np.zeros(6), np.zeros(6), "mirror"), lambda: decode_from_frame(np.zeros(6), np.zeros(6), "Mirrored"), lambda: frame_transform_parameters(np.zeros(6), "x")):
+    for fn in (
+        lambda: encode_in_frame(np.zeros(6), np.zeros(6), "mirror"),
+        lambda: decode_from_frame(np.zeros(6), np.zeros(6), "Mirrored"),
+        lambda: frame_transform_parameters(np.zeros(6), "x"),
+    ):
         with pytest.raises(ValueError, match="frame transform must be one of proper, mirrored"):
             fn()
     assert FRAME_TRANSFORMS == ("proper", "mirrored")

@@ -14,11 +14,25 @@ import sys
 import pytest
 
 HOST = os.environ.get("DUALLQR_ROBOT_HOST")
-pytestmark = [pytest.mark.hardware, pytest.mark.skipif(not HOST, reason="needs a real UR5e or URSim at DUALLQR_ROBOT_HOST")]
+pytestmark = [
+    pytest.mark.hardware,
+    pytest.mark.skipif(not HOST, reason="needs a real UR5e or URSim at DUALLQR_ROBOT_HOST"),
+]
 
 
 def _execute(*args):
-    cmd = [sys.executable, "-m", "drake_duallqr.cli", "execute", "--robot", HOST, "--apple", os.environ.get("DUALLQR_APPLE", "sim"), "--json", *args]
+    cmd = [
+        sys.executable,
+        "-m",
+        "drake_duallqr.cli",
+        "execute",
+        "--robot",
+        HOST,
+        "--apple",
+        os.environ.get("DUALLQR_APPLE", "sim"),
+        "--json",
+        *args,
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert r.returncode in (0, 3), r.stderr
     return json.loads(r.stdout.strip().splitlines()[-1])

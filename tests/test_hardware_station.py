@@ -11,7 +11,13 @@ import pytest
 from drake_duallqr.drivers.kinematics import tool_pose
 from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, simulated_interfaces
 from drake_duallqr.drivers.safety import SafetyFault
-from drake_duallqr.hardware_station import PacedLoop, HardwareStation, attach_simulated_apple, hardware_scenario, make_apple_source
+from drake_duallqr.hardware_station import (
+    HardwareStation,
+    PacedLoop,
+    attach_simulated_apple,
+    hardware_scenario,
+    make_apple_source,
+)
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.station import Station
 from drake_duallqr.systems.combiner import PrecisionWeightedCombiner
@@ -59,14 +65,22 @@ def test_the_log_has_simulates_columns_plus_joints_and_apple_age(grasp_run, tmp_
     df = result.samples()
     simulated = RunResult.samples(result)  # simulate's format
     assert list(df.columns[: simulated.shape[1]]) == list(simulated.columns)
-    assert {f"q{i}" for i in range(6)} | {f"q_cmd{i}" for i in range(6)} | {"apple_age_s", "pressure_bar", "grasped"} <= set(df.columns)
+    assert {f"q{i}" for i in range(6)} | {f"q_cmd{i}" for i in range(6)} | {
+        "apple_age_s",
+        "pressure_bar",
+        "grasped",
+    } <= set(df.columns)
     np.testing.assert_allclose(np.diff(df["t"]), 1.0 / 30.0, atol=1e-9)
     # The tool pose is the project's kinematics of the logged joints.
     q = df[[f"q{i}" for i in range(6)]].to_numpy()
-    np.testing.assert_allclose(np.vstack([tool_pose(qi) for qi in q[::40]])[:, :3], df[["ee_x", "ee_y", "ee_z"]].to_numpy()[::40], atol=1e-12)
+    np.testing.assert_allclose(
+        np.vstack([tool_pose(qi) for qi in q[::40]])[:, :3], df[["ee_x", "ee_y", "ee_z"]].to_numpy()[::40], atol=1e-12
+    )
     commands = result.command_table()
     # One command per tick (the last tick may end, at the monitor, before its send).
-    assert set(commands["action"]) == {"send", "seal_stop", "idle"} and 0 <= result.metrics["ticks"] - len(commands) <= 1
+    assert (
+        set(commands["action"]) == {"send", "seal_stop", "idle"} and 0 <= result.metrics["ticks"] - len(commands) <= 1
+    )
 
 
 def test_the_controllers_are_the_simulations_systems(grasp_run):
@@ -118,7 +132,9 @@ def test_a_slow_tick_in_the_station_is_a_missed_period():
 
     source.latest = slow_latest
     result = station.run()
-    assert result.metrics["missed_periods"] == 1 and result.metrics["schedule_slip_s"] == pytest.approx(0.03 - 1.0 / 120.0, abs=2e-3)
+    assert result.metrics["missed_periods"] == 1 and result.metrics["schedule_slip_s"] == pytest.approx(
+        0.03 - 1.0 / 120.0, abs=2e-3
+    )
     assert result.status == "ok"
 
 
@@ -153,7 +169,9 @@ def test_ctrl_c_stops_the_arm_with_stopj_confirms_it_and_keeps_the_log(real_sign
     assert 0.0 < result.stop.seconds < DriverSettings().stop_timeout and result.stop.max_joint_speed < 0.01
     sent = robot.servo_commands
     assert 600 < sent < 800  # ~6 s of ticks, then nothing more
-    assert len(result.t) == pytest.approx(6.0 * 30, abs=2)  # what was done is kept: the 30 Hz log up to the interruption
+    assert len(result.t) == pytest.approx(
+        6.0 * 30, abs=2
+    )  # what was done is kept: the 30 Hz log up to the interruption
 
 
 def test_a_control_script_that_stops_answering_is_a_fault_whose_stop_is_read_not_assumed():
@@ -188,7 +206,9 @@ def test_a_stale_apple_pose_stops_the_run_as_a_fault(tmp_path):
     # A 1.5 s log of a still apple: after it the pose ages, the arm holds, then stops.
     x_WT = make_apple_source("sim", SimulatedClock(), tool_pose(START_Q)).x_WT_rest
     t = np.linspace(0.0, 1.5, 31)
-    pd.DataFrame(np.column_stack([t, np.tile(x_WT, (len(t), 1))]), columns=["t", "x", "y", "z", "roll", "pitch", "yaw"]).to_parquet(tmp_path / "log.parquet")
+    pd.DataFrame(
+        np.column_stack([t, np.tile(x_WT, (len(t), 1))]), columns=["t", "x", "y", "z", "roll", "pitch", "yaw"]
+    ).to_parquet(tmp_path / "log.parquet")
     robot, station = rig(DriverSettings(max_pose_age=0.1, max_stale=0.5), apple=f"replay:{tmp_path / 'log.parquet'}")
     result = station.run()
     assert result.status == "fault" and "apple pose stale for 0.5 s" in result.fault
@@ -209,12 +229,18 @@ def test_a_protective_stop_mid_run_is_a_fault():
     clock = ProtectiveStopAt3s()
     robot, station = rig(clock=clock)
     result = station.run()
-    assert result.status == "fault" and "robot left normal operation" in result.fault and "safety mode 3 (protective stop)" in result.fault
+    assert (
+        result.status == "fault"
+        and "robot left normal operation" in result.fault
+        and "safety mode 3 (protective stop)" in result.fault
+    )
     assert result.metrics["ticks"] == pytest.approx(3.0 * 120, abs=2)
     assert robot.stops == 1  # stopJ anyway
 
 
-@pytest.mark.parametrize("state, message", [({"safety_mode": 3}, "protective stop"), ({"program_running": False}, "not running")])
+@pytest.mark.parametrize(
+    "state, message", [({"safety_mode": 3}, "protective stop"), ({"program_running": False}, "not running")]
+)
 def test_refuses_to_start_unless_ready(state, message):
     robot, station = rig(**state)
     with pytest.raises(SafetyFault, match=message):
@@ -236,7 +262,9 @@ def test_no_apple_pose_is_a_connection_error():
             return None
 
     robot = SimulatedUr5e(clock=Silent.clock)
-    station = HardwareStation(hardware_scenario(), simulated_interfaces(robot), Silent(), clock=Silent.clock, first_pose_timeout=0.5)
+    station = HardwareStation(
+        hardware_scenario(), simulated_interfaces(robot), Silent(), clock=Silent.clock, first_pose_timeout=0.5
+    )
     with pytest.raises(ConnectionError, match="no apple pose from Silent within 0.5 s"):
         station.run()
     assert robot.servo_commands == 0
@@ -254,7 +282,9 @@ def test_the_baselines_run_on_the_robot_too(controller, system):
     robot = SimulatedUr5e(clock=clock)
     source = make_apple_source("sim", clock, tool_pose(START_Q))
     attach_simulated_apple(robot, source)
-    station = HardwareStation(hardware_scenario(controller=controller, rho=-1.2), simulated_interfaces(robot), source, clock=clock)
+    station = HardwareStation(
+        hardware_scenario(controller=controller, rho=-1.2), simulated_interfaces(robot), source, clock=clock
+    )
     assert system in {type(s).__name__ for s in station.diagram.GetSystems()}
     result = station.run()
     # Both grasp; their commands outrun the arm (status ik_stuck: more than 2 cm between
@@ -265,6 +295,7 @@ def test_the_baselines_run_on_the_robot_too(controller, system):
 
 def test_a_dropped_rtde_connection_is_a_fault_even_though_servoj_still_returns_true():
     """ur_rtde 1.6.5 on a closed RTDE socket: servoJ returns True, isConnected() False."""
+
     class DropAt2s(SimulatedClock):
         def sleep_until(self, t):
             super().sleep_until(t)
@@ -274,7 +305,11 @@ def test_a_dropped_rtde_connection_is_a_fault_even_though_servoj_still_returns_t
     clock = DropAt2s()
     robot, station = rig(clock=clock)
     result = station.run()
-    assert result.status == "fault" and "RTDE connection lost" in result.fault and "control interface disconnected" in result.fault
+    assert (
+        result.status == "fault"
+        and "RTDE connection lost" in result.fault
+        and "control interface disconnected" in result.fault
+    )
     assert result.metrics["ticks"] == pytest.approx(2.0 * 120, abs=2)
     # Nothing is sent into a disconnected control interface; the readings (receive still up)
     # show the arm at rest, and the report does not say a stopJ did it.
@@ -287,6 +322,7 @@ def test_a_dropped_rtde_connection_is_a_fault_even_though_servoj_still_returns_t
 def test_an_arm_that_does_not_follow_servoj_that_returned_true_is_a_fault():
     """ur_rtde's servoJ returned True for 16 s to a control script that never acted on its
     registers (measured against the emulator): only the joints show it."""
+
     class FrozenAt2s(SimulatedClock):
         def sleep_until(self, t):
             super().sleep_until(t)
@@ -299,4 +335,6 @@ def test_an_arm_that_does_not_follow_servoj_that_returned_true_is_a_fault():
     assert "> 0.107 rad" in result.fault and result.stop.confirmed
     # Caught when the targets have run 0.107 rad ahead: 2.0 s after freezing here, the approach being slow then.
     assert 2.0 < result.metrics["ticks"] / 120.0 < 5.0
-    assert DriverSettings(lookahead_time=0.2).tracking_limit() == pytest.approx(2 * 0.5 * np.pi * 0.2042, rel=1e-3)  # scales with the filter's lag
+    assert DriverSettings(lookahead_time=0.2).tracking_limit() == pytest.approx(
+        2 * 0.5 * np.pi * 0.2042, rel=1e-3
+    )  # scales with the filter's lag

@@ -7,7 +7,15 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from scipy.spatial.transform import Rotation
 
 from drake_duallqr import models as M
-from drake_duallqr.kinematics import X_W_BASE, forward_kinematics, jacobian, joint_frames, pose_error, solve_ik, tool_pose
+from drake_duallqr.kinematics import (
+    X_W_BASE,
+    forward_kinematics,
+    jacobian,
+    joint_frames,
+    pose_error,
+    solve_ik,
+    tool_pose,
+)
 from drake_duallqr.poses import from_rigid_transform, pose_to_matrix
 from drake_duallqr.protocol import GOALS, START_Q
 
@@ -47,7 +55,9 @@ def test_jacobian_matches_drake_and_finite_differences(arm):
     E = M.tool_frame(plant, instance)
     for q in random_q(np.random.default_rng(2), 10):
         plant.SetPositions(context, instance, q)
-        Jd = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kQDot, E, np.zeros(3), plant.world_frame(), plant.world_frame())
+        Jd = plant.CalcJacobianSpatialVelocity(
+            context, JacobianWrtVariable.kQDot, E, np.zeros(3), plant.world_frame(), plant.world_frame()
+        )
         J = jacobian(q)
         np.testing.assert_allclose(J[:3], Jd[3:], atol=1e-9)  # Drake: [w; v]
         np.testing.assert_allclose(J[3:], Jd[:3], atol=1e-9)
@@ -157,7 +167,10 @@ def test_the_batched_restarts_are_the_searches_one_by_one_bit_for_bit():
     # Fewer searches and iterations: the stopping rule is the same at every cap.
     goal, q = _ik_cases()[2]
     for its, searches in ((1, 2), (5, 7), (30, 3)):
-        a, b = _solve_ik_sequential(goal, q, max_iterations=its, max_searches=searches), solve_ik(goal, q, max_iterations=its, max_searches=searches)
+        a, b = (
+            _solve_ik_sequential(goal, q, max_iterations=its, max_searches=searches),
+            solve_ik(goal, q, max_iterations=its, max_searches=searches),
+        )
         np.testing.assert_array_equal(a.q, b.q)
         assert (a.success, a.iterations, a.searches, a.residual) == (b.success, b.iterations, b.searches, b.residual)
 

@@ -27,7 +27,9 @@ def _imports(name: str, top_level_only: bool = False) -> set:
             targets = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             # `from a.b import c` imports the module a.b.c when there is one, else a.b.
-            targets = [f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in MODULES else node.module for a in node.names]
+            targets = [
+                f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in MODULES else node.module for a in node.names
+            ]
         else:
             continue
         for t in targets:
@@ -46,7 +48,7 @@ def test_no_import_cycles_even_through_lazy_imports():
         state[m] = "open"
         for n in sorted(graph[m] - {"pydrake"}):
             if state.get(n) == "open":
-                cycle.append(path[path.index(n):] + [n] if n in path else [m, n])
+                cycle.append(path[path.index(n) :] + [n] if n in path else [m, n])
             elif n not in state:
                 visit(n, path + [n])
         state[m] = "done"
@@ -61,24 +63,50 @@ def test_the_scenario_is_pure_data():
     own = {m for m in MODULES if m.startswith("drake_duallqr.scenario.")}  # the package's own modules (variants)
     # limits.py, like protocol.py, is constants only.
     for module in {"drake_duallqr.scenario"} | own:
-        assert _imports(module, top_level_only=True) <= {"drake_duallqr.protocol", "drake_duallqr.conventions", "drake_duallqr.limits"} | own, module
+        assert (
+            _imports(module, top_level_only=True)
+            <= {"drake_duallqr.protocol", "drake_duallqr.conventions", "drake_duallqr.limits"} | own
+        ), module
     assert _imports("drake_duallqr.conventions") == set()  # the switches' values are written there
 
 
 @pytest.mark.parametrize("module", [m for m in MODULES if m.startswith("drake_duallqr.scenes")])
 def test_scenes_sit_below_the_station(module):
-    above = {m for m in _imports(module) if m.startswith(("drake_duallqr.station", "drake_duallqr.experiments", "drake_duallqr.cli", "drake_duallqr.visualization"))}
+    above = {
+        m
+        for m in _imports(module)
+        if m.startswith(
+            ("drake_duallqr.station", "drake_duallqr.experiments", "drake_duallqr.cli", "drake_duallqr.visualization")
+        )
+    }
     assert not above, f"{module} imports {above}"
 
 
 def test_the_station_sits_below_the_experiments_and_the_cli():
-    assert not {m for m in _imports("drake_duallqr.station") if m.startswith(("drake_duallqr.experiments", "drake_duallqr.cli"))}
+    assert not {
+        m for m in _imports("drake_duallqr.station") if m.startswith(("drake_duallqr.experiments", "drake_duallqr.cli"))
+    }
 
 
 # The layers of docs/architecture.md, bottom to top. A module may import its own layer
 # and the ones below, never above; every top-level module or package must be placed.
 LAYERS = (
-    ("drake_duallqr", "data", "presets", "protocol", "conventions", "limits", "poses", "_atomic", "_paths", "_extras", "_quiet", "_interrupt", "_native_output", "_limits_os"),
+    (
+        "drake_duallqr",
+        "data",
+        "presets",
+        "protocol",
+        "conventions",
+        "limits",
+        "poses",
+        "_atomic",
+        "_paths",
+        "_extras",
+        "_quiet",
+        "_interrupt",
+        "_native_output",
+        "_limits_os",
+    ),
     ("models", "metrics", "suction"),
     ("learning", "control", "estimation", "kinematics"),
     ("systems", "reach", "plots", "scenario", "run_result", "drivers"),

@@ -1,13 +1,13 @@
 """Closed-form checks of drake_duallqr.metrics."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from drake_duallqr.metrics import (
-    APPROACH_Y_M,
     LIMITS,
-    REQUIRED_ACCURACY,
     RunMetrics,
     accurate_mask,
     compute_metrics,
@@ -27,7 +27,6 @@ def poses_with_y(y):
 
 
 # --- final approach -------------------------------------------------------------------
-
 
 
 def test_final_approach_is_last_stretch_only():
@@ -226,8 +225,14 @@ def test_compute_metrics_end_to_end():
     assert m.time_to_grasp_s == pytest.approx(9.5)
     d = m.as_dict()
     assert set(d) == {
-        "accuracy", "n_final", "translation_m", "rotation_rad",
-        "translation_chord_m", "rotation_chord", "success", "time_to_grasp_s",
+        "accuracy",
+        "n_final",
+        "translation_m",
+        "rotation_rad",
+        "translation_chord_m",
+        "rotation_chord",
+        "success",
+        "time_to_grasp_s",
     }
     assert d["n_final"] == 10
 
@@ -245,7 +250,7 @@ def test_compute_metrics_without_gripper():
 def test_run_metrics_is_frozen():
     t, x_WE, x_TE = synthetic_run()
     m = compute_metrics(t, x_WE, x_TE)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         m.accuracy = 1.0
 
 

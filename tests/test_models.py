@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import (
@@ -13,19 +13,17 @@ from pydrake.multibody.parsing import (
     ProcessModelDirectives,
 )
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr import models as M
-from drake_duallqr.protocol import CENTRAL_GOAL, GOALS
 from drake_duallqr.poses import (
     from_rigid_transform,
     relative_pose,
     to_rigid_transform,
 )
-
+from drake_duallqr.protocol import CENTRAL_GOAL, GOALS
 
 
 def _rotation_angle(R_a, R_b):
@@ -81,7 +79,8 @@ def test_base_welded_at_rz_pi(arm):
     plant, instance, context = arm
     X_WB = plant.GetFrameByName("base", instance).CalcPoseInWorld(context)
     np.testing.assert_allclose(
-        X_WB.GetAsMatrix4(), RigidTransform(RotationMatrix.MakeZRotation(np.pi)).GetAsMatrix4(),
+        X_WB.GetAsMatrix4(),
+        RigidTransform(RotationMatrix.MakeZRotation(np.pi)).GetAsMatrix4(),
         atol=1e-12,
     )
 
@@ -147,8 +146,7 @@ def test_start_tool_pose_conventions():
     X_W_base = RigidTransform(RotationMatrix.MakeZRotation(np.pi)).GetAsMatrix4()
     X = X_W_base @ M.dh_forward_kinematics(M.START_Q) @ X_tool0_tool
     np.testing.assert_allclose(x_WS[:3], X[:3, 3], atol=1e-9)
-    np.testing.assert_allclose(RollPitchYaw(RotationMatrix(X[:3, :3])).vector(), x_WS[3:],
-                               atol=1e-9)
+    np.testing.assert_allclose(RollPitchYaw(RotationMatrix(X[:3, :3])).vector(), x_WS[3:], atol=1e-9)
     # the cached value cannot be mutated through the returned array
     x_WS[0] += 1.0
     assert M.start_tool_pose()[0] == pytest.approx(x_WS[0] - 1.0)
@@ -247,9 +245,7 @@ def test_cup_collides_with_apple_but_not_with_arm():
     inspector = query.inspector()
     pairs = query.ComputePointPairPenetration()
     bodies = {
-        frozenset(plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name()
-                  for g in (p.id_A, p.id_B))
-        for p in pairs
+        frozenset(plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name() for g in (p.id_A, p.id_B)) for p in pairs
     }
     assert bodies == {frozenset({"suction_cup", "apple"})}
     depth = max(p.depth for p in pairs)
@@ -308,6 +304,5 @@ def test_free_apple_parses_with_target_on_surface():
     context = plant.CreateDefaultContext()
     X_WT = RigidTransform(RollPitchYaw(0.1, -0.2, 1.3), [0.5, -0.1, 0.4])
     plant.SetFreeBodyPose(context, body, X_WT @ X_AT.inverse())
-    np.testing.assert_allclose(target.CalcPoseInWorld(context).GetAsMatrix4(),
-                               X_WT.GetAsMatrix4(), atol=1e-12)
+    np.testing.assert_allclose(target.CalcPoseInWorld(context).GetAsMatrix4(), X_WT.GetAsMatrix4(), atol=1e-12)
     assert "add_free_apple" in M.__all__

@@ -11,8 +11,10 @@ def test_writes_to_both_descriptors_are_captured_and_the_descriptors_restored(ca
     with captured() as lines:
         os.write(2, b"RTDEControlInterface: Could not receive data from robot...\n")
         os.write(1, b"RTDEControlInterface: Robot is disconnected, reconnecting...\n\n")
-    assert lines == ["RTDEControlInterface: Could not receive data from robot...",
-                     "RTDEControlInterface: Robot is disconnected, reconnecting..."]
+    assert lines == [
+        "RTDEControlInterface: Could not receive data from robot...",
+        "RTDEControlInterface: Robot is disconnected, reconnecting...",
+    ]
     assert (os.fstat(1).st_ino, os.fstat(2).st_ino) == before
     os.write(2, b"after\n")
     assert capfd.readouterr().err == "after\n"

@@ -32,7 +32,9 @@ def _kernel_manager() -> KernelManager:
 def _execute(nb):
     env = {k: v for k, v in os.environ.items() if k != "RESULTS"}
     env["MPLBACKEND"] = "agg"  # `%matplotlib inline` takes over inside the notebooks
-    client = NotebookClient(nb, km=_kernel_manager(), timeout=CELL_TIMEOUT_S, resources={"metadata": {"path": str(NOTEBOOK_DIR)}})
+    client = NotebookClient(
+        nb, km=_kernel_manager(), timeout=CELL_TIMEOUT_S, resources={"metadata": {"path": str(NOTEBOOK_DIR)}}
+    )
     client.execute(env=env)
     return nb
 
@@ -48,14 +50,18 @@ def _errors(nb):
 
 
 def test_all_notebooks_present():
-    assert EXPECTED <= {p.name for p in NOTEBOOKS}, f"expected {sorted(EXPECTED)} in {NOTEBOOK_DIR}, found {[p.name for p in NOTEBOOKS]}"
+    assert EXPECTED <= {p.name for p in NOTEBOOKS}, (
+        f"expected {sorted(EXPECTED)} in {NOTEBOOK_DIR}, found {[p.name for p in NOTEBOOKS]}"
+    )
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_is_stored_without_outputs(path):
     nb = nbformat.read(path, as_version=4)
     nbformat.validate(nb)
-    assert nb.metadata.get("kernelspec", {}).get("name") == "python3", f"{path.name}: kernelspec {nb.metadata.get('kernelspec')}"
+    assert nb.metadata.get("kernelspec", {}).get("name") == "python3", (
+        f"{path.name}: kernelspec {nb.metadata.get('kernelspec')}"
+    )
     dirty = [
         f"cell {i} ({'outputs' if cell.outputs else 'execution_count'})"
         for i, cell in enumerate(nb.cells)

@@ -22,7 +22,14 @@ from drake_duallqr.poses import (
 
 
 def random_poses(rng, n):
-    return np.column_stack([rng.normal(size=(n, 3)), rng.uniform(-np.pi, np.pi, n), rng.uniform(-1.5, 1.5, n), rng.uniform(-np.pi, np.pi, n)])
+    return np.column_stack(
+        [
+            rng.normal(size=(n, 3)),
+            rng.uniform(-np.pi, np.pi, n),
+            rng.uniform(-1.5, 1.5, n),
+            rng.uniform(-np.pi, np.pi, n),
+        ]
+    )
 
 
 def test_pose_conversions_match_drake():
@@ -30,8 +37,12 @@ def test_pose_conversions_match_drake():
     for x in random_poses(rng, 200):
         X = RigidTransform(RollPitchYaw(x[3:]), x[:3])
         np.testing.assert_allclose(pose_to_matrix(x), X.GetAsMatrix4(), atol=1e-12)
-        np.testing.assert_allclose(matrix_to_pose(X.GetAsMatrix4()), np.r_[X.translation(), RollPitchYaw(X.rotation()).vector()], atol=1e-10)
-        np.testing.assert_allclose(from_rigid_transform(to_rigid_transform(x)), matrix_to_pose(pose_to_matrix(x)), atol=1e-10)
+        np.testing.assert_allclose(
+            matrix_to_pose(X.GetAsMatrix4()), np.r_[X.translation(), RollPitchYaw(X.rotation()).vector()], atol=1e-10
+        )
+        np.testing.assert_allclose(
+            from_rigid_transform(to_rigid_transform(x)), matrix_to_pose(pose_to_matrix(x)), atol=1e-10
+        )
 
 
 def test_rpy_round_trip_and_ranges():

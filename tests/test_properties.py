@@ -63,14 +63,20 @@ def test_frame_change_leaves_local_data_and_controls_unchanged(seed):
     frame = x_W[-1]
     local = to_frame(x_W, frame)
     # A new world W' with X_W'W: re-express poses and the frame (exactly, then compare).
-    X = np.r_[rng.normal(0, 1, 3), 0.0, 0.0, rng.uniform(-np.pi, np.pi)]  # a yaw-only change keeps the angle offsets exact
+    X = np.r_[
+        rng.normal(0, 1, 3), 0.0, 0.0, rng.uniform(-np.pi, np.pi)
+    ]  # a yaw-only change keeps the angle offsets exact
     x_W2 = compose_pose(X, x_W)
     local2 = to_frame(x_W2, compose_pose(X, frame))
     np.testing.assert_allclose(local2, local, atol=1e-9)
     # The exact relative pose is invariant under any world change.
     X_any = np.r_[rng.normal(0, 1, 3), rng.uniform(-0.5, 0.5, 3)]
-    np.testing.assert_allclose(relative_pose(compose_pose(X_any, frame), compose_pose(X_any, x_W)), relative_pose(frame, x_W), atol=1e-9)
+    np.testing.assert_allclose(
+        relative_pose(compose_pose(X_any, frame), compose_pose(X_any, x_W)), relative_pose(frame, x_W), atol=1e-9
+    )
     mu = local[::2]
     sigma = np.broadcast_to(np.eye(6) * 1e-3, (10, 6, 6))
     lqr = finite_horizon_lqr(mu, sigma, 1 / 6, 0.0)
-    np.testing.assert_allclose(lqr.control(3, local2[5], wrap_angles=True), lqr.control(3, local[5], wrap_angles=True), atol=1e-6)
+    np.testing.assert_allclose(
+        lqr.control(3, local2[5], wrap_angles=True), lqr.control(3, local[5], wrap_angles=True), atol=1e-6
+    )

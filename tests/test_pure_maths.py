@@ -20,5 +20,7 @@ print("pydrake" in sys.modules)
 @pytest.mark.parametrize("name", ["control", "learning", "estimation"])
 def test_maths_package_does_not_import_pydrake(name):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    out = subprocess.run([sys.executable, "-c", CODE.format(name=name)], capture_output=True, text=True, check=True, env=env)
+    out = subprocess.run(
+        [sys.executable, "-c", CODE.format(name=name)], capture_output=True, text=True, check=True, env=env
+    )
     assert out.stdout.strip() == "False"

@@ -52,8 +52,26 @@ def cell():
 def execute(cell, tmp_path, fault=None, after_servoj=240, extra=()):
     """Run execute against ``cell``; inject ``fault`` once the controller has executed
     ``after_servoj`` servoJ commands (~2 s of the approach). Returns (exit, summary, stderr lines)."""
-    proc = subprocess.Popen([sys.executable, "-m", "drake_duallqr.cli", "execute", "--robot", cell.host, "--apple", f"natnet:{cell.host},apple",
-                             "--json", "--out", "run.parquet", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "drake_duallqr.cli",
+            "execute",
+            "--robot",
+            cell.host,
+            "--apple",
+            f"natnet:{cell.host},apple",
+            "--json",
+            "--out",
+            "run.parquet",
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
     try:
         if fault is not None:
             assert cell.inject_after(fault, after_servoj, proc), proc.communicate()[1]
@@ -70,7 +88,11 @@ def test_a_whole_grasp_with_the_real_clients_seals_on_the_emulated_apple(cell, t
     c = cell()
     rc, s, err = execute(c, tmp_path)
     assert s is not None, err
-    assert s["success"] and s["status"] in ("ok", "late") and rc == (0 if s["status"] == "ok" else 3), (s["status"], s["fault"], err)
+    assert s["success"] and s["status"] in ("ok", "late") and rc == (0 if s["status"] == "ok" else 3), (
+        s["status"],
+        s["fault"],
+        err,
+    )
     assert s["accuracy"] >= 0.88 and 5.0 < s["time_to_grasp_s"] < 20.0
     assert s["stop_confirmed"] and s["stop"]["steps"] == ["stopJ"]
     state = c.ur.state()
@@ -87,15 +109,28 @@ def test_duallqr_emulate_then_execute_grasps_as_the_docs_say(tmp_path):
     """The user's rehearsal, two commands: ``duallqr emulate``, then ``duallqr execute
     --robot HOST --apple natnet:HOST,apple``; SIGTERM ends the emulators cleanly."""
     host = next(_HOSTS)
-    emu = subprocess.Popen([sys.executable, "-m", "drake_duallqr.cli", "emulate", "--host", host, "--seconds", "120"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    emu = subprocess.Popen(
+        [sys.executable, "-m", "drake_duallqr.cli", "emulate", "--host", host, "--seconds", "120"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         told = [emu.stdout.readline() for _ in range(4)]
         assert told[3].strip() == f"duallqr execute --robot {host} --apple natnet:{host},apple", told
-        r = subprocess.run([sys.executable, "-m", "drake_duallqr.cli", *told[3].split()[1:], "--json"],
-                           capture_output=True, text=True, cwd=tmp_path, timeout=120)
+        r = subprocess.run(
+            [sys.executable, "-m", "drake_duallqr.cli", *told[3].split()[1:], "--json"],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+            timeout=120,
+        )
         s = json.loads(r.stdout.strip().splitlines()[-1])
-        assert s["success"] and s["stop_confirmed"] and s["status"] in ("ok", "late"), (s["status"], s["fault"], r.stderr)
+        assert s["success"] and s["stop_confirmed"] and s["status"] in ("ok", "late"), (
+            s["status"],
+            s["fault"],
+            r.stderr,
+        )
         assert r.returncode == (0 if s["status"] == "ok" else 3) and "Traceback" not in r.stderr
         emu.send_signal(signal.SIGTERM)
         out, err = emu.communicate(timeout=30)
@@ -107,10 +142,21 @@ def test_duallqr_emulate_then_execute_grasps_as_the_docs_say(tmp_path):
     assert "controller: program running" in out and "emulators stopped by SIGTERM" in out
 
 
-@pytest.mark.parametrize("args, says", [(["--host", "10.0.0.1"], "loopback"), (["--fault", "meteor@3"], "unknown fault 'meteor'"),
-                                        (["--fault", "stall@soon"], "must be seconds")])
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--host", "10.0.0.1"], "loopback"),
+        (["--fault", "meteor@3"], "unknown fault 'meteor'"),
+        (["--fault", "stall@soon"], "must be seconds"),
+    ],
+)
 def test_emulate_refuses_in_one_line(args, says):
-    r = subprocess.run([sys.executable, "-m", "drake_duallqr.cli", "emulate", "--seconds", "5", *args], capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "drake_duallqr.cli", "emulate", "--seconds", "5", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1 and says in r.stderr, r.stderr
 
 
@@ -148,7 +194,11 @@ def test_a_control_script_that_never_answers_is_a_fault_from_the_joints_and_the_
     assert s is not None and len(err) == 1, err
     # ur_rtde's servoJ returns True all along (measured: 1,920 ticks of an unmoving arm, the
     # run ending ik_stuck, before the tracking check): the joints not following say it.
-    assert (s["status"], rc) == ("fault", 1) and "the arm does not follow its commands" in err[0] and "the arm was seen at rest" in err[0], err
+    assert (
+        (s["status"], rc) == ("fault", 1)
+        and "the arm does not follow its commands" in err[0]
+        and "the arm was seen at rest" in err[0]
+    ), err
     assert s["translation_m"] < 0.01 and c.executed(11) == 0  # nothing moved the arm
     assert (tmp_path / "run.parquet").is_file()
 
@@ -159,7 +209,11 @@ def test_a_dashboard_that_refuses_is_one_line_before_anything_moves(cell, tmp_pa
     rc, s, err = execute(c, tmp_path)
     state = c.ur.state()
     if s is None:  # ur_rtde asks the dashboard while it connects: refused there
-        assert rc == 1 and len(err) == 1 and err[0].startswith(f"duallqr execute: error: cannot connect to the robot at {c.host}"), err
+        assert (
+            rc == 1
+            and len(err) == 1
+            and err[0].startswith(f"duallqr execute: error: cannot connect to the robot at {c.host}")
+        ), err
         assert state["executed"].get(11, 0) == 0
     else:  # it did not need the dashboard: the run goes on, its stops have no last resort
         assert s["stop_confirmed"], (s["status"], err)
@@ -179,10 +233,18 @@ def test_rtde_dropped_mid_run_is_a_fault_whose_stop_cannot_be_confirmed(cell, tm
     c = cell()
     rc, s, err = execute(c, tmp_path, "rtde_drop")
     if rc in (-6, -11):  # SIGABRT, SIGSEGV inside ur_rtde: measured, reported, not ours to fix
-        pytest.xfail(f"ur_rtde 1.6.5 killed the process ({rc}) while its own thread reconnected after the controller dropped the link")
+        pytest.xfail(
+            f"ur_rtde 1.6.5 killed the process ({rc}) while its own thread reconnected after the controller dropped the link"
+        )
     assert s is not None and len(err) == 1, (rc, err)
-    assert (s["status"], rc) == ("stop_unconfirmed", 4) and "STOP UNCONFIRMED" in err[0] and "RTDE connection lost" in err[0], err
-    assert s["stop"]["steps"] == ["dashboard_stop"] and s["fault_to_stop_s"] is None  # nothing sent into the disconnected control interface
+    assert (
+        (s["status"], rc) == ("stop_unconfirmed", 4)
+        and "STOP UNCONFIRMED" in err[0]
+        and "RTDE connection lost" in err[0]
+    ), err
+    assert (
+        s["stop"]["steps"] == ["dashboard_stop"] and s["fault_to_stop_s"] is None
+    )  # nothing sent into the disconnected control interface
     assert (tmp_path / "run.parquet").is_file()
 
 

@@ -9,8 +9,16 @@ def _poses(n, seed):
     rng = np.random.default_rng(seed)
     x = np.column_stack([rng.normal(size=(n, 3)), rng.uniform(-4, 4, (n, 3))])
     # Angles on and near the wrap and gimbal-lock boundaries.
-    x[:8, 3:] = [[np.pi, 0, -np.pi], [-np.pi, np.pi / 2, np.pi], [0, -np.pi / 2, 0], [3 * np.pi, 1e-17, -3 * np.pi],
-                 [np.pi - 1e-15, np.pi / 2 + 1e-15, 0], [0, 0, 0], [-0.0, -0.0, -0.0], [7.0, -7.0, 100.0]]
+    x[:8, 3:] = [
+        [np.pi, 0, -np.pi],
+        [-np.pi, np.pi / 2, np.pi],
+        [0, -np.pi / 2, 0],
+        [3 * np.pi, 1e-17, -3 * np.pi],
+        [np.pi - 1e-15, np.pi / 2 + 1e-15, 0],
+        [0, 0, 0],
+        [-0.0, -0.0, -0.0],
+        [7.0, -7.0, 100.0],
+    ]
     return x
 
 

@@ -8,7 +8,19 @@ import pytest
 
 from drake_duallqr import protocol
 from drake_duallqr.scenario import (
-    BellowsCupParameters, CupParameters, KinematicArm, Latency, Pendulum, Predictor, Run, Scenario, ServoArm, ServoJ, Sinusoid, goal_pose, preset,
+    BellowsCupParameters,
+    CupParameters,
+    KinematicArm,
+    Latency,
+    Pendulum,
+    Predictor,
+    Run,
+    Scenario,
+    ServoArm,
+    ServoJ,
+    Sinusoid,
+    goal_pose,
+    preset,
     resolve_amplitude,
 )
 from drake_duallqr.suction import BellowsCupParams
@@ -32,7 +44,11 @@ def _one_line_error(tmp_path, text, match):
 def test_paper_preset_is_the_default_scenario_with_the_protocol_numbers():
     s = preset("paper")
     assert s == Scenario()
-    assert (s.control_rate_hz, s.log_rate_hz, s.arm.ik_rate_hz) == (protocol.CONTROL_RATE_HZ, protocol.LOG_RATE_HZ, protocol.CONTROL_RATE_HZ)
+    assert (s.control_rate_hz, s.log_rate_hz, s.arm.ik_rate_hz) == (
+        protocol.CONTROL_RATE_HZ,
+        protocol.LOG_RATE_HZ,
+        protocol.CONTROL_RATE_HZ,
+    )
     assert s.arm == KinematicArm(hold="zero_order") and s.target == Sinusoid()
     assert s.latency is None and s.predictor is None and s.model is None and s.extra_frames == []
 
@@ -43,8 +59,17 @@ def test_grasp_preset_has_the_grasp_protocol_numbers():
     assert s.control_rate_hz == protocol.GRASP_CONTROL_RATE_HZ
     # The real chain: two motion-capture frames at 240 Hz, then UR's servoJ filter.
     assert s.latency == Latency(delay_s=1.0 / 120.0, period_s=1.0 / 240.0)
-    servoj = ServoJ(lookahead_s=protocol.GRASP_SERVOJ_LOOKAHEAD_S, gain=protocol.GRASP_SERVOJ_GAIN, tracking_lag_s=0.008)
-    assert s.arm == ServoArm(ik_rate_hz=protocol.GRASP_CONTROL_RATE_HZ, hold="first_order", lag_s=0.03, servo="explicit", plant_steps_per_control=10, servoj=servoj)
+    servoj = ServoJ(
+        lookahead_s=protocol.GRASP_SERVOJ_LOOKAHEAD_S, gain=protocol.GRASP_SERVOJ_GAIN, tracking_lag_s=0.008
+    )
+    assert s.arm == ServoArm(
+        ik_rate_hz=protocol.GRASP_CONTROL_RATE_HZ,
+        hold="first_order",
+        lag_s=0.03,
+        servo="explicit",
+        plant_steps_per_control=10,
+        servoj=servoj,
+    )
     assert isinstance(s.target, Pendulum) and s.target.pivot == "universal" and s.target.target_depth_m == 0.0
     assert s.target.cup == BellowsCupParameters() and s.target.cup.overrides() == {}
     assert s.log_rate_hz == protocol.LOG_RATE_HZ
@@ -55,7 +80,9 @@ def test_the_real_chain_adds_up_to_the_papers_45_ms():
 
     s = preset("grasp")
     mocap = s.latency.delay_s + 0.5 * s.latency.period_s  # the frame hold adds half a frame on average
-    assert mocap + servoj_delay(s.arm.servoj.lookahead_s, s.arm.servoj.gain) == pytest.approx(protocol.GRASP_LATENCY_S, abs=0.001)
+    assert mocap + servoj_delay(s.arm.servoj.lookahead_s, s.arm.servoj.gain) == pytest.approx(
+        protocol.GRASP_LATENCY_S, abs=0.001
+    )
     lumped = preset("grasp", servoj=False, latency_s=0.045, latency_period_s=1.0 / 1200.0)
     assert lumped.arm.servoj is None and lumped.latency == Latency(0.045, 1.0 / 1200.0)
 
@@ -75,7 +102,9 @@ def test_overrides_fields_and_the_flat_names_callers_use():
     g = preset("grasp", latency_s=0.0, target="sinusoid", model="")
     assert g.latency is None and g.target == Sinusoid() and g.model is None
     assert preset("grasp", latency_s=0.1).latency == Latency(0.1, 1.0 / 240.0)  # the preset's period kept
-    assert preset("grasp", latency_s=0.045).latency == Latency(0.045, 1.0 / 1200.0)  # unless it does not divide the delay
+    assert preset("grasp", latency_s=0.045).latency == Latency(
+        0.045, 1.0 / 1200.0
+    )  # unless it does not divide the delay
     assert preset("paper", latency_s=0.0, latency_period_s=0.01).latency is None  # nothing to sample
     assert preset("paper", arm=KinematicArm(hold="first_order")).arm.hold == "first_order"
     assert preset("paper", extra_frames=[np.arange(6.0)]).extra_frames == [[0.0, 1.0, 2.0, 3.0, 4.0, 5.0]]
@@ -148,11 +177,20 @@ def test_yaml_loads_every_arm_variant(tmp_path):
 
 
 def test_yaml_loads_every_target_variant_and_the_cup(tmp_path):
-    s = _load(tmp_path, "preset: grasp\ntarget: !Pendulum\n  release_angle_range_rad: [0.1, 0.2]\n  cup: !CupParameters {max_lateral: 0.015, react_on_tool: false}\n")
+    s = _load(
+        tmp_path,
+        "preset: grasp\ntarget: !Pendulum\n  release_angle_range_rad: [0.1, 0.2]\n  cup: !CupParameters {max_lateral: 0.015, react_on_tool: false}\n",
+    )
     assert s.target.release_angle_range_rad == [0.1, 0.2]
     assert s.target.cup.overrides() == {"max_lateral": 0.015, "react_on_tool": False}
-    b = _load(tmp_path, "preset: grasp\ntarget: !Pendulum {pivot: hinge, target_depth_m: 0.02, cup: {lip_tolerance: 0.004}}\n")
-    assert b.target.pivot == "hinge" and b.target.target_depth_m == 0.02 and b.target.cup == BellowsCupParameters(lip_tolerance=0.004)
+    b = _load(
+        tmp_path, "preset: grasp\ntarget: !Pendulum {pivot: hinge, target_depth_m: 0.02, cup: {lip_tolerance: 0.004}}\n"
+    )
+    assert (
+        b.target.pivot == "hinge"
+        and b.target.target_depth_m == 0.02
+        and b.target.cup == BellowsCupParameters(lip_tolerance=0.004)
+    )
     assert _load(tmp_path, "target: !Sinusoid {}\n").target == Sinusoid()
 
 
@@ -163,7 +201,13 @@ def test_yaml_sets_or_removes_the_servoj_filter(tmp_path):
 
 
 def test_flat_overrides_of_the_grasp_world():
-    s = preset("grasp", servoj=False, pivot="hinge", target_depth_m=0.01, cup=(("lip_tolerance", 0.004), ("axial_stiffness", 800.0)))
+    s = preset(
+        "grasp",
+        servoj=False,
+        pivot="hinge",
+        target_depth_m=0.01,
+        cup=(("lip_tolerance", 0.004), ("axial_stiffness", 800.0)),
+    )
     assert s.arm.servoj is None and s.target.pivot == "hinge" and s.target.target_depth_m == 0.01
     assert s.target.cup == BellowsCupParameters(lip_tolerance=0.004, axial_stiffness=800.0)
     assert preset("grasp", servoj=False).override(servoj=True).arm.servoj == ServoJ()
@@ -173,15 +217,24 @@ def test_flat_overrides_of_the_grasp_world():
 
 
 def test_yaml_loads_latency_predictor_and_extra_frames(tmp_path):
-    s = _load(tmp_path, "latency: {delay_s: 0.1, period_s: 0.01}\npredictor: {extra_periods: 0.5}\nextra_frames:\n  - [0.1, 0.2, -0.1, 0, 0, 0.5]\n  - [0, 0, 0, 0, 0, 0]\n")
+    s = _load(
+        tmp_path,
+        "latency: {delay_s: 0.1, period_s: 0.01}\npredictor: {extra_periods: 0.5}\nextra_frames:\n  - [0.1, 0.2, -0.1, 0, 0, 0.5]\n  - [0, 0, 0, 0, 0, 0]\n",
+    )
     assert s.latency == Latency(0.1, 0.01) and s.predictor == Predictor(extra_periods=0.5)
     assert s.extra_frames == [[0.1, 0.2, -0.1, 0.0, 0.0, 0.5], [0.0] * 6]
     assert _load(tmp_path, "preset: grasp\nlatency: null\n").latency is None
 
 
 def test_to_yaml_round_trips(tmp_path):
-    custom = preset("grasp", rho=-0.3, predict_latency=True, extra_frames=[[0.1, 0, 0, 0, 0, 0]], model="m.npz",
-                    target=Pendulum(cup=CupParameters(max_gap=0.004)))
+    custom = preset(
+        "grasp",
+        rho=-0.3,
+        predict_latency=True,
+        extra_frames=[[0.1, 0, 0, 0, 0, 0]],
+        model="m.npz",
+        target=Pendulum(cup=CupParameters(max_gap=0.004)),
+    )
     for s in (preset("paper"), preset("grasp"), custom):
         assert _load(tmp_path, s.to_yaml()) == s
 
@@ -241,7 +294,14 @@ def test_goals_and_amplitudes():
 
 def test_run_defaults_are_the_protocols():
     r = Run()
-    assert (r.goal, r.axis, r.amplitude, r.frequency, r.phase, r.decay_tau) == ("central", "x", "high", protocol.FREQUENCY, 0.0, math.inf)
+    assert (r.goal, r.axis, r.amplitude, r.frequency, r.phase, r.decay_tau) == (
+        "central",
+        "x",
+        "high",
+        protocol.FREQUENCY,
+        0.0,
+        math.inf,
+    )
 
 
 def test_the_earlier_grasp_preset_is_one_set_of_flat_overrides():

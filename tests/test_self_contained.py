@@ -22,7 +22,12 @@ SCOPE = ("drake_duallqr", "docs", "README.md", "benchmarks", "tests", "notebooks
 SKIP_DIRS = {"__pycache__", ".pytest_cache", ".ipynb_checkpoints"}
 
 #: Upstream projects whose issues the code and docs cite by number.
-UPSTREAM = ("Universal_Robots_Client_Library", "Universal_Robots_ROS_Driver", "ur_modern_driver", "OpenMathLib/OpenBLAS")
+UPSTREAM = (
+    "Universal_Robots_Client_Library",
+    "Universal_Robots_ROS_Driver",
+    "ur_modern_driver",
+    "OpenMathLib/OpenBLAS",
+)
 
 OUTSIDE = re.compile(r"shared/|REFERENCE\.md")
 ISSUE = re.compile(r"\b[Ii]ssues?[ _-]?\d+\b")
@@ -70,7 +75,10 @@ def test_no_internal_issue_numbers():
         for m in ISSUE.finditer(t):
             if not UPSTREAM_BEFORE.search(t[max(0, m.start() - 80) : m.start()]):
                 hits.append(f"{_where(p, t, m.start())}: {t[max(0, m.start() - 40) : m.end()]!r}")
-    assert not hits, "say what and why instead of an internal issue number (or add an upstream project to UPSTREAM):\n" + "\n".join(hits)
+    assert not hits, (
+        "say what and why instead of an internal issue number (or add an upstream project to UPSTREAM):\n"
+        + "\n".join(hits)
+    )
 
 
 @pytest.mark.parametrize(
@@ -102,7 +110,9 @@ def test_every_upstream_project_is_still_cited():
 
 
 def test_protocol_section_references_name_its_headings():
-    headings = {line.lstrip("#").strip() for line in FILES[REPO / "docs" / "protocol.md"].splitlines() if line.startswith("## ")}
+    headings = {
+        line.lstrip("#").strip() for line in FILES[REPO / "docs" / "protocol.md"].splitlines() if line.startswith("## ")
+    }
     bad = []
     for p, t in FILES.items():
         for m in SECTION_REF.finditer(t):

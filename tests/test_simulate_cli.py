@@ -10,7 +10,13 @@ import pytest
 
 
 def run(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "drake_duallqr.cli", "simulate", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "drake_duallqr.cli", "simulate", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -23,9 +29,27 @@ def default_run(tmp_path_factory):
 
 def test_default_run_prints_metrics_and_writes_a_replay(default_run):
     d, out, r = default_run
-    for key in ("controller", "rho", "axis", "amplitude", "goal", "accuracy", "translation_m", "rotation_rad", "success", "time_to_grasp_s", "status"):
+    for key in (
+        "controller",
+        "rho",
+        "axis",
+        "amplitude",
+        "goal",
+        "accuracy",
+        "translation_m",
+        "rotation_rad",
+        "success",
+        "time_to_grasp_s",
+        "status",
+    ):
         assert key in out
-    assert (out["controller"], out["rho"], out["axis"], out["amplitude"], out["goal"]) == ("dual", 0.0, "x", "high", "central")
+    assert (out["controller"], out["rho"], out["axis"], out["amplitude"], out["goal"]) == (
+        "dual",
+        0.0,
+        "x",
+        "high",
+        "central",
+    )
     assert out["status"] == "ok" and out["accuracy"] >= 0.88
     assert (d / "replay.html").stat().st_size > 100_000
     samples = pd.read_parquet(d / "samples.parquet")
@@ -55,8 +79,14 @@ def test_replay_renders_the_arm_in_headless_chromium(default_run, replay_view):
 
 
 def test_bad_options_give_one_line(tmp_path):
-    for args, msg in [(("--controller", "pid"), "invalid choice"), (("--goal", "1,2,3"), "six numbers"), (("--goal", "moon", "--no-replay"), "unknown goal"),
-                      (("--goal", "1.5,0,0,0,0,0", "--no-replay"), "reach"), (("--amplitude", "huge"), "amplitude"), (("--rho", "nan"), "finite")]:
+    for args, msg in [
+        (("--controller", "pid"), "invalid choice"),
+        (("--goal", "1,2,3"), "six numbers"),
+        (("--goal", "moon", "--no-replay"), "unknown goal"),
+        (("--goal", "1.5,0,0,0,0,0", "--no-replay"), "reach"),
+        (("--amplitude", "huge"), "amplitude"),
+        (("--rho", "nan"), "finite"),
+    ]:
         r = run(*args, cwd=tmp_path)
         assert r.returncode != 0
         lines = [l for l in r.stderr.splitlines() if l.strip() and not l.startswith("INFO")]

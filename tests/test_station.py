@@ -1,7 +1,5 @@
 """The Station end to end: presets, controllers, reuse, latency, hold, reachability."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -86,7 +84,9 @@ def test_first_order_hold_ramps_the_command_and_costs_accuracy():
     run = Run(axis="x", amplitude="high")
     zoh = Station(preset("paper", arm=KinematicArm(ik_rate_hz=60.0))).run(run)
     foh = Station(preset("paper", arm=KinematicArm(ik_rate_hz=60.0, hold="first_order"))).run(run)
-    step = {name: np.linalg.norm(np.diff(r.x_WE_desired[:, :3], axis=0), axis=1) for name, r in (("zoh", zoh), ("foh", foh))}
+    step = {
+        name: np.linalg.norm(np.diff(r.x_WE_desired[:, :3], axis=0), axis=1) for name, r in (("zoh", zoh), ("foh", foh))
+    }
     # Zero-order: one jump per control period, constant between (4 of 5 log steps at 30 Hz).
     assert np.mean(step["zoh"] < 1e-9) == pytest.approx(0.8, abs=0.01)
     # First-order: the desired pose moves at every log sample, in steps a fifth of the size.

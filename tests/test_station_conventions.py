@@ -63,7 +63,10 @@ def test_mirrored_is_proper_while_the_frames_keep_their_demonstrated_orientation
 def test_a_run_refuses_a_model_of_other_frame_conventions(one_orientation_models, tmp_path):
     path = tmp_path / "proper.npz"
     one_orientation_models["proper"].save(path)
-    with pytest.raises(ValueError, match=f"^model {path} was trained with frame_transform=proper, but the run's conventions say frame_transform=mirrored") as info:
+    with pytest.raises(
+        ValueError,
+        match=f"^model {path} was trained with frame_transform=proper, but the run's conventions say frame_transform=mirrored",
+    ) as info:
         Station(preset("authors", model=str(path)))
     assert "\n" not in str(info.value)
     with pytest.raises(ValueError, match="was trained with frame_transform=mirrored"):
@@ -77,12 +80,19 @@ def test_gmr_covariance_changes_the_gains_only():
     for controller in ("dual", "inf"):
         paper = Station(preset("paper", controller=controller))
         mm = Station(preset("paper", controller=controller, conventions={"gmr_covariance": "moment_matched"}))
-        assert sorted(s.get_name() for s in paper.diagram.GetSystems()) == sorted(s.get_name() for s in mm.diagram.GetSystems())
+        assert sorted(s.get_name() for s in paper.diagram.GetSystems()) == sorted(
+            s.get_name() for s in mm.diagram.GetSystems()
+        )
         _differ(paper.run(run), mm.run(run))
     # With one component there is no spread of means: the same run.
     d = demonstrations_from_table(generate_demonstrations(6, seed=1), n_samples=30)
     model = fit_tpgmm(d, n_components=1)
-    _same_run(*(Station(preset("paper", controller="dual", conventions={"gmr_covariance": c}), model=model).run(run) for c in ("paper", "moment_matched")))
+    _same_run(
+        *(
+            Station(preset("paper", controller="dual", conventions={"gmr_covariance": c}), model=model).run(run)
+            for c in ("paper", "moment_matched")
+        )
+    )
 
 
 def test_the_moving_frame_changes_dual_lqr_only():
@@ -93,7 +103,10 @@ def test_the_moving_frame_changes_dual_lqr_only():
     assert not {"lqr_S", "lqr_T", "combiner"} & names
     _differ(Station(preset("paper")).run(run), dual.run(run))
     for controller in ("inf", "single"):
-        _same_run(Station(preset("paper", controller=controller)).run(run), Station(preset("paper", controller=controller, conventions={"dual_end_state": "moving_frame"})).run(run))
+        _same_run(
+            Station(preset("paper", controller=controller)).run(run),
+            Station(preset("paper", controller=controller, conventions={"dual_end_state": "moving_frame"})).run(run),
+        )
 
 
 def test_the_moving_frame_gains_follow_the_target_at_t0():
@@ -109,7 +122,10 @@ def test_the_moving_frame_gains_follow_the_target_at_t0():
 def test_time_index_changes_every_controller():
     run = Run(goal="central", axis="x", amplitude="high")
     for controller in ("dual", "inf", "single"):
-        _differ(Station(preset("paper", controller=controller)).run(run), Station(preset("paper", controller=controller, conventions={"time_index": "authors"})).run(run))
+        _differ(
+            Station(preset("paper", controller=controller)).run(run),
+            Station(preset("paper", controller=controller, conventions={"time_index": "authors"})).run(run),
+        )
 
 
 PHASE_CODE = "from drake_duallqr.station import Station; from drake_duallqr.scenario import preset, Run; print(repr(Station(preset('paper', conventions=['phase=random'])).phase(Run(goal='y+', axis='yaw'))))"
@@ -120,15 +136,27 @@ def test_the_random_phase_is_the_run_ids_in_any_process():
     run = Run(goal="y+", axis="yaw")
     assert station.run_key(run) == "dual|+0.00|yaw|high|y+"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    other = [float(subprocess.run([sys.executable, "-c", PHASE_CODE], capture_output=True, text=True, check=True, env=env).stdout) for _ in range(2)]
+    other = [
+        float(
+            subprocess.run(
+                [sys.executable, "-c", PHASE_CODE], capture_output=True, text=True, check=True, env=env
+            ).stdout
+        )
+        for _ in range(2)
+    ]
     assert other == [station.phase(run)] * 2 and 0.0 < station.phase(run) < 2 * np.pi
     assert station.phase(Run(goal="y-", axis="yaw")) != station.phase(run)
     assert Station(preset("paper")).phase(run) == 0.0
     # The target starts where its phase says: sin(phase) of the way along its axis.
     r = station.run(Run(goal="central", axis="x", amplitude="high"))
     x_T0 = np.linalg.solve(pose_to_matrix(compose_pose(start_tool_pose(), GOAL)), np.r_[r.x_WT[0, :3], 1.0])[:3]
-    np.testing.assert_allclose(x_T0, [0.15 * np.sin(station.phase(Run(goal="central", axis="x"))), 0.0, 0.0], atol=1e-12)
-    with pytest.raises(ValueError, match="the random-phase convention draws the phase from the run id; the run's own phase must be 0, got 1.0"):
+    np.testing.assert_allclose(
+        x_T0, [0.15 * np.sin(station.phase(Run(goal="central", axis="x"))), 0.0, 0.0], atol=1e-12
+    )
+    with pytest.raises(
+        ValueError,
+        match="the random-phase convention draws the phase from the run id; the run's own phase must be 0, got 1.0",
+    ):
         station.run(Run(phase=1.0))
 
 
@@ -141,7 +169,12 @@ def test_position_ik_puts_the_tool_on_each_command_at_once():
     # the IK's update there, with the command already new): E = e'e / 2 below the solver's 1e-6.
     between = np.mod(r.t * 6.0 + 1e-6, 1.0) > 1e-3
     assert between.sum() == 4 * 96
-    E = [0.5 * float(e @ e) for e in (pose_error(pose_to_matrix(a), pose_to_matrix(d)) for a, d in zip(r.x_WE[between], r.x_WE_desired[between]))]
+    E = [
+        0.5 * float(e @ e)
+        for e in (
+            pose_error(pose_to_matrix(a), pose_to_matrix(d)) for a, d in zip(r.x_WE[between], r.x_WE_desired[between])
+        )
+    ]
     assert max(E) < 1e-6
     diff = Station(preset("paper")).run(Run(goal="central", axis="roll", amplitude="high"))
     _differ(diff, r, at_least=1e-5)
@@ -162,7 +195,12 @@ def test_the_authors_conventions_run_on_the_simulated_robot_too():
     gains from the measured apple and start pose, the IK is the position-level one."""
     from drake_duallqr.drivers.kinematics import tool_pose
     from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, simulated_interfaces
-    from drake_duallqr.hardware_station import HardwareStation, attach_simulated_apple, hardware_scenario, make_apple_source
+    from drake_duallqr.hardware_station import (
+        HardwareStation,
+        attach_simulated_apple,
+        hardware_scenario,
+        make_apple_source,
+    )
     from drake_duallqr.protocol import START_Q
     from drake_duallqr.systems.position_ik import PositionIk
 
@@ -170,7 +208,9 @@ def test_the_authors_conventions_run_on_the_simulated_robot_too():
     robot = SimulatedUr5e(clock=clock)
     source = make_apple_source("sim", clock, tool_pose(START_Q))
     attach_simulated_apple(robot, source)
-    station = HardwareStation(hardware_scenario(rho=-1.2, conventions="authors"), simulated_interfaces(robot), source, clock=clock)
+    station = HardwareStation(
+        hardware_scenario(rho=-1.2, conventions="authors"), simulated_interfaces(robot), source, clock=clock
+    )
     kinds = {type(s) for s in station.diagram.GetSystems()}
     assert {MovingFrameDualLqrController, PositionIk} <= kinds
     result = station.run()

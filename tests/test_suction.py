@@ -9,7 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_duallqr.protocol import GRASP_PRESSURE_BAR
-from drake_duallqr.suction import SPB1_30, BellowsCupParams, SuctionCupParams, lip_ring_gaps, lip_seal, pressure_decays, segment_distance
+from drake_duallqr.suction import (
+    SPB1_30,
+    BellowsCupParams,
+    SuctionCupParams,
+    lip_ring_gaps,
+    lip_seal,
+    pressure_decays,
+    segment_distance,
+)
 
 R, RHO = 0.04, 0.0015
 
@@ -46,8 +54,19 @@ def test_evacuation_reaches_the_threshold_in_18_ms():
     assert sealed == pytest.approx(math.exp(-1.0 / 120.0)) and leak == pytest.approx(math.exp(-1.0 / 24.0))
 
 
-@pytest.mark.parametrize("field, value", [("stroke", 0.0), ("lip_mass", -1.0), ("axial_damping", -0.1), ("lip_tolerance", math.nan),
-                                          ("vacuum_bar", 0.95), ("seal_radius", 0.05), ("max_bend", 2.0), ("chamber_volume", 0.0)])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("stroke", 0.0),
+        ("lip_mass", -1.0),
+        ("axial_damping", -0.1),
+        ("lip_tolerance", math.nan),
+        ("vacuum_bar", 0.95),
+        ("seal_radius", 0.05),
+        ("max_bend", 2.0),
+        ("chamber_volume", 0.0),
+    ],
+)
 def test_bad_bellows_parameters_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field if field not in ("vacuum_bar",) else "vacuum_bar < grasp_threshold_bar"):
         BellowsCupParams(**{field: value})
@@ -61,7 +80,9 @@ def test_a_seated_ring_touches_everywhere():
     assert near == pytest.approx(0.0, abs=1e-15) and far == pytest.approx(0.0, abs=1e-15)
     # Tilted until its axis points at the centre, an off-axis ring sits as evenly.
     axis = np.array([0.3, 0.0, 1.0]) / np.hypot(0.3, 1.0)
-    _, lateral, near, far = lip_ring_gaps([0.01, 0.02, 0.0], axis, np.array([0.01, 0.02, 0.0]) + h * axis, p.seal_radius, R, RHO)
+    _, lateral, near, far = lip_ring_gaps(
+        [0.01, 0.02, 0.0], axis, np.array([0.01, 0.02, 0.0]) + h * axis, p.seal_radius, R, RHO
+    )
     assert lateral == pytest.approx(0.0, abs=1e-12) and near == pytest.approx(far, abs=1e-12)
 
 
@@ -84,8 +105,11 @@ def _h_near_far(g):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.floats(-0.03, 0.03), min_size=3, max_size=3), st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(lambda a: np.linalg.norm(a) > 0.2),
-       st.floats(0.0, 0.06))
+@given(
+    st.lists(st.floats(-0.03, 0.03), min_size=3, max_size=3),
+    st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(lambda a: np.linalg.norm(a) > 0.2),
+    st.floats(0.0, 0.06),
+)
 def test_nearest_and_farthest_points_match_a_sampled_ring(p_WC_offset, axis, lift):
     axis = np.asarray(axis) / np.linalg.norm(axis)
     p_WL = np.array([0.01, -0.02, 0.03])

@@ -47,7 +47,10 @@ def cmd_demos(args) -> int:
     from drake_duallqr.learning import demos as D
 
     if args.from_bag:
-        for option, needed in (("--topic TOPIC (a PoseStamped topic, or a TF child frame with --frame)", args.topic), ("--out FILE (.csv or .parquet)", args.out)):
+        for option, needed in (
+            ("--topic TOPIC (a PoseStamped topic, or a TF child frame with --frame)", args.topic),
+            ("--out FILE (.csv or .parquet)", args.out),
+        ):
             if not needed:  # a usage error, reported as argparse does (status 2)
                 print(f"duallqr demos: error: --from-bag needs {option} (see duallqr demos --help)", file=sys.stderr)
                 raise SystemExit(2)
@@ -64,7 +67,10 @@ def cmd_demos(args) -> int:
             raise UserError(str(exc)) from None
         D.write_demonstration_table(df, args.out)
         if not args.quiet:
-            print(f"wrote {df['demo'].nunique()} demonstrations from {len(args.from_bag)} bags to {args.out}", file=sys.stderr)
+            print(
+                f"wrote {df['demo'].nunique()} demonstrations from {len(args.from_bag)} bags to {args.out}",
+                file=sys.stderr,
+            )
     elif args.demos:
         df = D.read_demonstration_table(args.demos)
         if args.out:  # the set, validated, in another format or place
@@ -105,9 +111,13 @@ def cmd_train(args) -> int:
     if args.select and not 1 <= args.k_min <= args.k_max:
         raise UserError(f"--k-min/--k-max must satisfy 1 <= k-min <= k-max, got {args.k_min}, {args.k_max}")
     if args.select and args.k_max > args.samples // 2:
-        raise UserError(f"--k-max must be at most {args.samples // 2} for {args.samples} samples per demonstration, got {args.k_max}")
+        raise UserError(
+            f"--k-max must be at most {args.samples // 2} for {args.samples} samples per demonstration, got {args.k_max}"
+        )
     if len(args.via_frame or ()) > MAX_EXTRA_FRAMES:
-        raise UserError(f"at most {MAX_EXTRA_FRAMES} --via-frame options (limits.MAX_EXTRA_FRAMES), got {len(args.via_frame)}")
+        raise UserError(
+            f"at most {MAX_EXTRA_FRAMES} --via-frame options (limits.MAX_EXTRA_FRAMES), got {len(args.via_frame)}"
+        )
     for pct in args.via_frame or ():
         if not 0.0 < pct < 100.0:
             raise UserError(f"--via-frame must be a percentage of the task in (0, 100), got {pct:g}")
@@ -123,23 +133,48 @@ def cmd_train(args) -> int:
     if args.select:
         bar = Progress("train --select", args.quiet)
         fit.pop("n_components")
-        best, rows = select_components(demos, range(args.k_min, args.k_max + 1), progress=lambda done, total, elapsed: bar(Counted(done, total, elapsed)), **fit)
-        print(table([[k, f"{bic:.1f}", f"{ll:.1f}", "*" if k == best else ""] for k, bic, ll, _ in rows], ["K", "BIC", "log-likelihood", "best"]))
+        best, rows = select_components(
+            demos,
+            range(args.k_min, args.k_max + 1),
+            progress=lambda done, total, elapsed: bar(Counted(done, total, elapsed)),
+            **fit,
+        )
+        print(
+            table(
+                [[k, f"{bic:.1f}", f"{ll:.1f}", "*" if k == best else ""] for k, bic, ll, _ in rows],
+                ["K", "BIC", "log-likelihood", "best"],
+            )
+        )
         model = next(m for k, _, _, m in rows if k == best)
     else:
         model = fit_tpgmm(demos, **fit)
     model.save(args.out)
     trained = conv.with_assignments([("n_components", model.n_components)])
     extra = [relative_pose(demos.x_W[:, 0], demos.x_W[:, i]).mean(axis=0).round(4).tolist() for i in via]
-    result = {"conventions": trained.training_label, "training_conventions": trained.training(), "extra_frames_in_start_frame": extra, "out": str(args.out), "n_components": model.n_components, "n_demos": demos.n_demos, "n_steps": model.n_steps, "log_likelihood": model.log_likelihood, "bic": model.bic(), **model.info}
+    result = {
+        "conventions": trained.training_label,
+        "training_conventions": trained.training(),
+        "extra_frames_in_start_frame": extra,
+        "out": str(args.out),
+        "n_components": model.n_components,
+        "n_demos": demos.n_demos,
+        "n_steps": model.n_steps,
+        "log_likelihood": model.log_likelihood,
+        "bic": model.bic(),
+        **model.info,
+    }
     if args.json:
         print_json(result)
     elif not args.quiet:
-        print(f"wrote {args.out}: K = {model.n_components}, {demos.n_demos} demonstrations x {model.n_steps} steps, "
-              f"log-likelihood {model.log_likelihood:.1f}, BIC {model.bic():.1f}, EM {'converged' if model.info.get('converged') else 'did not converge'} in {model.info.get('n_iter')} iterations; "
-              f"trained under the {trained.training_label} conventions ({switches(trained.training())})")
+        print(
+            f"wrote {args.out}: K = {model.n_components}, {demos.n_demos} demonstrations x {model.n_steps} steps, "
+            f"log-likelihood {model.log_likelihood:.1f}, BIC {model.bic():.1f}, EM {'converged' if model.info.get('converged') else 'did not converge'} in {model.info.get('n_iter')} iterations; "
+            f"trained under the {trained.training_label} conventions ({switches(trained.training())})"
+        )
         for pose in extra:
-            print(f"  extra frame (mean over demonstrations, in the start frame): simulate with --extra-frame={','.join(f'{v:g}' for v in pose)}")
+            print(
+                f"  extra frame (mean over demonstrations, in the start frame): simulate with --extra-frame={','.join(f'{v:g}' for v in pose)}"
+            )
     return 0
 
 
@@ -169,13 +204,20 @@ def cmd_show(args) -> int:
     sd = {}
     for j, name in enumerate(["start", "end"][: m.n_frames] + [f"frame{j}" for j in range(2, m.n_frames)]):
         _, s = m.frame_trajectory(j, np.array([0.0, 100.0]))
-        sd[name] = {"t0": np.sqrt(np.diagonal(s[0])).round(4).tolist(), "t100": np.sqrt(np.diagonal(s[1])).round(4).tolist()}
+        sd[name] = {
+            "t0": np.sqrt(np.diagonal(s[0])).round(4).tolist(),
+            "t100": np.sqrt(np.diagonal(s[1])).round(4).tolist(),
+        }
     summary["gmr_sd"] = sd
     if args.json:
         print_json(summary)
         return 0
-    print(f"model {path}: K = {m.n_components} components, {m.n_frames} frames, {m.n_steps} steps at {m.rate_hz:g} Hz ({summary['duration_s']:.1f} s)")
-    print(f"log-likelihood {m.log_likelihood:.1f}" + (f", BIC {summary['bic']:.1f}" if summary["bic"] is not None else ""))
+    print(
+        f"model {path}: K = {m.n_components} components, {m.n_frames} frames, {m.n_steps} steps at {m.rate_hz:g} Hz ({summary['duration_s']:.1f} s)"
+    )
+    print(
+        f"log-likelihood {m.log_likelihood:.1f}" + (f", BIC {summary['bic']:.1f}" if summary["bic"] is not None else "")
+    )
     print(f"trained under the {record.training_label} conventions ({switches(record.training())})")
     print("priors          " + " ".join(f"{p:.3f}" for p in m.priors))
     print("component times " + " ".join(f"{t:5.1f}" for t in m.means[:, 0]))
@@ -191,17 +233,31 @@ def _format_run(summary: dict) -> str:
     acc = summary["accuracy"]
     lines = [
         f"{summary['controller']} LQR, rho {summary['rho']:g}, {summary['preset']} preset"
-        + ("" if summary["conventions"] == "paper" else f", {summary['conventions']} conventions") + f", goal {summary['goal']}, "
-        f"oscillation {summary['axis']} {summary['amplitude']}" + (f" + {summary['axis2']} {summary['amplitude2']}" if summary.get("axis2", "none") != "none" else "")
-        + (f", decaying (tau {summary['decay_tau']:g} s)" if summary.get("decay_tau", float("inf")) != float("inf") else ""),
+        + ("" if summary["conventions"] == "paper" else f", {summary['conventions']} conventions")
+        + f", goal {summary['goal']}, "
+        f"oscillation {summary['axis']} {summary['amplitude']}"
+        + (f" + {summary['axis2']} {summary['amplitude2']}" if summary.get("axis2", "none") != "none" else "")
+        + (
+            f", decaying (tau {summary['decay_tau']:g} s)"
+            if summary.get("decay_tau", float("inf")) != float("inf")
+            else ""
+        ),
         f"  final-approach accuracy {acc:.3f} ({'meets' if acc >= REQUIRED_ACCURACY else 'below'} the required {REQUIRED_ACCURACY:g}; {summary['n_final']} samples)",
         f"  distance travelled      {summary['translation_m']:.3f} m, {summary['rotation_rad']:.3f} rad "
         f"(chord variant {summary['rotation_chord']:.3f})",
     ]
     if summary.get("success") is not None:
-        contacts = f"; {summary['contacts']} contacts before, {summary['bounces']} bounces" if summary.get("contacts") is not None else ""
-        lines.append(f"  grasp                   {'success' if summary['success'] else 'failed'}, time {summary['time_to_grasp_s']:.2f} s{contacts}")
-    lines.append(f"  status                  {summary['status']}; simulated {summary['duration_s']:.1f} s in {summary['wall_time_s']:.2f} s wall")
+        contacts = (
+            f"; {summary['contacts']} contacts before, {summary['bounces']} bounces"
+            if summary.get("contacts") is not None
+            else ""
+        )
+        lines.append(
+            f"  grasp                   {'success' if summary['success'] else 'failed'}, time {summary['time_to_grasp_s']:.2f} s{contacts}"
+        )
+    lines.append(
+        f"  status                  {summary['status']}; simulated {summary['duration_s']:.1f} s in {summary['wall_time_s']:.2f} s wall"
+    )
     return "\n".join(lines)
 
 
@@ -230,7 +286,11 @@ def cmd_simulate(args) -> int:
         from drake_duallqr.station import Station, check_reachable, check_station
 
     # Options given on the command line override the YAML scenario or the preset.
-    overrides = {k: v for k, v in (("controller", args.controller), ("rho", args.rho), ("latency_s", args.latency)) if v is not None}
+    overrides = {
+        k: v
+        for k, v in (("controller", args.controller), ("rho", args.rho), ("latency_s", args.latency))
+        if v is not None
+    }
     if args.model:
         overrides["model"] = str(args.model)
     if args.predict:
@@ -246,9 +306,18 @@ def cmd_simulate(args) -> int:
         scenario = preset(args.preset, **overrides)
     if args.conventions or args.convention:
         scenario = scenario.override(conventions=conventions(args, scenario.conventions))
-    run = Run(goal=args.goal, axis=args.axis, amplitude=args.amplitude, frequency=args.frequency, phase=args.phase,
-              decay_tau=args.decay if args.decay else float("inf"), axis2=args.axis2, amplitude2=args.amplitude2,
-              release_angle=args.release_angle, release_phase=args.release_phase)
+    run = Run(
+        goal=args.goal,
+        axis=args.axis,
+        amplitude=args.amplitude,
+        frequency=args.frequency,
+        phase=args.phase,
+        decay_tau=args.decay if args.decay else float("inf"),
+        axis2=args.axis2,
+        amplitude2=args.amplitude2,
+        release_angle=args.release_angle,
+        release_phase=args.release_phase,
+    )
     # Inputs, outputs, the model and the goal's reach before Meshcat starts or any file
     # is written: a refused run leaves everything as it was.
     _simulate_outputs(args, scenario)

@@ -5,7 +5,19 @@ from __future__ import annotations
 import json
 import sys
 
-__all__ = ["UserError", "Interrupted", "EXIT_STOP_UNCONFIRMED", "print_json", "table", "Progress", "Counted", "workers", "note", "conventions", "switches"]
+__all__ = [
+    "UserError",
+    "Interrupted",
+    "EXIT_STOP_UNCONFIRMED",
+    "print_json",
+    "table",
+    "Progress",
+    "Counted",
+    "workers",
+    "note",
+    "conventions",
+    "switches",
+]
 
 
 class UserError(Exception):
@@ -43,7 +55,10 @@ def print_json(obj) -> None:
 
 def table(rows, headers) -> str:
     widths = [max(len(str(r[i])) for r in rows + [headers]) for i in range(len(headers))]
-    line = lambda r: "  ".join(str(v).rjust(w) if i else str(v).ljust(w) for i, (v, w) in enumerate(zip(r, widths)))
+
+    def line(r):
+        return "  ".join(str(v).rjust(w) if i else str(v).ljust(w) for i, (v, w) in enumerate(zip(r, widths)))
+
     return "\n".join([line(headers), line(["-" * w for w in widths])] + [line(r) for r in rows])
 
 
@@ -97,7 +112,9 @@ class Progress:
             return
         self._last = now
         eta = "--" if p.eta_s == float("inf") else f"{p.eta_s:.0f} s"
-        msg = f"{self.label}: {p.done}/{p.total} runs, {p.rate:.1f} runs/s, ETA {eta}" + (f", {p.failed} not ok" if p.failed else "")
+        msg = f"{self.label}: {p.done}/{p.total} runs, {p.rate:.1f} runs/s, ETA {eta}" + (
+            f", {p.failed} not ok" if p.failed else ""
+        )
         if self.tty:
             print("\r\033[K" + msg, end="\n" if final else "", file=sys.stderr, flush=True)
         else:

@@ -52,7 +52,10 @@ def cmd_emulate(args) -> int:
         why, seconds = _serve(args, cell, faults)
         stats = cell.mocap.stats()
     if not args.quiet:  # said once both have been stopped (leaving the block)
-        print(f"emulators stopped {why}, {seconds:.1f} s after start ({stats['frames']} NatNet frames sent, {stats['connects']} NatNet connects)", flush=True)
+        print(
+            f"emulators stopped {why}, {seconds:.1f} s after start ({stats['frames']} NatNet frames sent, {stats['connects']} NatNet connects)",
+            flush=True,
+        )
     return 0
 
 
@@ -62,15 +65,25 @@ def _serve(args, cell, faults) -> tuple:
 
     host = args.host
     say = (lambda *a: None) if args.quiet else (lambda text: print(text, flush=True))
-    say(f"UR e-Series controller emulator on {host}: dashboard 29999, script 30001-30003, RTDE 30004 (no program runs until a client uploads its script)")
-    say(f"OptiTrack Motive emulator (NatNet 3.1) on {host}: commands 1510, data 1511, rigid body 'apple' at 240 Hz (the pendulum, released at {args.release_angle:g} rad)")
+    say(
+        f"UR e-Series controller emulator on {host}: dashboard 29999, script 30001-30003, RTDE 30004 (no program runs until a client uploads its script)"
+    )
+    say(
+        f"OptiTrack Motive emulator (NatNet 3.1) on {host}: commands 1510, data 1511, rigid body 'apple' at 240 Hz (the pendulum, released at {args.release_angle:g} rad)"
+    )
     for spec, at in faults:
         say(f"fault {spec} scheduled" + ("" if at is None else f" at {at:g} s"))
     say("rehearse in another terminal:")
     say(f"  duallqr execute --robot {host} --apple natnet:{host},apple")
     tty = bool(sys.stdin) and sys.stdin.isatty()
-    say(("type a fault's name and Enter to inject it now (" + ", ".join(ROBOT_FAULTS + MOCAP_FAULTS) + "); " if tty else "")
-        + f"Ctrl-C stops the emulators (or after {args.seconds:g} s)")
+    say(
+        (
+            "type a fault's name and Enter to inject it now (" + ", ".join(ROBOT_FAULTS + MOCAP_FAULTS) + "); "
+            if tty
+            else ""
+        )
+        + f"Ctrl-C stops the emulators (or after {args.seconds:g} s)"
+    )
     start, seen, why = time.monotonic(), -1.0, f"after {args.seconds:g} s"
     try:
         while time.monotonic() - start < args.seconds:

@@ -174,9 +174,8 @@ def _interrupted(cmd: str, detail: str) -> int:
 
 def _failed(cmd: str, exc: BaseException, interrupted: bool) -> int:
     """The one line and the exit status of a command that raised ``exc``."""
-    from drake_duallqr.experiments.runner import RunAborted, RunInterrupted  # stdlib only: cheap for every command
-
     from drake_duallqr._limits_os import is_out_of_memory, out_of_memory
+    from drake_duallqr.experiments.runner import RunAborted, RunInterrupted  # stdlib only: cheap for every command
 
     if is_out_of_memory(exc):  # first: what follows imports modules, which needs memory
         return _error(cmd, out_of_memory())
@@ -200,5 +199,8 @@ def _failed(cmd: str, exc: BaseException, interrupted: bool) -> int:
         return _os_error(cmd, exc)
     if os.environ.get("DUALLQR_DEBUG"):  # a bug, not a user error: one line, the traceback on request
         raise exc
-    print(f"duallqr {cmd}: internal error: {type(exc).__name__}: {one_line(exc)} (set DUALLQR_DEBUG=1 for the traceback)", file=sys.stderr)
+    print(
+        f"duallqr {cmd}: internal error: {type(exc).__name__}: {one_line(exc)} (set DUALLQR_DEBUG=1 for the traceback)",
+        file=sys.stderr,
+    )
     return 70

@@ -35,23 +35,42 @@ def cmd_sweep(args) -> int:
     from drake_duallqr.conventions import PAPER
     from drake_duallqr.experiments.sweep import check_sweep, conventions_key, run_sweep, sweep_spec
 
-    spec = sweep_spec(args.preset, controllers=args.controllers, rhos=args.rho, axes=args.axes, amplitudes=args.amplitudes, goals=args.goals,
-                      decay_tau=args.decay, random_phase=args.random_phase or None, axis2=args.axis2, amplitude2=args.amplitude2,
-                      model=str(args.model) if args.model else None, conventions=conventions(args, PAPER))
+    spec = sweep_spec(
+        args.preset,
+        controllers=args.controllers,
+        rhos=args.rho,
+        axes=args.axes,
+        amplitudes=args.amplitudes,
+        goals=args.goals,
+        decay_tau=args.decay,
+        random_phase=args.random_phase or None,
+        axis2=args.axis2,
+        amplitude2=args.amplitude2,
+        model=str(args.model) if args.model else None,
+        conventions=conventions(args, PAPER),
+    )
     key = conventions_key(spec)  # the conventions the runs really use (with the model's training ones)
     out = _out_dir(args, Path("results") / (args.preset + (f"-{key}" if key else "")))
     check_sweep(spec, out)  # refused before the first line is printed
     n = workers(args)
     if not args.quiet:
         print(f"sweep '{args.preset}': {spec.n_runs} runs -> {out}", file=sys.stderr)
-    summary = run_sweep(spec, out, workers=n, progress=Progress("sweep", args.quiet), scheduler=args.scheduler,
-                        notify=lambda text: note(args, text.removeprefix("note: ")))
+    summary = run_sweep(
+        spec,
+        out,
+        workers=n,
+        progress=Progress("sweep", args.quiet),
+        scheduler=args.scheduler,
+        notify=lambda text: note(args, text.removeprefix("note: ")),
+    )
     if summary.get("note"):
         note(args, summary["note"].removeprefix("note: "))
     if args.json:
         print_json(summary)
     elif not args.quiet:
-        print(f"{summary['ran']} runs in {summary['wall_time_s']:.1f} s ({summary['skipped']} already done, {summary['not_ok']} not ok); results in {summary['out']}")
+        print(
+            f"{summary['ran']} runs in {summary['wall_time_s']:.1f} s ({summary['skipped']} already done, {summary['not_ok']} not ok); results in {summary['out']}"
+        )
     return 0
 
 
@@ -61,8 +80,18 @@ def cmd_grasp(args) -> int:
 
     rhos = check_options(args.rho or GRASP_RHOS, args.trials, args.controller, str(args.model or ""))
     out = _out_dir(args, Path("results/grasp"))
-    summary = run_grasp(out, rhos=rhos, trials=args.trials, seed=args.seed, controller=args.controller, model=str(args.model or ""),
-                        workers=workers(args), scheduler=args.scheduler, progress=Progress("grasp", args.quiet), latency_model=args.latency_model)
+    summary = run_grasp(
+        out,
+        rhos=rhos,
+        trials=args.trials,
+        seed=args.seed,
+        controller=args.controller,
+        model=str(args.model or ""),
+        workers=workers(args),
+        scheduler=args.scheduler,
+        progress=Progress("grasp", args.quiet),
+        latency_model=args.latency_model,
+    )
     if args.json:
         print_json(summary)
         return 0
@@ -70,15 +99,34 @@ def cmd_grasp(args) -> int:
     def num(v, f):
         return "-" if v is None or v != v else format(v, f)
 
-    rows = [[f"{r['rho']:g}", f"{int(r['successes'])}/{int(r['trials'])}", f"{r['time_to_grasp_s']:.2f}", num(r["time_sd_s"], ".2f"), f"{r['accuracy']:.3f}",
-             f"{r['translation_m']:.3f}", num(r["contacts"], ".1f"), num(r["bounces"], ".1f")] for r in summary["per_rho"]]
+    rows = [
+        [
+            f"{r['rho']:g}",
+            f"{int(r['successes'])}/{int(r['trials'])}",
+            f"{r['time_to_grasp_s']:.2f}",
+            num(r["time_sd_s"], ".2f"),
+            f"{r['accuracy']:.3f}",
+            f"{r['translation_m']:.3f}",
+            num(r["contacts"], ".1f"),
+            num(r["bounces"], ".1f"),
+        ]
+        for r in summary["per_rho"]
+    ]
     print(table(rows, ["rho", "grasped", "time (s)", "sd (s)", "accuracy", "translation (m)", "contacts", "bounces"]))
-    fastest = "none grasped" if summary["fastest_rho"] is None else f"rho = {summary['fastest_rho']:g} ({summary['fastest_time_s']:.2f} s"
-    print(f"success {summary['successes']}/{summary['attempts']} ({100 * summary['success_rate']:.0f} %; paper {PAPER['successes']}/{PAPER['attempts']}, "
-          f"{100 * PAPER['successes'] / PAPER['attempts']:.0f} %); fastest at {fastest}{'' if summary['fastest_rho'] is None else ';'} "
-          f"paper {PAPER['fastest_rho']:g}, {PAPER['fastest_time_s']:g} s)")
+    fastest = (
+        "none grasped"
+        if summary["fastest_rho"] is None
+        else f"rho = {summary['fastest_rho']:g} ({summary['fastest_time_s']:.2f} s"
+    )
+    print(
+        f"success {summary['successes']}/{summary['attempts']} ({100 * summary['success_rate']:.0f} %; paper {PAPER['successes']}/{PAPER['attempts']}, "
+        f"{100 * PAPER['successes'] / PAPER['attempts']:.0f} %); fastest at {fastest}{'' if summary['fastest_rho'] is None else ';'} "
+        f"paper {PAPER['fastest_rho']:g}, {PAPER['fastest_time_s']:g} s)"
+    )
     for f in summary["failures"]:
-        print(f"failed: rho {f['rho']:g} trial {f['trial']}: {f['failure']} ({num(f['contacts'], '.0f')} contacts, {num(f['bounces'], '.0f')} bounces)")
+        print(
+            f"failed: rho {f['rho']:g} trial {f['trial']}: {f['failure']} ({num(f['contacts'], '.0f')} contacts, {num(f['bounces'], '.0f')} bounces)"
+        )
     print(f"wrote {summary['trials_file']} and {len(summary['figures'])} figures in {out}")
     return 0
 
@@ -88,7 +136,13 @@ def cmd_ablation(args) -> int:
 
     ablation_tasks(args.variants)  # unknown variant names are refused before anything else
     out = _out_dir(args, Path("results/ablation"), "OUT")
-    df = run_ablation(out, variants=args.variants, workers=workers(args), scheduler=args.scheduler, progress=Progress("ablation", args.quiet))
+    df = run_ablation(
+        out,
+        variants=args.variants,
+        workers=workers(args),
+        scheduler=args.scheduler,
+        progress=Progress("ablation", args.quiet),
+    )
     print(ablation_table(df), end="")
     return 0
 
@@ -97,7 +151,9 @@ def cmd_beyond(args) -> int:
     from drake_duallqr.experiments.beyond import latency_table, predictor_grasp_table, run_beyond
 
     out = _out_dir(args, Path("results/beyond"), "OUT")
-    paper, grasp = run_beyond(out, workers=workers(args), scheduler=args.scheduler, progress=Progress("beyond", args.quiet))
+    paper, grasp = run_beyond(
+        out, workers=workers(args), scheduler=args.scheduler, progress=Progress("beyond", args.quiet)
+    )
     print(latency_table(paper))
     print(predictor_grasp_table(grasp))
     return 0
@@ -108,8 +164,13 @@ def cmd_sensitivity(args) -> int:
 
     out = _out_dir(args, Path("results/sensitivity"), "OUT")
     if not args.quiet:
-        print(f"sensitivity: training {len(grid())} models (K and seed as the shipped model's), then DualLQR runs", file=sys.stderr)
-    summary, _ = run_sensitivity(out, workers=workers(args), scheduler=args.scheduler, progress=Progress("sensitivity", args.quiet))
+        print(
+            f"sensitivity: training {len(grid())} models (K and seed as the shipped model's), then DualLQR runs",
+            file=sys.stderr,
+        )
+    summary, _ = run_sensitivity(
+        out, workers=workers(args), scheduler=args.scheduler, progress=Progress("sensitivity", args.quiet)
+    )
     print(sensitivity_table(summary), end="")
     return 0
 
@@ -125,18 +186,33 @@ def cmd_attribution(args) -> int:
         from drake_duallqr.experiments.attribution import run_em_seeds
         from drake_duallqr.experiments.attribution_table import em_seed_markdown
 
-        summaries = run_em_seeds(out, args.em_seeds, args.variants, workers=workers(args), scheduler=args.scheduler,
-                                 progress=Progress("attribution", args.quiet), train_progress=Progress("attribution: training", args.quiet))
+        summaries = run_em_seeds(
+            out,
+            args.em_seeds,
+            args.variants,
+            workers=workers(args),
+            scheduler=args.scheduler,
+            progress=Progress("attribution", args.quiet),
+            train_progress=Progress("attribution: training", args.quiet),
+        )
         print(em_seed_markdown(summaries), end="")
         if not args.quiet:
             print(f"wrote {out / 'em_seeds.md'} and {out / 'em_seeds.parquet'}", file=sys.stderr)
         return 0
-    summary, _ = run_attribution(out, names=args.variants, workers=workers(args), scheduler=args.scheduler,
-                                 progress=Progress("attribution", args.quiet), train_progress=Progress("attribution: training", args.quiet))
+    summary, _ = run_attribution(
+        out,
+        names=args.variants,
+        workers=workers(args),
+        scheduler=args.scheduler,
+        progress=Progress("attribution", args.quiet),
+        train_progress=Progress("attribution: training", args.quiet),
+    )
     written = write_table1(out, args.paper, args.authors)
     print(attribution_markdown(summary), end="")
     if not args.quiet:
-        print(f"wrote {out / 'attribution.md'} and " + ", ".join(Path(f).name for f in written["files"]), file=sys.stderr)
+        print(
+            f"wrote {out / 'attribution.md'} and " + ", ".join(Path(f).name for f in written["files"]), file=sys.stderr
+        )
     return 0
 
 

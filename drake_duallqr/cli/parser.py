@@ -12,12 +12,27 @@ import math
 from pathlib import Path
 
 from drake_duallqr.cli.commands import cmd_demos, cmd_show, cmd_simulate, cmd_train
-from drake_duallqr.cli.experiments import cmd_ablation, cmd_attribution, cmd_beyond, cmd_grasp, cmd_report, cmd_sensitivity, cmd_sweep
 from drake_duallqr.cli.emulate import cmd_emulate
+from drake_duallqr.cli.experiments import (
+    cmd_ablation,
+    cmd_attribution,
+    cmd_beyond,
+    cmd_grasp,
+    cmd_report,
+    cmd_sensitivity,
+    cmd_sweep,
+)
 from drake_duallqr.cli.robot import cmd_execute
 from drake_duallqr.conventions import NAMED, PAPER, SWITCHES
 from drake_duallqr.limits import (
-    MAX_DEMO_RATE_HZ, MAX_GRID_VALUES, MAX_MOCAP_LATENCY_S, MAX_POSE_AGE_S, MAX_REG_COVAR, MAX_SEED, MAX_STALE_S, MAX_WORKSPACE_MARGIN_M,
+    MAX_DEMO_RATE_HZ,
+    MAX_GRID_VALUES,
+    MAX_MOCAP_LATENCY_S,
+    MAX_POSE_AGE_S,
+    MAX_REG_COVAR,
+    MAX_SEED,
+    MAX_STALE_S,
+    MAX_WORKSPACE_MARGIN_M,
     MIN_RHO_STEP,
 )
 
@@ -43,7 +58,9 @@ def _goal_arg(s):
         try:
             v = [float(x) for x in s.split(",")]
         except ValueError:
-            raise argparse.ArgumentTypeError(f"a goal is a name or six numbers x,y,z,roll,pitch,yaw, got {s!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"a goal is a name or six numbers x,y,z,roll,pitch,yaw, got {s!r}"
+            ) from None
         if len(v) != 6:
             raise argparse.ArgumentTypeError(f"a goal needs six numbers x,y,z,roll,pitch,yaw, got {len(v)}")
         return v
@@ -87,7 +104,9 @@ def _rho_range(s):
         if step <= 0 or b < a:
             raise argparse.ArgumentTypeError(f"expected start <= stop and step > 0, got {s!r}")
         if step < MIN_RHO_STEP:
-            raise argparse.ArgumentTypeError(f"expected a step of at least {MIN_RHO_STEP:g} (grid values are kept to 1e-6), got {s!r}")
+            raise argparse.ArgumentTypeError(
+                f"expected a step of at least {MIN_RHO_STEP:g} (grid values are kept to 1e-6), got {s!r}"
+            )
         n = math.floor((b - a) / step + 1e-9) + 1
         if n > MAX_GRID_VALUES:
             raise argparse.ArgumentTypeError(f"expected at most {MAX_GRID_VALUES} values, {s!r} gives {n:,}")
@@ -132,7 +151,9 @@ def _bounded_float(low: float, high: float, unit: str):
     def parse(s):
         v = _finite_float(s)
         if not (low < v <= high if low == 0.0 else low <= v <= high):
-            raise argparse.ArgumentTypeError(f"expected a number in {'(' if low == 0.0 else '['}{low:g}, {high:g}] {unit}, got {s}")
+            raise argparse.ArgumentTypeError(
+                f"expected a number in {'(' if low == 0.0 else '['}{low:g}, {high:g}] {unit}, got {s}"
+            )
         return v
 
     return parse
@@ -150,6 +171,7 @@ def _positive_float(s):
 
 def _rate(top):
     """A positive finite rate in Hz, at most ``top``."""
+
     def parse(s):
         v = _positive_float(s)
         if v > top:
@@ -161,6 +183,7 @@ def _rate(top):
 
 def _at_most(top, unit, parse=None):
     """A number of ``parse`` (default positive), at most ``top`` (a safety bound of limits)."""
+
     def bounded(s):
         v = (parse or _positive_float)(s)
         if v > top:
@@ -182,7 +205,9 @@ def _reg(s):
     """A covariance regularisation: positive, at most MAX_REG_COVAR."""
     v = _positive_float(s)
     if v > MAX_REG_COVAR:
-        raise argparse.ArgumentTypeError(f"expected at most {MAX_REG_COVAR:g} (limits: (0.1 m)^2 on every variance), got {s}")
+        raise argparse.ArgumentTypeError(
+            f"expected at most {MAX_REG_COVAR:g} (limits: (0.1 m)^2 on every variance), got {s}"
+        )
     return v
 
 
@@ -196,9 +221,21 @@ def _convention_arg(s):
 
 def _add_convention_args(p, what: str) -> None:
     """--conventions and --convention (drake_duallqr.conventions)."""
-    p.add_argument("--conventions", choices=list(NAMED), default=None, help=f"{what}: the paper's equations or the authors' code, every switch (default: the preset's, paper)")
-    p.add_argument("--convention", type=_convention_arg, action="append", default=[], metavar="NAME=VALUE",
-                   help="set one switch, after --conventions (repeatable): " + "; ".join(f"{n} {'|'.join(map(str, v))}" for n, v in SWITCHES.items()))
+    p.add_argument(
+        "--conventions",
+        choices=list(NAMED),
+        default=None,
+        help=f"{what}: the paper's equations or the authors' code, every switch (default: the preset's, paper)",
+    )
+    p.add_argument(
+        "--convention",
+        type=_convention_arg,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="set one switch, after --conventions (repeatable): "
+        + "; ".join(f"{n} {'|'.join(map(str, v))}" for n, v in SWITCHES.items()),
+    )
 
 
 class _Parser(argparse.ArgumentParser):
@@ -210,8 +247,15 @@ class _Parser(argparse.ArgumentParser):
 
 def _add_executor_args(p) -> None:
     """--workers and --scheduler: where an experiment's runs go (experiments/runner.py)."""
-    p.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default and at most: the usable cores)")
-    p.add_argument("--scheduler", default=None, help="run on a Dask cluster: tcp://HOST:PORT, or 'local' for a local cluster")
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="local worker processes (default and at most: the usable cores)",
+    )
+    p.add_argument(
+        "--scheduler", default=None, help="run on a Dask cluster: tcp://HOST:PORT, or 'local' for a local cluster"
+    )
 
 
 #: The exit statuses of every command (cli/entry.py), shown by ``duallqr --help``.
@@ -230,8 +274,12 @@ EXIT_STATUSES = """exit status:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="duallqr", description="DualLQR: learning from demonstration for grasping oscillating apples, in Drake.",
-                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EXIT_STATUSES)
+    p = _Parser(
+        prog="duallqr",
+        description="DualLQR: learning from demonstration for grasping oscillating apples, in Drake.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=EXIT_STATUSES,
+    )
     p.add_argument("--version", action="version", version="%(prog)s " + __import__("drake_duallqr").__version__)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -239,14 +287,36 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument("--verbose", action="store_true", help="keep Drake's log lines and numpy's warnings on stderr")
 
     d = sub.add_parser("demos", parents=[common], help="generate synthetic demonstrations, or print a set's statistics")
-    d.add_argument("--out", type=Path, help="write a generated set (or, with --demos, that set; with --from-bag, the bags' demonstrations) to FILE (.csv or .parquet); never one of the inputs")
+    d.add_argument(
+        "--out",
+        type=Path,
+        help="write a generated set (or, with --demos, that set; with --from-bag, the bags' demonstrations) to FILE (.csv or .parquet); never one of the inputs",
+    )
     d.add_argument("--demos", type=Path, help="statistics of this file instead of the shipped set")
     d.add_argument("--n", type=_positive_int, default=40, help="number of demonstrations to generate (default 40)")
     d.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
-    d.add_argument("--rate", type=_rate(MAX_DEMO_RATE_HZ), default=20.0, help="recording rate of generated demonstrations, or the rate bags are resampled at, Hz (default 20)")
-    d.add_argument("--from-bag", type=Path, nargs="+", metavar="BAG", help="convert rosbag2 files (sqlite3 or MCAP; one bag = one demonstration) to --out (needs the ros extra)")
-    d.add_argument("--topic", help="with --from-bag: the geometry_msgs/PoseStamped topic of the tool pose, or with --frame the tool's TF child frame")
-    d.add_argument("--frame", metavar="BASE", help="with --from-bag: the base frame (poses through /tf from BASE to --topic, or the frame_id a PoseStamped topic must have)")
+    d.add_argument(
+        "--rate",
+        type=_rate(MAX_DEMO_RATE_HZ),
+        default=20.0,
+        help="recording rate of generated demonstrations, or the rate bags are resampled at, Hz (default 20)",
+    )
+    d.add_argument(
+        "--from-bag",
+        type=Path,
+        nargs="+",
+        metavar="BAG",
+        help="convert rosbag2 files (sqlite3 or MCAP; one bag = one demonstration) to --out (needs the ros extra)",
+    )
+    d.add_argument(
+        "--topic",
+        help="with --from-bag: the geometry_msgs/PoseStamped topic of the tool pose, or with --frame the tool's TF child frame",
+    )
+    d.add_argument(
+        "--frame",
+        metavar="BASE",
+        help="with --from-bag: the base frame (poses through /tf from BASE to --topic, or the frame_id a PoseStamped topic must have)",
+    )
     d.add_argument("--stats", action="store_true", help="print the set's statistics as a table")
     d.add_argument("--json", action="store_true", help="print the statistics as one JSON object on the last line")
     d.add_argument("--quiet", action="store_true", help="no progress or status messages")
@@ -254,17 +324,47 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train", parents=[common], help="fit a TP-GMM to demonstrations and write a model file")
     t.add_argument("--demos", type=Path, help="demonstration file (.csv or .parquet; default the shipped set)")
-    t.add_argument("--components", "-K", type=_positive_int, default=None, help="number of Gaussian components (default: the conventions' n_components, 6 for paper, 5 for authors)")
+    t.add_argument(
+        "--components",
+        "-K",
+        type=_positive_int,
+        default=None,
+        help="number of Gaussian components (default: the conventions' n_components, 6 for paper, 5 for authors)",
+    )
     t.add_argument("--select", action="store_true", help="choose K by BIC over --k-min..--k-max")
     t.add_argument("--k-min", type=_positive_int, default=2)
     t.add_argument("--k-max", type=_positive_int, default=12)
-    t.add_argument("--via-frame", type=_finite_float, action="append", metavar="PERCENT", help="add a task frame at each demonstration's pose at PERCENT of the task (repeatable; beyond the paper)")
-    t.add_argument("--samples", type=_positive_int, default=96, help="resampled length N of each demonstration (default 96: 16 s at 6 Hz)")
-    t.add_argument("--rate", type=_positive_float, default=6.0, help="model steps per second at execution (default 6); --samples / --rate is the task's duration, at most 600 s")
+    t.add_argument(
+        "--via-frame",
+        type=_finite_float,
+        action="append",
+        metavar="PERCENT",
+        help="add a task frame at each demonstration's pose at PERCENT of the task (repeatable; beyond the paper)",
+    )
+    t.add_argument(
+        "--samples",
+        type=_positive_int,
+        default=96,
+        help="resampled length N of each demonstration (default 96: 16 s at 6 Hz)",
+    )
+    t.add_argument(
+        "--rate",
+        type=_positive_float,
+        default=6.0,
+        help="model steps per second at execution (default 6); --samples / --rate is the task's duration, at most 600 s",
+    )
     t.add_argument("--reg", type=_reg, default=1e-8, help="covariance regularisation (default 1e-8)")
     t.add_argument("--seed", type=_seed, default=0)
-    t.add_argument("--out", type=Path, default=Path("model.npz"), help="model file to write (.npz; default model.npz); never the --demos file")
-    _add_convention_args(t, "train as the paper or as the authors' code did (frame transform, EM start, K, pairing); the model file records them")
+    t.add_argument(
+        "--out",
+        type=Path,
+        default=Path("model.npz"),
+        help="model file to write (.npz; default model.npz); never the --demos file",
+    )
+    _add_convention_args(
+        t,
+        "train as the paper or as the authors' code did (frame transform, EM start, K, pairing); the model file records them",
+    )
     t.add_argument("--json", action="store_true")
     t.add_argument("--quiet", action="store_true")
     t.set_defaults(func=cmd_train)
@@ -274,72 +374,243 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_show)
 
-    m = sub.add_parser("simulate", parents=[common], help="run one scenario in Drake; print metrics, write a Meshcat replay")
-    m.add_argument("--controller", choices=["dual", "inf", "single"], default=None, help="DualLQR, InfLQR or Single LQR (default dual)")
+    m = sub.add_parser(
+        "simulate", parents=[common], help="run one scenario in Drake; print metrics, write a Meshcat replay"
+    )
+    m.add_argument(
+        "--controller",
+        choices=["dual", "inf", "single"],
+        default=None,
+        help="DualLQR, InfLQR or Single LQR (default dual)",
+    )
     m.add_argument("--rho", type=_finite_float, default=None, help="control cost: R = 10^rho I (default 0)")
-    m.add_argument("--axis", choices=["none", "x", "y", "z", "roll", "pitch", "yaw"], default="x", help="oscillation axis in the target's own frame (default x)")
-    m.add_argument("--amplitude", type=_amplitude_arg, default="high", help="none, low, medium, high (paper levels) or metres/radians (default high)")
+    m.add_argument(
+        "--axis",
+        choices=["none", "x", "y", "z", "roll", "pitch", "yaw"],
+        default="x",
+        help="oscillation axis in the target's own frame (default x)",
+    )
+    m.add_argument(
+        "--amplitude",
+        type=_amplitude_arg,
+        default="high",
+        help="none, low, medium, high (paper levels) or metres/radians (default high)",
+    )
     m.add_argument("--frequency", type=_finite_float, default=1.0, help="oscillation frequency, rad/s (default 1)")
-    m.add_argument("--decay", type=_positive_float, default=None, help="oscillation decay time constant, s (default none: the paper's undamped sinusoid)")
+    m.add_argument(
+        "--decay",
+        type=_positive_float,
+        default=None,
+        help="oscillation decay time constant, s (default none: the paper's undamped sinusoid)",
+    )
     m.add_argument("--phase", type=_finite_float, default=0.0, help="oscillation phase at t = 0, rad (default 0)")
-    m.add_argument("--axis2", choices=["none", "x", "y", "z", "roll", "pitch", "yaw"], default="none", help="a second, simultaneous oscillation axis (e.g. x with pitch, like the real apple)")
-    m.add_argument("--amplitude2", type=_amplitude_arg, default=0.0, help="amplitude of the second axis (level or number)")
-    m.add_argument("--release-angle", type=_finite_float, default=0.30, help="grasp preset: pendulum amplitude at release, rad (default 0.30)")
-    m.add_argument("--release-phase", type=_finite_float, default=0.0, help="grasp preset: swing phase at t = 0, rad (default 0: released at rest from the extreme)")
-    m.add_argument("--goal", type=_goal_arg, default="central", help="central, x+, x-, y+, y-, z+, z-, roll+, roll-, yaw+, yaw- or x,y,z,roll,pitch,yaw in the start frame")
-    m.add_argument("--preset", choices=["paper", "grasp", "authors"], default="paper", help="paper: kinematic arm, 6 Hz (default); grasp: dynamic arm behind UR's servoJ filter, 120 Hz, motion-capture delay, bellows suction cup; authors: paper with the authors' conventions")
-    _add_convention_args(m, "run as the paper's equations or as the authors' code (the model must share the frame transform)")
-    m.add_argument("--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)")
+    m.add_argument(
+        "--axis2",
+        choices=["none", "x", "y", "z", "roll", "pitch", "yaw"],
+        default="none",
+        help="a second, simultaneous oscillation axis (e.g. x with pitch, like the real apple)",
+    )
+    m.add_argument(
+        "--amplitude2", type=_amplitude_arg, default=0.0, help="amplitude of the second axis (level or number)"
+    )
+    m.add_argument(
+        "--release-angle",
+        type=_finite_float,
+        default=0.30,
+        help="grasp preset: pendulum amplitude at release, rad (default 0.30)",
+    )
+    m.add_argument(
+        "--release-phase",
+        type=_finite_float,
+        default=0.0,
+        help="grasp preset: swing phase at t = 0, rad (default 0: released at rest from the extreme)",
+    )
+    m.add_argument(
+        "--goal",
+        type=_goal_arg,
+        default="central",
+        help="central, x+, x-, y+, y-, z+, z-, roll+, roll-, yaw+, yaw- or x,y,z,roll,pitch,yaw in the start frame",
+    )
+    m.add_argument(
+        "--preset",
+        choices=["paper", "grasp", "authors"],
+        default="paper",
+        help="paper: kinematic arm, 6 Hz (default); grasp: dynamic arm behind UR's servoJ filter, 120 Hz, motion-capture delay, bellows suction cup; authors: paper with the authors' conventions",
+    )
+    _add_convention_args(
+        m, "run as the paper's equations or as the authors' code (the model must share the frame transform)"
+    )
+    m.add_argument(
+        "--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)"
+    )
     m.add_argument("--model", type=Path, help="model file (default the shipped model)")
-    m.add_argument("--extra-frame", type=_goal_arg, action="append", metavar="POSE", help="a fixed extra task frame x,y,z,roll,pitch,yaw in the start frame, for a model trained with --via-frame (repeatable)")
-    m.add_argument("--predict", action="store_true", help="compensate the latency with the target predictor (beyond the paper)")
-    m.add_argument("--config", type=Path, help="scenario YAML (fields of drake_duallqr.scenario.Scenario); options given here override it")
+    m.add_argument(
+        "--extra-frame",
+        type=_goal_arg,
+        action="append",
+        metavar="POSE",
+        help="a fixed extra task frame x,y,z,roll,pitch,yaw in the start frame, for a model trained with --via-frame (repeatable)",
+    )
+    m.add_argument(
+        "--predict", action="store_true", help="compensate the latency with the target predictor (beyond the paper)"
+    )
+    m.add_argument(
+        "--config",
+        type=Path,
+        help="scenario YAML (fields of drake_duallqr.scenario.Scenario); options given here override it",
+    )
     m.add_argument("--meshcat", action="store_true", help="serve Meshcat live on localhost and run in real time")
-    m.add_argument("--record", type=Path, default=Path("replay.html"), help="self-contained Meshcat replay to write (default replay.html)")
+    m.add_argument(
+        "--record",
+        type=Path,
+        default=Path("replay.html"),
+        help="self-contained Meshcat replay to write (default replay.html)",
+    )
     m.add_argument("--no-replay", action="store_true", help="do not write the replay (faster)")
     m.add_argument("--out", type=Path, help="write the 30 Hz samples to FILE.parquet")
     m.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
     m.add_argument("--json", action="store_true", help="print the run's metrics as one JSON object on the last line")
     m.set_defaults(func=cmd_simulate)
 
-    x = sub.add_parser("execute", parents=[common], help="run a controller on a UR5e over ur_rtde (or the simulated one) against a live apple pose, in real time, with safety checks (docs/robot.md)")
-    x.add_argument("--robot", default="sim", metavar="HOST|sim", help="the robot's host name or IP address, or sim: the simulated UR5e behind the same interfaces (default sim)")
-    x.add_argument("--apple", default="sim", metavar="SOURCE", help="natnet:SERVER[,BODY] (OptiTrack), replay:FILE (a CSV/Parquet pose log) or sim (the pendulum; default)")
-    x.add_argument("--controller", choices=["dual", "inf", "single"], default=None, help="DualLQR, InfLQR or Single LQR (default dual)")
+    x = sub.add_parser(
+        "execute",
+        parents=[common],
+        help="run a controller on a UR5e over ur_rtde (or the simulated one) against a live apple pose, in real time, with safety checks (docs/robot.md)",
+    )
+    x.add_argument(
+        "--robot",
+        default="sim",
+        metavar="HOST|sim",
+        help="the robot's host name or IP address, or sim: the simulated UR5e behind the same interfaces (default sim)",
+    )
+    x.add_argument(
+        "--apple",
+        default="sim",
+        metavar="SOURCE",
+        help="natnet:SERVER[,BODY] (OptiTrack), replay:FILE (a CSV/Parquet pose log) or sim (the pendulum; default)",
+    )
+    x.add_argument(
+        "--controller",
+        choices=["dual", "inf", "single"],
+        default=None,
+        help="DualLQR, InfLQR or Single LQR (default dual)",
+    )
     x.add_argument("--rho", type=_finite_float, default=None, help="control cost: R = 10^rho I (default 0)")
     x.add_argument("--model", type=Path, help="model file (default the shipped model)")
-    x.add_argument("--dry-run", action="store_true", help="compute, check and log every command, send none (no servoJ, no IO); the log shows the arm as if it followed")
-    x.add_argument("--calibration", type=Path, help="natnet: YAML/JSON with X_W_M (mocap frame in the robot world) and X_B_T (target in the rigid body)")
-    x.add_argument("--mocap-latency", type=_at_most(MAX_MOCAP_LATENCY_S, "s", _nonnegative_float), default=None, help="added to every apple pose's age, s (natnet: Motive's reported latency; sim default 0.011)")
-    x.add_argument("--lookahead", dest="lookahead_time", type=_positive_float, default=None, help="servoJ look-ahead time, s (0.03..0.2; default 0.03)")
+    x.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="compute, check and log every command, send none (no servoJ, no IO); the log shows the arm as if it followed",
+    )
+    x.add_argument(
+        "--calibration",
+        type=Path,
+        help="natnet: YAML/JSON with X_W_M (mocap frame in the robot world) and X_B_T (target in the rigid body)",
+    )
+    x.add_argument(
+        "--mocap-latency",
+        type=_at_most(MAX_MOCAP_LATENCY_S, "s", _nonnegative_float),
+        default=None,
+        help="added to every apple pose's age, s (natnet: Motive's reported latency; sim default 0.011)",
+    )
+    x.add_argument(
+        "--lookahead",
+        dest="lookahead_time",
+        type=_positive_float,
+        default=None,
+        help="servoJ look-ahead time, s (0.03..0.2; default 0.03)",
+    )
     x.add_argument("--gain", type=_positive_float, default=None, help="servoJ gain (100..2000; default 600)")
-    x.add_argument("--step-fraction", type=_positive_float, default=None, help="joint step cap per tick as a fraction of the UR5e speed limits (default 0.5)")
-    x.add_argument("--workspace-margin", type=_at_most(MAX_WORKSPACE_MARGIN_M, "m"), default=None, help="workspace box margin around the start pose and the first apple pose, m (default 0.25)")
-    x.add_argument("--max-pose-age", type=_at_most(MAX_POSE_AGE_S, "s"), default=None, help="hold the arm while the apple pose is older than this, s (default 0.1)")
-    x.add_argument("--max-stale", type=_at_most(MAX_STALE_S, "s"), default=None, help="stop (stopJ) once the apple pose has been stale this long, s (default 1.0)")
-    x.add_argument("--seal-below", type=_positive_float, default=None, help="vacuum reading (analog input 0) under which the cup is sealed and the servo stops (default 1.0)")
-    x.add_argument("--out", type=Path, help="write the 30 Hz samples (simulate's columns + joints, commanded joints, apple age) to FILE.parquet")
+    x.add_argument(
+        "--step-fraction",
+        type=_positive_float,
+        default=None,
+        help="joint step cap per tick as a fraction of the UR5e speed limits (default 0.5)",
+    )
+    x.add_argument(
+        "--workspace-margin",
+        type=_at_most(MAX_WORKSPACE_MARGIN_M, "m"),
+        default=None,
+        help="workspace box margin around the start pose and the first apple pose, m (default 0.25)",
+    )
+    x.add_argument(
+        "--max-pose-age",
+        type=_at_most(MAX_POSE_AGE_S, "s"),
+        default=None,
+        help="hold the arm while the apple pose is older than this, s (default 0.1)",
+    )
+    x.add_argument(
+        "--max-stale",
+        type=_at_most(MAX_STALE_S, "s"),
+        default=None,
+        help="stop (stopJ) once the apple pose has been stale this long, s (default 1.0)",
+    )
+    x.add_argument(
+        "--seal-below",
+        type=_positive_float,
+        default=None,
+        help="vacuum reading (analog input 0) under which the cup is sealed and the servo stops (default 1.0)",
+    )
+    x.add_argument(
+        "--out",
+        type=Path,
+        help="write the 30 Hz samples (simulate's columns + joints, commanded joints, apple age) to FILE.parquet",
+    )
     x.add_argument("--commands", type=Path, help="write every tick's command (t, action, q0..q5) to FILE.parquet")
     x.add_argument("--record", type=Path, help="write a self-contained Meshcat replay of the run to FILE.html")
     x.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
     x.add_argument("--json", action="store_true", help="print the run's metrics as one JSON object on the last line")
     x.set_defaults(func=cmd_execute)
 
-    e = sub.add_parser("emulate", parents=[common], help="rehearse the cell offline: an emulated UR e-Series controller and OptiTrack Motive on a loopback address, "
-                       "for execute's real ur_rtde and natnet clients (docs/robot.md)")
-    e.add_argument("--host", default="127.0.0.1", metavar="ADDRESS", help="loopback address to serve on, 127.0.0.0/8 only (default 127.0.0.1)")
-    e.add_argument("--seconds", type=_bounded_float(0.0, 86400.0, "s"), default=3600.0, help="stop by itself after this long, s (at most a day; default 3600)")
-    e.add_argument("--release-angle", type=_bounded_float(-1.2, 1.2, "rad"), default=0.3, help="the pendulum apple's release angle, rad (|angle| <= 1.2; default 0.3)")
-    e.add_argument("--fault", action="append", metavar="NAME[:VALUE][@SECONDS]",
-                   help="inject a fault SECONDS after start (repeatable): script_silent, program_stop, rtde_drop, protective_stop, emergency_stop, "
-                        "dashboard_refuse, servoj_delay:S, clear (the controller); stall[:S], lose_body[:S], missing_body[:S], late:S, out_of_order[:S], "
-                        "drop_command[:S], drop_modeldef[:S] (the motion capture)")
+    e = sub.add_parser(
+        "emulate",
+        parents=[common],
+        help="rehearse the cell offline: an emulated UR e-Series controller and OptiTrack Motive on a loopback address, "
+        "for execute's real ur_rtde and natnet clients (docs/robot.md)",
+    )
+    e.add_argument(
+        "--host",
+        default="127.0.0.1",
+        metavar="ADDRESS",
+        help="loopback address to serve on, 127.0.0.0/8 only (default 127.0.0.1)",
+    )
+    e.add_argument(
+        "--seconds",
+        type=_bounded_float(0.0, 86400.0, "s"),
+        default=3600.0,
+        help="stop by itself after this long, s (at most a day; default 3600)",
+    )
+    e.add_argument(
+        "--release-angle",
+        type=_bounded_float(-1.2, 1.2, "rad"),
+        default=0.3,
+        help="the pendulum apple's release angle, rad (|angle| <= 1.2; default 0.3)",
+    )
+    e.add_argument(
+        "--fault",
+        action="append",
+        metavar="NAME[:VALUE][@SECONDS]",
+        help="inject a fault SECONDS after start (repeatable): script_silent, program_stop, rtde_drop, protective_stop, emergency_stop, "
+        "dashboard_refuse, servoj_delay:S, clear (the controller); stall[:S], lose_body[:S], missing_body[:S], late:S, out_of_order[:S], "
+        "drop_command[:S], drop_modeldef[:S] (the motion capture)",
+    )
     e.add_argument("--quiet", action="store_true", help="print nothing while serving")
     e.set_defaults(func=cmd_emulate)
 
-    w = sub.add_parser("sweep", parents=[common], help="run the paper's simulation factorial (resumable Parquet dataset)")
-    w.add_argument("--preset", choices=["paper", "quick"], default="paper", help="paper: the full 13,167-run factorial; quick: a subset for a first look (default paper)")
-    w.add_argument("--out", type=Path, help="results directory (default results/PRESET); a new one, or one this sweep started (resumed only with the same options and inputs)")
+    w = sub.add_parser(
+        "sweep", parents=[common], help="run the paper's simulation factorial (resumable Parquet dataset)"
+    )
+    w.add_argument(
+        "--preset",
+        choices=["paper", "quick"],
+        default="paper",
+        help="paper: the full 13,167-run factorial; quick: a subset for a first look (default paper)",
+    )
+    w.add_argument(
+        "--out",
+        type=Path,
+        help="results directory (default results/PRESET); a new one, or one this sweep started (resumed only with the same options and inputs)",
+    )
     _add_executor_args(w)
     w.add_argument("--controllers", type=_csv_list("controllers"), help="subset, e.g. dual,inf")
     w.add_argument("--rho", type=_rho_range, help="rho values: start:stop:step or a comma list")
@@ -347,24 +618,42 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--amplitudes", type=_csv_list("levels"), help="amplitude levels, e.g. low,high")
     w.add_argument("--goals", type=_csv_list("goals"), help="goal names, e.g. central,x+")
     w.add_argument("--model", type=Path, help="model file (default the shipped model of the conventions)")
-    _add_convention_args(w, "run every run as the paper's equations or as the authors' code (run ids and --out default say which)")
-    w.add_argument("--decay", type=_positive_float, default=None, help="damped oscillation: decay time constant, s (default none, as the paper)")
+    _add_convention_args(
+        w, "run every run as the paper's equations or as the authors' code (run ids and --out default say which)"
+    )
+    w.add_argument(
+        "--decay",
+        type=_positive_float,
+        default=None,
+        help="damped oscillation: decay time constant, s (default none, as the paper)",
+    )
     w.add_argument("--random-phase", action="store_true", help="a seeded random oscillation phase per run (default 0)")
-    w.add_argument("--axis2", choices=["x", "y", "z", "roll", "pitch", "yaw"], default=None, help="add a second oscillation axis to every run")
+    w.add_argument(
+        "--axis2",
+        choices=["x", "y", "z", "roll", "pitch", "yaw"],
+        default=None,
+        help="add a second oscillation axis to every run",
+    )
     w.add_argument("--amplitude2", choices=["low", "medium", "high"], default=None, help="level of the second axis")
     w.add_argument("--json", action="store_true")
     w.add_argument("--quiet", action="store_true")
     w.set_defaults(func=cmd_sweep)
 
-    g = sub.add_parser("grasp", parents=[common], help="the apple-grasping experiment (grasp preset): trials per control cost")
+    g = sub.add_parser(
+        "grasp", parents=[common], help="the apple-grasping experiment (grasp preset): trials per control cost"
+    )
     g.add_argument("--rho", type=_rho_range, help="control costs (default -3.0:0.0:0.3, the paper's range)")
     g.add_argument("--trials", type=_positive_int, default=10, help="trials per control cost (default 10)")
     g.add_argument("--seed", type=_seed, default=0)
     g.add_argument("--controller", choices=["dual", "inf", "single"], default="dual")
     g.add_argument("--model", type=Path, help="model file (default the shipped model)")
     g.add_argument("--out", type=Path, default=Path("results/grasp"), help="output directory (default results/grasp)")
-    g.add_argument("--latency-model", choices=["chain", "lumped"], default="chain",
-                   help="chain: motion capture (2 frames at 240 Hz) + UR's servoJ filter, the preset (default); lumped: one 45 ms delay + the 30 ms first-order servo")
+    g.add_argument(
+        "--latency-model",
+        choices=["chain", "lumped"],
+        default="chain",
+        help="chain: motion capture (2 frames at 240 Hz) + UR's servoJ filter, the preset (default); lumped: one 45 ms delay + the 30 ms first-order servo",
+    )
     _add_executor_args(g)
     g.add_argument("--json", action="store_true")
     g.add_argument("--quiet", action="store_true")
@@ -373,52 +662,133 @@ def build_parser() -> argparse.ArgumentParser:
     from drake_duallqr.experiments.ablation import VARIANTS  # names only: no pydrake
     from drake_duallqr.experiments.results import ROTATION_METRICS
 
-    a = sub.add_parser("ablation", parents=[common], help="latency, compute delay and arm dynamics switched on and off: DualLQR vs InfLQR (docs/reproduction.md)")
-    a.add_argument("out", type=Path, nargs="?", default=Path("results/ablation"), help="output directory for ablation.parquet and ablation.md (default results/ablation)")
-    a.add_argument("--variant", dest="variants", action="append", metavar="NAME", help="run only this variant (repeatable; quote the name): " + "; ".join(VARIANTS))
+    a = sub.add_parser(
+        "ablation",
+        parents=[common],
+        help="latency, compute delay and arm dynamics switched on and off: DualLQR vs InfLQR (docs/reproduction.md)",
+    )
+    a.add_argument(
+        "out",
+        type=Path,
+        nargs="?",
+        default=Path("results/ablation"),
+        help="output directory for ablation.parquet and ablation.md (default results/ablation)",
+    )
+    a.add_argument(
+        "--variant",
+        dest="variants",
+        action="append",
+        metavar="NAME",
+        help="run only this variant (repeatable; quote the name): " + "; ".join(VARIANTS),
+    )
     _add_executor_args(a)
     a.add_argument("--quiet", action="store_true")
     a.set_defaults(func=cmd_ablation)
 
-    b = sub.add_parser("beyond", parents=[common], help="latency compensation measured: the target predictor at 0, 45 and 100 ms, paper and grasp presets (docs/beyond.md)")
-    b.add_argument("out", type=Path, nargs="?", default=Path("results/beyond"), help="output directory for latency_paper.parquet and latency_grasp.parquet (default results/beyond)")
+    b = sub.add_parser(
+        "beyond",
+        parents=[common],
+        help="latency compensation measured: the target predictor at 0, 45 and 100 ms, paper and grasp presets (docs/beyond.md)",
+    )
+    b.add_argument(
+        "out",
+        type=Path,
+        nargs="?",
+        default=Path("results/beyond"),
+        help="output directory for latency_paper.parquet and latency_grasp.parquet (default results/beyond)",
+    )
     _add_executor_args(b)
     b.add_argument("--quiet", action="store_true")
     b.set_defaults(func=cmd_beyond)
 
-    v = sub.add_parser("sensitivity", parents=[common], help="claim (a) against the demonstrations' dwell, start spread and goal pitch spread: a sensitivity, not a tuning (docs/reproduction.md)")
-    v.add_argument("out", type=Path, nargs="?", default=Path("results/sensitivity"), help="output directory for models/, cells.parquet, runs.parquet and sensitivity.md (default results/sensitivity)")
+    v = sub.add_parser(
+        "sensitivity",
+        parents=[common],
+        help="claim (a) against the demonstrations' dwell, start spread and goal pitch spread: a sensitivity, not a tuning (docs/reproduction.md)",
+    )
+    v.add_argument(
+        "out",
+        type=Path,
+        nargs="?",
+        default=Path("results/sensitivity"),
+        help="output directory for models/, cells.parquet, runs.parquet and sensitivity.md (default results/sensitivity)",
+    )
     _add_executor_args(v)
     v.add_argument("--quiet", action="store_true")
     v.set_defaults(func=cmd_sensitivity)
 
-    at = sub.add_parser("attribution", parents=[common], help="each convention switch alone on top of paper and removed from authors (627 runs per variant at the paper's rhos), and Table 1 under both conventions (docs/reproduction.md)")
-    at.add_argument("out", type=Path, nargs="?", default=Path("results/attribution"), help="output directory for models/, runs/, attribution.parquet, summary.parquet, attribution.md and table1_conventions.* (default results/attribution; resumable)")
-    at.add_argument("--variant", dest="variants", action="append", metavar="NAME",
-                    help="run only this variant (repeatable; quote the name): 'paper', 'authors', 'paper + SWITCH=VALUE', 'authors - SWITCH (=VALUE)', "
-                         "'BASE + InfLQR compute delay ... (measured)' (attribution.md lists them)")
-    at.add_argument("--paper", type=Path, help="paper-conventions sweep results for Table 1 (default: the attribution's own 'paper' runs)")
-    at.add_argument("--authors", type=Path, help="authors-conventions sweep results for Table 1 (default: the attribution's own 'authors' runs)")
-    at.add_argument("--em-seeds", type=_em_seeds_arg, metavar="LIST",
-                    help="repeat the variants with every model retrained at each EM seed (e.g. 0:4 or 0,3,7), one directory OUT/em-seed-N per seed, "
-                         "and write OUT/em_seeds.md: the spread of each gap over the seeds (instead of Table 1)")
+    at = sub.add_parser(
+        "attribution",
+        parents=[common],
+        help="each convention switch alone on top of paper and removed from authors (627 runs per variant at the paper's rhos), and Table 1 under both conventions (docs/reproduction.md)",
+    )
+    at.add_argument(
+        "out",
+        type=Path,
+        nargs="?",
+        default=Path("results/attribution"),
+        help="output directory for models/, runs/, attribution.parquet, summary.parquet, attribution.md and table1_conventions.* (default results/attribution; resumable)",
+    )
+    at.add_argument(
+        "--variant",
+        dest="variants",
+        action="append",
+        metavar="NAME",
+        help="run only this variant (repeatable; quote the name): 'paper', 'authors', 'paper + SWITCH=VALUE', 'authors - SWITCH (=VALUE)', "
+        "'BASE + InfLQR compute delay ... (measured)' (attribution.md lists them)",
+    )
+    at.add_argument(
+        "--paper",
+        type=Path,
+        help="paper-conventions sweep results for Table 1 (default: the attribution's own 'paper' runs)",
+    )
+    at.add_argument(
+        "--authors",
+        type=Path,
+        help="authors-conventions sweep results for Table 1 (default: the attribution's own 'authors' runs)",
+    )
+    at.add_argument(
+        "--em-seeds",
+        type=_em_seeds_arg,
+        metavar="LIST",
+        help="repeat the variants with every model retrained at each EM seed (e.g. 0:4 or 0,3,7), one directory OUT/em-seed-N per seed, "
+        "and write OUT/em_seeds.md: the spread of each gap over the seeds (instead of Table 1)",
+    )
     _add_executor_args(at)
     at.add_argument("--quiet", action="store_true")
     at.set_defaults(func=cmd_attribution)
 
-    r = sub.add_parser("report", parents=[common], help="Table 1, figures and the paper's numbers side by side, from a sweep's Parquet",
-                       description="Read a sweep's results (its directory or one Parquet file) and write the report: "
-                                   "Fig. res-lqr, the selection of rho, Table 1 in Markdown and LaTeX beside the paper's, "
-                                   "the headline percentages, the claims and summary.json. By default it goes to "
-                                   "RESULTS/_report: Parquet readers skip names starting with '_' or '.', so "
-                                   "pandas.read_parquet(RESULTS) still reads the runs afterwards; a report directory "
-                                   "inside RESULTS under any other name is refused.")
+    r = sub.add_parser(
+        "report",
+        parents=[common],
+        help="Table 1, figures and the paper's numbers side by side, from a sweep's Parquet",
+        description="Read a sweep's results (its directory or one Parquet file) and write the report: "
+        "Fig. res-lqr, the selection of rho, Table 1 in Markdown and LaTeX beside the paper's, "
+        "the headline percentages, the claims and summary.json. By default it goes to "
+        "RESULTS/_report: Parquet readers skip names starting with '_' or '.', so "
+        "pandas.read_parquet(RESULTS) still reads the runs afterwards; a report directory "
+        "inside RESULTS under any other name is refused.",
+    )
     r.add_argument("results", type=Path, help="sweep results directory or Parquet file")
-    r.add_argument("--out", type=Path, help="report directory (default RESULTS/_report, which Parquet readers of RESULTS skip; "
-                   "_NAME_report beside a single file)")
-    r.add_argument("--rotation", "--rotation-metric", dest="rotation", choices=ROTATION_METRICS, default="rotation_rad",
-                   help="rotation distance: the paper's formula (default) or the authors' chord")
-    r.add_argument("--partial", action="store_true", help="report a sweep that has not finished (refused otherwise: its tables would lack runs)")
+    r.add_argument(
+        "--out",
+        type=Path,
+        help="report directory (default RESULTS/_report, which Parquet readers of RESULTS skip; "
+        "_NAME_report beside a single file)",
+    )
+    r.add_argument(
+        "--rotation",
+        "--rotation-metric",
+        dest="rotation",
+        choices=ROTATION_METRICS,
+        default="rotation_rad",
+        help="rotation distance: the paper's formula (default) or the authors' chord",
+    )
+    r.add_argument(
+        "--partial",
+        action="store_true",
+        help="report a sweep that has not finished (refused otherwise: its tables would lack runs)",
+    )
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_report)
     return p
@@ -433,7 +803,15 @@ def cli_reference() -> str:
     try:
         parser = build_parser()
         sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-        parts = ["# CLI reference", "", "Generated from `duallqr --help` by `drake_duallqr.cli.cli_reference()`; a test keeps it current.", "", "```", parser.format_help().rstrip(), "```"]
+        parts = [
+            "# CLI reference",
+            "",
+            "Generated from `duallqr --help` by `drake_duallqr.cli.cli_reference()`; a test keeps it current.",
+            "",
+            "```",
+            parser.format_help().rstrip(),
+            "```",
+        ]
         for name, p in sub.choices.items():
             parts += ["", f"## duallqr {name}", "", "```", p.format_help().rstrip(), "```"]
         return "\n".join(parts) + "\n"

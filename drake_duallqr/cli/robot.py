@@ -26,14 +26,20 @@ def _format_execution(summary: dict) -> str:
     lines = [
         f"{summary['controller']} LQR, rho {summary['rho']:g}, {mode}robot {summary['robot']}, apple {summary['apple']}",
         f"  final-approach accuracy {acc:.3f} ({'meets' if acc >= REQUIRED_ACCURACY else 'below'} the required {REQUIRED_ACCURACY:g}; {summary['n_final']} samples)",
-        "  grasp                   " + (f"sealed, time {ttg:.2f} s" if summary["success"] else "none") + f" (min pressure {summary['min_pressure_bar']:.3f} bar)",
+        "  grasp                   "
+        + (f"sealed, time {ttg:.2f} s" if summary["success"] else "none")
+        + f" (min pressure {summary['min_pressure_bar']:.3f} bar)",
         f"  distance travelled      {summary['translation_m']:.3f} m, {summary['rotation_rad']:.3f} rad",
         f"  real time               {summary['ticks']} ticks, {late} missed periods ({summary['missed_fraction']:.1%}; slip {summary['schedule_slip_s'] * 1e3:.1f} ms, longest tick {summary['tick_work_max_s'] * 1e3:.2f} ms), "
         f"send jitter p50 {summary['send_jitter_p50_ms']:.2f} ms, p99 {summary['send_jitter_p99_ms']:.2f} ms",
         f"  safety                  {summary['ticks_held']} ticks held, {summary['steps_capped']} steps capped, {summary['targets_refused']} targets refused; "
         f"apple pose age {summary['apple_age_mean_s'] * 1e3:.1f} ms mean, {summary['apple_age_max_s'] * 1e3:.1f} ms max",
         f"  stop                    {stopped}",
-        *([f"  ur_rtde said            {len(said)} line(s), the last: {said[-1]}"] if (said := summary.get("robot_library_messages")) else []),
+        *(
+            [f"  ur_rtde said            {len(said)} line(s), the last: {said[-1]}"]
+            if (said := summary.get("robot_library_messages"))
+            else []
+        ),
         f"  status                  {summary['status']}" + (f": {summary['fault']}" if summary["fault"] else ""),
     ]
     return "\n".join(lines)
@@ -43,10 +49,15 @@ def _check_outputs(args) -> None:
     """--out, --commands, --record, --plot: each writable, none an input, no two the same."""
     from pathlib import Path
 
-    replay = args.apple[len("replay:"):] if args.apple.startswith("replay:") else None
+    replay = args.apple[len("replay:") :] if args.apple.startswith("replay:") else None
     inputs = {"--model": args.model, "--calibration": args.calibration, "--apple replay:": replay}
     outs = {}
-    for option, suffixes in (("--out", (".parquet",)), ("--commands", (".parquet",)), ("--record", (".html",)), ("--plot", PLOT_SUFFIXES)):
+    for option, suffixes in (
+        ("--out", (".parquet",)),
+        ("--commands", (".parquet",)),
+        ("--record", (".html",)),
+        ("--plot", PLOT_SUFFIXES),
+    ):
         path = getattr(args, option[2:])
         if path is None:
             continue
@@ -80,10 +91,23 @@ def cmd_execute(args) -> int:
 
     _check_outputs(args)
     names = ("lookahead_time", "gain", "step_fraction", "workspace_margin", "max_pose_age", "max_stale", "seal_below")
-    settings = DriverSettings(dry_run=args.dry_run, **{k: getattr(args, k) for k in names if getattr(args, k) is not None})
-    overrides = {k: v for k, v in (("controller", args.controller), ("rho", args.rho), ("model", args.model and str(args.model))) if v is not None}
+    settings = DriverSettings(
+        dry_run=args.dry_run, **{k: getattr(args, k) for k in names if getattr(args, k) is not None}
+    )
+    overrides = {
+        k: v
+        for k, v in (("controller", args.controller), ("rho", args.rho), ("model", args.model and str(args.model)))
+        if v is not None
+    }
     with _library_output(args.robot) as said:  # ur_rtde prints from C++: kept off stdout and stderr
-        result = execute(args.robot, args.apple, settings, calibration=args.calibration, mocap_latency=args.mocap_latency, **overrides)
+        result = execute(
+            args.robot,
+            args.apple,
+            settings,
+            calibration=args.calibration,
+            mocap_latency=args.mocap_latency,
+            **overrides,
+        )
     summary = result.summary()
     summary["robot_library_messages"] = list(said)
     written = {}
@@ -101,7 +125,11 @@ def cmd_execute(args) -> int:
     if args.plot:
         from drake_duallqr.plots import approach_plot
 
-        approach_plot(result, args.plot, title=f"{result.scenario.controller} LQR, rho {result.scenario.rho:g}: robot {args.robot}, apple {args.apple}")
+        approach_plot(
+            result,
+            args.plot,
+            title=f"{result.scenario.controller} LQR, rho {result.scenario.rho:g}: robot {args.robot}, apple {args.apple}",
+        )
         written["plot"] = str(args.plot)
     summary.update(written)
     if args.json:
@@ -130,7 +158,10 @@ def _outcome(result, written: list) -> int:
         raise UserError(f"{result.fault} ({seen}){kept}")
     if result.status == "late":
         m = result.metrics
-        print(f"duallqr execute: warning: the {result.scenario.control_rate_hz:g} Hz loop missed {m['missed_periods']} of {m['ticks']} periods "
-              f"({m['missed_fraction']:.1%} > {MAX_MISSED_FRACTION:.0%}; send jitter p99 {m['send_jitter_p99_ms']:.1f} ms): status late, "
-              "this host did not hold real time (docs/performance.md)", file=sys.stderr)
+        print(
+            f"duallqr execute: warning: the {result.scenario.control_rate_hz:g} Hz loop missed {m['missed_periods']} of {m['ticks']} periods "
+            f"({m['missed_fraction']:.1%} > {MAX_MISSED_FRACTION:.0%}; send jitter p99 {m['send_jitter_p99_ms']:.1f} ms): status late, "
+            "this host did not hold real time (docs/performance.md)",
+            file=sys.stderr,
+        )
     return 0 if result.status == "ok" else 3

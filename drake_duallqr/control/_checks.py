@@ -66,7 +66,6 @@ def spd_eigh(M, name):
         idx = np.unravel_index(np.argmin(smallest), lead) if lead else ()
         where = name + "".join(f"[{int(i)}]" for i in idx)
         raise ValueError(
-            f"{name} must be symmetric positive definite; {where} has smallest "
-            f"eigenvalue {np.min(smallest):.6g}"
+            f"{name} must be symmetric positive definite; {where} has smallest eigenvalue {np.min(smallest):.6g}"
         )
     return w, V

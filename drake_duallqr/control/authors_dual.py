@@ -85,7 +85,9 @@ class MovingFrameDualLqr:
 
     def __post_init__(self):
         if self.lqr_S.dim != 6 or self.lqr_M.dim != 6:
-            raise ValueError(f"the moving-frame DualLQR needs 6-D pose LQRs, got D = {self.lqr_S.dim} and {self.lqr_M.dim}")
+            raise ValueError(
+                f"the moving-frame DualLQR needs 6-D pose LQRs, got D = {self.lqr_S.dim} and {self.lqr_M.dim}"
+            )
         if self.lqr_S.n_points != self.lqr_M.n_points or self.lqr_S.dt != self.lqr_M.dt:
             raise ValueError(
                 f"start and end LQRs must share the horizon and dt, got N = {self.lqr_S.n_points}, {self.lqr_M.n_points} "

@@ -36,10 +36,7 @@ def precision_weighted_combination(u, d):
     u = np.asarray(u, dtype=float)
     d = np.asarray(d, dtype=float)
     if u.ndim < 2 or u.shape != d.shape:
-        raise ValueError(
-            f"u and d must have the same shape (..., J, D), got u {u.shape} and "
-            f"d {d.shape}"
-        )
+        raise ValueError(f"u and d must have the same shape (..., J, D), got u {u.shape} and d {d.shape}")
     if u.shape[-2] < 1:
         raise ValueError(f"need at least one frame (J >= 1), got u {u.shape}")
     if not np.all(np.isfinite(d)) or np.any(d <= 0.0):

@@ -128,8 +128,7 @@ def infinite_horizon_control(mu, sigma, x, dt, rho, wrap_angles=False):
     e = np.asarray(mu, dtype=float) - np.asarray(x, dtype=float)
     if e.shape[-1] != D:
         raise ValueError(
-            f"mu and x must end in D = {D} (from sigma {np.shape(sigma)}), "
-            f"got mu {np.shape(mu)} and x {np.shape(x)}"
+            f"mu and x must end in D = {D} (from sigma {np.shape(sigma)}), got mu {np.shape(mu)} and x {np.shape(x)}"
         )
     if wrap_angles:
         if D != 6:

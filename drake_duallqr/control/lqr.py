@@ -54,8 +54,7 @@ def _precisions(sigma):
         except np.linalg.LinAlgError:
             lam = np.linalg.eigvalsh(sigma[k])[0]
             raise ValueError(
-                f"sigma[{k}] (step {k} of {N}) is not positive definite: smallest "
-                f"eigenvalue {lam:.6g}"
+                f"sigma[{k}] (step {k} of {N}) is not positive definite: smallest eigenvalue {lam:.6g}"
             ) from None
         Qk = scipy.linalg.cho_solve(c, eye, check_finite=False)
         Q[k] = 0.5 * (Qk + Qk.T)
@@ -128,10 +127,7 @@ class FiniteHorizonLqr:
             raise ValueError(f"mu must have shape (N, D) with N >= 1, got {mu.shape}")
         N, D = mu.shape
         if sigma.shape != (N, D, D):
-            raise ValueError(
-                f"sigma must have shape (N, D, D) = {(N, D, D)} to match mu {mu.shape}, "
-                f"got {sigma.shape}"
-            )
+            raise ValueError(f"sigma must have shape (N, D, D) = {(N, D, D)} to match mu {mu.shape}, got {sigma.shape}")
         if not np.all(np.isfinite(mu)):
             raise ValueError("mu contains non-finite values")
 
@@ -255,9 +251,7 @@ class FiniteHorizonLqr:
         idx = np.minimum(self.index(start) + np.arange(x_seq.shape[0]), self.n_points - 1)
         if wrap_angles:
             if self.dim != 6:
-                raise ValueError(
-                    f"wrap_angles needs pose vectors (D = 6), got D = {self.dim}"
-                )
+                raise ValueError(f"wrap_angles needs pose vectors (D = 6), got D = {self.dim}")
             x_seq = x_seq.copy()
             ref = self.mu[idx, 3:6]
             x_seq[:, 3:6] = ref + wrap_angle(x_seq[:, 3:6] - ref)

@@ -31,7 +31,13 @@ from __future__ import annotations
 import numpy as np
 
 from drake_duallqr.control.lqr import FiniteHorizonLqr
-from drake_duallqr.poses import encode_in_frame, frame_transform_parameters, rpy_to_matrix, rpy_to_rows, wrap_angle_scalar
+from drake_duallqr.poses import (
+    encode_in_frame,
+    frame_transform_parameters,
+    rpy_to_matrix,
+    rpy_to_rows,
+    wrap_angle_scalar,
+)
 
 __all__ = ["diagonal_precision_in_world", "frame_control", "TaskFrameLqr"]
 
@@ -53,10 +59,7 @@ def diagonal_precision_in_world(precision_local, R):
     P = np.asarray(precision_local, dtype=float)
     R = np.asarray(R, dtype=float)
     if P.shape[-2:] != (6, 6) or R.shape[-2:] != (3, 3):
-        raise ValueError(
-            f"precision_local must be (..., 6, 6) and R (..., 3, 3), got {P.shape} "
-            f"and {R.shape}"
-        )
+        raise ValueError(f"precision_local must be (..., 6, 6) and R (..., 3, 3), got {P.shape} and {R.shape}")
     pos = np.einsum("...ij,...jk,...ik->...i", R, P[..., :3, :3], R)
     ang = np.diagonal(P[..., 3:, 3:], axis1=-2, axis2=-1)
     lead = np.broadcast_shapes(pos.shape[:-1], ang.shape[:-1])
@@ -126,12 +129,25 @@ class TaskFrameLqr:
         # step's reference (the angle policy in poses.py).
         ra, rb, rc = self._mu_angles[k]
         wrap = wrap_angle_scalar
-        x_F = np.array([
-            r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz,
-            ra + wrap(wrap(ea - fa) - ra), rb + wrap(wrap(eb - fb) - rb), rc + wrap(wrap(ec - fc) - rc),
-        ])
+        x_F = np.array(
+            [
+                r00 * dx + r10 * dy + r20 * dz,
+                r01 * dx + r11 * dy + r21 * dz,
+                r02 * dx + r12 * dy + r22 * dz,
+                ra + wrap(wrap(ea - fa) - ra),
+                rb + wrap(wrap(eb - fb) - rb),
+                rc + wrap(wrap(ec - fc) - rc),
+            ]
+        )
         u0, u1, u2, u3, u4, u5 = (self._ff[k] - self._Kp[k] @ x_F).tolist()
-        u_W[:] = (r00 * u0 + r01 * u1 + r02 * u2, r10 * u0 + r11 * u1 + r12 * u2, r20 * u0 + r21 * u1 + r22 * u2, u3, u4, u5)
+        u_W[:] = (
+            r00 * u0 + r01 * u1 + r02 * u2,
+            r10 * u0 + r11 * u1 + r12 * u2,
+            r20 * u0 + r21 * u1 + r22 * u2,
+            u3,
+            u4,
+            u5,
+        )
 
     def precision(self, k: int, x_WF, d_W) -> None:
         """Write the diagonal of the frame's precision in the world at step ``k`` into ``d_W`` (6,)."""
@@ -139,7 +155,11 @@ class TaskFrameLqr:
         (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = self._Q_pos[k]
         out = []
         for a, b, c in self._rows(fa, fb, fc):  # d_i = R_i. Q R_i.^T
-            out.append(a * (q00 * a + q01 * b + q02 * c) + b * (q10 * a + q11 * b + q12 * c) + c * (q20 * a + q21 * b + q22 * c))
+            out.append(
+                a * (q00 * a + q01 * b + q02 * c)
+                + b * (q10 * a + q11 * b + q12 * c)
+                + c * (q20 * a + q21 * b + q22 * c)
+            )
         d_W[:] = (*out, *self._q_ang[k])
 
 

@@ -28,7 +28,15 @@ from __future__ import annotations
 import hashlib
 import math
 
-__all__ = ["TIME_INDEX_RULES", "PHASE_RULES", "step_index", "authors_step_index", "time_index", "index_function", "oscillation_phase"]
+__all__ = [
+    "TIME_INDEX_RULES",
+    "PHASE_RULES",
+    "step_index",
+    "authors_step_index",
+    "time_index",
+    "index_function",
+    "oscillation_phase",
+]
 
 TIME_INDEX_RULES = ("step", "authors")
 PHASE_RULES = ("zero", "random")

@@ -60,7 +60,9 @@ class ApplePose(NamedTuple):
 def _pose6(x, name) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.shape != (6,) or not np.all(np.isfinite(x)):
-        raise ValueError(f"{name} must be a pose [x, y, z, roll, pitch, yaw] of 6 finite values, got {x.tolist() if x.ndim else x!r}")
+        raise ValueError(
+            f"{name} must be a pose [x, y, z, roll, pitch, yaw] of 6 finite values, got {x.tolist() if x.ndim else x!r}"
+        )
     return x
 
 
@@ -145,8 +147,15 @@ class PendulumApple(_Timed):
         while len(self._segments) <= i:
             t0 = len(self._segments) * self.SEGMENT_S
             y0 = self._y0 if not self._segments else self._segments[-1](t0)
-            sol = solve_ivp(lambda _, y: (y[1], -w2 * math.sin(y[0]) - c * y[1]), (t0, t0 + self.SEGMENT_S), y0,
-                            method="DOP853", rtol=1e-10, atol=1e-12, dense_output=True)
+            sol = solve_ivp(
+                lambda _, y: (y[1], -w2 * math.sin(y[0]) - c * y[1]),
+                (t0, t0 + self.SEGMENT_S),
+                y0,
+                method="DOP853",
+                rtol=1e-10,
+                atol=1e-12,
+                dense_output=True,
+            )
             self._segments.append(sol.sol)
         return float(self._segments[i](t)[0])
 
@@ -186,15 +195,21 @@ def read_pose_log(path) -> pd.DataFrame:
     if suffix not in (".csv", ".parquet"):
         raise ValueError(f"pose log {path}: unsupported type '{suffix}' (expected .csv or .parquet)")
     if path.stat().st_size > MAX_FILE_BYTES:
-        raise ValueError(f"pose log {path} is {path.stat().st_size / 1e9:.2f} GB; at most {MAX_FILE_BYTES / 1e9:.2f} GB is read")
+        raise ValueError(
+            f"pose log {path} is {path.stat().st_size / 1e9:.2f} GB; at most {MAX_FILE_BYTES / 1e9:.2f} GB is read"
+        )
     try:
         df = pd.read_parquet(path) if suffix == ".parquet" else pd.read_csv(path)
     except Exception as exc:  # pandas/pyarrow raise many types for corrupt files
-        raise ValueError(f"cannot read pose log {path}: {type(exc).__name__}: {(str(exc).splitlines() or [''])[0]}") from None
+        raise ValueError(
+            f"cannot read pose log {path}: {type(exc).__name__}: {(str(exc).splitlines() or [''])[0]}"
+        ) from None
     df.columns = [str(c).strip() for c in df.columns]
     missing = [c for c in POSE_LOG_COLUMNS if c not in df.columns]
     if missing:
-        raise ValueError(f"pose log {path}: missing columns {', '.join(missing)} (expected {', '.join(POSE_LOG_COLUMNS)})")
+        raise ValueError(
+            f"pose log {path}: missing columns {', '.join(missing)} (expected {', '.join(POSE_LOG_COLUMNS)})"
+        )
     if len(df) < 2:
         raise ValueError(f"pose log {path}: {len(df)} rows; at least 2 are needed")
     if len(df) > MAX_POSE_LOG_ROWS:
@@ -203,24 +218,32 @@ def read_pose_log(path) -> pd.DataFrame:
     bad = ~np.isfinite(values)
     if bad.any():
         r, c = np.argwhere(bad)[0]
-        raise ValueError(f"pose log {path}: column '{POSE_LOG_COLUMNS[c]}' has a missing or non-numeric value at row {r}")
+        raise ValueError(
+            f"pose log {path}: column '{POSE_LOG_COLUMNS[c]}' has a missing or non-numeric value at row {r}"
+        )
     dt = np.diff(values[:, 0])
     if np.any(dt <= 0):
         i = int(np.argmax(dt <= 0))
-        raise ValueError(f"pose log {path}: t is not increasing at row {i + 1} ({values[i, 0]:g} -> {values[i + 1, 0]:g})")
+        raise ValueError(
+            f"pose log {path}: t is not increasing at row {i + 1} ({values[i, 0]:g} -> {values[i + 1, 0]:g})"
+        )
     if np.median(dt) > 1.0:  # a tracker streams at tens of Hz or more
         raise ValueError(f"pose log {path}: t is in seconds and its median step is {np.median(dt):g} s (milliseconds?)")
     reach = np.linalg.norm(values[:, 1:4], axis=1)
     if np.any(reach > MAX_POSE_LOG_REACH_M):
         r = int(np.argmax(reach > MAX_POSE_LOG_REACH_M))
-        raise ValueError(f"pose log {path}: the apple at row {r} is {reach[r]:g} m from the robot's base; positions are in metres "
-                         f"and at most {MAX_POSE_LOG_REACH_M:g} m away (millimetres?)")
+        raise ValueError(
+            f"pose log {path}: the apple at row {r} is {reach[r]:g} m from the robot's base; positions are in metres "
+            f"and at most {MAX_POSE_LOG_REACH_M:g} m away (millimetres?)"
+        )
     angles = np.abs(values[:, 4:7])
     if np.any(angles > MAX_ANGLE_RAD):
         r, c = np.argwhere(angles > MAX_ANGLE_RAD)[0]
         name = POSE_LOG_COLUMNS[4 + c]
-        raise ValueError(f"pose log {path}: column '{name}' has {values[r, 4 + c]:g} at row {r}; angles are in radians and "
-                         f"|{name}| must be at most 2 pi = {MAX_ANGLE_RAD:.4g} (degrees?)")
+        raise ValueError(
+            f"pose log {path}: column '{name}' has {values[r, 4 + c]:g} at row {r}; angles are in radians and "
+            f"|{name}| must be at most 2 pi = {MAX_ANGLE_RAD:.4g} (degrees?)"
+        )
     return pd.DataFrame(values, columns=POSE_LOG_COLUMNS)
 
 
@@ -285,8 +308,18 @@ class NatNetApple(_Timed):
     CONNECT_ATTEMPT_S = 1.0
     MODELDEF_RETRY_S = 1.0
 
-    def __init__(self, server: str, body=None, X_W_M=np.zeros(6), X_B_T=np.zeros(6), latency: float = 0.0,
-                 clock=None, local_address=None, use_multicast=None, client=None):
+    def __init__(
+        self,
+        server: str,
+        body=None,
+        X_W_M=(0.0,) * 6,
+        X_B_T=(0.0,) * 6,
+        latency: float = 0.0,
+        clock=None,
+        local_address=None,
+        use_multicast=None,
+        client=None,
+    ):
         super().__init__(clock)
         self.server, self.body = server, body
         self._T_W_M = pose_to_matrix(_pose6(X_W_M, "calibration X_W_M"))
@@ -299,7 +332,9 @@ class NatNetApple(_Timed):
         self.local_address = local_address or ("127.0.0.1" if loopback and not self.use_multicast else "0.0.0.0")
         if client is None:
             natnet = require("natnet", "robot", "OptiTrack apple poses (--apple natnet:...)")
-            client = natnet.NatNetClient(server_ip_address=server, local_ip_address=self.local_address, use_multicast=self.use_multicast)
+            client = natnet.NatNetClient(
+                server_ip_address=server, local_ip_address=self.local_address, use_multicast=self.use_multicast
+            )
         self._client = client
         self._names = {}
         self._lock = threading.Lock()
@@ -325,7 +360,9 @@ class NatNetApple(_Timed):
                 break
             except TimeoutError:
                 if self.clock.now() >= deadline:
-                    raise ConnectionError(f"no NatNet server answered at {self.server} within {timeout:g} s (Motive streaming on? local interface? unicast/multicast as in Motive?)") from None
+                    raise ConnectionError(
+                        f"no NatNet server answered at {self.server} within {timeout:g} s (Motive streaming on? local interface? unicast/multicast as in Motive?)"
+                    ) from None
         self._request_modeldef()
         self._client.run_async()
 
@@ -381,7 +418,12 @@ class NatNetApple(_Timed):
         self.frames += 1
         excess = self._excess_delay(frame, received)
         body_id = self._body_id(frame.rigid_bodies)
-        if body_id is None and self.body is not None and self._modeldef_at is not None and received - self._modeldef_at >= self.MODELDEF_RETRY_S:
+        if (
+            body_id is None
+            and self.body is not None
+            and self._modeldef_at is not None
+            and received - self._modeldef_at >= self.MODELDEF_RETRY_S
+        ):
             self._request_modeldef()  # the model definitions (UDP) were lost: ask again
         for rb in frame.rigid_bodies:
             if rb.id_num != body_id or rb.tracking_valid is False:
@@ -442,7 +484,9 @@ def load_calibration(path) -> dict:
         raise ValueError(f"calibration file {path}: expected a mapping with X_W_M and X_B_T")
     unknown = sorted(set(data) - {"X_W_M", "X_B_T"})
     if unknown:
-        raise ValueError(f"calibration file {path}: unknown keys {', '.join(map(str, unknown))} (expected X_W_M, X_B_T)")
+        raise ValueError(
+            f"calibration file {path}: unknown keys {', '.join(map(str, unknown))} (expected X_W_M, X_B_T)"
+        )
     return {k: _pose6(data.get(k, [0.0] * 6), f"{path}: {k}") for k in ("X_W_M", "X_B_T")}
 
 

@@ -20,7 +20,16 @@ from drake_duallqr.protocol import CENTRAL_GOAL, START_Q
 __all__ = ["ROBOT_FAULTS", "MOCAP_FAULTS", "parse_fault_spec", "EmulatedCell"]
 
 #: The controller's faults (drivers.ur_emulator) and the motion capture's (drivers.natnet_server).
-ROBOT_FAULTS = ("script_silent", "program_stop", "rtde_drop", "protective_stop", "emergency_stop", "dashboard_refuse", "servoj_delay", "clear")
+ROBOT_FAULTS = (
+    "script_silent",
+    "program_stop",
+    "rtde_drop",
+    "protective_stop",
+    "emergency_stop",
+    "dashboard_refuse",
+    "servoj_delay",
+    "clear",
+)
 MOCAP_FAULTS = ("stall", "lose_body", "missing_body", "late", "out_of_order", "drop_command", "drop_modeldef")
 
 
@@ -34,7 +43,9 @@ def parse_fault_spec(spec: str) -> tuple:
     elif name in MOCAP_FAULTS:
         target = "mocap"
     else:
-        raise ValueError(f"unknown fault {name!r}: the robot's are {', '.join(ROBOT_FAULTS)}; the motion capture's {', '.join(MOCAP_FAULTS)}")
+        raise ValueError(
+            f"unknown fault {name!r}: the robot's are {', '.join(ROBOT_FAULTS)}; the motion capture's {', '.join(MOCAP_FAULTS)}"
+        )
     if not at:
         return target, text, None
     try:

@@ -27,5 +27,3 @@ def ur_tcp_pose(q, tcp_offset=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)) -> np.ndarray:
     X_tool0_tcp[:3, 3] = offset[:3]
     X = dh_forward_kinematics(q) @ X_tool0_tcp
     return np.concatenate([X[:3, 3], Rotation.from_matrix(X[:3, :3]).as_rotvec()])
-
-

@@ -107,8 +107,20 @@ def model_definition_packet(name: str, body_id: int, markers) -> bytes:
     return packet(NAT_MODELDEF, struct.pack("<II", 1, DATASET_RIGID_BODY) + rb)
 
 
-def frame_packet(number: int, name: str, body_id: int, T_M_B, markers, timestamp: float, mid_exposure: int,
-                 received: int, transmit: int, elapsed: float, valid: bool = True, present: bool = True) -> bytes:
+def frame_packet(
+    number: int,
+    name: str,
+    body_id: int,
+    T_M_B,
+    markers,
+    timestamp: float,
+    mid_exposure: int,
+    received: int,
+    transmit: int,
+    elapsed: float,
+    valid: bool = True,
+    present: bool = True,
+) -> bytes:
     """NAT_FRAMEOFDATA with one rigid body at ``T_M_B`` (4, 4) and its ``markers`` (n, 3,
     body frame). ``valid`` False: tracking lost (flag clear, zero pose, no markers);
     ``present`` False: the body is not in the frame. Stamps in :data:`CLOCK_HZ` ticks,
@@ -127,8 +139,10 @@ def frame_packet(number: int, name: str, body_id: int, T_M_B, markers, timestamp
     else:
         out.append(struct.pack("<I", 0))
     out.append(struct.pack("<I", 0))  # skeletons
-    out.append(struct.pack("<I", n) + b"".join(struct.pack("<i3ffhf", (body_id << 16) | (i + 1), *pts[i], 0.014, 0, 1e-4)
-                                               for i in range(n)))
+    out.append(
+        struct.pack("<I", n)
+        + b"".join(struct.pack("<i3ffhf", (body_id << 16) | (i + 1), *pts[i], 0.014, 0, 1e-4) for i in range(n))
+    )
     out.append(struct.pack("<II", 0, 0))  # force plates, devices
     s = int(elapsed)
     timecode = ((s // 3600) % 24) << 24 | ((s // 60) % 60) << 16 | (s % 60) << 8 | int((elapsed - s) * 30) % 30

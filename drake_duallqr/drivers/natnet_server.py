@@ -114,7 +114,9 @@ def parse_fault(fault: str):
     except ValueError:
         v = None
     if (value and (v is None or not math.isfinite(v) or v < 0.0)) or (name == "late" and v is None):
-        raise ValueError(f"NatNet fault {fault!r}: {'late needs :SECONDS' if name == 'late' else 'value must be seconds >= 0'}")
+        raise ValueError(
+            f"NatNet fault {fault!r}: {'late needs :SECONDS' if name == 'late' else 'value must be seconds >= 0'}"
+        )
     return name, v
 
 
@@ -132,9 +134,21 @@ class NatNetServerEmulator:
     start : start the server thread now (else :meth:`start`).
     """
 
-    def __init__(self, host: str = "127.0.0.1", apple=None, rate_hz: float = 240.0, body_name: str = "apple",
-                 body_id: int = 1, X_W_M=None, X_B_T=None, latency: float = 0.004, max_seconds: float = 600.0,
-                 command_port: int = COMMAND_PORT, data_port: int = DATA_PORT, start: bool = True):
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        apple=None,
+        rate_hz: float = 240.0,
+        body_name: str = "apple",
+        body_id: int = 1,
+        X_W_M=None,
+        X_B_T=None,
+        latency: float = 0.004,
+        max_seconds: float = 600.0,
+        command_port: int = COMMAND_PORT,
+        data_port: int = DATA_PORT,
+        start: bool = True,
+    ):
         from drake_duallqr.drivers.apple_sources import (
             PendulumApple,  # scipy, no pydrake
         )
@@ -147,10 +161,17 @@ class NatNetServerEmulator:
             raise ValueError(f"max_seconds must be positive, got {max_seconds}")
         if not (math.isfinite(latency) and 0.0 <= latency < 1.0):
             raise ValueError(f"latency must be in [0, 1) s, got {latency}")
-        x_rest, angle, epoch = apple if apple is not None else (np.array([0.6, 0.0, 0.5, 0.0, 0.0, 0.0]), 0.3, time.time())
+        x_rest, angle, epoch = (
+            apple if apple is not None else (np.array([0.6, 0.0, 0.5, 0.0, 0.0, 0.0]), 0.3, time.time())
+        )
         self.pendulum = PendulumApple(x_rest, amplitude=angle)
         self.epoch = float(epoch)
-        self.host, self.rate_hz, self.latency, self.max_seconds = host, float(rate_hz), float(latency), float(max_seconds)
+        self.host, self.rate_hz, self.latency, self.max_seconds = (
+            host,
+            float(rate_hz),
+            float(latency),
+            float(max_seconds),
+        )
         self.body_name, self.body_id = str(body_name), int(body_id)
         self.X_W_M = np.zeros(6) if X_W_M is None else np.asarray(X_W_M, dtype=float)
         self.X_B_T = np.zeros(6) if X_B_T is None else np.asarray(X_B_T, dtype=float)
@@ -163,7 +184,9 @@ class NatNetServerEmulator:
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._clients = {}  # address -> last time heard
-        self._stats = dict.fromkeys(["frames", "ticks", "connects", "modeldefs", "requests", "dropped_commands", "keepalives"], 0)
+        self._stats = dict.fromkeys(
+            ["frames", "ticks", "connects", "modeldefs", "requests", "dropped_commands", "keepalives"], 0
+        )
         self._cmd = self._data = None
         try:
             self._cmd = self._bind(command_port)
@@ -265,15 +288,27 @@ class NatNetServerEmulator:
     def frame(self, k: int, t_capture: float, valid: bool = True, present: bool = True) -> bytes:
         """NAT_FRAMEOFDATA for frame ``k`` captured at ``t_capture`` (``time.time()`` s)."""
         mid, lat = round(t_capture * CLOCK_HZ), round(self.latency * CLOCK_HZ)
-        return frame_packet(k, self.body_name, self.body_id, self.body_in_mocap(t_capture), MARKERS, k / self.rate_hz,
-                            mid, mid + (3 * lat) // 4, mid + lat, t_capture - self.t0, valid, present)
+        return frame_packet(
+            k,
+            self.body_name,
+            self.body_id,
+            self.body_in_mocap(t_capture),
+            MARKERS,
+            k / self.rate_hz,
+            mid,
+            mid + (3 * lat) // 4,
+            mid + lat,
+            t_capture - self.t0,
+            valid,
+            present,
+        )
 
     # --- the loop ------------------------------------------------------------------------
     def _reply(self, data: bytes, addr, now: float) -> None:
         if len(data) < 4:
             return
         msg, size = struct.unpack_from("<HH", data)
-        body = bytes(data[4:4 + size]).partition(b"\0")[0].decode("utf-8", "replace")
+        body = bytes(data[4 : 4 + size]).partition(b"\0")[0].decode("utf-8", "replace")
         dropped = self.active("drop_command", now)
         with self._lock:
             if addr in self._clients:
@@ -322,7 +357,9 @@ class NatNetServerEmulator:
         if self._prefetching is not None and len(self.pendulum._segments) < seg:
             self._prefetching.join()  # the segment needed now is being integrated: wait, never do it twice
         if len(self.pendulum._segments) <= seg and (self._prefetching is None or not self._prefetching.is_alive()):
-            self._prefetching = threading.Thread(target=self.pendulum.angle, args=(seg * self.pendulum.SEGMENT_S,), daemon=True)
+            self._prefetching = threading.Thread(
+                target=self.pendulum.angle, args=(seg * self.pendulum.SEGMENT_S,), daemon=True
+            )
             self._prefetching.start()
 
     def _run(self) -> None:
@@ -360,7 +397,9 @@ class NatNetServerEmulator:
         if self.active("stall", now):
             held.clear()
             return
-        pkt = self.frame(k, t_capture, valid=not self.active("lose_body", now), present=not self.active("missing_body", now))
+        pkt = self.frame(
+            k, t_capture, valid=not self.active("lose_body", now), present=not self.active("missing_body", now)
+        )
         history[k] = pkt
         history.pop(k - 48, None)
         late = self.active("late", now) or 0.0
@@ -396,8 +435,10 @@ def serve(host: str = "127.0.0.1", apple=None, max_seconds: float = 3600.0, faul
     for fault, at in faults:
         server.inject(fault, at=at)
     server.start()
-    log(f"NatNet emulator (Motive {'.'.join(map(str, MOTIVE_VERSION))}, NatNet {'.'.join(map(str, NATNET_VERSION))}) "
-        f"on {host}:{COMMAND_PORT}/{DATA_PORT}, {server.rate_hz:g} Hz, body {server.body_name!r}; Ctrl-C stops")
+    log(
+        f"NatNet emulator (Motive {'.'.join(map(str, MOTIVE_VERSION))}, NatNet {'.'.join(map(str, NATNET_VERSION))}) "
+        f"on {host}:{COMMAND_PORT}/{DATA_PORT}, {server.rate_hz:g} Hz, body {server.body_name!r}; Ctrl-C stops"
+    )
     try:
         while server._thread.is_alive():
             server._thread.join(0.2)

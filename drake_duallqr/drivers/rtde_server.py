@@ -44,13 +44,47 @@ MAX_CLIENTS = 4
 
 #: RTDE type of every output served (UR's RTDE guide).
 OUTPUT_TYPES = {
-    **dict.fromkeys(["timestamp", "actual_execution_time", "speed_scaling", "target_speed_fraction", "actual_momentum",
-                     "actual_main_voltage", "actual_robot_voltage", "actual_robot_current", "standard_analog_input0",
-                     "standard_analog_input1", "standard_analog_output0", "standard_analog_output1", "payload"], "DOUBLE"),
-    **dict.fromkeys(["target_q", "target_qd", "target_qdd", "target_current", "target_moment", "actual_q", "actual_qd",
-                     "actual_current", "joint_control_output", "actual_TCP_pose", "actual_TCP_speed", "actual_TCP_force",
-                     "target_TCP_pose", "target_TCP_speed", "joint_temperatures", "actual_joint_voltage", "ft_raw_wrench",
-                     "payload_inertia"], "VECTOR6D"),
+    **dict.fromkeys(
+        [
+            "timestamp",
+            "actual_execution_time",
+            "speed_scaling",
+            "target_speed_fraction",
+            "actual_momentum",
+            "actual_main_voltage",
+            "actual_robot_voltage",
+            "actual_robot_current",
+            "standard_analog_input0",
+            "standard_analog_input1",
+            "standard_analog_output0",
+            "standard_analog_output1",
+            "payload",
+        ],
+        "DOUBLE",
+    ),
+    **dict.fromkeys(
+        [
+            "target_q",
+            "target_qd",
+            "target_qdd",
+            "target_current",
+            "target_moment",
+            "actual_q",
+            "actual_qd",
+            "actual_current",
+            "joint_control_output",
+            "actual_TCP_pose",
+            "actual_TCP_speed",
+            "actual_TCP_force",
+            "target_TCP_pose",
+            "target_TCP_speed",
+            "joint_temperatures",
+            "actual_joint_voltage",
+            "ft_raw_wrench",
+            "payload_inertia",
+        ],
+        "VECTOR6D",
+    ),
     **dict.fromkeys(["actual_tool_accelerometer", "payload_cog"], "VECTOR3D"),
     **dict.fromkeys(["actual_digital_input_bits", "actual_digital_output_bits"], "UINT64"),
     **dict.fromkeys(["robot_mode", "safety_mode"], "INT32"),
@@ -67,9 +101,19 @@ OUTPUT_TYPES = {
 #: RTDE inputs the server accepts (this module's robot acts on the standard digital
 #: outputs only; :mod:`drake_duallqr.drivers.ur_emulator` keeps them all in its registers).
 INPUT_TYPES = {
-    **dict.fromkeys(["standard_digital_output_mask", "standard_digital_output", "tool_digital_output_mask",
-                     "tool_digital_output", "configurable_digital_output_mask", "configurable_digital_output",
-                     "standard_analog_output_mask", "standard_analog_output_type"], "UINT8"),
+    **dict.fromkeys(
+        [
+            "standard_digital_output_mask",
+            "standard_digital_output",
+            "tool_digital_output_mask",
+            "tool_digital_output",
+            "configurable_digital_output_mask",
+            "configurable_digital_output",
+            "standard_analog_output_mask",
+            "standard_analog_output_type",
+        ],
+        "UINT8",
+    ),
     **dict.fromkeys(["standard_analog_output_0", "standard_analog_output_1", "speed_slider_fraction"], "DOUBLE"),
     "speed_slider_mask": "UINT32",
     "external_force_torque": "VECTOR6D",
@@ -78,8 +122,17 @@ INPUT_TYPES = {
     **{f"input_bit_register_{i}": "BOOL" for i in range(64, 128)},
     **dict.fromkeys(["input_bit_registers0_to_31", "input_bit_registers32_to_63"], "UINT32"),
 }
-_FORMATS = {"DOUBLE": "d", "UINT8": "B", "UINT32": "I", "UINT64": "Q", "INT32": "i", "VECTOR3D": "3d",
-            "VECTOR6D": "6d", "VECTOR6INT32": "6i", "BOOL": "?"}
+_FORMATS = {
+    "DOUBLE": "d",
+    "UINT8": "B",
+    "UINT32": "I",
+    "UINT64": "Q",
+    "INT32": "i",
+    "VECTOR3D": "3d",
+    "VECTOR6D": "6d",
+    "VECTOR6INT32": "6i",
+    "BOOL": "?",
+}
 
 
 def _check_loopback(host: str) -> None:
@@ -164,7 +217,7 @@ def _group(names, flat) -> dict:
     for name in names:
         typ = INPUT_TYPES.get(name, "")
         n = int(typ[6]) if typ.startswith("VECTOR") else 1
-        values[name] = flat[i] if n == 1 else tuple(flat[i:i + n])
+        values[name] = flat[i] if n == 1 else tuple(flat[i : i + n])
         i += n
     return values
 
@@ -224,8 +277,15 @@ def _session(conn, robot, deadline: float, stop=None) -> None:
             next_send += period
 
 
-def serve(host: str = "127.0.0.1", port: int = RTDE_PORT, max_seconds: float = 10.0, q0=None, q_target=None,
-          ready=None, stop=None) -> int:
+def serve(
+    host: str = "127.0.0.1",
+    port: int = RTDE_PORT,
+    max_seconds: float = 10.0,
+    q0=None,
+    q_target=None,
+    ready=None,
+    stop=None,
+) -> int:
     """Serve RTDE clients until ``max_seconds`` have passed (or ``stop`` is set).
 
     The robot is a wall-clock :class:`SimulatedUr5e` at ``q0`` (default START_Q); with
@@ -303,7 +363,9 @@ def _client(conn, robot, deadline, stop) -> None:
 
 
 @contextlib.contextmanager
-def loopback_rtde_server(host: str = "127.0.0.1", port: int = RTDE_PORT, max_seconds: float = 20.0, q0=None, q_target=None):
+def loopback_rtde_server(
+    host: str = "127.0.0.1", port: int = RTDE_PORT, max_seconds: float = 20.0, q0=None, q_target=None
+):
     """Run :func:`serve` in a child process for the ``with`` block; yields ``host``.
 
     Raises OSError with the server's reason if it cannot listen (e.g. the port is taken).

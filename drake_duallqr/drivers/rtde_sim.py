@@ -35,7 +35,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS, UR_CONTROL_PERIOD, ServoJModel, check_servoj_arguments
+from drake_duallqr.control.servoj import (
+    UR5E_JOINT_VELOCITY_LIMITS,
+    UR_CONTROL_PERIOD,
+    ServoJModel,
+    check_servoj_arguments,
+)
 from drake_duallqr.drivers.kinematics import tool_transform, ur_tcp_pose
 from drake_duallqr.drivers.safety import ROBOT_MODE_RUNNING, SAFETY_MODE_NORMAL
 from drake_duallqr.poses import pose_to_matrix
@@ -127,9 +132,17 @@ class SimulatedUr5e:
     robot_mode, safety_mode, program_running : the state reported at start.
     """
 
-    def __init__(self, q0=START_Q, clock=None, apple=None, vacuum: VacuumParameters = VacuumParameters(),
-                 robot_mode: int = ROBOT_MODE_RUNNING, safety_mode: int = SAFETY_MODE_NORMAL,
-                 program_running: bool = True, velocity_limits=UR5E_JOINT_VELOCITY_LIMITS):
+    def __init__(
+        self,
+        q0=START_Q,
+        clock=None,
+        apple=None,
+        vacuum: VacuumParameters = VacuumParameters(),
+        robot_mode: int = ROBOT_MODE_RUNNING,
+        safety_mode: int = SAFETY_MODE_NORMAL,
+        program_running: bool = True,
+        velocity_limits=UR5E_JOINT_VELOCITY_LIMITS,
+    ):
         self.clock = clock if clock is not None else SimulatedClock()
         self.model = ServoJModel(q0, velocity_limits=velocity_limits)
         self.apple = apple
@@ -339,7 +352,9 @@ class SimRTDEReceiveInterface(_Periodic):
 
     def getSafetyStatusBits(self) -> int:
         mode = self._live().safety_mode
-        return {1: 1 << 0, 2: 1 << 1, 3: 1 << 2, 4: 1 << 3, 5: 1 << 4, 6: 1 << 5, 7: 1 << 6, 8: 1 << 8, 9: 1 << 9}.get(mode, 0)
+        return {1: 1 << 0, 2: 1 << 1, 3: 1 << 2, 4: 1 << 3, 5: 1 << 4, 6: 1 << 5, 7: 1 << 6, 8: 1 << 8, 9: 1 << 9}.get(
+            mode, 0
+        )
 
     def isProtectiveStopped(self) -> bool:
         return self._live().safety_mode == SAFETY_MODE_PROTECTIVE_STOP
@@ -429,5 +444,9 @@ class RobotInterfaces(NamedTuple):
 def simulated_interfaces(robot: SimulatedUr5e | None = None, frequency: float = 120.0) -> RobotInterfaces:
     """Control, receive and IO interfaces of ``robot`` (default a new SimulatedUr5e)."""
     robot = robot if robot is not None else SimulatedUr5e()
-    return RobotInterfaces(SimRTDEControlInterface(robot, frequency), SimRTDEReceiveInterface(robot, frequency), SimRTDEIOInterface(robot),
-                           SimDashboardClient(robot))
+    return RobotInterfaces(
+        SimRTDEControlInterface(robot, frequency),
+        SimRTDEReceiveInterface(robot, frequency),
+        SimRTDEIOInterface(robot),
+        SimDashboardClient(robot),
+    )

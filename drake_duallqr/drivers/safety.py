@@ -46,13 +46,30 @@ __all__ = [
 
 #: UR robot modes (RTDE ``robot_mode``) and safety modes (``safety_mode``), RTDE guide.
 ROBOT_MODES = {
-    -1: "no controller", 0: "disconnected", 1: "confirm safety", 2: "booting", 3: "power off",
-    4: "power on", 5: "idle", 6: "backdrive", 7: "running", 8: "updating firmware",
+    -1: "no controller",
+    0: "disconnected",
+    1: "confirm safety",
+    2: "booting",
+    3: "power off",
+    4: "power on",
+    5: "idle",
+    6: "backdrive",
+    7: "running",
+    8: "updating firmware",
 }
 SAFETY_MODES = {
-    1: "normal", 2: "reduced", 3: "protective stop", 4: "recovery", 5: "safeguard stop",
-    6: "system emergency stop", 7: "robot emergency stop", 8: "violation", 9: "fault",
-    10: "validate joint id", 11: "undefined safety mode", 12: "automatic mode safeguard stop",
+    1: "normal",
+    2: "reduced",
+    3: "protective stop",
+    4: "recovery",
+    5: "safeguard stop",
+    6: "system emergency stop",
+    7: "robot emergency stop",
+    8: "violation",
+    9: "fault",
+    10: "validate joint id",
+    11: "undefined safety mode",
+    12: "automatic mode safeguard stop",
     13: "system three position enabling stop",
 }
 ROBOT_MODE_RUNNING = 7
@@ -69,12 +86,18 @@ def check_ready(receive, control) -> None:
     ``RTDEReceiveInterface`` / ``RTDEControlInterface`` (or the simulated ones)."""
     mode = int(receive.getRobotMode())
     if mode != ROBOT_MODE_RUNNING:
-        raise SafetyFault(f"robot not ready: robot mode {mode} ({ROBOT_MODES.get(mode, 'unknown')}), expected {ROBOT_MODE_RUNNING} (running): power on and release the brakes")
+        raise SafetyFault(
+            f"robot not ready: robot mode {mode} ({ROBOT_MODES.get(mode, 'unknown')}), expected {ROBOT_MODE_RUNNING} (running): power on and release the brakes"
+        )
     safety = int(receive.getSafetyMode())
     if safety != SAFETY_MODE_NORMAL:
-        raise SafetyFault(f"robot not ready: safety mode {safety} ({SAFETY_MODES.get(safety, 'unknown')}), expected {SAFETY_MODE_NORMAL} (normal)")
+        raise SafetyFault(
+            f"robot not ready: safety mode {safety} ({SAFETY_MODES.get(safety, 'unknown')}), expected {SAFETY_MODE_NORMAL} (normal)"
+        )
     if not control.isProgramRunning():
-        raise SafetyFault("robot not ready: the RTDE control program is not running (remote control mode? External Control URCap?)")
+        raise SafetyFault(
+            "robot not ready: the RTDE control program is not running (remote control mode? External Control URCap?)"
+        )
 
 
 class JointStepLimiter:
@@ -124,7 +147,7 @@ class WorkspaceBox:
             raise ValueError(f"workspace box upper corner {tuple(hi)} must exceed the lower {tuple(lo)} on every axis")
 
     @classmethod
-    def around(cls, *points, margin: float = 0.15) -> "WorkspaceBox":
+    def around(cls, *points, margin: float = 0.15) -> WorkspaceBox:
         """The bounding box of ``points`` (each (3,) or a pose (6,)), grown by ``margin`` m."""
         if not (math.isfinite(margin) and margin > 0.0):
             raise ValueError(f"workspace margin must be a positive distance in m, got {margin}")
@@ -210,7 +233,9 @@ class SafetyGuard:
         if not self.workspace.contains(p):
             self.refused += 1
             self.held += 1
-            return Decision("hold", self._last.copy(), f"target tool position {np.round(p, 3).tolist()} m outside the workspace box")
+            return Decision(
+                "hold", self._last.copy(), f"target tool position {np.round(p, 3).tolist()} m outside the workspace box"
+            )
         self._last = q
         if scale < 1.0:
             self.capped += 1

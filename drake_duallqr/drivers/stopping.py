@@ -81,9 +81,15 @@ class StopReport:
         """One line for a person: what was seen, never what was only sent."""
         if self.confirmed:
             after = f"after {self.by}" if self.by else "no stop command could be sent"
-            return (f"the arm was seen at rest {self.seconds:.3f} s after the stop request ({after}: "
-                    f"every joint under {self.threshold:g} rad/s, the fastest {self.max_joint_speed:.4f} rad/s)")
-        seen = "no joint speed could be read" if math.isnan(self.max_joint_speed) else f"last joint speed read {self.max_joint_speed:.4f} rad/s"
+            return (
+                f"the arm was seen at rest {self.seconds:.3f} s after the stop request ({after}: "
+                f"every joint under {self.threshold:g} rad/s, the fastest {self.max_joint_speed:.4f} rad/s)"
+            )
+        seen = (
+            "no joint speed could be read"
+            if math.isnan(self.max_joint_speed)
+            else f"last joint speed read {self.max_joint_speed:.4f} rad/s"
+        )
         sent = ", ".join(self.steps) or "nothing"
         return f"STOP UNCONFIRMED: the arm was NOT seen at rest ({seen}; sent {sent}): check the robot now"
 
@@ -211,8 +217,12 @@ def stop_and_confirm(robot, clock, reason: str, settings: StopSettings = StopSet
             steps.append(step)
         if error:
             errors.append(f"{step}: {error}")
-        at_rest, speed = wait_at_rest(robot.receive, clock, settings.timeout if i == 0 else settings.escalation_timeout, settings)
+        at_rest, speed = wait_at_rest(
+            robot.receive, clock, settings.timeout if i == 0 else settings.escalation_timeout, settings
+        )
         if at_rest:
             by = steps[-1] if steps else ""
-            return StopReport(reason, True, by, clock.now() - t0, speed, settings.speed_threshold, tuple(steps), tuple(errors))
+            return StopReport(
+                reason, True, by, clock.now() - t0, speed, settings.speed_threshold, tuple(steps), tuple(errors)
+            )
     return StopReport(reason, False, "", math.nan, speed, settings.speed_threshold, tuple(steps), tuple(errors))

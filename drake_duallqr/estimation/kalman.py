@@ -115,9 +115,20 @@ class OscillatorBank:
         (unit / s / sqrt(s)): how fast amplitude and phase may change.
     """
 
-    def __init__(self, period_s, *, frequency_bounds=(0.3, 30.0), n_frequencies=48, frequency_guess=None,
-                 memory_s=5.0, decay_rate=0.0, measurement_std=1e-3, amplitude_std=(0.15, 0.15, 0.15, 0.45, 0.45, 0.45),
-                 offset_noise=1e-3, acceleration_noise=1e-2):
+    def __init__(
+        self,
+        period_s,
+        *,
+        frequency_bounds=(0.3, 30.0),
+        n_frequencies=48,
+        frequency_guess=None,
+        memory_s=5.0,
+        decay_rate=0.0,
+        measurement_std=1e-3,
+        amplitude_std=(0.15, 0.15, 0.15, 0.45, 0.45, 0.45),
+        offset_noise=1e-3,
+        acceleration_noise=1e-2,
+    ):
         self.period_s = self._dt = _positive("period_s", period_s)
         w_min, w_max = (float(b) for b in frequency_bounds)
         if not (math.isfinite(w_max) and 0.0 < w_min < w_max):
@@ -159,7 +170,11 @@ class OscillatorBank:
         # Step coefficients (13, M, 6) at the nominal period; the refined filter's row is
         # rewritten every step (its w follows the estimate).
         self._grid_and_guess = np.r_[self.grid, w0]
-        self._coef_nominal = np.repeat(np.array(_coefficients(*oscillator_flow(self._grid_and_guess, self._dt, self._sigma)))[:, :, None], 6, axis=2)
+        self._coef_nominal = np.repeat(
+            np.array(_coefficients(*oscillator_flow(self._grid_and_guess, self._dt, self._sigma)))[:, :, None],
+            6,
+            axis=2,
+        )
         # Prior given a first measurement y0 = c + s with s unknown: c = y0 - s.
         w_all = np.repeat(self._grid_and_guess, 6)
         a2_all = np.tile(a2, self._M)
@@ -185,7 +200,7 @@ class OscillatorBank:
         z = np.zeros(self.state_size)
         n = self._n
         z[:n] = np.tile(x0, self._M)
-        z[3 * n:9 * n] = self._P0.ravel()
+        z[3 * n : 9 * n] = self._P0.ravel()
         z[self._i_w] = self.frequency_guess
         z[self._i_tk] = t
         z[self._i_init] = float(initialized)
@@ -198,18 +213,24 @@ class OscillatorBank:
     def unpack(self, z) -> dict:
         """The state's parts: ``x (M, 6, 3)`` (``c, s, s_dot``), ``P (M, 6, 3, 3)``,
         ``log_likelihood (G,)``, ``w``, ``t_k``, ``initialized``; filters: grid, refined."""
-        X = np.asarray(z[:9 * self._n]).reshape(9, self._M, 6)
+        X = np.asarray(z[: 9 * self._n]).reshape(9, self._M, 6)
         x = np.moveaxis(X[:3], 0, -1).copy()
         P = np.empty((self._M, 6, 3, 3))
         for row, (i, j) in _P_ENTRIES.items():
             P[..., i, j] = P[..., j, i] = X[row]
-        return dict(x=x, P=P, log_likelihood=np.array(z[self._i_ell]), w=float(z[self._i_w]),
-                    t_k=float(z[self._i_tk]), initialized=bool(z[self._i_init]))
+        return dict(
+            x=x,
+            P=P,
+            log_likelihood=np.array(z[self._i_ell]),
+            w=float(z[self._i_w]),
+            t_k=float(z[self._i_tk]),
+            initialized=bool(z[self._i_init]),
+        )
 
     def pack(self, x, P, log_likelihood, w, t_k, initialized=True) -> np.ndarray:
         """Inverse of :meth:`unpack` (``P``'s upper triangle is stored)."""
         z = np.empty(self.state_size)
-        X = z[:9 * self._n].reshape(9, self._M, 6)
+        X = z[: 9 * self._n].reshape(9, self._M, 6)
         X[:3] = np.moveaxis(np.asarray(x, dtype=float), -1, 0)
         for row, (i, j) in _P_ENTRIES.items():
             X[row] = P[..., i, j]
@@ -222,10 +243,17 @@ class OscillatorBank:
         ``hypot(s, s_dot / w)``), ``w``, the grid's ``log_likelihood`` (G,), ``t_k`` and
         ``initialized``."""
         n, w = self._n, float(z[self._i_w])
-        c, s, sd = (np.array(z[k * n + n - 6:k * n + n]) for k in (_C, _S, _D))
-        return dict(c=c, s=s, s_dot=sd, amplitude=np.hypot(s, sd / w), w=w,
-                    log_likelihood=np.array(z[self._i_ell]), t_k=float(z[self._i_tk]),
-                    initialized=bool(z[self._i_init]))
+        c, s, sd = (np.array(z[k * n + n - 6 : k * n + n]) for k in (_C, _S, _D))
+        return dict(
+            c=c,
+            s=s,
+            s_dot=sd,
+            amplitude=np.hypot(s, sd / w),
+            w=w,
+            log_likelihood=np.array(z[self._i_ell]),
+            t_k=float(z[self._i_tk]),
+            initialized=bool(z[self._i_init]),
+        )
 
     # ------------------------------------------------------------------ maths
 
@@ -241,7 +269,7 @@ class OscillatorBank:
             out[:] = self.initial_state(y, t) if all_finite else z
             return
         M, n = self._M, self._n
-        X = z[:9 * n].reshape(9, M, 6)
+        X = z[: 9 * n].reshape(9, M, 6)
         dt = t - z[self._i_tk]
         w_hat = float(z[self._i_w])
 
@@ -251,7 +279,9 @@ class OscillatorBank:
             k = self._coef_nominal.copy()
             q_cc, q_ss, q_sd, q_dd = self._q_nominal
         else:
-            k = np.repeat(np.array(_coefficients(*oscillator_flow(self._grid_and_guess, dt, self._sigma)))[:, :, None], 6, axis=2)
+            k = np.repeat(
+                np.array(_coefficients(*oscillator_flow(self._grid_and_guess, dt, self._sigma)))[:, :, None], 6, axis=2
+            )
             q_cc, q_ss, q_sd, q_dd = process_noise(self._q_c, self._q_a, dt)
         k[:, -1, :] = np.array(_coefficients(*oscillator_flow_scalar(w_hat, dt, self._sigma)))[:, None]
         a, b, c, d, aa, ab2, bb, ac, adbc, bd, cc, cd2, dd = k
@@ -314,7 +344,7 @@ class OscillatorBank:
                 if curv < 0.0:
                     w_hat *= math.exp(self._log_step * min(max(0.5 * (lm - lp) / curv, -0.5), 0.5))
 
-        Y = out[:9 * n].reshape(9, M, 6)
+        Y = out[: 9 * n].reshape(9, M, 6)
         Y[_C], Y[_S], Y[_D] = c0, s1, d1
         Y[_PCC], Y[_PCS], Y[_PCD], Y[_PSS], Y[_PSD], Y[_PDD] = pcc1, pcs1, pcd1, pss1, psd1, pdd1
         out[self._i_ell] = ell
@@ -329,7 +359,7 @@ class OscillatorBank:
         coordinate of ``y`` is the model's own ``c + s(t - t_k + h)`` instead (angles
         near Drake's range), so a dropout keeps the swing going."""
         n = self._n
-        s, sd = z[2 * n - 6:2 * n], z[3 * n - 6:3 * n]  # the refined filter
+        s, sd = z[2 * n - 6 : 2 * n], z[3 * n - 6 : 3 * n]  # the refined filter
         tau = t - z[self._i_tk]
         w = float(z[self._i_w])
         a0, b0, _, _ = oscillator_flow_scalar(w, tau, self._sigma)
@@ -337,7 +367,7 @@ class OscillatorBank:
         delta = (a1 - a0) * s + (b1 - b0) * sd
         if np.isfinite(y).all():
             return y + delta
-        model = z[n - 6:n] + a1 * s + b1 * sd
+        model = z[n - 6 : n] + a1 * s + b1 * sd
         model[3:] -= _TWO_PI * np.round(model[3:] * (1.0 / _TWO_PI))  # near Drake's angle range
         return np.where(np.isfinite(y), y + delta, model)
 
@@ -378,8 +408,8 @@ def reference_update(bank: OscillatorBank, z, y, t) -> np.ndarray:
         j = int(np.argmax(ell))
         w = bank.grid[j]
         if 0 < j < bank.n_frequencies - 1:
-            lw = np.log(bank.grid[j - 1:j + 2])
-            A2, A1, _ = np.polyfit(lw - lw[1], ell[j - 1:j + 2], 2)
+            lw = np.log(bank.grid[j - 1 : j + 2])
+            A2, A1, _ = np.polyfit(lw - lw[1], ell[j - 1 : j + 2], 2)
             if A2 < 0.0:
                 step = lw[2] - lw[1]
                 w = float(np.exp(lw[1] + np.clip(-A1 / (2.0 * A2), -0.5 * step, 0.5 * step)))

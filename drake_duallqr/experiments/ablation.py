@@ -17,7 +17,6 @@ InfLQR gets it: DualLQR's tick is table look-ups.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from drake_duallqr._paths import check_output_dir
@@ -26,7 +25,14 @@ from drake_duallqr.experiments.runner import make_task, run_tasks, select, write
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["VARIANTS", "MEASURED_COMPUTE_DELAY_S", "ABLATION_COLUMNS", "ablation_tasks", "run_ablation", "ablation_table"]
+__all__ = [
+    "VARIANTS",
+    "MEASURED_COMPUTE_DELAY_S",
+    "ABLATION_COLUMNS",
+    "ablation_tasks",
+    "run_ablation",
+    "ablation_table",
+]
 # (numpy and pandas are imported where used: the CLI lists VARIANTS in its help.)
 
 #: InfLQR's tick minus DualLQR's (s), median, as measured by bench_authors_tick.py
@@ -37,15 +43,43 @@ VARIANTS = {
     "kinematic 6 Hz (paper preset)": ("paper", {}, {}),
     "+ 45 ms latency": ("paper", {"latency_s": 0.045, "latency_period_s": 1.0 / 600.0}, {}),
     "+ InfLQR compute delay 1.1 ms (measured)": ("paper", {}, {"compute_delay_s": MEASURED_COMPUTE_DELAY_S}),
-    "+ latency + InfLQR compute delay 1.1 ms (measured)": ("paper", {"latency_s": 0.045, "latency_period_s": 1.0 / 600.0}, {"compute_delay_s": MEASURED_COMPUTE_DELAY_S}),
+    "+ latency + InfLQR compute delay 1.1 ms (measured)": (
+        "paper",
+        {"latency_s": 0.045, "latency_period_s": 1.0 / 600.0},
+        {"compute_delay_s": MEASURED_COMPUTE_DELAY_S},
+    ),
     # (the grasp preset's arm without its servoJ filter: the first-order servo, and the 45 ms in one block)
     "dynamic arm 120 Hz": ("grasp", {"latency_s": 0.0, "target": "sinusoid", "servoj": False}, {}),
-    "dynamic arm 120 Hz + 45 ms latency": ("grasp", {"target": "sinusoid", "servoj": False, "latency_s": 0.045, "latency_period_s": 1.0 / 1200.0}, {}),
+    "dynamic arm 120 Hz + 45 ms latency": (
+        "grasp",
+        {"target": "sinusoid", "servoj": False, "latency_s": 0.045, "latency_period_s": 1.0 / 1200.0},
+        {},
+    ),
 }
-OSCILLATIONS = (("none", "none"), ("x", "high"), ("y", "high"), ("z", "high"), ("roll", "high"), ("pitch", "high"), ("yaw", "high"))
+OSCILLATIONS = (
+    ("none", "none"),
+    ("x", "high"),
+    ("y", "high"),
+    ("z", "high"),
+    ("roll", "high"),
+    ("pitch", "high"),
+    ("yaw", "high"),
+)
 GOALS = ("central", "x+", "yaw-")
 #: The columns of ``ablation.parquet``, one row per run.
-ABLATION_COLUMNS = ["variant", "controller", "rho", "axis", "amplitude_level", "goal", "status", "accuracy", "translation_m", "rotation_rad", "wall_time_s"]
+ABLATION_COLUMNS = [
+    "variant",
+    "controller",
+    "rho",
+    "axis",
+    "amplitude_level",
+    "goal",
+    "status",
+    "accuracy",
+    "translation_m",
+    "rotation_rad",
+    "wall_time_s",
+]
 
 
 def ablation_tasks(variants=None, controllers=("dual", "inf"), rho=0.0, goals=GOALS, oscillations=OSCILLATIONS) -> list:
@@ -61,19 +95,29 @@ def ablation_tasks(variants=None, controllers=("dual", "inf"), rho=0.0, goals=GO
         preset, common, inf_extra = VARIANTS[name]
         for c in controllers:
             overrides = dict(common, **(inf_extra if c == "inf" else {}))
-            runs = [({"variant": name, "controller": c, "rho": rho, "axis": a, "amplitude_level": lvl, "goal": g}, Run(goal=g, axis=a, amplitude=lvl))
-                    for a, lvl in oscillations for g in goals]
+            runs = [
+                (
+                    {"variant": name, "controller": c, "rho": rho, "axis": a, "amplitude_level": lvl, "goal": g},
+                    Run(goal=g, axis=a, amplitude=lvl),
+                )
+                for a, lvl in oscillations
+                for g in goals
+            ]
             tasks.append(make_task(preset, runs, controller=c, rho=rho, **overrides))
     return tasks
 
 
-def run_ablation(out_dir, variants=None, workers: int | None = None, scheduler: str | None = None, progress=None, **kw) -> pd.DataFrame:
+def run_ablation(
+    out_dir, variants=None, workers: int | None = None, scheduler: str | None = None, progress=None, **kw
+) -> pd.DataFrame:
     """Run the variants (``workers`` local processes, default the core count, or a Dask
     ``scheduler``) and write ``ablation.parquet`` and ``ablation.md``; rows in the order
     of :func:`ablation_tasks` (``kw``: its design options). ``progress(RunProgress)``
     is called after each task."""
     out_dir = check_output_dir(out_dir, "--out", create_parents=True)
-    results = run_tasks(ablation_tasks(variants, **kw), workers=workers, scheduler=scheduler, progress=progress, label="ablation")
+    results = run_tasks(
+        ablation_tasks(variants, **kw), workers=workers, scheduler=scheduler, progress=progress, label="ablation"
+    )
     out_dir.mkdir(parents=True, exist_ok=True)  # only now: a refused or interrupted run creates nothing
     df = select([row for r in results for row in r.rows], ABLATION_COLUMNS)
     write_parquet(out_dir / "ablation.parquet", df)
@@ -89,14 +133,24 @@ def ablation_table(df: pd.DataFrame) -> str:
     d = df.assign(kind=kind)
     g = d.groupby(["variant", "kind", "controller"])[["accuracy", "translation_m"]].mean().unstack("controller")
     order = [v for v in VARIANTS if v in set(d["variant"])]
-    lines = ["| variant | oscillation | accuracy DualLQR | accuracy InfLQR | Dual - Inf | translation DualLQR (m) | translation InfLQR (m) |", "|---|---|---:|---:|---:|---:|---:|"]
+    lines = [
+        "| variant | oscillation | accuracy DualLQR | accuracy InfLQR | Dual - Inf | translation DualLQR (m) | translation InfLQR (m) |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
     for v in order:
         for k in ("none", "position", "orientation"):
             if (v, k) not in g.index:
                 continue
             row = g.loc[(v, k)]
             ad, ai = row[("accuracy", "dual")], row[("accuracy", "inf")]
-            lines.append(f"| {v} | {k} | {ad:.3f} | {ai:.3f} | {ad - ai:+.3f} | {row[('translation_m', 'dual')]:.3f} | {row[('translation_m', 'inf')]:.3f} |")
+            lines.append(
+                f"| {v} | {k} | {ad:.3f} | {ai:.3f} | {ad - ai:+.3f} | {row[('translation_m', 'dual')]:.3f} | {row[('translation_m', 'inf')]:.3f} |"
+            )
     n = d.groupby("variant").size()
-    lines += ["", f"Runs per variant: {int(n.min())}" + ("" if n.min() == n.max() else f"..{int(n.max())}") + f"; not ok: {int((d['status'] != 'ok').sum())}."]
+    lines += [
+        "",
+        f"Runs per variant: {int(n.min())}"
+        + ("" if n.min() == n.max() else f"..{int(n.max())}")
+        + f"; not ok: {int((d['status'] != 'ok').sum())}.",
+    ]
     return "\n".join(lines) + "\n"

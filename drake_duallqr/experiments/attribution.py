@@ -33,13 +33,35 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from drake_duallqr.experiments.runner import RunAborted, RunProgress, WorkerDied, execute, make_task, run_tasks, select, write_parquet, write_text
+from drake_duallqr.experiments.runner import (
+    RunAborted,
+    RunProgress,
+    WorkerDied,
+    execute,
+    make_task,
+    run_tasks,
+    select,
+    write_parquet,
+    write_text,
+)
 from drake_duallqr.limits import MAX_SEED
 from drake_duallqr.protocol import CONTROLLERS, GOAL_NAMES, OSCILLATION_AXES, OSCILLATION_LEVELS
 
 __all__ = [
-    "Variant", "OSCILLATIONS", "RUN_COLUMNS", "TIMING", "ASSUMED_COMPUTE_DELAY_S", "variants", "variant_names", "model_path", "train_model",
-    "attribution_tasks", "run_attribution", "run_em_seeds", "read_runs", "write_table1",
+    "Variant",
+    "OSCILLATIONS",
+    "RUN_COLUMNS",
+    "TIMING",
+    "ASSUMED_COMPUTE_DELAY_S",
+    "variants",
+    "variant_names",
+    "model_path",
+    "train_model",
+    "attribution_tasks",
+    "run_attribution",
+    "run_em_seeds",
+    "read_runs",
+    "write_table1",
 ]
 
 #: Every (axis, level) of Table 1: none, then the six axes at the three levels.
@@ -48,7 +70,11 @@ KEY_COLUMNS = ["variant", "base", "switch", "controller", "rho", "axis", "amplit
 #: The columns of ``attribution.parquet``, one row per run (``run_id`` as the sweep's,
 #: prefixed by the variant, so :func:`~drake_duallqr.experiments.results.load_results`
 #: reads the file).
-RUN_COLUMNS = ["run_id"] + KEY_COLUMNS + ["status", "accuracy", "translation_m", "rotation_rad", "rotation_chord", "ik_error_max_m", "wall_time_s"]
+RUN_COLUMNS = (
+    ["run_id"]
+    + KEY_COLUMNS
+    + ["status", "accuracy", "translation_m", "rotation_rad", "rotation_chord", "ik_error_max_m", "wall_time_s"]
+)
 #: Timing variants (InfLQR only): the measured tick difference
 #: (``ablation.MEASURED_COMPUTE_DELAY_S``) on each named set, and the 50 ms once assumed.
 TIMING = ("InfLQR compute delay (measured)", "InfLQR compute delay (assumed before)")
@@ -87,17 +113,45 @@ def variants(timing: bool = True) -> list:
 
     out = [Variant("paper", "paper", "paper", "", PAPER), Variant("authors", "authors", "authors", "", AUTHORS)]
     for s, (paper_value, authors_value) in SWITCHES.items():
-        out.append(Variant(f"paper + {s}={authors_value}", f"paper+{s}", "paper", s, dataclasses.replace(PAPER, **{s: authors_value})))
-        out.append(Variant(f"authors - {s} (={paper_value})", f"authors-{s}", "authors", s, dataclasses.replace(AUTHORS, **{s: paper_value})))
+        out.append(
+            Variant(
+                f"paper + {s}={authors_value}",
+                f"paper+{s}",
+                "paper",
+                s,
+                dataclasses.replace(PAPER, **{s: authors_value}),
+            )
+        )
+        out.append(
+            Variant(
+                f"authors - {s} (={paper_value})",
+                f"authors-{s}",
+                "authors",
+                s,
+                dataclasses.replace(AUTHORS, **{s: paper_value}),
+            )
+        )
     if timing:
         from drake_duallqr.experiments.ablation import MEASURED_COMPUTE_DELAY_S
 
         for base, c in (("paper", PAPER), ("authors", AUTHORS)):
             name = f"{base} + InfLQR compute delay {1e3 * MEASURED_COMPUTE_DELAY_S:.2f} ms (measured)"
-            out.append(Variant(name, f"{base}+compute_delay", base, TIMING[0], c, (("compute_delay_s", MEASURED_COMPUTE_DELAY_S),)))
+            out.append(
+                Variant(
+                    name, f"{base}+compute_delay", base, TIMING[0], c, (("compute_delay_s", MEASURED_COMPUTE_DELAY_S),)
+                )
+            )
         # The figure the old conclusion assumed, now reaching the arm at t_k + 50 ms.
-        out.append(Variant(f"paper + InfLQR compute delay {1e3 * ASSUMED_COMPUTE_DELAY_S:.0f} ms (assumed before)", "paper+compute_delay_50ms", "paper",
-                           TIMING[1], PAPER, (("compute_delay_s", ASSUMED_COMPUTE_DELAY_S),)))
+        out.append(
+            Variant(
+                f"paper + InfLQR compute delay {1e3 * ASSUMED_COMPUTE_DELAY_S:.0f} ms (assumed before)",
+                "paper+compute_delay_50ms",
+                "paper",
+                TIMING[1],
+                PAPER,
+                (("compute_delay_s", ASSUMED_COMPUTE_DELAY_S),),
+            )
+        )
     return out
 
 
@@ -168,11 +222,35 @@ def attribution_tasks(variant_list, models: dict, rhos=None, goals=GOAL_NAMES, o
             runs = []
             for a, lvl in oscillations:
                 for g in goals:
-                    keys = {"run_id": f"{v.slug}|{run_id('paper', c, rho, a, lvl, g)}", "variant": v.name, "base": v.base, "switch": v.switch,
-                            "controller": c, "rho": rho, "axis": a, "amplitude_level": lvl, "goal": g}
+                    keys = {
+                        "run_id": f"{v.slug}|{run_id('paper', c, rho, a, lvl, g)}",
+                        "variant": v.name,
+                        "base": v.base,
+                        "switch": v.switch,
+                        "controller": c,
+                        "rho": rho,
+                        "axis": a,
+                        "amplitude_level": lvl,
+                        "goal": g,
+                    }
                     runs.append((keys, Run(goal=g, axis=a, amplitude=lvl)))
             extra = dict(v.inf_overrides) if c == "inf" else {}
-            out.append((v, c, make_task("paper", runs, check_reachable=True, controller=c, rho=rho, model=str(models[v.name]), conventions=v.conventions, **extra)))
+            out.append(
+                (
+                    v,
+                    c,
+                    make_task(
+                        "paper",
+                        runs,
+                        check_reachable=True,
+                        controller=c,
+                        rho=rho,
+                        model=str(models[v.name]),
+                        conventions=v.conventions,
+                        **extra,
+                    ),
+                )
+            )
     return out
 
 
@@ -180,8 +258,16 @@ def _part(out_dir: Path, v: Variant, controller: str) -> Path:
     return out_dir / "runs" / f"{v.slug}__{controller}.parquet"
 
 
-def run_attribution(out_dir, names=None, workers: int | None = None, scheduler: str | None = None, progress=None, train_progress=None,
-                    em_seed: int = 0, **design):
+def run_attribution(
+    out_dir,
+    names=None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress=None,
+    train_progress=None,
+    em_seed: int = 0,
+    **design,
+):
     """Train the models the variants need, run every (variant, controller) not yet in
     ``out_dir/runs/``, then write ``attribution.parquet`` (:data:`RUN_COLUMNS`, every
     run of the variants), ``summary.parquet`` and ``attribution.md``; returns
@@ -211,7 +297,15 @@ def run_attribution(out_dir, names=None, workers: int | None = None, scheduler: 
     _check_em_seed(out_dir, em_seed)
 
     models = {v.name: model_path(v.conventions, out_dir / "models", em_seed) for v in chosen}
-    jobs = sorted({(dataclasses.replace(v.conventions), str(p), em_seed) for v in chosen for p in [models[v.name]] if not p.exists()}, key=lambda j: j[1])
+    jobs = sorted(
+        {
+            (dataclasses.replace(v.conventions), str(p), em_seed)
+            for v in chosen
+            for p in [models[v.name]]
+            if not p.exists()
+        },
+        key=lambda j: j[1],
+    )
     prog = RunProgress(total=len(jobs))
     try:
         for _ in execute(train_model, jobs, workers, scheduler):
@@ -219,7 +313,9 @@ def run_attribution(out_dir, names=None, workers: int | None = None, scheduler: 
             if train_progress:
                 train_progress(prog)
     except WorkerDied:
-        raise RunAborted(f"an attribution worker died (killed, or out of memory) after training {prog.done} of {prog.total} models") from None
+        raise RunAborted(
+            f"an attribution worker died (killed, or out of memory) after training {prog.done} of {prog.total} models"
+        ) from None
 
     todo = [(v, c, t) for v, c, t in attribution_tasks(chosen, models, **design) if not _part(out_dir, v, c).exists()]
     by_name = {v.name: v for v in chosen}
@@ -229,8 +325,15 @@ def run_attribution(out_dir, names=None, workers: int | None = None, scheduler: 
         row = res.rows[0]
         write_parquet(_part(out_dir, by_name[row["variant"]], row["controller"]), select(res.rows, RUN_COLUMNS))
 
-    run_tasks([t for _, _, t in todo], workers=workers, scheduler=scheduler, progress=progress, consume=consume, label="attribution",
-              hint=f"the finished variants are saved in {out_dir / 'runs'}: rerun the same command to continue")
+    run_tasks(
+        [t for _, _, t in todo],
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        consume=consume,
+        label="attribution",
+        hint=f"the finished variants are saved in {out_dir / 'runs'}: rerun the same command to continue",
+    )
     runs = read_runs(out_dir, names)
     summary = summarise(runs, chosen)
     write_parquet(out_dir / "attribution.parquet", runs)
@@ -285,7 +388,11 @@ def write_table1(out_dir, paper=None, authors=None) -> dict:
     (a directory or file) of each set; by default the attribution's own ``paper`` /
     ``authors`` variant runs in ``out_dir``, which are Table 1's runs at the chosen rhos.
     Returns ``{"files": [...], "sources": {set: source}}``."""
-    from drake_duallqr.experiments.report.conventions_table1 import format_four_columns_latex, format_four_columns_markdown, four_columns
+    from drake_duallqr.experiments.report.conventions_table1 import (
+        format_four_columns_latex,
+        format_four_columns_markdown,
+        four_columns,
+    )
     from drake_duallqr.experiments.results import add_oscillation, load_results, usable_runs
 
     out_dir = Path(out_dir)
@@ -294,14 +401,21 @@ def write_table1(out_dir, paper=None, authors=None) -> dict:
         if source is None:
             df = read_runs(out_dir, [name])
             if df.empty:
-                raise ValueError(f"no '{name}' runs in {out_dir / 'runs'}: run the attribution, or give the {name} sweep's results")
+                raise ValueError(
+                    f"no '{name}' runs in {out_dir / 'runs'}: run the attribution, or give the {name} sweep's results"
+                )
             df, sources[name] = add_oscillation(df), f"{out_dir / 'runs'} (variant {name})"
         else:
             df, sources[name] = load_results(source), str(source)
         frames[name] = usable_runs(df)[0]
     table = four_columns(frames["paper"], frames["authors"])
     note = f"Sources: paper conventions {sources['paper']}; authors conventions {sources['authors']}.\n\n"
-    files = [write_text(out_dir / "table1_conventions.md", "## Table 1 under both conventions\n\n" + note + format_four_columns_markdown(table)),
-             write_text(out_dir / "table1_conventions.tex", format_four_columns_latex(table))]
+    files = [
+        write_text(
+            out_dir / "table1_conventions.md",
+            "## Table 1 under both conventions\n\n" + note + format_four_columns_markdown(table),
+        ),
+        write_text(out_dir / "table1_conventions.tex", format_four_columns_latex(table)),
+    ]
     write_parquet(out_dir / "table1_conventions.parquet", table)
     return {"files": [str(f) for f in files] + [str(out_dir / "table1_conventions.parquet")], "sources": sources}

@@ -24,7 +24,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from drake_duallqr.protocol import CONTROLLERS, OSCILLATION_LEVELS, ORIENTATION_AXES, POSITION_AXES
+from drake_duallqr.protocol import CONTROLLERS, ORIENTATION_AXES, OSCILLATION_LEVELS, POSITION_AXES
 
 __all__ = ["GAPS", "METRICS", "summarise", "published_gaps", "attribution_markdown", "em_seed_markdown"]
 
@@ -53,7 +53,10 @@ def _mean_accuracy(df: pd.DataFrame, controller: str, axes, levels) -> float:
 
 def _metrics(runs: pd.DataFrame) -> dict:
     u = _usable(runs)
-    out = {name: _mean_accuracy(u, "dual", axes, lv) - _mean_accuracy(u, "inf", axes, lv) for name, (axes, lv) in GAPS.items()}
+    out = {
+        name: _mean_accuracy(u, "dual", axes, lv) - _mean_accuracy(u, "inf", axes, lv)
+        for name, (axes, lv) in GAPS.items()
+    }
     out["dual_pitch"] = _mean_accuracy(u, "dual", ("pitch",), OSCILLATION_LEVELS)
     for c in CONTROLLERS:
         uc = u[u["controller"] == c]
@@ -75,7 +78,9 @@ def summarise(runs: pd.DataFrame, variant_list) -> pd.DataFrame:
     out = pd.DataFrame(rows)
     base = out.set_index("variant")
     for m in METRICS:
-        out[f"d_{m}"] = [r[m] - base.loc[r["base"], m] if r["base"] in base.index else math.nan for _, r in out.iterrows()]
+        out[f"d_{m}"] = [
+            r[m] - base.loc[r["base"], m] if r["base"] in base.index else math.nan for _, r in out.iterrows()
+        ]
     return out
 
 
@@ -108,8 +113,19 @@ def _cell(v: float, d: float = math.nan, pct: bool = False, signed: bool = True)
 def attribution_markdown(summary: pd.DataFrame) -> str:
     """Markdown: the two named sets, then each switch on top of ``paper`` and removed from
     ``authors``, each value with its change against the base in brackets."""
-    head = ["variant", "Dual - Inf, position", "Dual - Inf, orientation", "roll", "pitch", "yaw", "orientation, high",
-            "DualLQR pitch accuracy", "ik_stuck DualLQR", "InfLQR", "Single LQR"]
+    head = [
+        "variant",
+        "Dual - Inf, position",
+        "Dual - Inf, orientation",
+        "roll",
+        "pitch",
+        "yaw",
+        "orientation, high",
+        "DualLQR pitch accuracy",
+        "ik_stuck DualLQR",
+        "InfLQR",
+        "Single LQR",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
     pub = published_gaps()
     lines.append("| published (Table 1) | " + " | ".join(_cell(pub[g]) for g in GAPS) + " | -- | -- | -- | -- |")
@@ -121,19 +137,33 @@ def attribution_markdown(summary: pd.DataFrame) -> str:
         name = f"**{r['variant']}**" if named else r["variant"]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     n = summary["n_runs"]
-    lines += ["", "Accuracy gaps: DualLQR minus InfLQR, mean over the usable runs of the axes named, all three levels unless "
-              "'high'; in brackets the change against the variant's base (paper for 'paper + ...', authors for 'authors - ...'; "
-              "ik_stuck in percentage points).",
-              f"Runs per variant: {int(n.min())}" + ("" if n.min() == n.max() else f"..{int(n.max())}")
-              + f"; usable {int(summary['n_usable'].min())}..{int(summary['n_usable'].max())}."]
+    lines += [
+        "",
+        "Accuracy gaps: DualLQR minus InfLQR, mean over the usable runs of the axes named, all three levels unless "
+        "'high'; in brackets the change against the variant's base (paper for 'paper + ...', authors for 'authors - ...'; "
+        "ik_stuck in percentage points).",
+        f"Runs per variant: {int(n.min())}"
+        + ("" if n.min() == n.max() else f"..{int(n.max())}")
+        + f"; usable {int(summary['n_usable'].min())}..{int(summary['n_usable'].max())}.",
+    ]
     return "\n".join(lines) + "\n"
 
 
 def em_seed_markdown(summaries: pd.DataFrame) -> str:
     """Markdown: each variant's gaps per EM seed (``summaries``: :func:`summarise` rows
     with a column ``em_seed``), then its mean, sd and range over the seeds."""
-    head = ["variant", "EM seed", "Dual - Inf, position", "Dual - Inf, orientation", "roll", "pitch", "yaw", "orientation, high",
-            "DualLQR pitch accuracy", "ik_stuck Single LQR"]
+    head = [
+        "variant",
+        "EM seed",
+        "Dual - Inf, position",
+        "Dual - Inf, orientation",
+        "roll",
+        "pitch",
+        "yaw",
+        "orientation, high",
+        "DualLQR pitch accuracy",
+        "ik_stuck Single LQR",
+    ]
     cols = list(GAPS) + ["dual_pitch", "ik_stuck_single"]
     lines = ["| " + " | ".join(head) + " |", "|---|---:|" + "---:|" * (len(head) - 2)]
 
@@ -148,7 +178,14 @@ def em_seed_markdown(summaries: pd.DataFrame) -> str:
         for _, r in g.sort_values("em_seed").iterrows():
             lines.append(f"| {name} | {int(r['em_seed'])} | " + " | ".join(fmt(m, r[m]) for m in cols) + " |")
         if len(g) > 1:
-            lines.append(f"| **{name}, over {len(g)} seeds** | mean ± sd [min, max] | " + " | ".join(spread(m, g[m]) for m in cols) + " |")
-    lines += ["", "Accuracy gaps: DualLQR minus InfLQR, as in attribution.md; every model retrained at the EM seed "
-              "(seed 0 is the shipped models'); the demonstrations and every run setting the same."]
+            lines.append(
+                f"| **{name}, over {len(g)} seeds** | mean ± sd [min, max] | "
+                + " | ".join(spread(m, g[m]) for m in cols)
+                + " |"
+            )
+    lines += [
+        "",
+        "Accuracy gaps: DualLQR minus InfLQR, as in attribution.md; every model retrained at the EM seed "
+        "(seed 0 is the shipped models'); the demonstrations and every run setting the same.",
+    ]
     return "\n".join(lines) + "\n"

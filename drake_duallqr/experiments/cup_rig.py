@@ -54,25 +54,40 @@ class CupRig:
     rest: object  # the FixedOffsetFrame the pendulum hangs from
 
     @classmethod
-    def build(cls, params: BellowsCupParams | None = None, pivot: str = "universal", time_step: float = 1.0 / 1200.0) -> "CupRig":
+    def build(
+        cls, params: BellowsCupParams | None = None, pivot: str = "universal", time_step: float = 1.0 / 1200.0
+    ) -> CupRig:
         params = params or BellowsCupParams()
         builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=time_step, contact_model="point", discrete_contact_approximation="lagged"), builder)
+        plant, scene_graph = AddMultibodyPlant(
+            MultibodyPlantConfig(time_step=time_step, contact_model="point", discrete_contact_approximation="lagged"),
+            builder,
+        )
         parser = Parser(plant)
         M.register_models_package(parser)
-        (apple,) = parser.AddModels(url=f"package://{M.MODELS_PACKAGE}/apple_pendulum{'_universal' if pivot == 'universal' else ''}.sdf")
+        (apple,) = parser.AddModels(
+            url=f"package://{M.MODELS_PACKAGE}/apple_pendulum{'_universal' if pivot == 'universal' else ''}.sdf"
+        )
         # The apple's target frame T at (lateral, 0, 0), Y_T (its outward normal) along +y:
         # hung from a frame whose pose is a Context parameter (set per approach).
-        rest = plant.AddFrame(FixedOffsetFrame("apple_rest", plant.world_frame(), RigidTransform(-M.P_BASE_TARGET), apple))
+        rest = plant.AddFrame(
+            FixedOffsetFrame("apple_rest", plant.world_frame(), RigidTransform(-M.P_BASE_TARGET), apple)
+        )
         plant.WeldFrames(rest, plant.GetFrameByName("apple_pivot_base", apple), RigidTransform())
         # The carrier moves along -y (q > 0 towards the apple); the cup axis points along -y.
         instance = plant.AddModelInstance("carrier")
-        carrier = plant.AddRigidBody("carrier", instance, SpatialInertia(_CARRIER_MASS, np.zeros(3), UnitInertia.SolidSphere(0.05)))
+        carrier = plant.AddRigidBody(
+            "carrier", instance, SpatialInertia(_CARRIER_MASS, np.zeros(3), UnitInertia.SolidSphere(0.05))
+        )
         # Where the lip's ring touches the aligned apple: its spheres' centres at
         # seal_radius reach the apple's radius plus the spheres'.
-        touch = np.sqrt((params.apple_radius + params.lip_sphere_radius) ** 2 - params.seal_radius**2) - params.apple_radius
+        touch = (
+            np.sqrt((params.apple_radius + params.lip_sphere_radius) ** 2 - params.seal_radius**2) - params.apple_radius
+        )
         y_lip0 = touch + _START_GAP
-        rail = plant.AddFrame(FixedOffsetFrame("rail", plant.world_frame(), RigidTransform([0.0, y_lip0 + params.bellows_length, 0.0])))
+        rail = plant.AddFrame(
+            FixedOffsetFrame("rail", plant.world_frame(), RigidTransform([0.0, y_lip0 + params.bellows_length, 0.0]))
+        )
         joint = plant.AddJoint(PrismaticJoint("carrier_slide", rail, carrier.body_frame(), [0.0, -1.0, 0.0]))
         actuator = plant.AddJointActuator("carrier_motor", joint)
         actuator.set_controller_gains(PdControllerGains(p=_CARRIER_MASS * _WN**2, d=2.0 * _CARRIER_MASS * _WN))
@@ -81,7 +96,9 @@ class CupRig:
         plant.Finalize()
         filter_bellows_collisions(plant, scene_graph, bellows, instance)
         robot = list(plant.GetBodyIndices(instance)) + list(plant.GetBodyIndices(bellows.instance))
-        cup = builder.AddSystem(BellowsCup(plant, bellows, M.target_frame(plant, apple), robot, time_step, gate_every=1))
+        cup = builder.AddSystem(
+            BellowsCup(plant, bellows, M.target_frame(plant, apple), robot, time_step, gate_every=1)
+        )
         builder.Connect(plant.get_body_poses_output_port(), cup.get_body_poses_input_port())
         builder.Connect(plant.get_contact_results_output_port(), cup.get_contact_results_input_port())
         builder.Connect(plant.get_state_output_port(bellows.instance), cup.get_bellows_state_input_port())
@@ -90,11 +107,29 @@ class CupRig:
         builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(instance))
         diagram = builder.Build()
         simulator = Simulator(diagram)
-        return cls(diagram, simulator, plant, cup, bellows, carrier, plant.GetJointByName("apple_pivot", apple), source, apple, _START_GAP, rest)
+        return cls(
+            diagram,
+            simulator,
+            plant,
+            cup,
+            bellows,
+            carrier,
+            plant.GetJointByName("apple_pivot", apple),
+            source,
+            apple,
+            _START_GAP,
+            rest,
+        )
 
 
-def approach(rig: CupRig, lateral_m: float = 0.0, speed_mps: float = 0.02, press_m: float = 0.004, duration_s: float | None = None,
-             retract: bool = False) -> dict:
+def approach(
+    rig: CupRig,
+    lateral_m: float = 0.0,
+    speed_mps: float = 0.02,
+    press_m: float = 0.004,
+    duration_s: float | None = None,
+    retract: bool = False,
+) -> dict:
     """Drive the lip from 2 cm in front of the apple (its centre ``lateral_m`` off the cup
     axis) to ``press_m`` past touching at ``speed_mps``, then hold (or, with ``retract``,
     go straight back at the same speed: a touch and go), and simulate until the grasp +
@@ -110,11 +145,15 @@ def approach(rig: CupRig, lateral_m: float = 0.0, speed_mps: float = 0.02, press
     duration = t_ramp + 0.5 if duration_s is None else float(duration_s)
     if retract:
         t_back = 2.0 * t_ramp
-        knots = PiecewisePolynomial.FirstOrderHold([0.0, t_ramp, t_back, t_back + 1e-3, max(duration, t_back + 1e-3) + 1.0],
-                                                   np.array([[0.0, travel, 0.0, 0.0, 0.0], [speed_mps, -speed_mps, -speed_mps, 0.0, 0.0]]))
+        knots = PiecewisePolynomial.FirstOrderHold(
+            [0.0, t_ramp, t_back, t_back + 1e-3, max(duration, t_back + 1e-3) + 1.0],
+            np.array([[0.0, travel, 0.0, 0.0, 0.0], [speed_mps, -speed_mps, -speed_mps, 0.0, 0.0]]),
+        )
     else:
-        knots = PiecewisePolynomial.FirstOrderHold([0.0, t_ramp, t_ramp + 1e-3, max(duration, t_ramp + 1e-3) + 1.0],
-                                                   np.array([[0.0, travel, travel, travel], [speed_mps, speed_mps, 0.0, 0.0]]))
+        knots = PiecewisePolynomial.FirstOrderHold(
+            [0.0, t_ramp, t_ramp + 1e-3, max(duration, t_ramp + 1e-3) + 1.0],
+            np.array([[0.0, travel, travel, travel], [speed_mps, speed_mps, 0.0, 0.0]]),
+        )
     rig.source.UpdateTrajectory(knots)
     context = rig.simulator.get_mutable_context()
     context.SetTime(0.0)
@@ -139,9 +178,17 @@ def approach(rig: CupRig, lateral_m: float = 0.0, speed_mps: float = 0.02, press
             t_grasp = t
             end = min(end, t + 0.1)
     book = rig.cup.book(cc)
-    return {"grasped": t_grasp is not None, "t_grasp_s": t_grasp, "contacts": int(book["contacts"]), "bounces": int(book["bounces"]),
-            "longest_contact_s": book["longest_contact_s"], "apple_speed_mps": apple_speed, "compression_max_m": compression,
-            "compression_end_m": -float(rig.bellows.axial.get_translation(pc)), "ramp_s": t_ramp}
+    return {
+        "grasped": t_grasp is not None,
+        "t_grasp_s": t_grasp,
+        "contacts": int(book["contacts"]),
+        "bounces": int(book["bounces"]),
+        "longest_contact_s": book["longest_contact_s"],
+        "apple_speed_mps": apple_speed,
+        "compression_max_m": compression,
+        "compression_end_m": -float(rig.bellows.axial.get_translation(pc)),
+        "ramp_s": t_ramp,
+    }
 
 
 def misalignment_tolerance(rig: CupRig, speed_mps: float = 0.02, step_m: float = 0.001, limit_m: float = 0.03) -> float:

@@ -48,7 +48,12 @@ def _probe() -> str:
     return version("drake_duallqr")
 
 
-def connect(scheduler: str, n_workers: int | None = None, worker_timeout_s: float = WORKER_TIMEOUT_S, connect_timeout_s: float = 10.0):
+def connect(
+    scheduler: str,
+    n_workers: int | None = None,
+    worker_timeout_s: float = WORKER_TIMEOUT_S,
+    connect_timeout_s: float = 10.0,
+):
     """A ``(client, cluster)`` pair for ``scheduler``; ``cluster`` is None for tcp://.
 
     Parameters
@@ -65,7 +70,11 @@ def connect(scheduler: str, n_workers: int | None = None, worker_timeout_s: floa
     if scheduler == "local":
         n = n_workers or os.cpu_count() or 1
         cluster = distributed.LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
         )
         try:
             return distributed.Client(cluster), cluster
@@ -82,14 +91,18 @@ def connect(scheduler: str, n_workers: int | None = None, worker_timeout_s: floa
         try:
             client.wait_for_workers(1, timeout=worker_timeout_s)
         except TimeoutError:
-            raise ValueError(f"the Dask scheduler at {scheduler} has no workers after {worker_timeout_s:g} s (start some with: dask worker {scheduler})") from None
+            raise ValueError(
+                f"the Dask scheduler at {scheduler} has no workers after {worker_timeout_s:g} s (start some with: dask worker {scheduler})"
+            ) from None
         mine = _probe()
         versions = client.run(_probe, on_error="return")
         bad = {w: v for w, v in versions.items() if v != mine}
         if bad:
             w, v = next(iter(bad.items()))
             found = f"{type(v).__name__}: {v}" if isinstance(v, BaseException) else f"version {v}"
-            raise ValueError(f"Dask worker {w} cannot run drake_duallqr {mine} ({found}); install the same version on every worker")
+            raise ValueError(
+                f"Dask worker {w} cannot run drake_duallqr {mine} ({found}); install the same version on every worker"
+            )
     except BaseException:
         client.close()
         raise

@@ -25,13 +25,26 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from drake_duallqr.experiments.runner import make_task, run_tasks, select, write_parquet, write_text
 from drake_duallqr._paths import check_output_dir
+from drake_duallqr.experiments.runner import make_task, run_tasks, select, write_parquet, write_text
 from drake_duallqr.limits import MAX_GRID_VALUES, MAX_TRIALS
 from drake_duallqr.protocol import CONTROLLERS, GRASP_RHOS, REQUIRED_ACCURACY
 
-__all__ = ["GRASP_RHOS", "TRIAL_COLUMNS", "LATENCY_MODELS", "SLIP_CONTACT_S", "trial_runs", "grasp_tasks", "check_options", "trials_table", "failure_cause",
-           "run_grasp_experiment", "run_grasp", "grasp_figures", "grasp_summary"]
+__all__ = [
+    "GRASP_RHOS",
+    "TRIAL_COLUMNS",
+    "LATENCY_MODELS",
+    "SLIP_CONTACT_S",
+    "trial_runs",
+    "grasp_tasks",
+    "check_options",
+    "trials_table",
+    "failure_cause",
+    "run_grasp_experiment",
+    "run_grasp",
+    "grasp_figures",
+    "grasp_summary",
+]
 
 RELEASE_ANGLE_RAD = (0.25, 0.35)  # around the 0.30 rad "medium" swing, varied per trial
 #: A contact without a seal at least this long is a slip, shorter ones bounces (s).
@@ -50,15 +63,42 @@ def trial_runs(rho: float, trials: int, seed: int):
     for i in range(trials):
         angle = rng.uniform(*RELEASE_ANGLE_RAD) * rng.choice([-1.0, 1.0])
         phase = rng.uniform(0.0, 2.0 * math.pi)
-        out.append((i, Run(goal="central", axis="none", amplitude="none", release_angle=float(angle), release_phase=float(phase))))
+        out.append(
+            (
+                i,
+                Run(
+                    goal="central",
+                    axis="none",
+                    amplitude="none",
+                    release_angle=float(angle),
+                    release_phase=float(phase),
+                ),
+            )
+        )
     return out
 
 
 #: The columns of ``trials.parquet``, one row per trial.
 TRIAL_COLUMNS = [
-    "rho", "trial", "release_angle", "release_phase", "success", "time_to_grasp_s", "accuracy", "n_final",
-    "translation_m", "rotation_rad", "rotation_chord", "min_pressure_bar", "contacts", "bounces", "longest_contact_s", "contact_time_s",
-    "failure", "status", "wall_time_s",
+    "rho",
+    "trial",
+    "release_angle",
+    "release_phase",
+    "success",
+    "time_to_grasp_s",
+    "accuracy",
+    "n_final",
+    "translation_m",
+    "rotation_rad",
+    "rotation_chord",
+    "min_pressure_bar",
+    "contacts",
+    "bounces",
+    "longest_contact_s",
+    "contact_time_s",
+    "failure",
+    "status",
+    "wall_time_s",
 ]
 
 
@@ -76,8 +116,17 @@ def failure_cause(row) -> str:
     return "slip" if row.get("longest_contact_s", 0.0) >= SLIP_CONTACT_S else "bounce"
 
 
-def grasp_tasks(rhos=GRASP_RHOS, trials: int = 10, seed: int = 0, controller: str = "dual", keep_runs=(), model: str = "", keys=None,
-                latency_model: str = "chain", **overrides) -> list:
+def grasp_tasks(
+    rhos=GRASP_RHOS,
+    trials: int = 10,
+    seed: int = 0,
+    controller: str = "dual",
+    keep_runs=(),
+    model: str = "",
+    keys=None,
+    latency_model: str = "chain",
+    **overrides,
+) -> list:
     """One runner task per trial (two workers share a control cost's trials), in the
     order of the trials table; trial 0 of each rho in ``keep_runs`` keeps its RunResult.
     ``keys``: leading columns for every row; ``latency_model``: a key of
@@ -89,8 +138,24 @@ def grasp_tasks(rhos=GRASP_RHOS, trials: int = 10, seed: int = 0, controller: st
     for rho in rhos:
         keep = (0,) if any(abs(rho - k) < 1e-9 for k in keep_runs) else ()
         for trial, run in trial_runs(rho, trials, seed):
-            row_keys = {**(keys or {}), "rho": rho, "trial": trial, "release_angle": run.release_angle, "release_phase": run.release_phase}
-            tasks.append(make_task("grasp", [(row_keys, run)], keep=keep if trial == 0 else (), controller=controller, rho=float(rho), model=model, **overrides))
+            row_keys = {
+                **(keys or {}),
+                "rho": rho,
+                "trial": trial,
+                "release_angle": run.release_angle,
+                "release_phase": run.release_phase,
+            }
+            tasks.append(
+                make_task(
+                    "grasp",
+                    [(row_keys, run)],
+                    keep=keep if trial == 0 else (),
+                    controller=controller,
+                    rho=float(rho),
+                    model=model,
+                    **overrides,
+                )
+            )
     return tasks
 
 
@@ -113,7 +178,9 @@ def check_options(rhos, trials: int, controller: str, model: str = "") -> tuple:
     if bad or not rhos:
         raise ValueError(f"rho must be a finite number in [-10, 10], got {bad[0] if bad else 'no value'}")
     if len(rhos) > MAX_GRID_VALUES:
-        raise ValueError(f"{len(rhos)} rho values; the grasp experiment takes at most {MAX_GRID_VALUES} (limits.MAX_GRID_VALUES)")
+        raise ValueError(
+            f"{len(rhos)} rho values; the grasp experiment takes at most {MAX_GRID_VALUES} (limits.MAX_GRID_VALUES)"
+        )
     if not (isinstance(trials, int) and 1 <= trials <= MAX_TRIALS):
         raise ValueError(f"trials must be an integer in 1..{MAX_TRIALS} (limits.MAX_TRIALS), got {trials!r}")
     if controller not in CONTROLLERS:
@@ -122,9 +189,20 @@ def check_options(rhos, trials: int, controller: str, model: str = "") -> tuple:
     return rhos
 
 
-def run_grasp_experiment(out_dir, rhos=GRASP_RHOS, trials: int = 10, seed: int = 0, controller: str = "dual", progress=None,
-                         keep_runs=(-0.3, -1.2, -3.0), model: str = "", workers: int | None = None, scheduler: str | None = None,
-                         latency_model: str = "chain", **overrides):
+def run_grasp_experiment(
+    out_dir,
+    rhos=GRASP_RHOS,
+    trials: int = 10,
+    seed: int = 0,
+    controller: str = "dual",
+    progress=None,
+    keep_runs=(-0.3, -1.2, -3.0),
+    model: str = "",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    latency_model: str = "chain",
+    **overrides,
+):
     """Run every trial (``workers`` local processes, default the core count, or a Dask
     ``scheduler``); write ``trials.parquet``; return (table, {rho: first RunResult}).
 
@@ -169,16 +247,26 @@ def grasp_summary(df: pd.DataFrame) -> dict:
     contacts before the seal and the bounces, and the spread of the time at rho <= -1.8
     (where the paper saw large variation) against the rest."""
     per = df.groupby("rho").agg(
-        trials=("trial", "size"), successes=("success", "sum"), time_to_grasp_s=("time_to_grasp_s", "mean"),
-        time_sd_s=("time_to_grasp_s", "std"), time_min_s=("time_to_grasp_s", "min"), time_max_s=("time_to_grasp_s", "max"),
-        accuracy=("accuracy", "mean"), translation_m=("translation_m", "mean"),
-        contacts=("contacts", "mean"), bounces=("bounces", "mean"), trials_bounced=("bounces", lambda b: int((b > 0).sum())),
+        trials=("trial", "size"),
+        successes=("success", "sum"),
+        time_to_grasp_s=("time_to_grasp_s", "mean"),
+        time_sd_s=("time_to_grasp_s", "std"),
+        time_min_s=("time_to_grasp_s", "min"),
+        time_max_s=("time_to_grasp_s", "max"),
+        accuracy=("accuracy", "mean"),
+        translation_m=("translation_m", "mean"),
+        contacts=("contacts", "mean"),
+        bounces=("bounces", "mean"),
+        trials_bounced=("bounces", lambda b: int((b > 0).sum())),
     )
     ok = df[df["success"]]
     fastest = ok.groupby("rho")["time_to_grasp_s"].mean()
     failed = df[~df["success"]]
     low = df["rho"] <= -1.8 + 1e-9
-    distribution = {f"{rho:g}": {str(int(k)): int(v) for k, v in g["contacts"].dropna().value_counts().sort_index().items()} for rho, g in df.groupby("rho")}
+    distribution = {
+        f"{rho:g}": {str(int(k)): int(v) for k, v in g["contacts"].dropna().value_counts().sort_index().items()}
+        for rho, g in df.groupby("rho")
+    }
     return {
         "attempts": int(len(df)),
         "successes": int(df["success"].sum()),
@@ -186,8 +274,17 @@ def grasp_summary(df: pd.DataFrame) -> dict:
         "fastest_rho": float(fastest.idxmin()) if len(fastest) else None,
         "fastest_time_s": float(fastest.min()) if len(fastest) else None,
         "slowest_time_s": float(fastest.max()) if len(fastest) else None,
-        "failures": [{"rho": float(r["rho"]), "trial": int(r["trial"]), "failure": r["failure"], "contacts": r["contacts"], "bounces": r["bounces"],
-                      "longest_contact_s": r["longest_contact_s"]} for _, r in failed.iterrows()],
+        "failures": [
+            {
+                "rho": float(r["rho"]),
+                "trial": int(r["trial"]),
+                "failure": r["failure"],
+                "contacts": r["contacts"],
+                "bounces": r["bounces"],
+                "longest_contact_s": r["longest_contact_s"],
+            }
+            for _, r in failed.iterrows()
+        ],
         "contacts_per_trial": distribution,
         "time_sd_rho_le_-1.8_s": float(df.loc[low, "time_to_grasp_s"].std()) if low.sum() > 1 else None,
         "time_sd_rho_gt_-1.8_s": float(df.loc[~low, "time_to_grasp_s"].std()) if (~low).sum() > 1 else None,
@@ -208,7 +305,11 @@ def grasp_figures(df: pd.DataFrame, kept: dict, out_dir) -> list:
     out_dir = Path(out_dir)
     rhos = sorted(df["rho"].unique())
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    for ax, col, label in zip(axes, ("accuracy", "translation_m", "time_to_grasp_s"), ("final-approach accuracy", "translation (m)", "time to grasp (s)")):
+    for ax, col, label in zip(
+        axes,
+        ("accuracy", "translation_m", "time_to_grasp_s"),
+        ("final-approach accuracy", "translation (m)", "time to grasp (s)"),
+    ):
         _boxplot(ax, df, rhos, col, label)
         if col == "accuracy":
             ax.axhline(REQUIRED_ACCURACY, color="k", ls="--", lw=0.8)
@@ -251,18 +352,41 @@ def _paper_figure(df, rhos, path):
     _boxplot(ours, df, rhos, "time_to_grasp_s", "time to grasp (s)")
     ours.set_title(f"simulated: {int(df['success'].sum())}/{len(df)} grasped")
     index = {round(r, 1): i for i, r in enumerate(rhos)}
-    paper.axhline(GRASP["slowest_time_s"], color="0.4", ls="--", lw=1, label=f"slowest setting, mean {GRASP['slowest_time_s']:g} s")
+    paper.axhline(
+        GRASP["slowest_time_s"],
+        color="0.4",
+        ls="--",
+        lw=1,
+        label=f"slowest setting, mean {GRASP['slowest_time_s']:g} s",
+    )
     if round(GRASP["fastest_rho"], 1) in index:
-        paper.scatter([index[round(GRASP["fastest_rho"], 1)]], [GRASP["fastest_time_s"]], marker="D", color="tab:blue", zorder=3,
-                      label=f"fastest, rho {GRASP['fastest_rho']:g}: mean {GRASP['fastest_time_s']:g} s")
+        paper.scatter(
+            [index[round(GRASP["fastest_rho"], 1)]],
+            [GRASP["fastest_time_s"]],
+            marker="D",
+            color="tab:blue",
+            zorder=3,
+            label=f"fastest, rho {GRASP['fastest_rho']:g}: mean {GRASP['fastest_time_s']:g} s",
+        )
     low = [i for r, i in index.items() if r <= -1.8 + 1e-9]
     if low:
-        paper.axvspan(min(low) - 0.4, max(low) + 0.4, color="tab:orange", alpha=0.15, label="rho <= -1.8: large variation")
+        paper.axvspan(
+            min(low) - 0.4, max(low) + 0.4, color="tab:orange", alpha=0.15, label="rho <= -1.8: large variation"
+        )
     above = [i for r, i in index.items() if r > GRASP["fastest_rho"] + 1e-9]
     if above:
-        paper.axvspan(min(above) - 0.4, max(above) + 0.4, color="tab:green", alpha=0.1, label="above -1.2: slightly slower")
+        paper.axvspan(
+            min(above) - 0.4, max(above) + 0.4, color="tab:green", alpha=0.1, label="above -1.2: slightly slower"
+        )
     if round(GRASP["failed_rho"], 1) in index:
-        paper.scatter([index[round(GRASP["failed_rho"], 1)]], [GRASP["slowest_time_s"] + 0.4], marker="x", color="tab:red", zorder=3, label="the one failure")
+        paper.scatter(
+            [index[round(GRASP["failed_rho"], 1)]],
+            [GRASP["slowest_time_s"] + 0.4],
+            marker="x",
+            color="tab:red",
+            zorder=3,
+            label="the one failure",
+        )
     times = df["time_to_grasp_s"].dropna()
     low_y = min([GRASP["fastest_time_s"]] + ([times.min()] if len(times) else []))
     high_y = max([GRASP["slowest_time_s"] + 0.4] + ([times.max()] if len(times) else []))

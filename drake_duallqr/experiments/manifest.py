@@ -98,7 +98,15 @@ def check_resume(out_dir, manifest: dict, legacy: dict | None = None) -> str:
         raise ValueError(f"{quote(path)} is not a sweep manifest; {fresh}")
     # A legacy mapping fills the keys of a recorded mapping too: a manifest written before
     # a convention switch existed ran that switch's then only (the paper's) value.
-    old = {**(legacy or {}), **old, **{k: {**v, **old[k]} for k, v in (legacy or {}).items() if isinstance(v, dict) and isinstance(old.get(k), dict)}}
+    old = {
+        **(legacy or {}),
+        **old,
+        **{
+            k: {**v, **old[k]}
+            for k, v in (legacy or {}).items()
+            if isinstance(v, dict) and isinstance(old.get(k), dict)
+        },
+    }
     pinned = isinstance(old.get("inputs"), dict) and "sha256" in old["inputs"].get("model", {})
     # A model pinned by its bytes is compared by them below, not by how its path was
     # spelled ('m.npz', './m.npz', an absolute path, a copy, "" for the shipped file).
@@ -107,7 +115,9 @@ def check_resume(out_dir, manifest: dict, legacy: dict | None = None) -> str:
     diff = sorted(k for k in design if _canonical(k, old.get(k)) != _canonical(k, design[k]))
     if diff:
         k = diff[0]
-        raise ValueError(f"{quote(out_dir)} holds a different sweep ({k} {old.get(k)!r} there, {design[k]!r} here; see {quote(path)}); {fresh}")
+        raise ValueError(
+            f"{quote(out_dir)} holds a different sweep ({k} {old.get(k)!r} there, {design[k]!r} here; see {quote(path)}); {fresh}"
+        )
     if "inputs" not in old:
         return f"note: {quote(out_dir)} was started before sweeps recorded their inputs; the model and scenario are recorded from now on"
     for name, label in (("model", "the model file"), ("scenario", "the scenario preset")):
@@ -117,7 +127,8 @@ def check_resume(out_dir, manifest: dict, legacy: dict | None = None) -> str:
             if name == "model" and Path(str(then.get("path"))).absolute() != Path(now["path"]).absolute():
                 raise ValueError(
                     f"{quote(out_dir)} holds a sweep of another model ({quote(then.get('path'))} there, sha256 {_short(str(then.get('sha256')))}; "
-                    f"{where} here, sha256 {_short(now['sha256'])}): its results would mix two models; {fresh}")
+                    f"{where} here, sha256 {_short(now['sha256'])}): its results would mix two models; {fresh}"
+                )
             raise ValueError(
                 f"{label} {where} has changed since the sweep in {quote(out_dir)} started (sha256 {_short(str(then.get('sha256')))} then, "
                 f"{_short(now['sha256'])} now): its results would mix two {name}s; {fresh}"

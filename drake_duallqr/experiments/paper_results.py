@@ -132,9 +132,7 @@ _ROWS = (
 
 #: Table 1: ``TABLE1[(oscillation, method, metric)] -> PaperCell`` (63 cells).
 TABLE1 = {
-    (group, method, metric): PaperCell(*cell)
-    for group, method, *cells in _ROWS
-    for metric, cell in zip(METRICS, cells)
+    (group, method, metric): PaperCell(*cell) for group, method, *cells in _ROWS for metric, cell in zip(METRICS, cells)
 }
 
 #: Headline percentages: DualLQR relative to the other method, averaged over the seven
@@ -155,7 +153,14 @@ HEADLINE_TRANSLATION_VS_INF_CONCLUSION = -3.7
 #: The published apple-grasping experiment on the real UR5e (section "Results of apple grasping experiment"):
 #: 109 of 110 attempts grasped (the failure at rho -0.3), fastest at rho -1.2 with
 #: 14.9 s on average, 15.6 s for the slowest setting.
-GRASP = {"attempts": 110, "successes": 109, "failed_rho": -0.3, "fastest_rho": -1.2, "fastest_time_s": 14.9, "slowest_time_s": 15.6}
+GRASP = {
+    "attempts": 110,
+    "successes": 109,
+    "failed_rho": -0.3,
+    "fastest_rho": -1.2,
+    "fastest_time_s": 14.9,
+    "slowest_time_s": 15.6,
+}
 
 
 def paper_table1():
@@ -170,7 +175,6 @@ def paper_table1():
     import pandas as pd
 
     rows = [
-        {"oscillation": g, "controller": m, "metric": k, **dataclasses.asdict(c)}
-        for (g, m, k), c in TABLE1.items()
+        {"oscillation": g, "controller": m, "metric": k, **dataclasses.asdict(c)} for (g, m, k), c in TABLE1.items()
     ]
     return pd.DataFrame(rows)

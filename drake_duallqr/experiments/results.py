@@ -118,7 +118,9 @@ def _read_all(path):
             break
         except ValueError as exc:
             if p.is_dir() and (p / "_sweep.json").is_file():  # a sweep's part, damaged (a power cut)
-                raise ValueError(f"{exc} (a damaged part: rerun the sweep's command, which sets it aside and runs its runs again)") from None
+                raise ValueError(
+                    f"{exc} (a damaged part: rerun the sweep's command, which sets it aside and runs its runs again)"
+                ) from None
             raise
         except FileNotFoundError:
             # A running sweep compacted its parts into one file (written before the parts
@@ -270,8 +272,7 @@ def load_results(path):
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
         raise ValueError(
-            f"results {p} lack columns {missing}; expected at least {list(REQUIRED_COLUMNS)}, "
-            f"found {list(df.columns)}"
+            f"results {p} lack columns {missing}; expected at least {list(REQUIRED_COLUMNS)}, found {list(df.columns)}"
         )
     unknown = sorted(set(df["controller"].astype(str)) - set(CONTROLLERS))
     if unknown:

@@ -33,9 +33,22 @@ from drake_duallqr._atomic import write_parquet, write_text  # the runner's writ
 from drake_duallqr._interrupt import seen as interrupted
 
 __all__ = [
-    "Task", "TaskResult", "RunProgress", "RunAborted", "RunInterrupted", "WorkerDied", "make_task", "run_task", "error_row",
+    "Task",
+    "TaskResult",
+    "RunProgress",
+    "RunAborted",
+    "RunInterrupted",
+    "WorkerDied",
+    "make_task",
+    "run_task",
+    "error_row",
     "usable_cores",
-    "execute", "run_tasks", "select", "write_parquet", "write_part", "write_text",
+    "execute",
+    "run_tasks",
+    "select",
+    "write_parquet",
+    "write_part",
+    "write_text",
 ]
 
 
@@ -118,7 +131,7 @@ def run_task(task: Task) -> TaskResult:
     return out
 
 
-def select(rows, columns) -> "pandas.DataFrame":  # noqa: F821
+def select(rows, columns) -> pandas.DataFrame:  # noqa: F821
     """The rows as a DataFrame of exactly ``columns``, in that order (missing: NaN)."""
     import pandas as pd
 
@@ -219,13 +232,14 @@ def _check_descriptors(workers: int) -> None:
 
     limit, need = descriptor_limit(), descriptors_needed(workers)
     if limit is not None and limit < need:
-        raise OSError(f"{workers} worker processes need about {need} open files; the limit (ulimit -n) is {limit}: "
-                      "raise it or run with --workers 1")
+        raise OSError(
+            f"{workers} worker processes need about {need} open files; the limit (ulimit -n) is {limit}: "
+            "raise it or run with --workers 1"
+        )
 
 
 def _local_processes(fn: Callable, tasks: list, workers: int) -> Iterator:
     import multiprocessing as mp
-
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
@@ -298,8 +312,17 @@ class RunProgress:
         return (self.total - self.done) / r if r > 0 else float("inf")
 
 
-def run_tasks(tasks, *, workers: int | None = None, scheduler: str | None = None, progress=None, consume=None,
-              skipped: int = 0, label: str = "run", hint: str = "") -> list:
+def run_tasks(
+    tasks,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress=None,
+    consume=None,
+    skipped: int = 0,
+    label: str = "run",
+    hint: str = "",
+) -> list:
     """Run every task with :func:`run_task`; return the TaskResults in task order.
 
     ``consume(TaskResult)`` is called as each task completes (the sweep writes its part
@@ -327,7 +350,10 @@ def run_tasks(tasks, *, workers: int | None = None, scheduler: str | None = None
         if interrupted():  # SIGTERM to the whole group (systemd, docker stop): the workers went first
             raise RunInterrupted(f"after {prog.done} of {prog.total} runs; {hint or 'nothing was written'}") from None
         article = "an" if label[:1] in "aeiou" else "a"
-        raise RunAborted(f"{article} {label} worker died (killed, or out of memory) after {prog.done} of {prog.total} runs" + (f"; {hint}" if hint else "")) from None
+        raise RunAborted(
+            f"{article} {label} worker died (killed, or out of memory) after {prog.done} of {prog.total} runs"
+            + (f"; {hint}" if hint else "")
+        ) from None
     except Exception as exc:
         if not interrupted():  # Ctrl-C can arrive as another error (pydrake's import: ImportError)
             raise

@@ -31,26 +31,57 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from drake_duallqr.experiments.runner import RunAborted, RunProgress, WorkerDied, execute, make_task, run_tasks, select, write_parquet, write_text
+from drake_duallqr.experiments.runner import (
+    RunAborted,
+    RunProgress,
+    WorkerDied,
+    execute,
+    make_task,
+    run_tasks,
+    select,
+    write_parquet,
+    write_text,
+)
 from drake_duallqr.protocol import GOAL_NAMES, ORIENTATION_AXES, POSITION_AXES, REQUIRED_ACCURACY
 
 if TYPE_CHECKING:
     import pandas as pd
 
 __all__ = [
-    "DWELLS", "START_SCALES", "GOAL_PITCH_SPREADS", "OSCILLATIONS", "GROUPS", "NEAR_STATISTIC", "RUN_COLUMNS",
-    "Cell", "grid", "with_dwell", "pitch_at_end", "train_cell", "sensitivity_tasks", "run_sensitivity",
-    "summarise", "sensitivity_table",
+    "DWELLS",
+    "START_SCALES",
+    "GOAL_PITCH_SPREADS",
+    "OSCILLATIONS",
+    "GROUPS",
+    "NEAR_STATISTIC",
+    "RUN_COLUMNS",
+    "Cell",
+    "grid",
+    "with_dwell",
+    "pitch_at_end",
+    "train_cell",
+    "sensitivity_tasks",
+    "run_sensitivity",
+    "summarise",
+    "sensitivity_table",
 ]
 
 DWELLS = (0.0, 0.05, 0.10, 0.15)
 START_SCALES = (0.5, 1.0, 2.0)
 GOAL_PITCH_SPREADS = (0.02, 0.05, 0.10, 0.20)
 #: (axis, level) of every run in a cell: none, orientation medium and high, position high.
-OSCILLATIONS = (("none", "none"),) + tuple((a, lvl) for lvl in ("medium", "high") for a in ORIENTATION_AXES) + tuple((a, "high") for a in POSITION_AXES)
+OSCILLATIONS = (
+    (("none", "none"),)
+    + tuple((a, lvl) for lvl in ("medium", "high") for a in ORIENTATION_AXES)
+    + tuple((a, "high") for a in POSITION_AXES)
+)
 #: Accuracy groups of the summary: (name, axes, level).
-GROUPS = (("none", ("none",), "none"), ("orientation medium", ORIENTATION_AXES, "medium"),
-          ("orientation high", ORIENTATION_AXES, "high"), ("position high", POSITION_AXES, "high"))
+GROUPS = (
+    ("none", ("none",), "none"),
+    ("orientation medium", ORIENTATION_AXES, "medium"),
+    ("orientation high", ORIENTATION_AXES, "high"),
+    ("position high", POSITION_AXES, "high"),
+)
 #: "Still near 0.88": the demonstration statistic within this of the paper's 0.88, the
 #: tolerance tests/learning/test_demos.py allows the shipped set (0.862).
 NEAR_STATISTIC = 0.04
@@ -61,7 +92,16 @@ PITCH = 4  # index of pitch in a pose vector
 LATE_FROM = 70.0
 CELL_KEYS = ["cell", "dwell", "start_scale", "goal_pitch", "seed"]
 #: The columns of ``runs.parquet``, one row per run.
-RUN_COLUMNS = CELL_KEYS + ["axis", "amplitude_level", "goal", "status", "accuracy", "translation_m", "rotation_rad", "wall_time_s"]
+RUN_COLUMNS = CELL_KEYS + [
+    "axis",
+    "amplitude_level",
+    "goal",
+    "status",
+    "accuracy",
+    "translation_m",
+    "rotation_rad",
+    "wall_time_s",
+]
 
 
 @dataclass(frozen=True)
@@ -75,7 +115,9 @@ class Cell:
 
     @property
     def name(self) -> str:
-        return f"dwell{100 * self.dwell:02.0f}_start{self.start_scale:g}_pitch{self.goal_pitch:g}" + (f"_seed{self.seed}" if self.seed else "")
+        return f"dwell{100 * self.dwell:02.0f}_start{self.start_scale:g}_pitch{self.goal_pitch:g}" + (
+            f"_seed{self.seed}" if self.seed else ""
+        )
 
     def demonstrations(self, n_demos: int = 40) -> pd.DataFrame:
         """The generator's table for this cell (the shipped set at the defaults)."""
@@ -85,7 +127,10 @@ class Cell:
             raise ValueError(f"start_scale and goal_pitch must be >= 0, got {self.start_scale}, {self.goal_pitch}")
         goal = GOAL_SPREAD.copy()
         goal[PITCH] = self.goal_pitch
-        return with_dwell(generate_demonstrations(n_demos, self.seed, start_spread=START_SPREAD * self.start_scale, goal_spread=goal), self.dwell)
+        return with_dwell(
+            generate_demonstrations(n_demos, self.seed, start_spread=START_SPREAD * self.start_scale, goal_spread=goal),
+            self.dwell,
+        )
 
 
 #: The shipped cell and, along each way the seed-0 grid found to make claim (a) hold, the
@@ -136,8 +181,12 @@ def pitch_at_end(model, late_from: float = LATE_FROM) -> dict:
     sigma = [model.frame_trajectory(j, t=t)[1] for j in (0, 1)]
     d = [np.linalg.inv(s)[:, PITCH, PITCH] for s in sigma]
     share = d[0] / (d[0] + d[1])
-    return {"pitch_sd_start": float(np.sqrt(sigma[0][-1, PITCH, PITCH])), "pitch_sd_end": float(np.sqrt(sigma[1][-1, PITCH, PITCH])),
-            "start_pitch_weight": float(share[-1]), "start_pitch_weight_late": float(share.mean())}
+    return {
+        "pitch_sd_start": float(np.sqrt(sigma[0][-1, PITCH, PITCH])),
+        "pitch_sd_end": float(np.sqrt(sigma[1][-1, PITCH, PITCH])),
+        "start_pitch_weight": float(share[-1]),
+        "start_pitch_weight_late": float(share.mean()),
+    }
 
 
 @dataclass(frozen=True)
@@ -162,9 +211,18 @@ def train_cell(job: _Training) -> dict:
     model.save(job.model_path)
     stats = demonstration_statistics(df)
     c = job.cell
-    return {"cell": c.name, "dwell": c.dwell, "start_scale": c.start_scale, "goal_pitch": c.goal_pitch, "seed": c.seed,
-            "fraction_within_limits": stats["fraction_within_limits"], "n_final_approach": stats["n_final_approach"],
-            **pitch_at_end(model), "em_converged": bool(model.info.get("converged")), "model": job.model_path}
+    return {
+        "cell": c.name,
+        "dwell": c.dwell,
+        "start_scale": c.start_scale,
+        "goal_pitch": c.goal_pitch,
+        "seed": c.seed,
+        "fraction_within_limits": stats["fraction_within_limits"],
+        "n_final_approach": stats["n_final_approach"],
+        **pitch_at_end(model),
+        "em_converged": bool(model.info.get("converged")),
+        "model": job.model_path,
+    }
 
 
 def sensitivity_tasks(models: dict, goals=GOAL_NAMES, oscillations=OSCILLATIONS, rho: float = 0.0) -> list:
@@ -174,15 +232,36 @@ def sensitivity_tasks(models: dict, goals=GOAL_NAMES, oscillations=OSCILLATIONS,
 
     tasks = []
     for cell, path in models.items():
-        keys = {"cell": cell.name, "dwell": cell.dwell, "start_scale": cell.start_scale, "goal_pitch": cell.goal_pitch, "seed": cell.seed}
-        runs = [({**keys, "axis": a, "amplitude_level": lvl, "goal": g}, Run(goal=g, axis=a, amplitude=lvl)) for a, lvl in oscillations for g in goals]
+        keys = {
+            "cell": cell.name,
+            "dwell": cell.dwell,
+            "start_scale": cell.start_scale,
+            "goal_pitch": cell.goal_pitch,
+            "seed": cell.seed,
+        }
+        runs = [
+            ({**keys, "axis": a, "amplitude_level": lvl, "goal": g}, Run(goal=g, axis=a, amplitude=lvl))
+            for a, lvl in oscillations
+            for g in goals
+        ]
         tasks.append(make_task("paper", runs, check_reachable=True, controller="dual", rho=rho, model=str(path)))
     return tasks
 
 
-def run_sensitivity(out_dir, cells=None, goals=GOAL_NAMES, oscillations=OSCILLATIONS, n_demos: int = 40, n_components: int | None = None,
-                    seed: int | None = None, n_samples: int = 96, workers: int | None = None, scheduler: str | None = None,
-                    progress=None, train_progress=None):
+def run_sensitivity(
+    out_dir,
+    cells=None,
+    goals=GOAL_NAMES,
+    oscillations=OSCILLATIONS,
+    n_demos: int = 40,
+    n_components: int | None = None,
+    seed: int | None = None,
+    n_samples: int = 96,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress=None,
+    train_progress=None,
+):
     """Train every cell (default :func:`grid`), run it, write the results; return the
     summary (:func:`summarise`) and the runs.
 
@@ -206,7 +285,10 @@ def run_sensitivity(out_dir, cells=None, goals=GOAL_NAMES, oscillations=OSCILLAT
     if out_dir.exists() and not out_dir.is_dir():
         raise ValueError(f"output directory {out_dir} is a file")
     (out_dir / "models").mkdir(parents=True, exist_ok=True)
-    jobs = [_Training(c, str((out_dir / "models" / f"{c.name}.npz").resolve()), n_demos, n_components, seed, n_samples) for c in cells]
+    jobs = [
+        _Training(c, str((out_dir / "models" / f"{c.name}.npz").resolve()), n_demos, n_components, seed, n_samples)
+        for c in cells
+    ]
     trained = [None] * len(jobs)
     prog = RunProgress(total=len(jobs))
     try:
@@ -216,9 +298,16 @@ def run_sensitivity(out_dir, cells=None, goals=GOAL_NAMES, oscillations=OSCILLAT
             if train_progress:
                 train_progress(prog)
     except WorkerDied:
-        raise RunAborted(f"a sensitivity worker died (killed, or out of memory) after training {prog.done} of {prog.total} models") from None
-    results = run_tasks(sensitivity_tasks({c: j.model_path for c, j in zip(cells, jobs)}, goals, oscillations),
-                        workers=workers, scheduler=scheduler, progress=progress, label="sensitivity")
+        raise RunAborted(
+            f"a sensitivity worker died (killed, or out of memory) after training {prog.done} of {prog.total} models"
+        ) from None
+    results = run_tasks(
+        sensitivity_tasks({c: j.model_path for c, j in zip(cells, jobs)}, goals, oscillations),
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        label="sensitivity",
+    )
     runs = select([row for r in results for row in r.rows], RUN_COLUMNS)
     summary = summarise(pd.DataFrame(trained), runs)
     write_parquet(out_dir / "runs.parquet", runs)
@@ -259,27 +348,61 @@ def sensitivity_table(summary: pd.DataFrame) -> str:
     """Markdown: one line per seed-0 cell, which of them make claim (a) hold, then the
     cells rerun with other generator seeds."""
     acc = [c for c in [g[0] for g in GROUPS] + [f"{a} high" for a in ORIENTATION_AXES] if c in summary]
-    head = ["dwell", "start spread", "goal pitch (rad)", "demo statistic", "pitch sd start", "pitch sd end", "start pitch weight", f"same, t >= {LATE_FROM:g} %"] + acc + ["(a)"]
+    head = (
+        [
+            "dwell",
+            "start spread",
+            "goal pitch (rad)",
+            "demo statistic",
+            "pitch sd start",
+            "pitch sd end",
+            "start pitch weight",
+            f"same, t >= {LATE_FROM:g} %",
+        ]
+        + acc
+        + ["(a)"]
+    )
     lines = ["| " + " | ".join(head) + " |", "|" + "---:|" * (len(head) - 1) + ":---:|"]
     main = summary[summary["seed"] == 0]
     for _, r in main.iterrows():
-        vals = _cell_labels(r) + [f"{r['fraction_within_limits']:.3f}", f"{r['pitch_sd_start']:.3f}", f"{r['pitch_sd_end']:.4f}", f"{r['start_pitch_weight']:.3f}", f"{r['start_pitch_weight_late']:.3f}"]
+        vals = _cell_labels(r) + [
+            f"{r['fraction_within_limits']:.3f}",
+            f"{r['pitch_sd_start']:.3f}",
+            f"{r['pitch_sd_end']:.4f}",
+            f"{r['start_pitch_weight']:.3f}",
+            f"{r['start_pitch_weight_late']:.3f}",
+        ]
         lines.append("| " + " | ".join(vals + [_bold_if_met(r[c]) for c in acc] + [_verdict(r)]) + " |")
-    lines += ["", f"Claim (a) holds (every group >= {REQUIRED_ACCURACY:g}) in {int(main['claim_a'].sum())} of {len(main)} cells; "
-              f"with the demonstration statistic also within {NEAR_STATISTIC:g} of {PAPER_STATISTIC:g} (**yes**) in {int(main['both'].sum())}."]
+    lines += [
+        "",
+        f"Claim (a) holds (every group >= {REQUIRED_ACCURACY:g}) in {int(main['claim_a'].sum())} of {len(main)} cells; "
+        f"with the demonstration statistic also within {NEAR_STATISTIC:g} of {PAPER_STATISTIC:g} (**yes**) in {int(main['both'].sum())}.",
+    ]
     others = summary[summary["seed"] != 0]
     if len(others):
         seeds = sorted(summary["seed"].unique())
         cols = [c for c in ("orientation medium", "orientation high", "pitch high") if c in summary]
-        lines += ["", "Other generator seeds (" + " / ".join(f"seed {k}" for k in seeds) + "):", "",
-                  "| dwell | start spread | goal pitch (rad) | demo statistic | " + " | ".join(cols) + " | (a) |", "|" + "---:|" * (4 + len(cols)) + ":---:|"]
+        lines += [
+            "",
+            "Other generator seeds (" + " / ".join(f"seed {k}" for k in seeds) + "):",
+            "",
+            "| dwell | start spread | goal pitch (rad) | demo statistic | " + " | ".join(cols) + " | (a) |",
+            "|" + "---:|" * (4 + len(cols)) + ":---:|",
+        ]
         key = ["dwell", "start_scale", "goal_pitch"]
-        for _, group in summary[summary.set_index(key).index.isin(others.set_index(key).index)].groupby(key, sort=False):
+        for _, group in summary[summary.set_index(key).index.isin(others.set_index(key).index)].groupby(
+            key, sort=False
+        ):
             g = group.set_index("seed").reindex(seeds)
             vals = _cell_labels(g.iloc[0]) + [" / ".join(f"{v:.3f}" for v in g["fraction_within_limits"])]
-            vals += [" / ".join(_bold_if_met(v) for v in g[c]) for c in cols] + [" / ".join(_verdict(r) or "no" for _, r in g.iterrows())]
+            vals += [" / ".join(_bold_if_met(v) for v in g[c]) for c in cols] + [
+                " / ".join(_verdict(r) or "no" for _, r in g.iterrows())
+            ]
             lines.append("| " + " | ".join(vals) + " |")
-    lines += ["", f"Runs: {int(summary['runs'].sum())}, usable {int(summary['usable'].sum())} (ik_stuck {int(summary['ik_stuck'].sum())}, kept as in Table 1)."]
+    lines += [
+        "",
+        f"Runs: {int(summary['runs'].sum())}, usable {int(summary['usable'].sum())} (ik_stuck {int(summary['ik_stuck'].sum())}, kept as in Table 1).",
+    ]
     return "\n".join(lines) + "\n"
 
 

@@ -25,18 +25,69 @@ from drake_duallqr._paths import check_output_dir, quote
 from drake_duallqr.conventions import PAPER, Conventions
 from drake_duallqr.experiments import results as _results
 from drake_duallqr.experiments.manifest import MANIFEST, check_resume, make_manifest, sweep_inputs
-from drake_duallqr.experiments.sweep_dir import check_contents, check_unlocked, compact, locked, own_files, read_model, set_aside_damaged, snapshot
-from drake_duallqr.experiments.runner import RunAborted, RunInterrupted, Task, make_task, run_task, run_tasks, write_part, write_text
+from drake_duallqr.experiments.runner import (
+    RunAborted,
+    RunInterrupted,
+    Task,
+    make_task,
+    run_task,
+    run_tasks,
+    write_part,
+    write_text,
+)
+from drake_duallqr.experiments.sweep_dir import (
+    check_contents,
+    check_unlocked,
+    compact,
+    locked,
+    own_files,
+    read_model,
+    set_aside_damaged,
+    snapshot,
+)
 from drake_duallqr.limits import MAX_GRID_VALUES
 from drake_duallqr.protocol import CONTROLLERS, GOAL_NAMES, GOALS, OSCILLATION_AXES, OSCILLATION_LEVELS, RHOS
 
-__all__ = ["SweepSpec", "SWEEP_PRESETS", "sweep_spec", "rho_text", "run_id", "plan_runs", "check_sweep", "run_sweep", "read_results", "completed_ids", "RESULT_COLUMNS", "SweepAborted", "chunk_task", "run_chunk"]
+__all__ = [
+    "SweepSpec",
+    "SWEEP_PRESETS",
+    "sweep_spec",
+    "rho_text",
+    "run_id",
+    "plan_runs",
+    "check_sweep",
+    "run_sweep",
+    "read_results",
+    "completed_ids",
+    "RESULT_COLUMNS",
+    "SweepAborted",
+    "chunk_task",
+    "run_chunk",
+]
 
 
 RESULT_COLUMNS = [
-    "run_id", "controller", "rho", "axis", "amplitude_level", "amplitude", "goal", "preset", "seed",
-    "accuracy", "n_final", "translation_m", "rotation_rad", "translation_chord_m", "rotation_chord",
-    "success", "time_to_grasp_s", "ik_error_max_m", "status", "message", "wall_time_s",
+    "run_id",
+    "controller",
+    "rho",
+    "axis",
+    "amplitude_level",
+    "amplitude",
+    "goal",
+    "preset",
+    "seed",
+    "accuracy",
+    "n_final",
+    "translation_m",
+    "rotation_rad",
+    "translation_chord_m",
+    "rotation_chord",
+    "success",
+    "time_to_grasp_s",
+    "ik_error_max_m",
+    "status",
+    "message",
+    "wall_time_s",
 ]
 
 
@@ -60,7 +111,7 @@ class SweepSpec:
     model: str = ""  # model file; "" = the shipped model of the conventions' training switches
     conventions: Conventions = PAPER  # the paper's equations, the authors' code, or a mix
 
-    def validate(self) -> "SweepSpec":
+    def validate(self) -> SweepSpec:
         """Check every field (ValueError, one line naming the value) and return the spec
         with repeated list entries merged (first occurrence kept) and ``-0.0`` read as
         ``0.0``: a repeated value would otherwise plan the same runs twice."""
@@ -71,7 +122,9 @@ class SweepSpec:
             raise ValueError(f"rho values must be numbers, got {list(self.rhos)}") from None
         for name, values in lists.items():
             if len(values) > MAX_GRID_VALUES:
-                raise ValueError(f"{len(values)} {name} values; a sweep takes at most {MAX_GRID_VALUES} (limits.MAX_GRID_VALUES)")
+                raise ValueError(
+                    f"{len(values)} {name} values; a sweep takes at most {MAX_GRID_VALUES} (limits.MAX_GRID_VALUES)"
+                )
         spec = dataclasses.replace(self, **lists) if any(lists[k] != tuple(getattr(self, k)) for k in lists) else self
         spec._check()
         return spec
@@ -93,11 +146,15 @@ class SweepSpec:
         if bad or not self.rhos:
             raise ValueError(f"rho values must be finite in [-10, 10], got {list(self.rhos)}")
         if self.axis2 != "none" and (self.axis2 not in OSCILLATION_AXES or self.amplitude2 not in OSCILLATION_LEVELS):
-            raise ValueError(f"axis2/amplitude2 must be one of {', '.join(OSCILLATION_AXES)} / {', '.join(OSCILLATION_LEVELS)}, got {self.axis2}/{self.amplitude2}")
+            raise ValueError(
+                f"axis2/amplitude2 must be one of {', '.join(OSCILLATION_AXES)} / {', '.join(OSCILLATION_LEVELS)}, got {self.axis2}/{self.amplitude2}"
+            )
         if not self.decay_tau > 0:
             raise ValueError(f"decay_tau must be > 0 s (inf for none), got {self.decay_tau}")
         if self.preset not in ("paper",):
-            raise ValueError(f"the sweep runs the paper preset (got '{self.preset}'); use duallqr grasp for the grasp preset")
+            raise ValueError(
+                f"the sweep runs the paper preset (got '{self.preset}'); use duallqr grasp for the grasp preset"
+            )
         if not isinstance(self.conventions, Conventions):
             raise ValueError(f"conventions must be a Conventions record, got {self.conventions!r}")
         if self.random_phase and self.conventions.validate().phase == "random":
@@ -151,7 +208,7 @@ def run_id(preset: str, controller: str, rho: float, axis: str, level: str, goal
 
 
 @functools.lru_cache(maxsize=16)
-def conventions_key(spec: "SweepSpec") -> str:
+def conventions_key(spec: SweepSpec) -> str:
     """The key of the conventions the sweep's runs use: the spec's run-time switches and
     its model's training ones (the model is loaded, and one of another frame transform
     refused, here in the parent)."""
@@ -191,17 +248,41 @@ def chunk_task(spec: SweepSpec, key, runs) -> Task:
     pairs = []
     for axis, level, goal in runs:
         keys = {
-            "run_id": run_id(preset, controller, rho, axis, level, goal, conventions_key(spec)), "controller": controller, "rho": rho,
-            "axis": axis, "amplitude_level": level, "amplitude": resolve_amplitude(axis, level), "goal": goal,
-            "preset": preset, "seed": seed,
+            "run_id": run_id(preset, controller, rho, axis, level, goal, conventions_key(spec)),
+            "controller": controller,
+            "rho": rho,
+            "axis": axis,
+            "amplitude_level": level,
+            "amplitude": resolve_amplitude(axis, level),
+            "goal": goal,
+            "preset": preset,
+            "seed": seed,
         }
         phase = 0.0
         if spec.random_phase:  # seeded per run, independent of order and worker
-            phase = float(np.random.default_rng([seed, zlib.crc32(keys["run_id"].encode())]).uniform(0.0, 2.0 * math.pi))
+            phase = float(
+                np.random.default_rng([seed, zlib.crc32(keys["run_id"].encode())]).uniform(0.0, 2.0 * math.pi)
+            )
         axis2 = spec.axis2 if axis not in ("none", spec.axis2) else "none"  # "none" stays the still baseline
-        run = Run(goal=goal, axis=axis, amplitude=level, phase=phase, decay_tau=spec.decay_tau, axis2=axis2, amplitude2=spec.amplitude2 if axis2 != "none" else 0.0)
+        run = Run(
+            goal=goal,
+            axis=axis,
+            amplitude=level,
+            phase=phase,
+            decay_tau=spec.decay_tau,
+            axis2=axis2,
+            amplitude2=spec.amplitude2 if axis2 != "none" else 0.0,
+        )
         pairs.append((keys, run))
-    return make_task(preset, pairs, check_reachable=True, controller=controller, rho=rho, model=spec.model, conventions=spec.conventions)
+    return make_task(
+        preset,
+        pairs,
+        check_reachable=True,
+        controller=controller,
+        rho=rho,
+        model=spec.model,
+        conventions=spec.conventions,
+    )
 
 
 def run_chunk(task):
@@ -222,7 +303,18 @@ def _frame(rows) -> pd.DataFrame:
     df = df[RESULT_COLUMNS]
     df["success"] = df["success"].astype("object")
     df["message"] = df["message"].fillna("").astype(str)
-    for c in ("accuracy", "translation_m", "rotation_rad", "translation_chord_m", "rotation_chord", "time_to_grasp_s", "ik_error_max_m", "wall_time_s", "amplitude", "rho"):
+    for c in (
+        "accuracy",
+        "translation_m",
+        "rotation_rad",
+        "translation_chord_m",
+        "rotation_chord",
+        "time_to_grasp_s",
+        "ik_error_max_m",
+        "wall_time_s",
+        "amplitude",
+        "rho",
+    ):
         df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
     df["n_final"] = pd.to_numeric(df["n_final"], errors="coerce").fillna(0).astype(int)
     df["seed"] = df["seed"].astype(int)
@@ -269,7 +361,9 @@ def check_sweep(spec: SweepSpec, out_dir):
     return _check(spec, out_dir)[:3]
 
 
-def run_sweep(spec: SweepSpec, out_dir, workers: int | None = None, progress=None, scheduler: str | None = None, notify=None) -> dict:
+def run_sweep(
+    spec: SweepSpec, out_dir, workers: int | None = None, progress=None, scheduler: str | None = None, notify=None
+) -> dict:
     """Run every run of ``spec`` not yet in ``out_dir``; returns a summary dict.
 
     ``progress(RunProgress)`` is called after each chunk. ``workers`` local processes
@@ -290,7 +384,9 @@ _parts = own_files  # (the name tests know)
 
 
 def _run_locked(spec, out_dir, workers, progress, scheduler, notify) -> dict:
-    spec, manifest, note, content = _check(spec, out_dir, holding_lock=True)  # again, now that no other sweep can write here
+    spec, manifest, note, content = _check(
+        spec, out_dir, holding_lock=True
+    )  # again, now that no other sweep can write here
     # The runs use the bytes the manifest hashed, from a private copy (the manifest keeps
     # the user's path: a resume compares that file with the hash).
     runs_spec = dataclasses.replace(spec, model=str(snapshot(out_dir, content)))
@@ -299,8 +395,10 @@ def _run_locked(spec, out_dir, workers, progress, scheduler, notify) -> dict:
     damaged = set_aside_damaged(out_dir)
     if damaged:
         more = f" and {len(damaged) - 1} more" if len(damaged) > 1 else ""
-        aside = (f"note: {quote(out_dir)}: {quote(damaged[0][0])}{more} did not read (damaged: zero bytes or cut short), "
-                 f"set aside as {quote(damaged[0][1])}{more and ' ...'}; its runs run again")
+        aside = (
+            f"note: {quote(out_dir)}: {quote(damaged[0][0])}{more} did not read (damaged: zero bytes or cut short), "
+            f"set aside as {quote(damaged[0][1])}{more and ' ...'}; its runs run again"
+        )
         if notify:
             notify(aside)
 
@@ -313,12 +411,21 @@ def _run_locked(spec, out_dir, workers, progress, scheduler, notify) -> dict:
     skipped = spec.n_runs - sum(len(t.runs) for t in tasks)
     t0 = time.perf_counter()
     try:
-        results = run_tasks(tasks, workers=workers, scheduler=scheduler, progress=progress, skipped=skipped,
-                            consume=lambda res: write_part(out_dir, _frame(res.rows)), label="sweep",
-                            hint=f"the finished runs are saved in {quote(out_dir)}: rerun the same command to continue")
+        results = run_tasks(
+            tasks,
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+            skipped=skipped,
+            consume=lambda res: write_part(out_dir, _frame(res.rows)),
+            label="sweep",
+            hint=f"the finished runs are saved in {quote(out_dir)}: rerun the same command to continue",
+        )
     except RunInterrupted:  # count what is on disk: a part may have landed just before Ctrl-C
         saved = len(completed_ids(out_dir))
-        raise RunInterrupted(f"with {saved} of {spec.n_runs} runs saved in {quote(out_dir)}: rerun the same command to continue") from None
+        raise RunInterrupted(
+            f"with {saved} of {spec.n_runs} runs saved in {quote(out_dir)}: rerun the same command to continue"
+        ) from None
     ran = sum(len(r.rows) for r in results)
     final = compact(out_dir, read_results) if skipped + ran == spec.n_runs else None
     return {

@@ -20,7 +20,17 @@ from drake_duallqr._paths import quote
 from drake_duallqr.experiments import results as _results
 from drake_duallqr.experiments.manifest import MANIFEST
 
-__all__ = ["own_files", "check_contents", "set_aside_damaged", "compact", "read_model", "snapshot", "LOCK", "locked", "check_unlocked"]
+__all__ = [
+    "own_files",
+    "check_contents",
+    "set_aside_damaged",
+    "compact",
+    "read_model",
+    "snapshot",
+    "LOCK",
+    "locked",
+    "check_unlocked",
+]
 
 #: The lock file a running sweep holds (``flock``); hidden from Parquet readers.
 LOCK = "_sweep.lock"
@@ -44,11 +54,15 @@ def check_contents(out_dir: Path) -> None:
     foreign = [f for f in files if f not in own]
     if foreign:
         more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
-        raise ValueError(f"{quote(out_dir)} holds Parquet files no sweep wrote ({quote(foreign[0].relative_to(out_dir))}{more}); "
-                         "a sweep would read them as its results: choose a new or empty --out")
+        raise ValueError(
+            f"{quote(out_dir)} holds Parquet files no sweep wrote ({quote(foreign[0].relative_to(out_dir))}{more}); "
+            "a sweep would read them as its results: choose a new or empty --out"
+        )
     if files and not (out_dir / MANIFEST).exists():
-        raise ValueError(f"{quote(out_dir)} holds sweep results but no {MANIFEST}, so nothing says which sweep they belong to; "
-                         "choose a new or empty --out")
+        raise ValueError(
+            f"{quote(out_dir)} holds sweep results but no {MANIFEST}, so nothing says which sweep they belong to; "
+            "choose a new or empty --out"
+        )
 
 
 def set_aside_damaged(out_dir: Path) -> list:
@@ -145,5 +159,7 @@ def check_unlocked(out_dir: Path) -> None:
 
 
 def _busy(out_dir: Path) -> str:
-    return (f"another sweep is running in {quote(out_dir)}: wait for it to end, or choose another --out "
-            "(two sweeps in one directory would run every run twice)")
+    return (
+        f"another sweep is running in {quote(out_dir)}: wait for it to end, or choose another --out "
+        "(two sweeps in one directory would run every run twice)"
+    )

@@ -68,7 +68,9 @@ def _open(bag: Path, rosbag2):
         reader = rosbag2.Reader(directory)
         reader.open()
     except Exception as exc:  # rosbags raises ReaderError, FileNotFoundError, ... for what is not a bag
-        raise ValueError(f"{bag}: not a readable rosbag2 ({type(exc).__name__}: {(str(exc).splitlines() or [''])[0]})") from None
+        raise ValueError(
+            f"{bag}: not a readable rosbag2 ({type(exc).__name__}: {(str(exc).splitlines() or [''])[0]})"
+        ) from None
     return reader
 
 
@@ -81,7 +83,9 @@ def _pose_topic(reader, deserialize, bag, topic, frame):
     conns = [c for c in reader.connections if c.topic == topic]
     wrong = {c.msgtype for c in conns} - {POSE_STAMPED}
     if wrong:
-        raise ValueError(f"{bag}: topic {topic} has type {', '.join(sorted(wrong))}; expected {POSE_STAMPED} (or a TF child frame with --frame)")
+        raise ValueError(
+            f"{bag}: topic {topic} has type {', '.join(sorted(wrong))}; expected {POSE_STAMPED} (or a TF child frame with --frame)"
+        )
     times, poses = [], []
     for conn, ns, raw in reader.messages(connections=conns):
         msg = deserialize(raw, conn)
@@ -108,7 +112,10 @@ def _tf_chain(reader, deserialize, bag, child, frame):
         moved = set()
         for tr in msg.transforms:
             name = tr.child_frame_id.lstrip("/")
-            edges[name] = (tr.header.frame_id.lstrip("/"), _transform(tr.transform.translation, tr.transform.rotation, f"{bag}: /tf {name}"))
+            edges[name] = (
+                tr.header.frame_id.lstrip("/"),
+                _transform(tr.transform.translation, tr.transform.rotation, f"{bag}: /tf {name}"),
+            )
             moved.add(name)
             stamp = _stamp(tr, ns)
         if conn.topic == "/tf_static" or not moved:
@@ -144,7 +151,9 @@ def read_bag_poses(bag, topic: str, frame: str | None = None):
             times, poses = _tf_chain(reader, deserialize, bag, topic, frame)
         else:
             topics = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
-            raise ValueError(f"{bag}: no topic {topic} (topics: {topics}); for a TF pair give the base frame with --frame")
+            raise ValueError(
+                f"{bag}: no topic {topic} (topics: {topics}); for a TF pair give the base frame with --frame"
+            )
     finally:
         reader.close()
     t = np.asarray(times, dtype=float)
@@ -186,11 +195,15 @@ def demonstrations_from_bags(bags, topic: str, frame: str | None = None, rate_hz
         t = t - t[0]
         total += int(t[-1] * rate_hz) + 2
         if total > MAX_GENERATED_SAMPLES:  # before the grid is made: hours of poses at a high rate
-            raise ValueError(f"{bag}: the bags so far resample to more than {MAX_GENERATED_SAMPLES:.0e} samples at {rate_hz:g} Hz "
-                             f"(limits.MAX_GENERATED_SAMPLES); resample at a lower --rate")
+            raise ValueError(
+                f"{bag}: the bags so far resample to more than {MAX_GENERATED_SAMPLES:.0e} samples at {rate_hz:g} Hz "
+                f"(limits.MAX_GENERATED_SAMPLES); resample at a lower --rate"
+            )
         grid = resampling_grid(t[-1], rate_hz)
         if len(grid) < MIN_SAMPLES:
-            raise ValueError(f"{bag}: {t[-1]:.3f} s of poses give {len(grid)} samples at {rate_hz:g} Hz; at least {MIN_SAMPLES} are needed")
+            raise ValueError(
+                f"{bag}: {t[-1]:.3f} s of poses give {len(grid)} samples at {rate_hz:g} Hz; at least {MIN_SAMPLES} are needed"
+            )
         label = Path(bag).name if Path(bag).is_dir() else Path(bag).parent.name
         if label in labels:
             raise ValueError(f"two bags are named {label!r}: one bag is one demonstration, name them apart")

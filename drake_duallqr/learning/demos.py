@@ -110,7 +110,9 @@ class Demonstrations:
         M, J, N = local.shape[:3]
         if pairing == "cross":
             if J != 2:
-                raise ValueError(f"cross pairing pairs start and end frames only; it takes no extra frames (got {J - 2})")
+                raise ValueError(
+                    f"cross pairing pairs start and end frames only; it takes no extra frames (got {J - 2})"
+                )
             t = np.broadcast_to(self.time[:, None], (M, M, N, 1))
             x_S = np.broadcast_to(local[None, :, 0], (M, M, N, 6))
             x_E = np.broadcast_to(local[:, None, 1], (M, M, N, 6))
@@ -137,7 +139,9 @@ def read_demonstration_table(path, max_bytes: int = MAX_FILE_BYTES) -> pd.DataFr
     size = path.stat().st_size
     if size > max_bytes:
         # Refused before reading: a table this size would take many times its size in memory.
-        raise ValueError(f"demonstration file {path} is {size / 1e9:.2f} GB; at most {max_bytes / 1e9:.2f} GB is read (record at a lower rate or split the set)")
+        raise ValueError(
+            f"demonstration file {path} is {size / 1e9:.2f} GB; at most {max_bytes / 1e9:.2f} GB is read (record at a lower rate or split the set)"
+        )
     try:
         df = pd.read_parquet(path) if suffix == ".parquet" else pd.read_csv(path)
     except Exception as exc:  # pandas/pyarrow raise many types for corrupt files
@@ -183,7 +187,9 @@ def validate_demonstration_table(df: pd.DataFrame, source: str = "table") -> pd.
     compound = df["demo"].map(lambda v: isinstance(v, (list, tuple, dict, set, np.ndarray)))
     if compound.any():
         r = int(np.argmax(compound.to_numpy()))
-        raise ValueError(f"{source}: column 'demo' holds {type(df['demo'].iloc[r]).__name__} values (first at row {r}); a label must be one value, e.g. 0 or 'demo_0'")
+        raise ValueError(
+            f"{source}: column 'demo' holds {type(df['demo'].iloc[r]).__name__} values (first at row {r}); a label must be one value, e.g. 0 or 'demo_0'"
+        )
     if df["demo"].isna().any():
         raise ValueError(f"{source}: column 'demo' has empty labels (first at row {int(np.argmax(df['demo'].isna()))})")
     for c in ["t"] + POSE_COLUMNS:
@@ -199,15 +205,21 @@ def validate_demonstration_table(df: pd.DataFrame, source: str = "table") -> pd.
         df[c] = values.astype(float)
         if c in ("x", "y", "z") and np.any(np.abs(df[c].to_numpy()) > MAX_POSITION_M):
             r = int(np.argmax(np.abs(df[c].to_numpy()) > MAX_POSITION_M))
-            raise ValueError(f"{source}: column '{c}' has {df[c].iloc[r]:g} at row {r}; positions are in metres and |{c}| must be at most {MAX_POSITION_M:g} (millimetres?)")
+            raise ValueError(
+                f"{source}: column '{c}' has {df[c].iloc[r]:g} at row {r}; positions are in metres and |{c}| must be at most {MAX_POSITION_M:g} (millimetres?)"
+            )
         if c in ("roll", "pitch", "yaw") and np.any(np.abs(df[c].to_numpy()) > MAX_ANGLE_RAD):
             r = int(np.argmax(np.abs(df[c].to_numpy()) > MAX_ANGLE_RAD))
-            raise ValueError(f"{source}: column '{c}' has {df[c].iloc[r]:g} at row {r}; angles are in radians and |{c}| must be at most 2 pi = {MAX_ANGLE_RAD:.4g} (degrees?)")
+            raise ValueError(
+                f"{source}: column '{c}' has {df[c].iloc[r]:g} at row {r}; angles are in radians and |{c}| must be at most 2 pi = {MAX_ANGLE_RAD:.4g} (degrees?)"
+            )
     groups = df.groupby("demo", sort=False)
     if groups.ngroups < 2:
         raise ValueError(f"{source}: {groups.ngroups} demonstration(s); at least 2 are needed")
     if groups.ngroups > MAX_DEMOS:  # before any per-demonstration work: 1e5 of them took 5 GB and minutes
-        raise ValueError(f"{source}: {groups.ngroups:,} demonstrations; at most {MAX_DEMOS:,} are read (limits.MAX_DEMOS)")
+        raise ValueError(
+            f"{source}: {groups.ngroups:,} demonstrations; at most {MAX_DEMOS:,} are read (limits.MAX_DEMOS)"
+        )
     for label, g in groups:
         if len(g) < MIN_SAMPLES:
             raise ValueError(f"{source}: demo {_label(label)} has {len(g)} samples; at least {MIN_SAMPLES} are needed")
@@ -252,7 +264,9 @@ def check_training_size(n_demos: int, n_samples: int, pairing: str = "matched") 
     n = n_demos * n_samples * (n_demos if pairing == "cross" else 1)
     if n > MAX_TRAINING_POINTS:
         how = f"{n_demos} x {n_demos} pairs" if pairing == "cross" else f"{n_demos} demonstrations"
-        raise ValueError(f"{how} x {n_samples} samples are {n:,} points to fit; at most {MAX_TRAINING_POINTS:,} (limits.MAX_TRAINING_POINTS)")
+        raise ValueError(
+            f"{how} x {n_samples} samples are {n:,} points to fit; at most {MAX_TRAINING_POINTS:,} (limits.MAX_TRAINING_POINTS)"
+        )
 
 
 def check_variation(demos: Demonstrations, tol: float = 1e-9) -> None:
@@ -262,12 +276,16 @@ def check_variation(demos: Demonstrations, tol: float = 1e-9) -> None:
     variances say nothing). ValueError, one line."""
     moves = np.ptp(demos.x_W, axis=1).max(axis=1) > tol  # (M,)
     if not moves.any():
-        raise ValueError(f"none of the {demos.n_demos} demonstrations moves (each holds one pose throughout): "
-                         "there is no motion to learn; record demonstrations of the task")
+        raise ValueError(
+            f"none of the {demos.n_demos} demonstrations moves (each holds one pose throughout): "
+            "there is no motion to learn; record demonstrations of the task"
+        )
     same = np.abs(demos.x_W - demos.x_W[:1]).max(axis=(1, 2)) <= tol
     if same.all():
-        raise ValueError(f"the {demos.n_demos} demonstrations are one trajectory repeated (identical after resampling): "
-                         "a TP-GMM learns its variances from how demonstrations differ; at least 2 different ones are needed")
+        raise ValueError(
+            f"the {demos.n_demos} demonstrations are one trajectory repeated (identical after resampling): "
+            "a TP-GMM learns its variances from how demonstrations differ; at least 2 different ones are needed"
+        )
 
 
 def load_demonstrations(path=None, n_samples: int = DEFAULT_N) -> Demonstrations:
@@ -327,4 +345,9 @@ def demonstration_statistics(df: pd.DataFrame) -> dict:
 
 def _summary(v) -> dict:
     v = np.asarray(v, dtype=float)
-    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)) if v.size > 1 else 0.0, "min": float(v.min()), "max": float(v.max())}
+    return {
+        "mean": float(v.mean()),
+        "sd": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+        "min": float(v.min()),
+        "max": float(v.max()),
+    }

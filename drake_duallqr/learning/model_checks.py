@@ -22,12 +22,16 @@ def check_timing(n_steps: int, rate_hz: float, where: str = "model") -> None:
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"{where}: rate_hz must be > 0 and finite, got {rate_hz:g}")
     if not MIN_MODEL_RATE_HZ <= rate_hz <= MAX_MODEL_RATE_HZ:
-        raise ValueError(f"{where}: rate_hz must be in [{MIN_MODEL_RATE_HZ:g}, {MAX_MODEL_RATE_HZ:g}] Hz (limits), got {rate_hz:g}")
+        raise ValueError(
+            f"{where}: rate_hz must be in [{MIN_MODEL_RATE_HZ:g}, {MAX_MODEL_RATE_HZ:g}] Hz (limits), got {rate_hz:g}"
+        )
     if n_steps > MAX_MODEL_STEPS:
         raise ValueError(f"{where}: {n_steps} time steps; at most {MAX_MODEL_STEPS} (limits.MAX_MODEL_STEPS)")
     if n_steps / rate_hz > MAX_TASK_DURATION_S:
-        raise ValueError(f"{where}: {n_steps} steps at {rate_hz:g} Hz last {n_steps / rate_hz:.0f} s; a task may last at most "
-                         f"{MAX_TASK_DURATION_S:g} s (limits.MAX_TASK_DURATION_S): a rate of at least {n_steps / MAX_TASK_DURATION_S:.3g} Hz")
+        raise ValueError(
+            f"{where}: {n_steps} steps at {rate_hz:g} Hz last {n_steps / rate_hz:.0f} s; a task may last at most "
+            f"{MAX_TASK_DURATION_S:g} s (limits.MAX_TASK_DURATION_S): a rate of at least {n_steps / MAX_TASK_DURATION_S:.3g} Hz"
+        )
 
 
 def check_scalars(data: dict, where: str) -> None:
@@ -37,7 +41,9 @@ def check_scalars(data: dict, where: str) -> None:
         if k in data and not math.isfinite(float(data[k])):
             raise ValueError(f"{where}: '{k}' must be a finite number, got {float(data[k])}")
     if "log_likelihood" in data and math.isinf(float(data["log_likelihood"])):
-        raise ValueError(f"{where}: 'log_likelihood' must be finite (or NaN when unknown), got {float(data['log_likelihood'])}")
+        raise ValueError(
+            f"{where}: 'log_likelihood' must be finite (or NaN when unknown), got {float(data['log_likelihood'])}"
+        )
     for k in ("n_data", "seed", "n_frames"):
         if k in data and (float(data[k]) < 0 or float(data[k]) != int(data[k])):
             raise ValueError(f"{where}: '{k}' must be a whole number >= 0, got {float(data[k]):g}")

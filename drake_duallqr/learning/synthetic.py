@@ -47,7 +47,9 @@ GOAL_SPREAD = np.array([0.1, 0.2, 0.05, 0.2, 0.02, 0.2])  # uniform half-ranges,
 START_SPREAD = np.array([0.02, 0.02, 0.02, 0.03, 0.03, 0.03])
 
 
-def _one_demo(rng: np.random.Generator, rate_hz: float, spread: float, start_spread=START_SPREAD, goal_spread=GOAL_SPREAD):
+def _one_demo(
+    rng: np.random.Generator, rate_hz: float, spread: float, start_spread=START_SPREAD, goal_spread=GOAL_SPREAD
+):
     """Times (T,) and world poses (T, 6) of one synthetic demonstration."""
     x_WS = NOMINAL_START_POSE + rng.uniform(-1, 1, 6) * start_spread
     goal = CENTRAL_GOAL + rng.uniform(-1, 1, 6) * goal_spread
@@ -95,8 +97,14 @@ def _one_demo(rng: np.random.Generator, rate_hz: float, spread: float, start_spr
     return t, x_W
 
 
-def generate_demonstrations(n_demos: int = 40, seed: int = 0, rate_hz: float = 20.0, spread: float = APPROACH_SPREAD,
-                            start_spread=START_SPREAD, goal_spread=GOAL_SPREAD) -> pd.DataFrame:
+def generate_demonstrations(
+    n_demos: int = 40,
+    seed: int = 0,
+    rate_hz: float = 20.0,
+    spread: float = APPROACH_SPREAD,
+    start_spread=START_SPREAD,
+    goal_spread=GOAL_SPREAD,
+) -> pd.DataFrame:
     """A seeded synthetic demonstration table (columns :data:`COLUMNS`).
 
     Human-like approaches to a 10 cm cube: minimum-jerk submovements through a random
@@ -108,12 +116,18 @@ def generate_demonstrations(n_demos: int = 40, seed: int = 0, rate_hz: float = 2
     demonstrations with only these spreads changed.
     """
     if not 2 <= n_demos <= MAX_DEMOS:
-        raise ValueError(f"n_demos must be >= 2, got {n_demos}" if n_demos < 2 else f"n_demos must be at most {MAX_DEMOS} (limits.MAX_DEMOS), got {n_demos}")
+        raise ValueError(
+            f"n_demos must be >= 2, got {n_demos}"
+            if n_demos < 2
+            else f"n_demos must be at most {MAX_DEMOS} (limits.MAX_DEMOS), got {n_demos}"
+        )
     if not 0 < rate_hz <= MAX_DEMO_RATE_HZ:
         raise ValueError(f"rate_hz must be in (0, {MAX_DEMO_RATE_HZ:g}] Hz (limits.MAX_DEMO_RATE_HZ), got {rate_hz}")
     if n_demos * 17.5 * rate_hz > MAX_GENERATED_SAMPLES:  # 17.5 s: the longest demonstration
-        raise ValueError(f"{n_demos} demonstrations at {rate_hz:g} Hz are up to {n_demos * 17.5 * rate_hz:.3g} samples; "
-                         f"at most {MAX_GENERATED_SAMPLES:.3g} are generated (limits.MAX_GENERATED_SAMPLES)")
+        raise ValueError(
+            f"{n_demos} demonstrations at {rate_hz:g} Hz are up to {n_demos * 17.5 * rate_hz:.3g} samples; "
+            f"at most {MAX_GENERATED_SAMPLES:.3g} are generated (limits.MAX_GENERATED_SAMPLES)"
+        )
     spreads = [np.asarray(v, dtype=float) for v in (start_spread, goal_spread)]
     for name, v in zip(("start_spread", "goal_spread"), spreads):
         if v.shape != (6,) or not np.all(np.isfinite(v) & (v >= 0)):

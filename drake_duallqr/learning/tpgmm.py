@@ -32,12 +32,21 @@ import numpy as np
 
 from drake_duallqr._atomic import atomic_path
 from drake_duallqr.learning.demos import PAIRINGS
+from drake_duallqr.learning.gaussians import check_spd, gmm_log_likelihood, gmr, lintrans, regularize, spd_inverse
 from drake_duallqr.learning.model_checks import check_scalars, check_timing
 from drake_duallqr.limits import MAX_MODEL_ARRAY_BYTES
-from drake_duallqr.learning.gaussians import check_spd, gmm_log_likelihood, gmr, lintrans, regularize, spd_inverse
 from drake_duallqr.poses import FRAME_TRANSFORMS, frame_transform_parameters
 
-__all__ = ["FORMAT_VERSION", "FRAME_DIM", "EM_INITS", "AUTHORS_FIT_OPTIONS", "TPGMM", "kbins_init", "random_init", "fit_tpgmm"]
+__all__ = [
+    "FORMAT_VERSION",
+    "FRAME_DIM",
+    "EM_INITS",
+    "AUTHORS_FIT_OPTIONS",
+    "TPGMM",
+    "kbins_init",
+    "random_init",
+    "fit_tpgmm",
+]
 __all__ += ["select_components", "load_model", "check_timing", "default_model_path"]
 
 FORMAT_VERSION = 1
@@ -51,9 +60,20 @@ EM_INITS = ("kbins", "random")
 #: limits (100 iterations, stop when the mean log-likelihood gains < 1e-5). pbdlib's
 #: ``em(reg=1e-8)`` squares a float regularisation (its ``reg`` setter), so it added
 #: only 1e-16 to the diagonal; the default 1e-8 is kept here.
-AUTHORS_FIT_OPTIONS = {"n_components": 5, "frame_transform": "mirrored", "init": "random", "pairing": "cross", "max_iter": 100, "tol": 1e-5}
+AUTHORS_FIT_OPTIONS = {
+    "n_components": 5,
+    "frame_transform": "mirrored",
+    "init": "random",
+    "pairing": "cross",
+    "max_iter": 100,
+    "tol": 1e-5,
+}
 # Training conventions recorded in a model file: name -> (allowed values, value of a file without it).
-_CONVENTIONS = {"frame_transform": (FRAME_TRANSFORMS, "proper"), "em_init": (EM_INITS, "kbins"), "pairing": (PAIRINGS, "matched")}
+_CONVENTIONS = {
+    "frame_transform": (FRAME_TRANSFORMS, "proper"),
+    "em_init": (EM_INITS, "kbins"),
+    "pairing": (PAIRINGS, "matched"),
+}
 
 
 @dataclass(frozen=True)
@@ -147,17 +167,6 @@ class TPGMM:
         m, c = lintrans(*self.marginal(j), A, b)
         return gmr(self.priors, m, c, self.time_axis if t is None else t, covariance=covariance)
 
-    def frame_marginals_in_world(self, A, b):
-        """Every frame's marginal moved by its ``(A_j, b_j)`` (J, 7, 7), (J, 7).
-
-        Returns means (J, K, 7) and covariances (J, K, 7, 7)."""
-        ms, cs = [], []
-        for j in range(self.n_frames):
-            m, c = lintrans(*self.marginal(j), A[j], b[j])
-            ms.append(m)
-            cs.append(c)
-        return np.stack(ms), np.stack(cs)
-
     def save(self, path) -> Path:
         """Write an ``.npz`` (no pickle) atomically."""
         path = Path(path)
@@ -220,8 +229,10 @@ def load_model(path=None, content: bytes | None = None) -> TPGMM:
     except Exception as exc:
         raise ValueError(f"cannot read model file {path}: not a valid .npz ({type(exc).__name__})") from None
     if big:
-        raise ValueError(f"model file {path}: array '{big[0]}' is {sizes[big[0]]:,} bytes decompressed; "
-                         f"at most {MAX_MODEL_ARRAY_BYTES:,} are read (limits.MAX_MODEL_ARRAY_BYTES)")
+        raise ValueError(
+            f"model file {path}: array '{big[0]}' is {sizes[big[0]]:,} bytes decompressed; "
+            f"at most {MAX_MODEL_ARRAY_BYTES:,} are read (limits.MAX_MODEL_ARRAY_BYTES)"
+        )
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
         raise ValueError(f"model file {path} lacks arrays: {', '.join(missing)}")
@@ -235,7 +246,9 @@ def load_model(path=None, content: bytes | None = None) -> TPGMM:
             raise ValueError(f"model file {path}: '{k}' must be a single number, got an array of shape {data[k].shape}")
     version = float(data["format_version"])
     if version != FORMAT_VERSION:
-        raise ValueError(f"model file {path} has format version {version:g}; this program reads version {FORMAT_VERSION}")
+        raise ValueError(
+            f"model file {path} has format version {version:g}; this program reads version {FORMAT_VERSION}"
+        )
     if int(data["frame_dim"]) != FRAME_DIM:
         raise ValueError(f"model file {path} has frame_dim {int(data['frame_dim'])}, expected {FRAME_DIM}")
     for k, ndim in (("priors", 1), ("means", 2), ("covariances", 3), ("time_axis", 1)):
@@ -286,7 +299,9 @@ def load_model(path=None, content: bytes | None = None) -> TPGMM:
     except ValueError as exc:
         raise ValueError(f"model file {path}: {exc}") from None
     if model.n_frames != int(data["n_frames"]):
-        raise ValueError(f"model file {path}: n_frames {int(data['n_frames'])} does not match means of width {model.means.shape[1]}")
+        raise ValueError(
+            f"model file {path}: n_frames {int(data['n_frames'])} does not match means of width {model.means.shape[1]}"
+        )
     return model
 
 
@@ -301,7 +316,9 @@ def kbins_init(X, n_demos: int, n_components: int, reg: float = DEFAULT_REG):
     if N * n_demos != X.shape[0]:
         raise ValueError(f"{X.shape[0]} rows are not {n_demos} demonstrations of equal length")
     if not 1 <= n_components <= N // 2:
-        raise ValueError(f"number of components must be in 1..{N // 2} for {N} samples per demonstration, got {n_components}")
+        raise ValueError(
+            f"number of components must be in 1..{N // 2} for {N} samples per demonstration, got {n_components}"
+        )
     bins = np.minimum((np.arange(N) * n_components) // N, n_components - 1)
     labels = np.tile(bins, n_demos)
     D = X.shape[1]
@@ -328,7 +345,9 @@ def random_init(X, n_components: int, reg: float = DEFAULT_REG, rng=None):
     if X.ndim != 2 or X.shape[0] < 2:
         raise ValueError(f"random_init needs data of shape (n >= 2, D), got {X.shape}")
     if not 1 <= n_components <= X.shape[0]:
-        raise ValueError(f"number of components must be in 1..{X.shape[0]} for {X.shape[0]} samples, got {n_components}")
+        raise ValueError(
+            f"number of components must be in 1..{X.shape[0]} for {X.shape[0]} samples, got {n_components}"
+        )
     rng = np.random.default_rng(rng)
     mean = X.mean(axis=0)
     C = regularize(np.cov(X, rowvar=False), reg)

@@ -33,14 +33,58 @@ from typing import Optional, Union
 import numpy as np
 
 from drake_duallqr.conventions import Conventions, as_conventions
-from drake_duallqr.limits import MAX_CONTROL_RATE_HZ, MAX_EXTRA_FRAMES, MAX_IK_RATE_HZ, MAX_LOG_RATE_HZ, MAX_PLANT_STEPS_PER_CONTROL, MIN_LATENCY_PERIOD_S
-from drake_duallqr.protocol import AMPLITUDES, AXES, CONTROL_RATE_HZ, CONTROLLERS, FREQUENCY, GOALS, LOG_RATE_HZ, POSITION_AXES
-from drake_duallqr.scenario.variants import (HOLDS, PIVOTS, SERVOS, BellowsCupParameters, CupParameters, KinematicArm, Latency, Pendulum, Predictor, ServoArm,
-                                             ServoJ, Sinusoid, _check, _positive)
+from drake_duallqr.limits import (
+    MAX_CONTROL_RATE_HZ,
+    MAX_EXTRA_FRAMES,
+    MAX_IK_RATE_HZ,
+    MAX_LOG_RATE_HZ,
+    MAX_PLANT_STEPS_PER_CONTROL,
+    MIN_LATENCY_PERIOD_S,
+)
+from drake_duallqr.protocol import (
+    AMPLITUDES,
+    AXES,
+    CONTROL_RATE_HZ,
+    CONTROLLERS,
+    FREQUENCY,
+    GOALS,
+    LOG_RATE_HZ,
+    POSITION_AXES,
+)
+from drake_duallqr.scenario.variants import (
+    HOLDS,
+    PIVOTS,
+    SERVOS,
+    BellowsCupParameters,
+    CupParameters,
+    KinematicArm,
+    Latency,
+    Pendulum,
+    Predictor,
+    ServoArm,
+    ServoJ,
+    Sinusoid,
+    _check,
+    _positive,
+)
 
 __all__ = [
-    "KinematicArm", "ServoJ", "ServoArm", "Sinusoid", "Pendulum", "CupParameters", "BellowsCupParameters", "PIVOTS", "Latency", "Predictor",
-    "Scenario", "PRESETS", "preset", "Run", "goal_pose", "resolve_amplitude",
+    "KinematicArm",
+    "ServoJ",
+    "ServoArm",
+    "Sinusoid",
+    "Pendulum",
+    "CupParameters",
+    "BellowsCupParameters",
+    "PIVOTS",
+    "Latency",
+    "Predictor",
+    "Scenario",
+    "PRESETS",
+    "preset",
+    "Run",
+    "goal_pose",
+    "resolve_amplitude",
 ]
 
 _PRESET_DIR = Path(__file__).resolve().parent.parent / "presets"
@@ -57,15 +101,15 @@ class Scenario:
     preset: str = "paper"
     controller: str = "dual"
     rho: float = 0.0
-    model: Optional[str] = None  # model file (.npz); None = the shipped model
+    model: str | None = None  # model file (.npz); None = the shipped model
     control_rate_hz: float = CONTROL_RATE_HZ
     log_rate_hz: float = LOG_RATE_HZ
     # A controller computing inside the real-time loop: its command reaches the arm late.
     compute_delay_s: float = 0.0
-    arm: Union[KinematicArm, ServoArm] = field(default_factory=KinematicArm)
-    target: Union[Sinusoid, Pendulum] = field(default_factory=Sinusoid)
-    latency: Optional[Latency] = None
-    predictor: Optional[Predictor] = None
+    arm: KinematicArm | ServoArm = field(default_factory=KinematicArm)
+    target: Sinusoid | Pendulum = field(default_factory=Sinusoid)
+    latency: Latency | None = None
+    predictor: Predictor | None = None
     log_reference: bool = False  # also log each frame's GMR mean in the world
     # More task frames (beyond the paper): fixed poses x, y, z, roll, pitch, yaw in the
     # start frame, one per model frame after the start and end frames.
@@ -76,62 +120,127 @@ class Scenario:
     def validate(self) -> "Scenario":
         """Check every field; ValueError with one line naming the value. Returns self."""
         _check(self.preset in PRESETS, f"unknown preset '{self.preset}' (expected one of {', '.join(PRESETS)})")
-        _check(self.controller in CONTROLLERS, f"unknown controller '{self.controller}' (expected one of {', '.join(CONTROLLERS)})")
-        _check(isinstance(self.rho, (int, float)) and math.isfinite(self.rho) and -10.0 <= self.rho <= 10.0, f"rho must be a finite number in [-10, 10], got {self.rho}")
-        _check(self.model is None or (isinstance(self.model, str) and self.model != ""), f"model must be a file name or None (the shipped model), got {self.model!r}")
+        _check(
+            self.controller in CONTROLLERS,
+            f"unknown controller '{self.controller}' (expected one of {', '.join(CONTROLLERS)})",
+        )
+        _check(
+            isinstance(self.rho, (int, float)) and math.isfinite(self.rho) and -10.0 <= self.rho <= 10.0,
+            f"rho must be a finite number in [-10, 10], got {self.rho}",
+        )
+        _check(
+            self.model is None or (isinstance(self.model, str) and self.model != ""),
+            f"model must be a file name or None (the shipped model), got {self.model!r}",
+        )
         for name, top in (("control_rate_hz", MAX_CONTROL_RATE_HZ), ("log_rate_hz", MAX_LOG_RATE_HZ)):
             _positive(name, getattr(self, name))
-            _check(getattr(self, name) <= top, f"{name} must be at most {top:g} Hz (limits), got {getattr(self, name):g}")
-        _check(math.isfinite(self.compute_delay_s) and self.compute_delay_s >= 0, f"compute_delay_s must be >= 0 s, got {self.compute_delay_s}")
+            _check(
+                getattr(self, name) <= top, f"{name} must be at most {top:g} Hz (limits), got {getattr(self, name):g}"
+            )
+        _check(
+            math.isfinite(self.compute_delay_s) and self.compute_delay_s >= 0,
+            f"compute_delay_s must be >= 0 s, got {self.compute_delay_s}",
+        )
         self._validate_arm()
         self._validate_target()
         if self.latency is not None:
             _check(isinstance(self.latency, Latency), f"latency must be a Latency or None, got {self.latency!r}")
             d = self.latency.delay_s
-            _check(math.isfinite(d) and 0.0 < d <= 1.0, f"latency.delay_s must be in (0, 1] s (latency: null for none), got {d}")
+            _check(
+                math.isfinite(d) and 0.0 < d <= 1.0,
+                f"latency.delay_s must be in (0, 1] s (latency: null for none), got {d}",
+            )
             _positive("latency.period_s", self.latency.period_s)
-            _check(self.latency.period_s >= MIN_LATENCY_PERIOD_S, f"latency.period_s must be at least {MIN_LATENCY_PERIOD_S:g} s (limits: the delay line holds delay / period samples), got {self.latency.period_s:g}")
+            _check(
+                self.latency.period_s >= MIN_LATENCY_PERIOD_S,
+                f"latency.period_s must be at least {MIN_LATENCY_PERIOD_S:g} s (limits: the delay line holds delay / period samples), got {self.latency.period_s:g}",
+            )
         if self.predictor is not None:
             p = self.predictor
             _check(isinstance(p, Predictor), f"predictor must be a Predictor or None, got {p!r}")
-            _check(self.latency is not None, "the predictor needs a latency to compensate (set latency, or predictor: null)")
-            _check(math.isfinite(p.extra_periods) and p.extra_periods >= 0, f"predictor.extra_periods must be >= 0, got {p.extra_periods}")
-            _check(0 < p.min_frequency < p.max_frequency < math.inf, f"predictor frequencies must satisfy 0 < min_frequency < max_frequency, got {p.min_frequency}, {p.max_frequency}")
-        _check(len(self.extra_frames) <= MAX_EXTRA_FRAMES, f"at most {MAX_EXTRA_FRAMES} extra frames (limits.MAX_EXTRA_FRAMES), got {len(self.extra_frames)}")
-        _check(isinstance(self.conventions, Conventions) and self.conventions.validate(), f"conventions must be a Conventions record, got {self.conventions!r}")
-        _check(not (self.extra_frames and self.conventions.dual_end_state == "moving_frame"), "the moving-frame DualLQR (dual_end_state=moving_frame) has two task frames; it takes no extra frames")
+            _check(
+                self.latency is not None,
+                "the predictor needs a latency to compensate (set latency, or predictor: null)",
+            )
+            _check(
+                math.isfinite(p.extra_periods) and p.extra_periods >= 0,
+                f"predictor.extra_periods must be >= 0, got {p.extra_periods}",
+            )
+            _check(
+                0 < p.min_frequency < p.max_frequency < math.inf,
+                f"predictor frequencies must satisfy 0 < min_frequency < max_frequency, got {p.min_frequency}, {p.max_frequency}",
+            )
+        _check(
+            len(self.extra_frames) <= MAX_EXTRA_FRAMES,
+            f"at most {MAX_EXTRA_FRAMES} extra frames (limits.MAX_EXTRA_FRAMES), got {len(self.extra_frames)}",
+        )
+        _check(
+            isinstance(self.conventions, Conventions) and self.conventions.validate(),
+            f"conventions must be a Conventions record, got {self.conventions!r}",
+        )
+        _check(
+            not (self.extra_frames and self.conventions.dual_end_state == "moving_frame"),
+            "the moving-frame DualLQR (dual_end_state=moving_frame) has two task frames; it takes no extra frames",
+        )
         for f in self.extra_frames:
-            _check(len(f) == 6 and all(isinstance(v, (int, float)) and math.isfinite(v) for v in f), f"each extra frame must be 6 finite numbers x,y,z,roll,pitch,yaw in the start frame, got {f}")
+            _check(
+                len(f) == 6 and all(isinstance(v, (int, float)) and math.isfinite(v) for v in f),
+                f"each extra frame must be 6 finite numbers x,y,z,roll,pitch,yaw in the start frame, got {f}",
+            )
         return self
 
     def _validate_arm(self) -> None:
         a = self.arm
         _check(isinstance(a, (KinematicArm, ServoArm)), f"arm must be a KinematicArm or a ServoArm, got {a!r}")
         _positive("arm.ik_rate_hz", a.ik_rate_hz)
-        _check(a.ik_rate_hz <= MAX_IK_RATE_HZ, f"arm.ik_rate_hz must be at most {MAX_IK_RATE_HZ:g} Hz (limits), got {a.ik_rate_hz:g}")
+        _check(
+            a.ik_rate_hz <= MAX_IK_RATE_HZ,
+            f"arm.ik_rate_hz must be at most {MAX_IK_RATE_HZ:g} Hz (limits), got {a.ik_rate_hz:g}",
+        )
         _check(a.hold in HOLDS, f"arm.hold must be one of {', '.join(HOLDS)}, got {a.hold!r}")
         if isinstance(a, ServoArm):
             _positive("arm.lag_s", a.lag_s)
             _check(a.servo in SERVOS, f"arm.servo must be one of {', '.join(SERVOS)}, got {a.servo!r}")
             n = a.plant_steps_per_control
-            _check(isinstance(n, int) and 1 <= n <= MAX_PLANT_STEPS_PER_CONTROL, f"arm.plant_steps_per_control must be an integer in 1..{MAX_PLANT_STEPS_PER_CONTROL}, got {n!r}")
+            _check(
+                isinstance(n, int) and 1 <= n <= MAX_PLANT_STEPS_PER_CONTROL,
+                f"arm.plant_steps_per_control must be an integer in 1..{MAX_PLANT_STEPS_PER_CONTROL}, got {n!r}",
+            )
             if a.servoj is not None:
                 j = a.servoj
                 _check(isinstance(j, ServoJ), f"arm.servoj must be a ServoJ or None, got {j!r}")
-                _check(math.isfinite(j.lookahead_s) and 0.03 <= j.lookahead_s <= 0.2, f"arm.servoj.lookahead_s must be in [0.03, 0.2] s (UR's range), got {j.lookahead_s}")
-                _check(math.isfinite(j.gain) and 100.0 <= j.gain <= 2000.0, f"arm.servoj.gain must be in [100, 2000] (UR's range), got {j.gain}")
+                _check(
+                    math.isfinite(j.lookahead_s) and 0.03 <= j.lookahead_s <= 0.2,
+                    f"arm.servoj.lookahead_s must be in [0.03, 0.2] s (UR's range), got {j.lookahead_s}",
+                )
+                _check(
+                    math.isfinite(j.gain) and 100.0 <= j.gain <= 2000.0,
+                    f"arm.servoj.gain must be in [100, 2000] (UR's range), got {j.gain}",
+                )
                 _positive("arm.servoj.tracking_lag_s", j.tracking_lag_s)
 
     def _validate_target(self) -> None:
         t = self.target
         _check(isinstance(t, (Sinusoid, Pendulum)), f"target must be a Sinusoid or a Pendulum, got {t!r}")
         if isinstance(t, Pendulum):
-            _check(isinstance(self.arm, ServoArm), "the Pendulum target needs arm: !ServoArm (the apple is a body of the servo arm's plant)")
+            _check(
+                isinstance(self.arm, ServoArm),
+                "the Pendulum target needs arm: !ServoArm (the apple is a body of the servo arm's plant)",
+            )
             r = t.release_angle_range_rad
-            _check(len(r) == 2 and all(math.isfinite(v) for v in r) and 0.0 <= r[0] <= r[1] < math.pi / 2, f"target.release_angle_range_rad must be [low, high] with 0 <= low <= high < pi/2, got {r}")
-            _check(isinstance(t.cup, (BellowsCupParameters, CupParameters)), f"target.cup must be BellowsCupParameters or CupParameters, got {t.cup!r}")
+            _check(
+                len(r) == 2 and all(math.isfinite(v) for v in r) and 0.0 <= r[0] <= r[1] < math.pi / 2,
+                f"target.release_angle_range_rad must be [low, high] with 0 <= low <= high < pi/2, got {r}",
+            )
+            _check(
+                isinstance(t.cup, (BellowsCupParameters, CupParameters)),
+                f"target.cup must be BellowsCupParameters or CupParameters, got {t.cup!r}",
+            )
             _check(t.pivot in PIVOTS, f"target.pivot must be one of {', '.join(PIVOTS)}, got {t.pivot!r}")
-            _check(math.isfinite(t.target_depth_m) and 0.0 <= t.target_depth_m <= 0.08, f"target.target_depth_m must be in [0, 0.08] m (the apple's diameter), got {t.target_depth_m}")
+            _check(
+                math.isfinite(t.target_depth_m) and 0.0 <= t.target_depth_m <= 0.08,
+                f"target.target_depth_m must be in [0, 0.08] m (the apple's diameter), got {t.target_depth_m}",
+            )
 
     def override(self, **overrides) -> "Scenario":
         """A validated copy with ``overrides``: Scenario fields, plus the flat names of
@@ -146,7 +255,11 @@ class Scenario:
         ``model=""`` means the shipped model. ``conventions``: a record, a named set
         (``"paper"``, ``"authors"``), or switches to change (a mapping, or ``NAME=VALUE``
         strings) on top of the current ones."""
-        flat = {k: overrides.pop(k) for k in ("latency_s", "latency_period_s", "predict_latency", "servoj", "pivot", "cup", "target_depth_m") if k in overrides}
+        flat = {
+            k: overrides.pop(k)
+            for k in ("latency_s", "latency_period_s", "predict_latency", "servoj", "pivot", "cup", "target_depth_m")
+            if k in overrides
+        }
         unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(Scenario)})
         _check(not unknown, f"unknown scenario field(s) {', '.join(unknown)}")
         for name, variants in _VARIANT_NAMES.items():
@@ -187,7 +300,10 @@ class Scenario:
         if "cup" in flat:
             changes = dict(flat["cup"])
             known = {f.name for f in dataclasses.fields(s.target.cup)}
-            _check(set(changes) <= known, f"unknown {type(s.target.cup).__name__} field(s) {', '.join(sorted(set(changes) - known))}")
+            _check(
+                set(changes) <= known,
+                f"unknown {type(s.target.cup).__name__} field(s) {', '.join(sorted(set(changes) - known))}",
+            )
             s.target.cup = dataclasses.replace(s.target.cup, **changes)
         return s.validate()
 
@@ -235,10 +351,17 @@ def _load(text: str, where: str, defaults: Optional["Scenario"] = None) -> "Scen
             keys = [self.construct_object(k, deep=True) for k, _ in node.value]
             for i, (k, _) in enumerate(node.value):
                 if keys[i] in keys[:i]:
-                    raise _Duplicate(f"{where}: '{keys[i]}' is given twice (line {k.start_mark.line + 1}); give each field once")
+                    raise _Duplicate(
+                        f"{where}: '{keys[i]}' is given twice (line {k.start_mark.line + 1}); give each field once"
+                    )
             return super().construct_mapping(node, deep=deep)
 
-    _Loader.add_multi_constructor("!", lambda loader, suffix, node: loader.construct_mapping(node, deep=True) if isinstance(node, yaml.MappingNode) else None)
+    _Loader.add_multi_constructor(
+        "!",
+        lambda loader, suffix, node: (
+            loader.construct_mapping(node, deep=True) if isinstance(node, yaml.MappingNode) else None
+        ),
+    )
     try:
         raw = yaml.load(text, Loader=_Loader)  # only to find the preset, the file's shape and repeated keys
     except _Duplicate as exc:
@@ -274,7 +397,7 @@ def _yaml_error(exc: Exception) -> str:
     return text
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _packaged(name: str) -> Scenario:
     path = _PRESET_DIR / f"{name}.yaml"
     scenario = _load(path.read_text(), str(path), defaults=Scenario())
@@ -289,8 +412,9 @@ def preset(name: str, **overrides) -> Scenario:
 
 
 # ----------------------------------------------------------------------------- run
-Goal = Union[list[float], str]
-Amplitude = Union[str, float]
+# typing.Union, not X | Y: pydrake's yaml_load_typed reads these as variants.
+Goal = Union[list[float], str]  # noqa: UP007
+Amplitude = Union[str, float]  # noqa: UP007
 
 
 @dataclass
@@ -335,7 +459,9 @@ def resolve_amplitude(axis: str, amplitude) -> float:
             try:
                 amplitude = float(amplitude)
             except ValueError:
-                raise ValueError(f"unknown amplitude '{amplitude}' (expected none, low, medium, high or a number)") from None
+                raise ValueError(
+                    f"unknown amplitude '{amplitude}' (expected none, low, medium, high or a number)"
+                ) from None
         else:
             pos, rot = AMPLITUDES[amplitude]
             return 0.0 if axis == "none" else (pos if axis in POSITION_AXES else rot)

@@ -8,11 +8,29 @@ them). Pure data: nothing here imports pydrake; protocol numbers come from
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Optional, Union
 
-from drake_duallqr.protocol import CONTROL_RATE_HZ, GRASP_CONTROL_RATE_HZ, GRASP_LATENCY_S, GRASP_SERVOJ_GAIN, GRASP_SERVOJ_LOOKAHEAD_S
+from drake_duallqr.protocol import (
+    CONTROL_RATE_HZ,
+    GRASP_CONTROL_RATE_HZ,
+    GRASP_LATENCY_S,
+    GRASP_SERVOJ_GAIN,
+    GRASP_SERVOJ_LOOKAHEAD_S,
+)
 
-__all__ = ["HOLDS", "SERVOS", "PIVOTS", "KinematicArm", "ServoJ", "ServoArm", "Sinusoid", "CupParameters", "BellowsCupParameters", "Pendulum", "Latency", "Predictor"]
+__all__ = [
+    "HOLDS",
+    "SERVOS",
+    "PIVOTS",
+    "KinematicArm",
+    "ServoJ",
+    "ServoArm",
+    "Sinusoid",
+    "CupParameters",
+    "BellowsCupParameters",
+    "Pendulum",
+    "Latency",
+    "Predictor",
+]
 
 HOLDS = ("zero_order", "first_order")
 SERVOS = ("explicit", "implicit")
@@ -74,7 +92,7 @@ class ServoArm:
     lag_s: float = 0.03
     servo: str = "explicit"
     plant_steps_per_control: int = 10
-    servoj: Optional[ServoJ] = None
+    servoj: ServoJ | None = None
 
 
 # --------------------------------------------------------------------------- target
@@ -94,23 +112,23 @@ class CupParameters:
     """The rigid cup: overrides of :class:`~drake_duallqr.suction.SuctionCupParams`; a
     field left ``None`` keeps that class's default (units and meaning documented there)."""
 
-    apple_radius: Optional[float] = None
-    mouth_radius: Optional[float] = None
-    max_lateral: Optional[float] = None
-    max_gap: Optional[float] = None
-    max_tilt: Optional[float] = None
-    ambient_bar: Optional[float] = None
-    vacuum_bar: Optional[float] = None
-    seal_time_constant: Optional[float] = None
-    leak_time_constant: Optional[float] = None
-    grasp_threshold_bar: Optional[float] = None
-    suction_efficiency: Optional[float] = None
-    hold_stiffness: Optional[float] = None
-    hold_damping: Optional[float] = None
-    hold_rotational_stiffness: Optional[float] = None
-    hold_rotational_damping: Optional[float] = None
-    hold_at_grasp_pose: Optional[bool] = None
-    react_on_tool: Optional[bool] = None
+    apple_radius: float | None = None
+    mouth_radius: float | None = None
+    max_lateral: float | None = None
+    max_gap: float | None = None
+    max_tilt: float | None = None
+    ambient_bar: float | None = None
+    vacuum_bar: float | None = None
+    seal_time_constant: float | None = None
+    leak_time_constant: float | None = None
+    grasp_threshold_bar: float | None = None
+    suction_efficiency: float | None = None
+    hold_stiffness: float | None = None
+    hold_damping: float | None = None
+    hold_rotational_stiffness: float | None = None
+    hold_rotational_damping: float | None = None
+    hold_at_grasp_pose: bool | None = None
+    react_on_tool: bool | None = None
 
     def overrides(self) -> dict:
         """The fields that are set, as keyword arguments of ``SuctionCupParams``."""
@@ -123,30 +141,30 @@ class BellowsCupParameters:
     :class:`~drake_duallqr.suction.BellowsCupParams` (the Schmalz SPB1 30 and the
     assumptions listed there); ``None`` keeps the default."""
 
-    apple_radius: Optional[float] = None
-    seal_radius: Optional[float] = None
-    lip_sphere_radius: Optional[float] = None
-    lip_outer_radius: Optional[float] = None
-    suction_area: Optional[float] = None
-    stroke: Optional[float] = None
-    extension: Optional[float] = None
-    bellows_length: Optional[float] = None
-    lip_mass: Optional[float] = None
-    axial_stiffness: Optional[float] = None
-    axial_damping: Optional[float] = None
-    bend_stiffness: Optional[float] = None
-    bend_damping: Optional[float] = None
-    max_bend: Optional[float] = None
-    lip_friction: Optional[float] = None
-    lip_tolerance: Optional[float] = None
-    lip_reach: Optional[float] = None
-    chamber_volume: Optional[float] = None
-    ambient_bar: Optional[float] = None
-    vacuum_bar: Optional[float] = None
-    seal_time_constant: Optional[float] = None
-    leak_time_constant: Optional[float] = None
-    grasp_threshold_bar: Optional[float] = None
-    contact_debounce_s: Optional[float] = None
+    apple_radius: float | None = None
+    seal_radius: float | None = None
+    lip_sphere_radius: float | None = None
+    lip_outer_radius: float | None = None
+    suction_area: float | None = None
+    stroke: float | None = None
+    extension: float | None = None
+    bellows_length: float | None = None
+    lip_mass: float | None = None
+    axial_stiffness: float | None = None
+    axial_damping: float | None = None
+    bend_stiffness: float | None = None
+    bend_damping: float | None = None
+    max_bend: float | None = None
+    lip_friction: float | None = None
+    lip_tolerance: float | None = None
+    lip_reach: float | None = None
+    chamber_volume: float | None = None
+    ambient_bar: float | None = None
+    vacuum_bar: float | None = None
+    seal_time_constant: float | None = None
+    leak_time_constant: float | None = None
+    grasp_threshold_bar: float | None = None
+    contact_debounce_s: float | None = None
 
     def overrides(self) -> dict:
         """The fields that are set, as keyword arguments of ``BellowsCupParams``."""
@@ -169,7 +187,7 @@ class Pendulum:
     release_angle_range_rad: list[float] = field(default_factory=lambda: [0.25, 0.35])
     pivot: str = "universal"
     target_depth_m: float = 0.0
-    cup: Union[BellowsCupParameters, CupParameters] = field(default_factory=BellowsCupParameters)
+    cup: BellowsCupParameters | CupParameters = field(default_factory=BellowsCupParameters)
 
 
 # ------------------------------------------------------------------------- latency

@@ -9,7 +9,8 @@ station connects; it knows nothing of the controllers. One protocol, :class:`Sce
   with a suction cup, the pendulum apple or the sinusoid.
 """
 
-from typing import Callable, Optional, Protocol
+from collections.abc import Callable
+from typing import Protocol
 
 from pydrake.systems.framework import Context, EventStatus, InputPort, OutputPort
 
@@ -34,9 +35,9 @@ class Scene(Protocol):
     q: OutputPort
     x_WE: OutputPort
     x_WT: OutputPort
-    pressure: Optional[OutputPort]
-    grasped: Optional[OutputPort]
-    monitor: Optional[Callable[[Context], EventStatus]]
+    pressure: OutputPort | None
+    grasped: OutputPort | None
+    monitor: Callable[[Context], EventStatus] | None
 
     def reset(self, root_context: Context, run: Run, oscillation: dict) -> None:
         """Put the arm at the start configuration and the target where ``run`` says;

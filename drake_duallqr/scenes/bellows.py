@@ -41,8 +41,16 @@ import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, Cylinder, GeometrySet, Sphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction
-from pydrake.multibody.tree import (BodyIndex, FixedOffsetFrame, PrismaticJoint, PrismaticSpring, RevoluteJoint, RevoluteSpring,
-                                    SpatialInertia, UnitInertia)
+from pydrake.multibody.tree import (
+    BodyIndex,
+    FixedOffsetFrame,
+    PrismaticJoint,
+    PrismaticSpring,
+    RevoluteJoint,
+    RevoluteSpring,
+    SpatialInertia,
+    UnitInertia,
+)
 
 from drake_duallqr.suction import BellowsCupParams
 
@@ -87,9 +95,15 @@ def add_bellows(plant, mount_body, X_BR: RigidTransform, params: BellowsCupParam
     lip = plant.AddRigidBody("bellows_lip", instance, _ring_inertia(p.lip_mass, p.seal_radius))
     root = plant.AddFrame(FixedOffsetFrame("bellows_root", mount_body.body_frame(), X_BR))
     bend_x = plant.AddJoint(RevoluteJoint("bellows_bend_x", root, link_x.body_frame(), [1.0, 0.0, 0.0], p.bend_damping))
-    bend_y = plant.AddJoint(RevoluteJoint("bellows_bend_y", link_x.body_frame(), link_y.body_frame(), [0.0, 1.0, 0.0], p.bend_damping))
-    tip = plant.AddFrame(FixedOffsetFrame("bellows_tip", link_y.body_frame(), RigidTransform([0.0, 0.0, p.bellows_length])))
-    axial = plant.AddJoint(PrismaticJoint("bellows_axial", tip, lip.body_frame(), [0.0, 0.0, 1.0], -p.stroke, p.extension, p.axial_damping))
+    bend_y = plant.AddJoint(
+        RevoluteJoint("bellows_bend_y", link_x.body_frame(), link_y.body_frame(), [0.0, 1.0, 0.0], p.bend_damping)
+    )
+    tip = plant.AddFrame(
+        FixedOffsetFrame("bellows_tip", link_y.body_frame(), RigidTransform([0.0, 0.0, p.bellows_length]))
+    )
+    axial = plant.AddJoint(
+        PrismaticJoint("bellows_axial", tip, lip.body_frame(), [0.0, 0.0, 1.0], -p.stroke, p.extension, p.axial_damping)
+    )
     for joint in (bend_x, bend_y):
         joint.set_position_limits([-p.max_bend], [p.max_bend])
         plant.AddForceElement(RevoluteSpring(joint, 0.0, p.bend_stiffness))
@@ -102,15 +116,27 @@ def add_bellows(plant, mount_body, X_BR: RigidTransform, params: BellowsCupParam
         X = RigidTransform([p.seal_radius * np.cos(angle), p.seal_radius * np.sin(angle), 0.0])
         plant.RegisterCollisionGeometry(lip, X, Sphere(p.lip_sphere_radius), f"lip_sphere_{i}", friction)
     floor = RigidTransform([0.0, 0.0, -_FLOOR_DEPTH - 0.001])
-    plant.RegisterCollisionGeometry(lip, floor, Cylinder(p.seal_radius - p.lip_sphere_radius, 0.002), "lip_floor", friction)
+    plant.RegisterCollisionGeometry(
+        lip, floor, Cylinder(p.seal_radius - p.lip_sphere_radius, 0.002), "lip_floor", friction
+    )
     fold = RigidTransform([0.0, 0.0, -_FLOOR_DEPTH - 0.5 * _FOLD_LENGTH])
     plant.RegisterCollisionGeometry(lip, fold, Cylinder(p.lip_outer_radius, _FOLD_LENGTH), "bellows_fold", friction)
-    plant.RegisterVisualGeometry(lip, RigidTransform([0.0, 0.0, -0.002]), Cylinder(p.lip_outer_radius, 0.004), "lip_visual", [0.1, 0.1, 0.1, 1.0])
-    plant.RegisterVisualGeometry(lip, fold, Cylinder(0.9 * p.lip_outer_radius, _FOLD_LENGTH), "fold_visual", [0.2, 0.35, 0.75, 1.0])
+    plant.RegisterVisualGeometry(
+        lip, RigidTransform([0.0, 0.0, -0.002]), Cylinder(p.lip_outer_radius, 0.004), "lip_visual", [0.1, 0.1, 0.1, 1.0]
+    )
+    plant.RegisterVisualGeometry(
+        lip, fold, Cylinder(0.9 * p.lip_outer_radius, _FOLD_LENGTH), "fold_visual", [0.2, 0.35, 0.75, 1.0]
+    )
     stem_length = float(X_BR.translation()[2])  # the mount's part of the cup, flange to root (an arm's)
     stem = None
     if stem_length > 0.0:
-        stem = plant.RegisterCollisionGeometry(mount_body, RigidTransform([0.0, 0.0, 0.5 * stem_length]), Cylinder(_STEM_RADIUS, stem_length), "bellows_stem", friction)
+        stem = plant.RegisterCollisionGeometry(
+            mount_body,
+            RigidTransform([0.0, 0.0, 0.5 * stem_length]),
+            Cylinder(_STEM_RADIUS, stem_length),
+            "bellows_stem",
+            friction,
+        )
     return Bellows(instance, lip, root, bend_x, bend_y, axial, p, stem)
 
 
@@ -120,7 +146,9 @@ def filter_bellows_collisions(plant, scene_graph, bellows: Bellows, arm_instance
     arm_bodies = [plant.get_body(i) for i in plant.GetBodyIndices(arm_instance)]
     bellows_bodies = [plant.get_body(i) for i in plant.GetBodyIndices(bellows.instance)]
     manager = scene_graph.collision_filter_manager()
-    manager.Apply(CollisionFilterDeclaration().ExcludeWithin(plant.CollectRegisteredGeometries(arm_bodies + bellows_bodies)))
+    manager.Apply(
+        CollisionFilterDeclaration().ExcludeWithin(plant.CollectRegisteredGeometries(arm_bodies + bellows_bodies))
+    )
     mount = bellows.root.body()
     old = [g for g in plant.GetCollisionGeometriesForBody(mount) if g != bellows.stem_geometry]
     everything = plant.CollectRegisteredGeometries([plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies())])

@@ -168,7 +168,9 @@ class GraspScene:
         set_reflected_inertia(ik_plant, M.add_ur5e(ik_plant))
         ik_plant.Finalize()
         self.ik_plant = ik_plant
-        self.kp, self.kd = arm_pd_gains(ik_plant, servo_arm.servoj.tracking_lag_s if servo_arm.servoj else servo_arm.lag_s)
+        self.kp, self.kd = arm_pd_gains(
+            ik_plant, servo_arm.servoj.tracking_lag_s if servo_arm.servoj else servo_arm.lag_s
+        )
 
         config = MultibodyPlantConfig(time_step=h, contact_model="point", discrete_contact_approximation="lagged")
         plant, scene_graph = AddMultibodyPlant(config, builder)
@@ -178,7 +180,9 @@ class GraspScene:
         set_reflected_inertia(plant, arm)
         parser = Parser(plant)
         M.register_models_package(parser)
-        (apple,) = parser.AddModels(url=f"package://{M.MODELS_PACKAGE}/apple_pendulum{'_universal' if universal else ''}.sdf")
+        (apple,) = parser.AddModels(
+            url=f"package://{M.MODELS_PACKAGE}/apple_pendulum{'_universal' if universal else ''}.sdf"
+        )
         # The pendulum hangs from a frame whose pose is a Context parameter (see reset).
         self._X_target_base = RigidTransform(-M.P_BASE_TARGET)
         self._rest_frame = plant.AddFrame(FixedOffsetFrame("apple_rest", plant.world_frame(), RigidTransform(), apple))
@@ -187,9 +191,15 @@ class GraspScene:
         # The frame the controllers see: the target frame, or a point of the apple deeper in
         # along -Y_T (Pendulum.target_depth_m: where a motion-capture body's origin may sit).
         self._depth = float(target.target_depth_m) if target is not None else 0.0
-        tracked = plant.AddFrame(FixedOffsetFrame("target_tracked", M.target_frame(plant, apple), RigidTransform([0.0, -self._depth, 0.0])))
+        tracked = plant.AddFrame(
+            FixedOffsetFrame("target_tracked", M.target_frame(plant, apple), RigidTransform([0.0, -self._depth, 0.0]))
+        )
         mount = plant.GetBodyByName("suction_cup", arm)
-        self.bellows = add_bellows(plant, mount, RigidTransform([0.0, 0.0, M.CUP_LENGTH - cup_params.bellows_length]), cup_params) if bellows else None
+        self.bellows = (
+            add_bellows(plant, mount, RigidTransform([0.0, 0.0, M.CUP_LENGTH - cup_params.bellows_length]), cup_params)
+            if bellows
+            else None
+        )
         if servo_arm.servo == "implicit":
             for index in plant.GetJointActuatorIndices():
                 actuator = plant.get_mutable_joint_actuator(index)
@@ -201,7 +211,14 @@ class GraspScene:
         self._pivot = plant.GetJointByName("apple_pivot", apple)
         tool, target_frame = M.tool_frame(plant, arm), M.target_frame(plant, apple)
 
-        self.ik = add_ur5e_ik(builder, ik_plant, M.tool_frame(ik_plant), servo_arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s)
+        self.ik = add_ur5e_ik(
+            builder,
+            ik_plant,
+            M.tool_frame(ik_plant),
+            servo_arm.ik_rate_hz,
+            scenario.conventions.ik,
+            scenario.compute_delay_s,
+        )
         self.servoj = self._add_joint_servo(builder, servo_arm)
 
         # Measurements.
@@ -216,14 +233,24 @@ class GraspScene:
         if bellows:
             filter_bellows_collisions(plant, scene_graph, self.bellows, arm)
             robot = list(plant.GetBodyIndices(arm)) + list(plant.GetBodyIndices(self.bellows.instance))
-            self.cup = builder.AddNamedSystem("suction_cup", BellowsCup(plant, self.bellows, target_frame, robot, h, servo_arm.plant_steps_per_control))
+            self.cup = builder.AddNamedSystem(
+                "suction_cup",
+                BellowsCup(plant, self.bellows, target_frame, robot, h, servo_arm.plant_steps_per_control),
+            )
             builder.Connect(plant.get_body_poses_output_port(), self.cup.get_body_poses_input_port())
             builder.Connect(plant.get_contact_results_output_port(), self.cup.get_contact_results_input_port())
             builder.Connect(plant.get_state_output_port(self.bellows.instance), self.cup.get_bellows_state_input_port())
-            builder.Connect(self.cup.get_applied_spatial_force_output_port(), plant.get_applied_spatial_force_input_port())
+            builder.Connect(
+                self.cup.get_applied_spatial_force_output_port(), plant.get_applied_spatial_force_input_port()
+            )
         else:
             self.cup = add_suction_cup(builder, plant, tool, target_frame, period_s=h, params=cup_params)
-        self.grasp_clock = builder.AddNamedSystem("grasp_clock", AffineSystem(A=[[1.0]], B=[[-h]], f0=[h], C=np.zeros((0, 1)), D=np.zeros((0, 1)), y0=np.zeros(0), time_period=h))
+        self.grasp_clock = builder.AddNamedSystem(
+            "grasp_clock",
+            AffineSystem(
+                A=[[1.0]], B=[[-h]], f0=[h], C=np.zeros((0, 1)), D=np.zeros((0, 1)), y0=np.zeros(0), time_period=h
+            ),
+        )
         builder.Connect(self.cup.get_grasped_output_port(), self.grasp_clock.get_input_port())
 
         self.X_WE_desired = self.ik.GetInputPort("X_AE_desired")
@@ -251,7 +278,9 @@ class GraspScene:
             desired = servoj.get_output_port()  # [q_d, v_d] (12)
         if servo_arm.servo == "implicit":
             if servoj is None:
-                to_desired = builder.AddNamedSystem("desired_state", MatrixGain(np.vstack([np.eye(6), np.zeros((6, 6))])))
+                to_desired = builder.AddNamedSystem(
+                    "desired_state", MatrixGain(np.vstack([np.eye(6), np.zeros((6, 6))]))
+                )
                 builder.Connect(self.ik.get_output_port(), to_desired.get_input_port())
                 desired = to_desired.get_output_port()
             builder.Connect(desired, plant.get_desired_state_input_port(arm))
@@ -298,14 +327,23 @@ class GraspScene:
             angle = 0.0
         else:
             # The tracked frame at the goal: the apple's surface point depth further out.
-            self.set_apple_rest_pose(root_context, to_rigid_transform(oscillation["x_WT_default"]) @ RigidTransform([0.0, self._depth, 0.0]))
+            self.set_apple_rest_pose(
+                root_context, to_rigid_transform(oscillation["x_WT_default"]) @ RigidTransform([0.0, self._depth, 0.0])
+            )
         pc = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetPositions(pc, self._arm, M.START_Q)
         self.plant.SetVelocities(pc, self._arm, np.zeros(6))
         # A swing of amplitude `angle` caught at `release_phase`: theta = A cos(phase),
         # theta_dot = -A w sin(phase) with the small-angle pendulum frequency w.
         phase = float(run.release_phase)
-        w = float(np.sqrt(9.81 * M.APPLE_MASS * M.APPLE_ROD_LENGTH / (M.APPLE_MASS * M.APPLE_ROD_LENGTH**2 + 0.4 * M.APPLE_MASS * M.APPLE_RADIUS**2)))
+        w = float(
+            np.sqrt(
+                9.81
+                * M.APPLE_MASS
+                * M.APPLE_ROD_LENGTH
+                / (M.APPLE_MASS * M.APPLE_ROD_LENGTH**2 + 0.4 * M.APPLE_MASS * M.APPLE_RADIUS**2)
+            )
+        )
         theta, theta_dot = angle * np.cos(phase), -angle * w * np.sin(phase)
         if self._universal:  # (about X_T, about Y_T): the release swings along X_T only
             self._pivot.set_angles(pc, [0.0, theta])
@@ -318,7 +356,9 @@ class GraspScene:
             self.plant.SetVelocities(pc, self.bellows.instance, np.zeros(3))
         self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), M.START_Q)
         if self.servoj is not None:  # the look-ahead starts from where the arm is
-            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.concatenate([M.START_Q, M.START_Q]))
+            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
+                np.concatenate([M.START_Q, M.START_Q])
+            )
         cup_context = self.cup.GetMyMutableContextFromRoot(root_context)
         if self.bellows is None:
             self.cup.set_state(cup_context, pressure=self.cup.params.ambient_bar, grasped=False, X_EH=RigidTransform())
@@ -337,7 +377,12 @@ class GraspScene:
             extra = root_context.get_time() - book["t_contact_start"]
             book["longest_contact_s"] = max(book["longest_contact_s"], extra)
             book["contact_time_s"] += extra
-        return {"contacts": int(book["contacts"]), "bounces": int(book["bounces"]), "longest_contact_s": book["longest_contact_s"], "contact_time_s": book["contact_time_s"]}
+        return {
+            "contacts": int(book["contacts"]),
+            "bounces": int(book["bounces"]),
+            "longest_contact_s": book["longest_contact_s"],
+            "contact_time_s": book["contact_time_s"],
+        }
 
     def grasp_time(self, root_context) -> float | None:
         """Time of the grasp (s, to within one plant step), or None before it."""

@@ -51,16 +51,37 @@ class HardwareScene:
     clock : the pacing clock (``now()``, ``sleep_until(t)``), for waiting on the first pose.
     """
 
-    def __init__(self, builder, scenario: Scenario, robot, apple, settings: DriverSettings = DriverSettings(), clock=None, hold_s: float = GRASP_HOLD_S):
+    def __init__(
+        self,
+        builder,
+        scenario: Scenario,
+        robot,
+        apple,
+        settings: DriverSettings = DriverSettings(),
+        clock=None,
+        hold_s: float = GRASP_HOLD_S,
+    ):
         if scenario.latency is not None or scenario.predictor is not None:
-            raise ValueError("on hardware the latency is real and measured: the scenario must have latency: null and predictor: null")
+            raise ValueError(
+                "on hardware the latency is real and measured: the scenario must have latency: null and predictor: null"
+            )
         h = 1.0 / scenario.control_rate_hz
         ik_plant = MultibodyPlant(0.0)
         M.add_ur5e(ik_plant)
         ik_plant.Finalize()
         self.ik_plant = ik_plant
-        self.ik = add_ur5e_ik(builder, ik_plant, M.tool_frame(ik_plant), scenario.arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s)
-        self.driver = builder.AddNamedSystem("ur5e_driver", Ur5eRtdeDriver(robot, h, settings, clock=clock if clock is not None else getattr(apple, "clock", None)))
+        self.ik = add_ur5e_ik(
+            builder,
+            ik_plant,
+            M.tool_frame(ik_plant),
+            scenario.arm.ik_rate_hz,
+            scenario.conventions.ik,
+            scenario.compute_delay_s,
+        )
+        self.driver = builder.AddNamedSystem(
+            "ur5e_driver",
+            Ur5eRtdeDriver(robot, h, settings, clock=clock if clock is not None else getattr(apple, "clock", None)),
+        )
         self.apple = builder.AddNamedSystem("apple_pose", ApplePoseSource(apple, h, h - self.driver.lead))
         builder.Connect(self.ik.get_output_port(), self.driver.GetInputPort("q_desired"))
         builder.Connect(self.apple.GetOutputPort("age"), self.driver.GetInputPort("apple_age"))
@@ -90,7 +111,15 @@ class HardwareScene:
                 raise ConnectionError(f"no apple pose from {type(source).__name__} within {timeout:g} s")
             clock.sleep_until(clock.now() + 0.002)
 
-    def reset(self, root_context, run: Run | None = None, oscillation: dict | None = None, n_ticks: int = 0, timeout: float = 2.0, duration: float = 0.0):
+    def reset(
+        self,
+        root_context,
+        run: Run | None = None,
+        oscillation: dict | None = None,
+        n_ticks: int = 0,
+        timeout: float = 2.0,
+        duration: float = 0.0,
+    ):
         """Start a run from the world as it is (``run`` and ``oscillation`` do not apply:
         the apple is measured): wait for the first apple pose (the source prepared for
         ``duration`` s), start the driver (ready check, workspace box, suction on; a
@@ -107,4 +136,3 @@ class HardwareScene:
         if math.isfinite(t_grasp) and root_context.get_time() - t_grasp >= self.hold_s - 1e-9:
             return EventStatus.ReachedTermination(self.driver, f"sealed at t = {t_grasp:.4f} s")
         return EventStatus.Succeeded()
-

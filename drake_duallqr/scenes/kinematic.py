@@ -27,14 +27,18 @@ class KinematicScene:
 
     def __init__(self, builder, scenario: Scenario):
         if not (isinstance(scenario.arm, KinematicArm) and isinstance(scenario.target, Sinusoid)):
-            raise ValueError(f"KinematicScene takes arm: !KinematicArm and target: !Sinusoid, got {type(scenario.arm).__name__} and {type(scenario.target).__name__}")
+            raise ValueError(
+                f"KinematicScene takes arm: !KinematicArm and target: !Sinusoid, got {type(scenario.arm).__name__} and {type(scenario.target).__name__}"
+            )
         plant = MultibodyPlant(0.0)
         M.add_ur5e(plant)
         plant.Finalize()
         self.plant = plant
         tool = M.tool_frame(plant)
         # The IK steps when the commands arrive: a compute delay later than the control instants.
-        self.ik = add_ur5e_ik(builder, plant, tool, scenario.arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s)
+        self.ik = add_ur5e_ik(
+            builder, plant, tool, scenario.arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s
+        )
         fk = builder.AddNamedSystem("tool_pose", ToolPose(plant, tool))
         builder.Connect(self.ik.get_output_port(), fk.get_input_port())
         self.apple = builder.AddNamedSystem("apple", OscillatingApple())

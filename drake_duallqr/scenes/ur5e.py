@@ -1,6 +1,9 @@
 """Builder helpers for the UR5e, shared by the scenes; each returns what it adds."""
 
-from pydrake.multibody.inverse_kinematics import DifferentialInverseKinematicsIntegrator, DifferentialInverseKinematicsParameters
+from pydrake.multibody.inverse_kinematics import (
+    DifferentialInverseKinematicsIntegrator,
+    DifferentialInverseKinematicsParameters,
+)
 
 from drake_duallqr import models as M
 from drake_duallqr.systems.diff_ik import DifferentialIk
@@ -27,7 +30,9 @@ def add_ur5e_diff_ik(builder, plant, frame, rate_hz: float, name: str = "diff_ik
     vmax = plant.GetVelocityUpperLimits()
     params.set_joint_velocity_limits((-vmax, vmax))
     if offset_s == 0.0:
-        return builder.AddNamedSystem(name, DifferentialInverseKinematicsIntegrator(plant, frame, 1.0 / rate_hz, params))
+        return builder.AddNamedSystem(
+            name, DifferentialInverseKinematicsIntegrator(plant, frame, 1.0 / rate_hz, params)
+        )
     return builder.AddNamedSystem(name, DifferentialIk(plant, frame, 1.0 / rate_hz, params, offset_s))
 
 

@@ -32,12 +32,24 @@ class ApplePoseSource(LeafSystem):
         self._state = self.DeclareDiscreteState(np.r_[np.full(6, np.nan), math.inf, math.nan])
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=offset, update=self._sample)
         xd = {self.xd_ticket()}
-        self.DeclareVectorOutputPort("x_WT", 6, lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:6]), prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("age", 1, lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[6:7]), prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort(
+            "x_WT",
+            6,
+            lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:6]),
+            prerequisites_of_calc=xd,
+        )
+        self.DeclareVectorOutputPort(
+            "age",
+            1,
+            lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[6:7]),
+            prerequisites_of_calc=xd,
+        )
 
     def initialize(self, context, pose=None) -> None:
         """Start from ``pose`` (an ``ApplePose``), or from no pose at all."""
-        value = np.r_[np.full(6, np.nan), math.inf, math.nan] if pose is None else np.r_[pose.x_WT, pose.age, pose.stamp]
+        value = (
+            np.r_[np.full(6, np.nan), math.inf, math.nan] if pose is None else np.r_[pose.x_WT, pose.age, pose.stamp]
+        )
         context.get_mutable_discrete_state(self._state).set_value(value)
 
     def _sample(self, context, discrete_state):

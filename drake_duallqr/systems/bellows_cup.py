@@ -56,12 +56,28 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ContactResults, ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
-from drake_duallqr.suction import PASCAL_PER_BAR, BellowsCupParams, lip_ring_gaps, lip_seal, pressure_decays, segment_distance
+from drake_duallqr.suction import (
+    PASCAL_PER_BAR,
+    BellowsCupParams,
+    lip_ring_gaps,
+    lip_seal,
+    pressure_decays,
+    segment_distance,
+)
 
 __all__ = ["BOOK", "BellowsCup"]
 
 #: Names of the contact book's entries, in order.
-BOOK = ("near", "in_contact", "t_last_touch", "t_contact_start", "contacts", "bounces", "longest_contact_s", "contact_time_s")
+BOOK = (
+    "near",
+    "in_contact",
+    "t_last_touch",
+    "t_contact_start",
+    "contacts",
+    "bounces",
+    "longest_contact_s",
+    "contact_time_s",
+)
 _NEAR, _IN, _LAST, _START, _CONTACTS, _BOUNCES, _LONGEST, _TOTAL = range(len(BOOK))
 _GATE_MARGIN = 0.02  # m: more than the apple and the cup close in one control period
 
@@ -102,7 +118,10 @@ class BellowsCup(LeafSystem):
         self._decay_sealed, self._decay_leak = pressure_decays(period_s, p)
         self._newton_per_bar = PASCAL_PER_BAR * p.suction_area
         self._near_distance = p.apple_radius + p.lip_outer_radius + _GATE_MARGIN
-        self._no_forces = [self._force(self._apple_index, self._p_AC, np.zeros(3)), self._force(self._mount_index, np.zeros(3), np.zeros(3))]
+        self._no_forces = [
+            self._force(self._apple_index, self._p_AC, np.zeros(3)),
+            self._force(self._mount_index, np.zeros(3), np.zeros(3)),
+        ]
 
         self._poses_port = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._contacts_port = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
@@ -115,10 +134,15 @@ class BellowsCup(LeafSystem):
         self._pressure_port = self.DeclareStateOutputPort("pressure", self._pressure_index)
         self._grasped_port = self.DeclareStateOutputPort("grasped", self._grasped_index)
         self._book_port = self.DeclareStateOutputPort("contact_book", self._book_index)
-        self._sealed_port = self.DeclareVectorOutputPort("sealed", 1, self._calc_sealed, prerequisites_of_calc={self._poses_port.ticket(), self.xd_ticket()})
+        self._sealed_port = self.DeclareVectorOutputPort(
+            "sealed", 1, self._calc_sealed, prerequisites_of_calc={self._poses_port.ticket(), self.xd_ticket()}
+        )
         self._force_port = self.DeclareAbstractOutputPort(
-            "applied_spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()] * 2), self._calc_forces,
-            prerequisites_of_calc={self._poses_port.ticket(), self.xd_ticket()})
+            "applied_spatial_force",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()] * 2),
+            self._calc_forces,
+            prerequisites_of_calc={self._poses_port.ticket(), self.xd_ticket()},
+        )
 
     # ------------------------------------------------------------------ ports
     def get_body_poses_input_port(self):
@@ -173,7 +197,9 @@ class BellowsCup(LeafSystem):
         p = self._params
         X_WL = poses[self._lip]
         p_WC = poses[self._apple] @ self._p_AC
-        gaps = lip_ring_gaps(X_WL.translation(), X_WL.rotation().matrix()[:, 2], p_WC, p.seal_radius, p.apple_radius, p.lip_sphere_radius)
+        gaps = lip_ring_gaps(
+            X_WL.translation(), X_WL.rotation().matrix()[:, 2], p_WC, p.seal_radius, p.apple_radius, p.lip_sphere_radius
+        )
         return X_WL, p_WC, gaps
 
     def _touching(self, context) -> bool:

@@ -54,7 +54,9 @@ class DifferentialIk(LeafSystem):
     def _integrate(self, context, discrete_state):
         q = context.get_discrete_state(self._q).get_value()
         self._plant.SetPositions(self._scratch, q)
-        result = DoDifferentialInverseKinematics(self._plant, self._scratch, self._X.Eval(context), self._plant.world_frame(), self._frame, self._params)
+        result = DoDifferentialInverseKinematics(
+            self._plant, self._scratch, self._X.Eval(context), self._plant.world_frame(), self._frame, self._params
+        )
         if result.status == DifferentialInverseKinematicsStatus.kNoSolutionFound:
             discrete_state.set_value(self._q, q)
         else:

@@ -32,7 +32,14 @@ class FrameLqrController(LeafSystem):
         d_W (6): diagonal of this frame's precision, in the world.
     """
 
-    def __init__(self, lqr: FiniteHorizonLqr, rate_hz: float, frame_name: str = "F", transform: str = "proper", time_index: str = "step"):
+    def __init__(
+        self,
+        lqr: FiniteHorizonLqr,
+        rate_hz: float,
+        frame_name: str = "F",
+        transform: str = "proper",
+        time_index: str = "step",
+    ):
         super().__init__()
         # The kernel (it rejects a non-pose LQR), public so that a step can be run without Drake (benchmarks).
         self.kernel = TaskFrameLqr(lqr, transform)
@@ -49,7 +56,9 @@ class FrameLqrController(LeafSystem):
         return self._index(context.get_time(), self._rate, self._n)
 
     def _calc_u(self, context, output: BasicVector):
-        self.kernel.command(self.step(context), self._x_WE.Eval(context), self._x_WF.Eval(context), output.get_mutable_value())
+        self.kernel.command(
+            self.step(context), self._x_WE.Eval(context), self._x_WF.Eval(context), output.get_mutable_value()
+        )
 
     def _calc_d(self, context, output: BasicVector):
         self.kernel.precision(self.step(context), self._x_WF.Eval(context), output.get_mutable_value())

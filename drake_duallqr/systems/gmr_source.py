@@ -27,7 +27,16 @@ class GmrTrajectorySource(LeafSystem):
         sd_W_<name_j> (6): standard deviations of the covariance expressed in the world.
     """
 
-    def __init__(self, model: TPGMM, rate_hz: float, n_steps: int, frame_names=("S", "T"), transform: str = "proper", covariance: str = "paper", time_index: str = "step"):
+    def __init__(
+        self,
+        model: TPGMM,
+        rate_hz: float,
+        n_steps: int,
+        frame_names=("S", "T"),
+        transform: str = "proper",
+        covariance: str = "paper",
+        time_index: str = "step",
+    ):
         super().__init__()
         if len(frame_names) != model.n_frames:
             raise ValueError(f"{len(frame_names)} frame names for a model of {model.n_frames} frames")
@@ -43,8 +52,18 @@ class GmrTrajectorySource(LeafSystem):
         self._frames = []
         for j, name in enumerate(frame_names):
             self._frames.append(self.DeclareVectorInputPort(f"x_W{name}", 6))
-            self.DeclareVectorOutputPort(f"mu_{name}", 6, lambda c, o, j=j: o.set_value(self._mu[j, self._k(c)]), prerequisites_of_calc={self.time_ticket()})
-            self.DeclareVectorOutputPort(f"sigma_{name}", 36, lambda c, o, j=j: o.set_value(self._sigma[j, self._k(c)].ravel()), prerequisites_of_calc={self.time_ticket()})
+            self.DeclareVectorOutputPort(
+                f"mu_{name}",
+                6,
+                lambda c, o, j=j: o.set_value(self._mu[j, self._k(c)]),
+                prerequisites_of_calc={self.time_ticket()},
+            )
+            self.DeclareVectorOutputPort(
+                f"sigma_{name}",
+                36,
+                lambda c, o, j=j: o.set_value(self._sigma[j, self._k(c)].ravel()),
+                prerequisites_of_calc={self.time_ticket()},
+            )
             self.DeclareVectorOutputPort(f"mu_W_{name}", 6, lambda c, o, j=j: self._calc_mu_W(c, o, j))
             self.DeclareVectorOutputPort(f"sd_W_{name}", 6, lambda c, o, j=j: self._calc_sd_W(c, o, j))
 
@@ -52,7 +71,9 @@ class GmrTrajectorySource(LeafSystem):
         return self._index(context.get_time(), self._rate, self._n)
 
     def _calc_mu_W(self, context, output: BasicVector, j: int):
-        output.set_value(decode_from_frame(self._mu[j, self._k(context)], self._frames[j].Eval(context), self._transform))
+        output.set_value(
+            decode_from_frame(self._mu[j, self._k(context)], self._frames[j].Eval(context), self._transform)
+        )
 
     def _calc_sd_W(self, context, output: BasicVector, j: int):
         A, _ = frame_transform_parameters(self._frames[j].Eval(context), self._transform, with_time=False)

@@ -7,8 +7,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from drake_duallqr.control.dare import PoseInfiniteHorizonLqr
-from drake_duallqr.learning.product_gmr import ProductGmr
 from drake_duallqr.control.timing import index_function
+from drake_duallqr.learning.product_gmr import ProductGmr
 from drake_duallqr.learning.tpgmm import TPGMM
 from drake_duallqr.poses import compose_pose, pose_difference, relative_pose
 
@@ -56,7 +56,18 @@ class InfLqrController(LeafSystem):
         mu_W (6): the regressed reference pose at this step, in the world (for logging).
     """
 
-    def __init__(self, model: TPGMM, rate_hz: float, n_steps: int, rho: float, frame_names=("S", "T"), transform: str = "proper", covariance: str = "paper", time_index: str = "step", frame: str = "world"):
+    def __init__(
+        self,
+        model: TPGMM,
+        rate_hz: float,
+        n_steps: int,
+        rho: float,
+        frame_names=("S", "T"),
+        transform: str = "proper",
+        covariance: str = "paper",
+        time_index: str = "step",
+        frame: str = "world",
+    ):
         super().__init__()
         if len(frame_names) != model.n_frames:
             raise ValueError(f"{len(frame_names)} frame names for a model of {model.n_frames} frames")

@@ -52,8 +52,7 @@ def delay_steps(latency_s: float, period_s: float) -> int:
     return n
 
 
-def add_pose_delay(builder, latency_s: float, period_s: float, size: int = 6,
-                   name: str = "pose_delay"):
+def add_pose_delay(builder, latency_s: float, period_s: float, size: int = 6, name: str = "pose_delay"):
     """Add a delay of ``latency_s`` for a ``size``-vector to ``builder`` and return it.
 
     Parameters
@@ -100,7 +99,5 @@ def initialize_delay(delay, context_of_delay, x0) -> None:
         raise ValueError(f"x0 must have shape ({n},), got {x0.shape}")
     state = context_of_delay.get_mutable_discrete_state(0)
     if state.size() % n != 0:
-        raise ValueError(
-            f"unexpected DiscreteTimeDelay state size {state.size()} for vector size {n}"
-        )
+        raise ValueError(f"unexpected DiscreteTimeDelay state size {state.size()} for vector size {n}")
     state.SetFromVector(np.tile(x0, state.size() // n))

@@ -39,7 +39,16 @@ class MovingFrameDualLqrController(LeafSystem):
         u_M (6): the combined command in M (for logging).
     """
 
-    def __init__(self, model: TPGMM, rate_hz: float, n_steps: int, rho: float, transform: str = "proper", covariance: str = "paper", time_index: str = "step"):
+    def __init__(
+        self,
+        model: TPGMM,
+        rate_hz: float,
+        n_steps: int,
+        rho: float,
+        transform: str = "proper",
+        covariance: str = "paper",
+        time_index: str = "step",
+    ):
         super().__init__()
         if model.n_frames != 2:
             raise ValueError(f"the moving-frame DualLQR takes a model of 2 task frames, got {model.n_frames}")
@@ -47,7 +56,9 @@ class MovingFrameDualLqrController(LeafSystem):
         self._dt, self._rho, self._rate, self._n = 1.0 / float(rate_hz), float(rho), float(rate_hz), int(n_steps)
         self._t = np.linspace(0.0, 100.0, self._n)
         # The tool starts at S, so x_ME(0) = x_SE(0) = 0 for every run: the start LQR is fixed.
-        self.lqr_S = FiniteHorizonLqr.fit(*model.moved_frame_trajectory(0, np.zeros(6), transform, covariance, self._t), self._dt, self._rho)
+        self.lqr_S = FiniteHorizonLqr.fit(
+            *model.moved_frame_trajectory(0, np.zeros(6), transform, covariance, self._t), self._dt, self._rho
+        )
         self._index = index_function(time_index)
         self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
         self._x_WS_in = self.DeclareVectorInputPort("x_WS", 6)
@@ -64,7 +75,11 @@ class MovingFrameDualLqrController(LeafSystem):
             if x.shape != (6,) or not np.all(np.isfinite(x)):
                 raise ValueError(f"the {name} pose at t = 0 must be 6 finite numbers, got {x!r}")
         _, x_MT0 = initial_poses_in_moving_frame(x_WS, x_WT0, x_WS)
-        lqr_M = FiniteHorizonLqr.fit(*self._model.moved_frame_trajectory(1, x_MT0, self._transform, self._covariance, self._t), self._dt, self._rho)
+        lqr_M = FiniteHorizonLqr.fit(
+            *self._model.moved_frame_trajectory(1, x_MT0, self._transform, self._covariance, self._t),
+            self._dt,
+            self._rho,
+        )
         return MovingFrameDualLqr(self.lqr_S, lqr_M, moving_frame_offset(x_WS, x_WT0))
 
     def set_initial_target(self, context, x_WT0=None, x_WS=None) -> MovingFrameDualLqr:

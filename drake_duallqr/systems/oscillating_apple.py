@@ -49,8 +49,12 @@ __all__ = [
 
 #: Layout of the numeric parameter vector (14 entries).
 PARAMETER_NAMES = (
-    "x_default_px", "x_default_py", "x_default_pz",
-    "x_default_roll", "x_default_pitch", "x_default_yaw",
+    "x_default_px",
+    "x_default_py",
+    "x_default_pz",
+    "x_default_roll",
+    "x_default_pitch",
+    "x_default_yaw",
     "axis_1",  # pose-vector index 0..5, -1 none
     "amplitude_1",  # m or rad, >= 0
     "phase_1",  # rad
@@ -214,7 +218,7 @@ class OscillatingApple(LeafSystem):
     run with :meth:`set_oscillation`.
     """
 
-    def __init__(self, x_WT_default=np.zeros(6), *args, **oscillation):
+    def __init__(self, x_WT_default=(0.0,) * 6, *args, **oscillation):
         super().__init__()
         default = oscillation_parameters(x_WT_default, *args, **oscillation)
         self._parameter_index = self.DeclareNumericParameter(BasicVector(default))
@@ -226,7 +230,10 @@ class OscillatingApple(LeafSystem):
             prerequisites_of_calc={parameter_ticket},
         )
         self._x_WT_port = self.DeclareVectorOutputPort(
-            "x_WT", 6, self._calc_x_WT, prerequisites_of_calc={self.time_ticket(), parameter_ticket},
+            "x_WT",
+            6,
+            self._calc_x_WT,
+            prerequisites_of_calc={self.time_ticket(), parameter_ticket},
         )
 
     # ------------------------------------------------------------------ ports

@@ -51,7 +51,9 @@ class PoseCommand(LeafSystem):
         self._zoh = hold == "zero_order"
         self._dt = 1.0 / float(rate_hz)
         if not 0.0 <= compute_delay_s < self._dt:
-            raise ValueError(f"compute_delay_s must be in [0, {self._dt:g}) s (one control period), got {compute_delay_s}")
+            raise ValueError(
+                f"compute_delay_s must be in [0, {self._dt:g}) s (one control period), got {compute_delay_s}"
+            )
         self._delay = float(compute_delay_s)
         self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
         self._u_W = self.DeclareVectorInputPort("u_W", 6)
@@ -60,7 +62,9 @@ class PoseCommand(LeafSystem):
         # The zero-order hold issues a due command straight from its inputs (direct
         # feedthrough); the first-order hold reads its state only.
         deps = {self.all_sources_ticket()} if self._zoh else {self.time_ticket(), self.xd_ticket()}
-        self.DeclareAbstractOutputPort("X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X, prerequisites_of_calc=deps)
+        self.DeclareAbstractOutputPort(
+            "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X, prerequisites_of_calc=deps
+        )
         self.DeclareVectorOutputPort("x_WE_desired", 6, self._calc_x, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("u_W_sampled", 6, self._calc_u, prerequisites_of_calc={self.xd_ticket()})
 
@@ -81,9 +85,13 @@ class PoseCommand(LeafSystem):
         previous = z[:12]  # this command's x_from, x_to become the previous command's
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
             held = z[6:12]  # hold the last commanded pose
-            discrete_state.set_value(self._state, np.concatenate((held, held, (context.get_time(),), np.zeros(6), (z[19] + 1.0,), previous)))
+            discrete_state.set_value(
+                self._state, np.concatenate((held, held, (context.get_time(),), np.zeros(6), (z[19] + 1.0,), previous))
+            )
             return
-        discrete_state.set_value(self._state, np.concatenate((x, x + self._dt * u, (context.get_time(),), u, (z[19],), previous)))
+        discrete_state.set_value(
+            self._state, np.concatenate((x, x + self._dt * u, (context.get_time(),), u, (z[19],), previous))
+        )
 
     def desired(self, context) -> np.ndarray:
         # (The logger evaluates this at 30 Hz: one state read, the time as a float.)

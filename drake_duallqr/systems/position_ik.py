@@ -34,8 +34,15 @@ class PositionIk(LeafSystem):
         self._options = solver_options
         self._X = self.DeclareAbstractInputPort("X_AE_desired", AbstractValue.Make(RigidTransform()))
         self._state = self.DeclareDiscreteState(7)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=float(period_s), offset_sec=float(offset_s), update=self._solve)
-        self.DeclareVectorOutputPort("joint_positions", 6, lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:6]), prerequisites_of_calc={self.xd_ticket()})
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=float(period_s), offset_sec=float(offset_s), update=self._solve
+        )
+        self.DeclareVectorOutputPort(
+            "joint_positions",
+            6,
+            lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:6]),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
 
     def SetPositions(self, context, q) -> None:
         """Set the joints (6,) in ``context`` and clear the failure count."""

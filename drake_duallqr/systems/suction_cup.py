@@ -116,11 +116,9 @@ class SuctionCup(LeafSystem):
         if not plant.is_finalized():
             raise ValueError("SuctionCup needs a finalised MultibodyPlant")
         for frame in (tool_frame, target_frame):
-            if plant.GetFrameByName(frame.name(), frame.model_instance()).index() \
-                    != frame.index():
+            if plant.GetFrameByName(frame.name(), frame.model_instance()).index() != frame.index():
                 raise ValueError(f"frame {frame.name()!r} does not belong to the plant")
         self._params = params
-        self._period_s = period_s
 
         # Constant geometry, resolved once.
         # B: the body of the tool frame; A: the apple body.
@@ -133,15 +131,12 @@ class SuctionCup(LeafSystem):
         self._X_BE = tool_frame.GetFixedPoseInBodyFrame()
         self._X_AT = target_frame.GetFixedPoseInBodyFrame()
         self._p_BE = self._X_BE.translation().copy()
-        self._p_AC = self._X_AT.translation() - params.apple_radius * (
-            self._X_AT.rotation().matrix()[:, 1])
+        self._p_AC = self._X_AT.translation() - params.apple_radius * (self._X_AT.rotation().matrix()[:, 1])
 
         # Per-update constants of the exact first-order pressure step.
         self._decay_sealed = float(np.exp(-period_s / params.seal_time_constant))
         self._decay_leak = float(np.exp(-period_s / params.leak_time_constant))
-        self._force_per_bar = (
-            params.suction_efficiency * PASCAL_PER_BAR * np.pi * params.mouth_radius**2
-        )
+        self._force_per_bar = params.suction_efficiency * PASCAL_PER_BAR * np.pi * params.mouth_radius**2
         # Beyond this distance from the mouth the apple can neither seal nor feel suction.
         self._far_sq = (params.apple_radius + params.max_gap + 0.01) ** 2
         self._no_forces = []
@@ -153,9 +148,7 @@ class SuctionCup(LeafSystem):
             self._no_forces.append(f)
 
         # Ports.
-        self._body_poses_port = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()])
-        )
+        self._body_poses_port = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._body_velocities_port = self.DeclareAbstractInputPort(
             "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
         )
@@ -163,9 +156,7 @@ class SuctionCup(LeafSystem):
         self._grasped_index = self.DeclareDiscreteState(np.zeros(1))
         X_EH0 = np.concatenate([np.zeros(3), np.eye(3).ravel(order="F")])
         self._X_EH_index = self.DeclareDiscreteState(X_EH0)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=period_s, offset_sec=0.0, update=self._update
-        )
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period_s, offset_sec=0.0, update=self._update)
         self._pressure_port = self.DeclareStateOutputPort("pressure", self._pressure_index)
         self._grasped_port = self.DeclareStateOutputPort("grasped", self._grasped_index)
         self._sealed_port = self.DeclareVectorOutputPort(
@@ -220,11 +211,9 @@ class SuctionCup(LeafSystem):
         ``X_EH`` is a RigidTransform (the hold pose of T in E).
         """
         if pressure is not None:
-            context.get_mutable_discrete_state(self._pressure_index).SetAtIndex(
-                0, float(pressure))
+            context.get_mutable_discrete_state(self._pressure_index).SetAtIndex(0, float(pressure))
         if grasped is not None:
-            context.get_mutable_discrete_state(self._grasped_index).SetAtIndex(
-                0, 1.0 if grasped else 0.0)
+            context.get_mutable_discrete_state(self._grasped_index).SetAtIndex(0, 1.0 if grasped else 0.0)
         if X_EH is not None:
             context.get_mutable_discrete_state(self._X_EH_index).SetFromVector(
                 np.concatenate([X_EH.translation(), X_EH.rotation().matrix().ravel(order="F")])
@@ -252,10 +241,8 @@ class SuctionCup(LeafSystem):
     def _geometric_seal(self, X_WE, p_WC) -> bool:
         p = self._params
         a_W = -X_WE.rotation().matrix()[:, 1]
-        along, lateral, gap, tilt = seal_geometry(X_WE.translation(), a_W, p_WC,
-                                                  p.apple_radius)
-        return along > 0.0 and lateral <= p.max_lateral and abs(gap) <= p.max_gap \
-            and tilt <= p.max_tilt
+        along, lateral, gap, tilt = seal_geometry(X_WE.translation(), a_W, p_WC, p.apple_radius)
+        return along > 0.0 and lateral <= p.max_lateral and abs(gap) <= p.max_gap and tilt <= p.max_tilt
 
     # ------------------------------------------------------------------ events
 
@@ -275,8 +262,7 @@ class SuctionCup(LeafSystem):
         discrete_state.get_mutable_vector(self._pressure_index).SetAtIndex(0, pressure)
         if not grasped and pressure < p.grasp_threshold_bar:
             discrete_state.get_mutable_vector(self._grasped_index).SetAtIndex(0, 1.0)
-            X_EH = X_WE.InvertAndCompose(X_WA @ self._X_AT) if p.hold_at_grasp_pose \
-                else RigidTransform()
+            X_EH = X_WE.InvertAndCompose(X_WA @ self._X_AT) if p.hold_at_grasp_pose else RigidTransform()
             discrete_state.get_mutable_vector(self._X_EH_index).SetFromVector(
                 np.concatenate([X_EH.translation(), X_EH.rotation().matrix().ravel(order="F")])
             )
@@ -323,8 +309,7 @@ class SuctionCup(LeafSystem):
             R_WH = X_WH.rotation()
             angle_axis = (R_WH.inverse() @ X_WT.rotation()).ToAngleAxis()
             theta_W = R_WH.matrix() @ (angle_axis.angle() * angle_axis.axis())
-            tau_hold_T = -p.hold_rotational_stiffness * theta_W \
-                - p.hold_rotational_damping * (w_WA - w_WB)
+            tau_hold_T = -p.hold_rotational_stiffness * theta_W - p.hold_rotational_damping * (w_WA - w_WB)
             f_W += f_hold
             tau_W += tau_hold_T + np.cross(p_WT - p_WC, f_hold)  # shift T -> C
         on_apple = ExternallyAppliedSpatialForce()
@@ -342,8 +327,9 @@ class SuctionCup(LeafSystem):
         output.set_value([on_apple, on_tool])
 
 
-def add_suction_cup(builder, plant, tool_frame, target_frame, period_s, params=None,
-                    name="suction_cup", connect_forces=True) -> SuctionCup:
+def add_suction_cup(
+    builder, plant, tool_frame, target_frame, period_s, params=None, name="suction_cup", connect_forces=True
+) -> SuctionCup:
     """Add a :class:`SuctionCup` to ``builder`` and wire it to ``plant``.
 
     Connects the plant's body poses and spatial velocities to the cup and, with
@@ -354,9 +340,7 @@ def add_suction_cup(builder, plant, tool_frame, target_frame, period_s, params=N
     cup = builder.AddSystem(SuctionCup(plant, tool_frame, target_frame, period_s, params))
     cup.set_name(name)
     builder.Connect(plant.get_body_poses_output_port(), cup.get_body_poses_input_port())
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    cup.get_body_spatial_velocities_input_port())
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), cup.get_body_spatial_velocities_input_port())
     if connect_forces:
-        builder.Connect(cup.get_applied_spatial_force_output_port(),
-                        plant.get_applied_spatial_force_input_port())
+        builder.Connect(cup.get_applied_spatial_force_output_port(), plant.get_applied_spatial_force_input_port())
     return cup

@@ -108,9 +108,16 @@ class TargetPredictor(LeafSystem):
         # The kernel, public so that a step can be run without Drake (benchmarks); it
         # checks its own parameters.
         self.bank = OscillatorBank(
-            period_s, frequency_bounds=frequency_bounds, n_frequencies=n_frequencies, frequency_guess=frequency_guess,
-            memory_s=memory_s, decay_rate=decay_rate, measurement_std=measurement_std, amplitude_std=amplitude_std,
-            offset_noise=offset_noise, acceleration_noise=acceleration_noise,
+            period_s,
+            frequency_bounds=frequency_bounds,
+            n_frequencies=n_frequencies,
+            frequency_guess=frequency_guess,
+            memory_s=memory_s,
+            decay_rate=decay_rate,
+            measurement_std=measurement_std,
+            amplitude_std=amplitude_std,
+            offset_noise=offset_noise,
+            acceleration_noise=acceleration_noise,
         )
         self._dt = self.bank.period_s
         self.state_size = self.bank.state_size
@@ -118,9 +125,15 @@ class TargetPredictor(LeafSystem):
         self._state_index = self.DeclareDiscreteState(self.bank.initial_state(np.zeros(6), 0.0, initialized=False))
         self._x_port = self.DeclareVectorInputPort("x_WT_measured", 6)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0, update=self._update)
-        deps = {self._x_port.ticket()} if self._h == 0.0 else {self._x_port.ticket(), self.xd_ticket(), self.time_ticket()}
-        self._pred_port = self.DeclareVectorOutputPort("x_WT_predicted", 6, self._calc_predicted, prerequisites_of_calc=deps)
-        self._w_port = self.DeclareVectorOutputPort("frequency", 1, self._calc_frequency, prerequisites_of_calc={self.xd_ticket()})
+        deps = (
+            {self._x_port.ticket()} if self._h == 0.0 else {self._x_port.ticket(), self.xd_ticket(), self.time_ticket()}
+        )
+        self._pred_port = self.DeclareVectorOutputPort(
+            "x_WT_predicted", 6, self._calc_predicted, prerequisites_of_calc=deps
+        )
+        self._w_port = self.DeclareVectorOutputPort(
+            "frequency", 1, self._calc_frequency, prerequisites_of_calc={self.xd_ticket()}
+        )
 
     # ------------------------------------------------------------------ ports
 
@@ -140,11 +153,6 @@ class TargetPredictor(LeafSystem):
     @property
     def period_s(self) -> float:
         return self._dt
-
-    @property
-    def frequency_grid(self) -> np.ndarray:
-        """The bank's grid of ``w`` (rad/s), (n_frequencies,)."""
-        return self.bank.grid.copy()
 
     # ------------------------------------------------------------------ state
 

@@ -26,7 +26,9 @@ class ToolPose(LeafSystem):
         self._scratch = plant.CreateDefaultContext()
         self._q = self.DeclareVectorInputPort("q", plant.num_positions())
         # Depends on q only (not on time): cached between control steps.
-        self.DeclareVectorOutputPort("x_WE", 6, self._calc, prerequisites_of_calc={self.input_port_ticket(self._q.get_index())})
+        self.DeclareVectorOutputPort(
+            "x_WE", 6, self._calc, prerequisites_of_calc={self.input_port_ticket(self._q.get_index())}
+        )
 
     def _calc(self, context, output: BasicVector):
         self._plant.SetPositions(self._scratch, self._q.Eval(context))

@@ -118,9 +118,14 @@ class DriverSettings:
         JointStepLimiter(1.0, fraction=self.step_fraction)  # validates the fraction
         StalePoseWatchdog(self.max_pose_age, self.max_stale)  # validates the ages
         self.stop_settings()  # validates the stop settings
-        if self.max_tracking_error is not None and not (isinstance(self.max_tracking_error, (int, float)) and math.isfinite(self.max_tracking_error)
-                                                        and self.max_tracking_error > 0.0):
-            raise ValueError(f"driver setting max_tracking_error must be a positive number (rad), got {self.max_tracking_error!r}")
+        if self.max_tracking_error is not None and not (
+            isinstance(self.max_tracking_error, (int, float))
+            and math.isfinite(self.max_tracking_error)
+            and self.max_tracking_error > 0.0
+        ):
+            raise ValueError(
+                f"driver setting max_tracking_error must be a positive number (rad), got {self.max_tracking_error!r}"
+            )
         for name in ("speed", "acceleration", "workspace_margin", "stop_deceleration", "seal_below", "bar_per_unit"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
@@ -140,7 +145,9 @@ class DriverSettings:
         return 2.0 * speed * servoj_delay(self.lookahead_time, self.gain)
 
     def stop_settings(self) -> StopSettings:
-        return StopSettings(deceleration=self.stop_deceleration, speed_threshold=self.stop_speed_threshold, timeout=self.stop_timeout)
+        return StopSettings(
+            deceleration=self.stop_deceleration, speed_threshold=self.stop_speed_threshold, timeout=self.stop_timeout
+        )
 
 
 class Ur5eRtdeDriver(LeafSystem):
@@ -148,7 +155,9 @@ class Ur5eRtdeDriver(LeafSystem):
     dashboard)`` (``drivers.connection.open_robot``); ``period``: the control period h, s;
     ``clock``: what a stop's confirmation waits on (default the wall clock)."""
 
-    def __init__(self, robot, period: float, settings: DriverSettings = DriverSettings(), lead: float = 1e-4, clock=None):
+    def __init__(
+        self, robot, period: float, settings: DriverSettings = DriverSettings(), lead: float = 1e-4, clock=None
+    ):
         super().__init__()
         if not (math.isfinite(period) and period > 0.0):
             raise ValueError(f"driver period must be a positive time in s, got {period}")
@@ -174,11 +183,33 @@ class Ur5eRtdeDriver(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=period - lead, update=self._read)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=lead, update=self._send)
         xd = {self.xd_ticket()}
-        self.DeclareVectorOutputPort("q", 6, lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[:6]), prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("x_WE", 6, lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[6:12]), prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("pressure", 1, lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[12:13]), prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("grasped", 1, lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[13:14]), prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("q_commanded", 6, lambda c, o: o.set_value(c.get_discrete_state(self._cmd).get_value()), prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort(
+            "q", 6, lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[:6]), prerequisites_of_calc=xd
+        )
+        self.DeclareVectorOutputPort(
+            "x_WE",
+            6,
+            lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[6:12]),
+            prerequisites_of_calc=xd,
+        )
+        self.DeclareVectorOutputPort(
+            "pressure",
+            1,
+            lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[12:13]),
+            prerequisites_of_calc=xd,
+        )
+        self.DeclareVectorOutputPort(
+            "grasped",
+            1,
+            lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[13:14]),
+            prerequisites_of_calc=xd,
+        )
+        self.DeclareVectorOutputPort(
+            "q_commanded",
+            6,
+            lambda c, o: o.set_value(c.get_discrete_state(self._cmd).get_value()),
+            prerequisites_of_calc=xd,
+        )
 
     # ------------------------------------------------------------------ start / stop
     def start(self, context, x_WT0, n_ticks: int) -> np.ndarray:
@@ -192,14 +223,20 @@ class Ur5eRtdeDriver(LeafSystem):
             raise SafetyFault(f"the robot reported joints {q0.tolist()}: expected 6 finite values")
         x_WE0 = tool_pose(q0)
         workspace = WorkspaceBox.around(x_WE0, x_WT0, margin=s.workspace_margin)
-        self.guard = SafetyGuard(JointStepLimiter(self.period, fraction=s.step_fraction), workspace,
-                                 StalePoseWatchdog(s.max_pose_age, s.max_stale), tool_pose)
+        self.guard = SafetyGuard(
+            JointStepLimiter(self.period, fraction=s.step_fraction),
+            workspace,
+            StalePoseWatchdog(s.max_pose_age, s.max_stale),
+            tool_pose,
+        )
         self.guard.start(q0)
         self.stopped = self.sealed = False
         self.stop_report = None
         self._record = (np.zeros(n_ticks), np.full(n_ticks, _IDLE, dtype=np.int8), np.zeros((n_ticks, 6)), [0])
         reading = float(self.receive.getStandardAnalogInput0())
-        context.get_mutable_discrete_state(self._meas).set_value(np.r_[q0, x_WE0, reading * s.bar_per_unit, 0.0, 0.0, math.inf])
+        context.get_mutable_discrete_state(self._meas).set_value(
+            np.r_[q0, x_WE0, reading * s.bar_per_unit, 0.0, 0.0, math.inf]
+        )
         context.get_mutable_discrete_state(self._cmd).set_value(q0)
         if not s.dry_run:
             self.io.setStandardDigitalOut(s.suction_output, True)
@@ -228,11 +265,15 @@ class Ur5eRtdeDriver(LeafSystem):
             # socket) and the receive interface keeps its last values: ask.
             lost = [name for name, i in (("control", self.control), ("receive", rx)) if not i.isConnected()]
             if lost:
-                self._fault(f"RTDE connection lost at t = {context.get_time():.3f} s ({' and '.join(lost)} interface disconnected)")
+                self._fault(
+                    f"RTDE connection lost at t = {context.get_time():.3f} s ({' and '.join(lost)} interface disconnected)"
+                )
         mode, safety = int(rx.getRobotMode()), int(rx.getSafetyMode())
         if mode != ROBOT_MODE_RUNNING or safety != SAFETY_MODE_NORMAL:
-            self._fault(f"robot left normal operation at t = {context.get_time():.3f} s: robot mode {mode} ({ROBOT_MODES.get(mode, 'unknown')}), "
-                        f"safety mode {safety} ({SAFETY_MODES.get(safety, 'unknown')})")
+            self._fault(
+                f"robot left normal operation at t = {context.get_time():.3f} s: robot mode {mode} ({ROBOT_MODES.get(mode, 'unknown')}), "
+                f"safety mode {safety} ({SAFETY_MODES.get(safety, 'unknown')})"
+            )
         meas = context.get_discrete_state(self._meas).get_value()
         q_cmd = context.get_discrete_state(self._cmd).get_value()
         q = q_cmd if s.dry_run else np.asarray(rx.getActualQ(), dtype=float)
@@ -240,8 +281,10 @@ class Ur5eRtdeDriver(LeafSystem):
         if not self.sealed and not lag <= self._tracking_limit:
             # servoJ returning True does not mean the arm follows (a control script that
             # does not act on its registers, the speed slider at 0): the joints say.
-            self._fault(f"the arm does not follow its commands at t = {context.get_time():.3f} s: measured joints {lag:.3f} rad from the last target "
-                        f"(> {self._tracking_limit:.3f} rad; {self._robot_state()})")
+            self._fault(
+                f"the arm does not follow its commands at t = {context.get_time():.3f} s: measured joints {lag:.3f} rad from the last target "
+                f"(> {self._tracking_limit:.3f} rad; {self._robot_state()})"
+            )
         reading = float(rx.getStandardAnalogInput0())
         seal_reads = meas[14] + 1.0 if reading < s.seal_below else 0.0
         grasped, t_grasp = meas[13], meas[15]
@@ -294,7 +337,10 @@ class Ur5eRtdeDriver(LeafSystem):
         values lag the controller's, and servoJ can fail before they show a protective stop)."""
         self.clock.sleep_until(self.clock.now() + settle)
         words = []
-        for what, read in (("robot mode", lambda: int(self.receive.getRobotMode())), ("safety mode", lambda: int(self.receive.getSafetyMode()))):
+        for what, read in (
+            ("robot mode", lambda: int(self.receive.getRobotMode())),
+            ("safety mode", lambda: int(self.receive.getSafetyMode())),
+        ):
             try:
                 v = read()
             except (RuntimeError, OSError):
@@ -326,8 +372,12 @@ class Ur5eRtdeDriver(LeafSystem):
         """Safety counters of the last run: ticks commanded (sent, or recorded in a dry run) and held, steps capped, targets refused."""
         _, actions, _ = self.commands()
         g = self.guard
-        return {"ticks_commanded": int(np.sum(actions == "send")), "ticks_held": int(np.sum(actions == "hold")),
-                "steps_capped": g.capped if g else 0, "targets_refused": g.refused if g else 0}
+        return {
+            "ticks_commanded": int(np.sum(actions == "send")),
+            "ticks_held": int(np.sum(actions == "hold")),
+            "steps_capped": g.capped if g else 0,
+            "targets_refused": g.refused if g else 0,
+        }
 
     def grasp_time(self, context) -> float:
         """Time the seal held (s), or inf before it."""

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from drake_duallqr.control.authors_dual import MovingFrameDualLqr, initial_poses_in_moving_frame, moving_frame_offset
 from drake_duallqr.control import diagonal_precision_in_world, finite_horizon_lqr, precision_weighted_combination
+from drake_duallqr.control.authors_dual import MovingFrameDualLqr, initial_poses_in_moving_frame, moving_frame_offset
 from drake_duallqr.learning.tpgmm import load_model
 from drake_duallqr.poses import decode_from_frame, rpy_to_matrix, to_frame
 
@@ -92,7 +92,9 @@ def test_each_piece_against_drake_transforms(model):
     R_MS = (X_WM.inverse() @ _X(x_WS)).rotation().matrix()
     np.testing.assert_allclose(s.u_S_in_M, np.r_[R_MS @ s.u_S[:3], R_MS @ s.u_S[3:]], atol=1e-12)
     # Weights: each precision's diagonal in its own coordinates, not rotated.
-    _, sigma_S = model.moved_frame_trajectory(0, initial_poses_in_moving_frame(x_WS, x_WT0, x_WS)[0], "mirrored", "moment_matched")
+    _, sigma_S = model.moved_frame_trajectory(
+        0, initial_poses_in_moving_frame(x_WS, x_WT0, x_WS)[0], "mirrored", "moment_matched"
+    )
     np.testing.assert_allclose(s.d_S, np.diag(np.linalg.inv(sigma_S[k])), rtol=1e-9)
     np.testing.assert_array_equal(s.d_M, np.diag(dual.lqr_M.Q[k]))
     np.testing.assert_allclose(s.u, (s.d_S * s.u_S_in_M + s.d_M * s.u_M) / (s.d_S + s.d_M), rtol=1e-13)

@@ -11,8 +11,7 @@ def test_combination_equal_precisions_is_mean():
     rng = np.random.default_rng(9)
     u = rng.standard_normal((2, 6))
     d = np.tile(rng.uniform(0.5, 3.0, 6), (2, 1))
-    np.testing.assert_allclose(precision_weighted_combination(u, d), u.mean(axis=0),
-                               rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(precision_weighted_combination(u, d), u.mean(axis=0), rtol=1e-14, atol=1e-15)
 
 
 def test_combination_dominant_precision_wins_and_is_convex():

@@ -85,8 +85,7 @@ def test_infinite_horizon_control_matches_gain_and_wraps(random_spd):
     u = infinite_horizon_control(mu, sigma, x, dt, rho)
     np.testing.assert_allclose(u, K @ (mu - x), rtol=1e-10, atol=1e-12)
     # Batch over steps.
-    ub = infinite_horizon_control(np.stack([mu, x]), np.stack([sigma, sigma]),
-                                  np.stack([x, mu]), dt, rho)
+    ub = infinite_horizon_control(np.stack([mu, x]), np.stack([sigma, sigma]), np.stack([x, mu]), dt, rho)
     np.testing.assert_allclose(ub, np.stack([u, -u]), rtol=1e-10, atol=1e-12)
     # Yaw error across +-pi is 0.02 rad, not 2 pi - 0.02.
     mu_w, x_w = np.zeros(6), np.zeros(6)
@@ -96,10 +95,7 @@ def test_infinite_horizon_control_matches_gain_and_wraps(random_spd):
     u_w = infinite_horizon_control(mu_w, sigma, x_w, dt, rho, wrap_angles=True)
     np.testing.assert_allclose(u_w, K @ e, rtol=1e-9, atol=1e-12)
     with pytest.raises(ValueError, match="D = 6"):
-        infinite_horizon_control(np.zeros(2), np.eye(2), np.zeros(2), dt, rho,
-                                 wrap_angles=True)
-
-
+        infinite_horizon_control(np.zeros(2), np.eye(2), np.zeros(2), dt, rho, wrap_angles=True)
 
 
 @settings(max_examples=60, deadline=None)
@@ -119,8 +115,7 @@ def test_closed_form_dare_satisfies_riccati(random_spd, seed, D, log_low, log_sp
     M = R + B.T @ P @ B
     residual = A.T @ P @ A - P - A.T @ P @ B @ np.linalg.solve(M, B.T @ P @ A) + Q
     assert np.linalg.norm(residual) < 1e-8 * np.linalg.norm(P)
-    np.testing.assert_allclose(K, np.linalg.solve(M, B.T @ P @ A), rtol=1e-9,
-                               atol=1e-12 * np.linalg.norm(K))
+    np.testing.assert_allclose(K, np.linalg.solve(M, B.T @ P @ A), rtol=1e-9, atol=1e-12 * np.linalg.norm(K))
     # Stabilising: the closed loop A - B K is a contraction.
     assert np.max(np.abs(np.linalg.eigvalsh(A - B @ K))) < 1.0
 

@@ -93,11 +93,10 @@ def test_wrap_angles_uses_representative_nearest_reference(random_spd):
     x[5] = -np.pi + 0.01  # 0.02 rad from the reference the short way round
     x_near = x.copy()
     x_near[5] += 2 * np.pi
+    np.testing.assert_allclose(lqr.control(1, x, wrap_angles=True), lqr.control(1, x_near), atol=1e-12)
     np.testing.assert_allclose(
-        lqr.control(1, x, wrap_angles=True), lqr.control(1, x_near), atol=1e-12
-    )
-    np.testing.assert_allclose(
-        lqr.controls(x[None], start=1, wrap_angles=True)[0], lqr.control(1, x_near),
+        lqr.controls(x[None], start=1, wrap_angles=True)[0],
+        lqr.control(1, x_near),
         atol=1e-12,
     )
     assert not np.allclose(lqr.control(1, x), lqr.control(1, x_near))
@@ -132,6 +131,7 @@ def test_long_horizon_first_gain_converges_to_dare(random_spd):
     # ...and the horizon end is visibly different (the test is not vacuous).
     assert rel(lqr.Kp[N - 2], K_scipy) > 1e-2
 
+
 # --- tracking and optimality ------------------------------------------------------
 
 
@@ -161,7 +161,7 @@ def brute_force_lq(x0, mu, Q, r, dt):
     G = np.zeros((N * D, M * D))  # stacked x = x0 + G u
     for k in range(N):
         for i in range(k):
-            G[k * D:(k + 1) * D, i * D:(i + 1) * D] = dt * np.eye(D)
+            G[k * D : (k + 1) * D, i * D : (i + 1) * D] = dt * np.eye(D)
     Qbig = scipy.linalg.block_diag(*Q)
     x0s = np.tile(x0, N)
     H = G.T @ Qbig @ G + r * np.eye(M * D)

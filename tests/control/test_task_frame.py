@@ -26,8 +26,7 @@ def test_diagonal_precision_in_world_equals_explicit(random_spd):
     P = random_spd(rng, 6, 1.0, 1e4)
     R = rpy_to_matrix(np.array([0.3, -0.7, 2.1]))
     A = scipy.linalg.block_diag(R, np.eye(3))
-    np.testing.assert_allclose(diagonal_precision_in_world(P, R), np.diag(A @ P @ A.T),
-                               rtol=1e-12)
+    np.testing.assert_allclose(diagonal_precision_in_world(P, R), np.diag(A @ P @ A.T), rtol=1e-12)
     # Batched rotations with one local precision (a moving frame).
     Rs = rpy_to_matrix(rng.uniform(-np.pi, np.pi, (4, 3)))
     out = diagonal_precision_in_world(P, Rs)

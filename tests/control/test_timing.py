@@ -8,7 +8,14 @@ import sys
 import numpy as np
 import pytest
 
-from drake_duallqr.control.timing import PHASE_RULES, TIME_INDEX_RULES, _TWO_PI, oscillation_phase, step_index, time_index
+from drake_duallqr.control.timing import (
+    _TWO_PI,
+    PHASE_RULES,
+    TIME_INDEX_RULES,
+    oscillation_phase,
+    step_index,
+    time_index,
+)
 
 N, RATE = 96, 6.0
 
@@ -81,8 +88,14 @@ def test_random_phase_is_in_range_and_spread():
 
 def test_random_phase_is_the_same_in_another_process():
     ids = ["dual|+0.00|x|high|central", "single|-0.30|none|none|z-", "é-unicode"]
-    code = "from drake_duallqr.control.timing import oscillation_phase as f; print([f(i, 'random').hex() for i in %r])" % ids
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env={"PYTHONHASHSEED": "123", **_env()})
+    code = f"from drake_duallqr.control.timing import oscillation_phase as f; print([f(i, 'random').hex() for i in {ids!r}])"
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={"PYTHONHASHSEED": "123", **_env()},
+    )
     assert out.stdout.strip() == str([oscillation_phase(i, "random").hex() for i in ids])
 
 

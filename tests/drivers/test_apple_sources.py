@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from drake_duallqr._extras import MissingExtraError
 from drake_duallqr.drivers.apple_sources import (
     NatNetApple,
     PendulumApple,
@@ -15,7 +16,6 @@ from drake_duallqr.drivers.apple_sources import (
     load_calibration,
     parse_apple_spec,
 )
-from drake_duallqr._extras import MissingExtraError
 from drake_duallqr.drivers.rtde_sim import SimulatedClock
 from drake_duallqr.models import APPLE_ROD_LENGTH
 from drake_duallqr.poses import compose_pose, relative_pose
@@ -63,7 +63,17 @@ def test_latest_before_start_is_an_error():
 
 def _log(tmp_path, suffix=".csv", **override):
     t = np.arange(0.0, 1.0, 0.01) + 100.0
-    df = pd.DataFrame({"t": t, "x": 0.5 + 0.1 * np.sin(t), "y": -0.2, "z": 0.4, "roll": 0.0, "pitch": 0.0, "yaw": np.linspace(3.1, 3.2, t.size)})
+    df = pd.DataFrame(
+        {
+            "t": t,
+            "x": 0.5 + 0.1 * np.sin(t),
+            "y": -0.2,
+            "z": 0.4,
+            "roll": 0.0,
+            "pitch": 0.0,
+            "yaw": np.linspace(3.1, 3.2, t.size),
+        }
+    )
     for k, v in override.items():
         df[k] = v
     path = tmp_path / f"log{suffix}"

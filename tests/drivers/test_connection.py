@@ -4,8 +4,8 @@ import sys
 
 import pytest
 
-from drake_duallqr.drivers.connection import open_robot
 from drake_duallqr._extras import MissingExtraError
+from drake_duallqr.drivers.connection import open_robot
 from drake_duallqr.drivers.rtde_sim import SimRTDEControlInterface, SimulatedUr5e
 from drake_duallqr.protocol import START_Q
 

@@ -35,7 +35,9 @@ def _server(index, **kwargs):
     """A server on 127.0.0.<10 + index>, or on a random loopback address if that one's
     ports are taken (other worktrees may run these tests at the same time)."""
     epoch = kwargs.pop("epoch", time.time())
-    hosts = [f"127.0.0.{10 + index}"] + [f"127.{random.randint(100, 250)}.{random.randint(1, 250)}.{random.randint(1, 250)}" for _ in range(5)]
+    hosts = [f"127.0.0.{10 + index}"] + [
+        f"127.{random.randint(100, 250)}.{random.randint(1, 250)}.{random.randint(1, 250)}" for _ in range(5)
+    ]
     for host in hosts:
         try:
             return NatNetServerEmulator(host, apple=(REST, ANGLE, epoch), max_seconds=30.0, **kwargs)
@@ -127,7 +129,9 @@ def test_frames_at_240_hz_follow_the_pendulum(servers):
         expected = pendulum.pose_at(t_frame)
         np.testing.assert_allclose(rb.pos, expected[:3], atol=2e-6)
         assert rb.tracking_valid and frame.suffix.timestamp == pytest.approx(frame.prefix.frame_number / 240.0)
-        assert frame.suffix.stamp_transmit - frame.suffix.stamp_camera_mid_exposure == pytest.approx(server.latency * 1e9, abs=2)
+        assert frame.suffix.stamp_transmit - frame.suffix.stamp_camera_mid_exposure == pytest.approx(
+            server.latency * 1e9, abs=2
+        )
     numbers = [f.prefix.frame_number for _, f in arrivals]
     assert numbers == sorted(numbers) and source.rejected == 0
     pose, n = _pose_and_frame(source)
@@ -258,7 +262,9 @@ def test_fault_by_natnet_request_and_bad_arguments(servers):
 def test_serve_is_bounded():
     result = {}
     host = "127.0.0.21"
-    thread = threading.Thread(target=lambda: result.update(serve(host, (REST, ANGLE, time.time()), max_seconds=0.5, log=lambda *_: None)))
+    thread = threading.Thread(
+        target=lambda: result.update(serve(host, (REST, ANGLE, time.time()), max_seconds=0.5, log=lambda *_: None))
+    )
     t = time.monotonic()
     thread.start()
     thread.join(5.0)

@@ -10,8 +10,6 @@ from drake_duallqr.drivers.connection import RECEIVE_VARIABLES
 from drake_duallqr.drivers.rtde_server import RTDE_PORT, loopback_rtde_server, serve
 from drake_duallqr.protocol import START_Q
 
-
-
 HOSTS = ("127.0.0.1", "127.0.0.2", "127.0.0.3")
 Q_TARGET = START_Q + np.array([0.5, 0, 0, 0, 0, 0])
 
@@ -112,7 +110,13 @@ def test_a_dry_run_of_the_hardware_station_reads_the_real_receive_interface(serv
         q_start = np.array(receive.getActualQ())
         clock = SimulatedClock()  # the loop does not wait: the server streams on its own
         apple = make_apple_source("sim", clock, tool_pose(q_start))
-        station = HardwareStation(hardware_scenario(), RobotInterfaces(simulated_interfaces(local).control, receive, io), apple, DriverSettings(dry_run=True), clock)
+        station = HardwareStation(
+            hardware_scenario(),
+            RobotInterfaces(simulated_interfaces(local).control, receive, io),
+            apple,
+            DriverSettings(dry_run=True),
+            clock,
+        )
         result = station.run()
         assert result.status == "ok" and result.metrics["ticks"] == station.n_control
         # It started where the real interface said: the server's arm, on its way from

@@ -8,7 +8,13 @@ import pytest
 
 from drake_duallqr.control.servoj import ServoJModel
 from drake_duallqr.drivers.kinematics import tool_pose, ur_tcp_pose
-from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, VacuumParameters, WallClock, simulated_interfaces
+from drake_duallqr.drivers.rtde_sim import (
+    SimulatedClock,
+    SimulatedUr5e,
+    VacuumParameters,
+    WallClock,
+    simulated_interfaces,
+)
 from drake_duallqr.poses import compose_pose
 from drake_duallqr.protocol import START_Q
 
@@ -120,7 +126,9 @@ def test_vacuum_drops_when_suction_is_on_at_the_apple():
     # The authors' stop rule (below 1.0) fires within a few periods; the paper's 0.9 bar soon after.
     assert np.argmax(readings < 1.0) * DT < 0.01 and np.argmax(readings < 0.9) * DT < 0.05
     # Exponential approach with the time constant.
-    expected = v.sealed_bar + (v.ambient_bar - v.sealed_bar) * np.exp(-np.arange(1, len(readings) + 1) * DT / v.time_constant)
+    expected = v.sealed_bar + (v.ambient_bar - v.sealed_bar) * np.exp(
+        -np.arange(1, len(readings) + 1) * DT / v.time_constant
+    )
     np.testing.assert_allclose(readings, expected, rtol=1e-9)
     robot.digital_out = 0  # suction off: the chamber vents
     robot.clock.sleep_until(robot.clock.now() + 1.0)

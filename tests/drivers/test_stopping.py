@@ -55,10 +55,13 @@ def test_stopj_that_works_is_confirmed_by_readings_after_the_arm_settles():
     assert "seen at rest" in report.line()
 
 
-@pytest.mark.parametrize("effective, by, steps", [
-    (("protective_stop",), "protective_stop", ["stopJ", "protective_stop"]),
-    (("dashboard_stop",), "dashboard_stop", ["stopJ", "protective_stop", "dashboard_stop"]),
-])
+@pytest.mark.parametrize(
+    "effective, by, steps",
+    [
+        (("protective_stop",), "protective_stop", ["stopJ", "protective_stop"]),
+        (("dashboard_stop",), "dashboard_stop", ["stopJ", "protective_stop", "dashboard_stop"]),
+    ],
+)
 def test_a_stop_that_does_not_take_escalates_until_one_does(effective, by, steps):
     clock = SimulatedClock()
     arm = Arm(clock, effective)
@@ -128,7 +131,9 @@ def test_rest_needs_the_readings_in_a_row():
     assert at_rest and clock.now() == pytest.approx(0.05)
 
 
-@pytest.mark.parametrize("field, value", [("speed_threshold", 0.0), ("timeout", math.inf), ("reads", 0), ("poll", -1.0)])
+@pytest.mark.parametrize(
+    "field, value", [("speed_threshold", 0.0), ("timeout", math.inf), ("reads", 0), ("poll", -1.0)]
+)
 def test_bad_stop_settings_are_refused(field, value):
     with pytest.raises(ValueError, match=field):
         StopSettings(**{field: value})
@@ -138,6 +143,7 @@ def test_a_stream_that_stopped_or_a_dropped_link_is_never_taken_for_rest():
     """ur_rtde's receive interface keeps its last values when the link drops: an arm still
     at the drop would read at rest for ever. Readings count only while connected and
     while the controller's timestamp moves on."""
+
     class Frozen:
         connected = True
 

@@ -95,7 +95,9 @@ def test_real_interfaces_construct_servo_and_stop_blocking(emulator):
     assert control.isConnected() and receive.isConnected() and io.isConnected() and dashboard.isConnected()
     assert control.isProgramRunning() and emu.state()["uploads"] == 1
     assert dashboard.polyscopeVersion() == "5.11.1.108318" and dashboard.isInRemoteControl()
-    assert dashboard.running() and "PLAYING" in dashboard.programState() and dashboard.robotmode() == "Robotmode: RUNNING"
+    assert (
+        dashboard.running() and "PLAYING" in dashboard.programState() and dashboard.robotmode() == "Robotmode: RUNNING"
+    )
     assert receive.getRobotMode() == 7 and receive.getSafetyMode() == 1 and receive.getRuntimeState() == 2
     # getStepTime is a "real-time" command: ur_rtde reads output double 0 without waiting
     # for the script, so its first answers are the register's old value (0).
@@ -316,7 +318,10 @@ def test_servoj_delay_moves_the_arm_late(emulator):
 
 def test_upper_range_registers(emulator):
     emu = emulator()
-    flags = rtde_control.RTDEControlInterface.FLAG_UPLOAD_SCRIPT | rtde_control.RTDEControlInterface.FLAG_UPPER_RANGE_REGISTERS
+    flags = (
+        rtde_control.RTDEControlInterface.FLAG_UPLOAD_SCRIPT
+        | rtde_control.RTDEControlInterface.FLAG_UPPER_RANGE_REGISTERS
+    )
     control, _ = _connect(emu, frequency=500.0, flags=flags)
     assert emu.state()["register_offset"] == 24
     assert all(_servo(control, TARGET, 0.2))
@@ -395,8 +400,11 @@ def test_serve_forever_in_the_foreground_until_max_seconds():
 
     for host in (f"127.0.0.{i}" for i in range(200, 220)):
         lines, result = [], {}
+
         def serve(host=host, lines=lines, result=result):
-            result["state"] = serve_forever(host, max_seconds=2.0, faults=[("servoj_delay:0.1", None)], log=lines.append)
+            result["state"] = serve_forever(
+                host, max_seconds=2.0, faults=[("servoj_delay:0.1", None)], log=lines.append
+            )
 
         thread = threading.Thread(target=serve, daemon=True)
         thread.start()

@@ -122,7 +122,9 @@ def test_likelihood_of_one_step_is_the_normal_density():
         for i in range(6):
             F, Q = transition(w, PERIOD, 0.0, bank.q_c[i], bank.q_a[i])
             x, P = kalman_predict(st["x"][m, i], st["P"][m, i], F, Q)
-            total += scipy.stats.norm.logpdf(y[i], MEASUREMENT @ x, math.sqrt(MEASUREMENT @ P @ MEASUREMENT + bank.r[i]))
+            total += scipy.stats.norm.logpdf(
+                y[i], MEASUREMENT @ x, math.sqrt(MEASUREMENT @ P @ MEASUREMENT + bank.r[i])
+            )
         assert bank.unpack(out)["log_likelihood"][m] == pytest.approx(total + 3.0 * math.log(2.0 * math.pi), rel=1e-10)
 
 
@@ -175,7 +177,7 @@ def test_pack_inverts_unpack():
     bank = OscillatorBank(PERIOD, n_frequencies=4, frequency_bounds=(1.0, 4.0))
     rng = np.random.default_rng(3)
     z = bank.initial_state(X0, 0.0)
-    z[: -3] += rng.normal(size=z.size - 3)
+    z[:-3] += rng.normal(size=z.size - 3)
     st = bank.unpack(z)
     np.testing.assert_array_equal(bank.pack(**st), z)
     assert st["x"].shape == (5, 6, 3) and st["P"].shape == (5, 6, 3, 3)

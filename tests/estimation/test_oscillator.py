@@ -17,7 +17,9 @@ from drake_duallqr.estimation.oscillator import (
 )
 
 
-@pytest.mark.parametrize("w, tau, sigma", [(1.0, 1 / 6, 0.0), (5.4, 1 / 120, 1 / 12), (30.0, 0.05, 2.0), (0.3, 3.0, 0.1)])
+@pytest.mark.parametrize(
+    "w, tau, sigma", [(1.0, 1 / 6, 0.0), (5.4, 1 / 120, 1 / 12), (30.0, 0.05, 2.0), (0.3, 3.0, 0.1)]
+)
 def test_flow_is_the_matrix_exponential(w, tau, sigma):
     # s_ddot = -2 sigma s_dot - (w^2 + sigma^2) s as a first-order system.
     Ac = np.array([[0.0, 1.0], [-(w * w + sigma * sigma), -2.0 * sigma]])
@@ -60,7 +62,9 @@ def test_kalman_steps_closed_forms():
     L = rng.normal(size=(3, 3))
     P = L @ L.T + np.eye(3)
     x, P1, nu, S = kalman_update(np.ones(3), P, 0.3, MEASUREMENT, 0.01)
-    np.testing.assert_allclose(P1, np.linalg.inv(np.linalg.inv(P) + np.outer(MEASUREMENT, MEASUREMENT) / 0.01), rtol=1e-9)
+    np.testing.assert_allclose(
+        P1, np.linalg.inv(np.linalg.inv(P) + np.outer(MEASUREMENT, MEASUREMENT) / 0.01), rtol=1e-9
+    )
     assert nu == pytest.approx(0.3 - 2.0) and S == pytest.approx(MEASUREMENT @ P @ MEASUREMENT + 0.01)
     F, Q = transition(1.0, 0.1, 0.0, 1e-6, 1e-4)
     xp, Pp = kalman_predict(x, P, F, Q)

@@ -60,28 +60,30 @@ def synthetic_results(goals=("central", "x+"), seed=1):
                     lvl = LEVEL_INDEX[level]
                     grow = (0.25 if method == "single" else 0.12) * lvl if "position" in group else 0.02 * lvl
                     sign = 1 if gi % 2 == 0 else -1  # symmetric noise keeps the accuracy means exact
-                    rows.append({
-                        "run_id": f"{method}-{rho:g}-{axis}-{level}-{goal}",
-                        "controller": method,
-                        "rho": rho,
-                        "axis": axis,
-                        "amplitude_level": level,
-                        "amplitude": 0.05 * lvl,
-                        "goal": goal,
-                        "preset": "paper",
-                        "seed": 0,
-                        "accuracy": synthetic_accuracy(method, group, rho) + sign * 0.01,
-                        "n_final": 20,
-                        "translation_m": TRANSLATION_BASE[method] + grow - 0.05 * rho + rng.normal(0, 0.01),
-                        "rotation_rad": 3.4 + 0.5 * lvl - 0.1 * rho + rng.normal(0, 0.02),
-                        "translation_chord_m": np.nan,
-                        "rotation_chord": 1.7 + 0.25 * lvl - 0.05 * rho + rng.normal(0, 0.01),
-                        "success": None,
-                        "time_to_grasp_s": 20.0,
-                        "ik_error_max_m": 0.0,
-                        "status": "ok",
-                        "wall_time_s": 1.0,
-                    })
+                    rows.append(
+                        {
+                            "run_id": f"{method}-{rho:g}-{axis}-{level}-{goal}",
+                            "controller": method,
+                            "rho": rho,
+                            "axis": axis,
+                            "amplitude_level": level,
+                            "amplitude": 0.05 * lvl,
+                            "goal": goal,
+                            "preset": "paper",
+                            "seed": 0,
+                            "accuracy": synthetic_accuracy(method, group, rho) + sign * 0.01,
+                            "n_final": 20,
+                            "translation_m": TRANSLATION_BASE[method] + grow - 0.05 * rho + rng.normal(0, 0.01),
+                            "rotation_rad": 3.4 + 0.5 * lvl - 0.1 * rho + rng.normal(0, 0.02),
+                            "translation_chord_m": np.nan,
+                            "rotation_chord": 1.7 + 0.25 * lvl - 0.05 * rho + rng.normal(0, 0.01),
+                            "success": None,
+                            "time_to_grasp_s": 20.0,
+                            "ik_error_max_m": 0.0,
+                            "status": "ok",
+                            "wall_time_s": 1.0,
+                        }
+                    )
     df = pd.DataFrame(rows)
     df["translation_chord_m"] = df["translation_m"]
     return df

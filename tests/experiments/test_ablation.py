@@ -3,18 +3,33 @@
 import pandas as pd
 import pytest
 
+from drake_duallqr.experiments.ablation import (
+    ABLATION_COLUMNS,
+    MEASURED_COMPUTE_DELAY_S,
+    VARIANTS,
+    ablation_tasks,
+    run_ablation,
+)
 from drake_duallqr.scenario import Run, preset
 from drake_duallqr.station import Station
-from drake_duallqr.experiments.ablation import ABLATION_COLUMNS, MEASURED_COMPUTE_DELAY_S, VARIANTS, ablation_tasks, run_ablation
 
 DESIGN = dict(goals=("central",), oscillations=(("none", "none"), ("roll", "high")))
 
 
 def test_tasks_apply_each_variants_overrides():
     tasks = ablation_tasks(["+ latency + InfLQR compute delay 1.1 ms (measured)", "dynamic arm 120 Hz"], **DESIGN)
-    assert [(t.preset, dict(t.overrides)["controller"]) for t in tasks] == [("paper", "dual"), ("paper", "inf"), ("grasp", "dual"), ("grasp", "inf")]
+    assert [(t.preset, dict(t.overrides)["controller"]) for t in tasks] == [
+        ("paper", "dual"),
+        ("paper", "inf"),
+        ("grasp", "dual"),
+        ("grasp", "inf"),
+    ]
     dual, inf = (dict(t.overrides) for t in tasks[:2])
-    assert dual["latency_s"] == inf["latency_s"] == 0.045 and "compute_delay_s" not in dual and inf["compute_delay_s"] == MEASURED_COMPUTE_DELAY_S
+    assert (
+        dual["latency_s"] == inf["latency_s"] == 0.045
+        and "compute_delay_s" not in dual
+        and inf["compute_delay_s"] == MEASURED_COMPUTE_DELAY_S
+    )
     assert dict(tasks[2].overrides)["target"] == "sinusoid" and all(len(t.runs) == 2 for t in tasks)
 
 
@@ -33,7 +48,9 @@ def test_rows_are_in_task_order_whatever_the_workers_and_match_a_direct_run(tmp_
     assert two["variant"].tolist() == [names[0]] * 4 + [names[1]] * 4
     # The slowed InfLQR, run directly in this process.
     row = two[(two["variant"] == names[1]) & (two["controller"] == "inf") & (two["axis"] == "roll")].iloc[0]
-    direct = Station(preset("paper", controller="inf", rho=0.0, **VARIANTS[names[1]][2])).run(Run(goal="central", axis="roll", amplitude="high"))
+    direct = Station(preset("paper", controller="inf", rho=0.0, **VARIANTS[names[1]][2])).run(
+        Run(goal="central", axis="roll", amplitude="high")
+    )
     assert row["accuracy"] == direct.metrics["accuracy"] and row["translation_m"] == direct.metrics["translation_m"]
 
 
@@ -42,7 +59,13 @@ def test_the_compute_delay_is_the_measured_tick_difference():
     import json
     from pathlib import Path
 
-    measured = json.loads((Path(__file__).resolve().parents[2] / "benchmarks" / "results.json").read_text())["authors_tick"]
-    assert MEASURED_COMPUTE_DELAY_S == pytest.approx(measured["blas_1_thread"]["inf_minus_dual_median_us"] * 1e-6, rel=1e-5)
+    measured = json.loads((Path(__file__).resolve().parents[2] / "benchmarks" / "results.json").read_text())[
+        "authors_tick"
+    ]
+    assert MEASURED_COMPUTE_DELAY_S == pytest.approx(
+        measured["blas_1_thread"]["inf_minus_dual_median_us"] * 1e-6, rel=1e-5
+    )
     assert all(VARIANTS[v][2].get("compute_delay_s") in (None, MEASURED_COMPUTE_DELAY_S) for v in VARIANTS)
-    assert sum("compute_delay_s" in VARIANTS[v][2] for v in VARIANTS) == 2 and all("(measured)" in v for v in VARIANTS if "compute delay" in v)
+    assert sum("compute_delay_s" in VARIANTS[v][2] for v in VARIANTS) == 2 and all(
+        "(measured)" in v for v in VARIANTS if "compute delay" in v
+    )

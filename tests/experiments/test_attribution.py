@@ -11,8 +11,15 @@ import pytest
 from drake_duallqr.conventions import AUTHORS, PAPER, SWITCHES, shipped_model_path
 from drake_duallqr.experiments import attribution
 from drake_duallqr.experiments.ablation import MEASURED_COMPUTE_DELAY_S
-from drake_duallqr.experiments.attribution import OSCILLATIONS, RUN_COLUMNS, attribution_tasks, model_path, run_attribution, variants
-from drake_duallqr.experiments.attribution_table import GAPS, METRICS, attribution_markdown, published_gaps, summarise
+from drake_duallqr.experiments.attribution import (
+    OSCILLATIONS,
+    RUN_COLUMNS,
+    attribution_tasks,
+    model_path,
+    run_attribution,
+    variants,
+)
+from drake_duallqr.experiments.attribution_table import METRICS, attribution_markdown, published_gaps, summarise
 from drake_duallqr.experiments.paper_results import CHOSEN_RHO
 from drake_duallqr.experiments.results import load_results
 from drake_duallqr.protocol import CONTROLLERS, GOAL_NAMES
@@ -29,7 +36,9 @@ def test_every_switch_is_ablated_both_ways_and_nothing_else_changes():
         assert off.conventions.differences(AUTHORS) == {s: paper_value}
     timing = [v for v in vs if v.inf_overrides]
     assert [v.base for v in timing] == ["paper", "authors", "paper"] and all(v.controllers == ("inf",) for v in timing)
-    assert [dict(v.inf_overrides) for v in timing] == [{"compute_delay_s": MEASURED_COMPUTE_DELAY_S}] * 2 + [{"compute_delay_s": 0.05}]
+    assert [dict(v.inf_overrides) for v in timing] == [{"compute_delay_s": MEASURED_COMPUTE_DELAY_S}] * 2 + [
+        {"compute_delay_s": 0.05}
+    ]
     assert [v.conventions for v in timing] == [PAPER, AUTHORS, PAPER]
     assert len(vs) == 2 + 2 * len(SWITCHES) + 3
     assert len({v.name for v in vs}) == len({v.slug for v in vs}) == len(vs)
@@ -39,18 +48,24 @@ def test_models_the_named_sets_ship_and_the_others_are_cached_by_their_training_
     assert model_path(PAPER, tmp_path) == shipped_model_path(PAPER)
     assert model_path(AUTHORS, tmp_path) == shipped_model_path(AUTHORS)
     # A run-time switch keeps the shipped model; a training switch needs its own.
-    assert model_path(dataclasses.replace(PAPER, gmr_covariance="moment_matched"), tmp_path) == shipped_model_path(PAPER)
+    assert model_path(dataclasses.replace(PAPER, gmr_covariance="moment_matched"), tmp_path) == shipped_model_path(
+        PAPER
+    )
     p = model_path(dataclasses.replace(AUTHORS, em_init="kbins"), tmp_path)
     assert p.parent == tmp_path and p.name == "frame_transform=mirrored,em_init=kbins,n_components=5,pairing=cross.npz"
     # Two variants with the same training switches share one file.
-    assert model_path(dataclasses.replace(PAPER, pairing="cross", ik="position"), tmp_path) == model_path(dataclasses.replace(PAPER, pairing="cross"), tmp_path)
+    assert model_path(dataclasses.replace(PAPER, pairing="cross", ik="position"), tmp_path) == model_path(
+        dataclasses.replace(PAPER, pairing="cross"), tmp_path
+    )
 
 
 def test_tasks_are_table_1s_design_at_the_chosen_rhos(tmp_path):
     vs = [v for v in variants() if v.name in ("paper", "authors - ik (=differential)") or v.inf_overrides][:3]
     models = {v.name: model_path(v.conventions, tmp_path) for v in vs}
     tasks = attribution_tasks(vs, models)
-    assert [(v.name, c) for v, c, _ in tasks] == [(vs[0].name, c) for c in CONTROLLERS] + [(vs[1].name, c) for c in CONTROLLERS] + [(vs[2].name, "inf")]
+    assert [(v.name, c) for v, c, _ in tasks] == [(vs[0].name, c) for c in CONTROLLERS] + [
+        (vs[1].name, c) for c in CONTROLLERS
+    ] + [(vs[2].name, "inf")]
     for v, c, t in tasks:
         assert len(t.runs) == len(OSCILLATIONS) * len(GOAL_NAMES) == 209 and t.check_reachable
         o = dict(t.overrides)
@@ -67,26 +82,56 @@ def _runs(variant, base, switch, acc, status="ok"):
     for c in CONTROLLERS:
         for a, lvl in OSCILLATIONS:
             for g in ("central", "x+"):
-                rows.append({"variant": variant, "base": base, "switch": switch, "controller": c, "rho": CHOSEN_RHO[c], "axis": a,
-                             "amplitude_level": lvl, "goal": g, "status": status(c, a, g) if callable(status) else status,
-                             "accuracy": acc[c](a, lvl)})
+                rows.append(
+                    {
+                        "variant": variant,
+                        "base": base,
+                        "switch": switch,
+                        "controller": c,
+                        "rho": CHOSEN_RHO[c],
+                        "axis": a,
+                        "amplitude_level": lvl,
+                        "goal": g,
+                        "status": status(c, a, g) if callable(status) else status,
+                        "accuracy": acc[c](a, lvl),
+                    }
+                )
     return pd.DataFrame(rows)
 
 
 def test_summary_gaps_pitch_and_ik_stuck_against_closed_form():
     vs = {v.name: v for v in variants()}
-    paper = _runs("paper", "paper", "", {"dual": lambda a, lvl: 1.0, "inf": lambda a, lvl: 0.5 if a == "pitch" else 0.9, "single": lambda a, lvl: 0.7})
+    paper = _runs(
+        "paper",
+        "paper",
+        "",
+        {"dual": lambda a, lvl: 1.0, "inf": lambda a, lvl: 0.5 if a == "pitch" else 0.9, "single": lambda a, lvl: 0.7},
+    )
     # The switch: InfLQR's pitch 0.5 -> 0.8 at high amplitude only; one goal of DualLQR's
     # roll runs stuck, the other unreachable (excluded), and one goal of Single LQR's x runs NaN (excluded).
     name = "paper + ik=position"
-    on = _runs(name, "paper", "ik", {"dual": lambda a, lvl: 1.0, "inf": lambda a, lvl: (0.8 if lvl == "high" else 0.5) if a == "pitch" else 0.9,
-                                      "single": lambda a, lvl: 0.7},
-               status=lambda c, a, g: ("ik_stuck" if g == "x+" else "error") if (c, a) == ("dual", "roll") else "ok")
+    on = _runs(
+        name,
+        "paper",
+        "ik",
+        {
+            "dual": lambda a, lvl: 1.0,
+            "inf": lambda a, lvl: (0.8 if lvl == "high" else 0.5) if a == "pitch" else 0.9,
+            "single": lambda a, lvl: 0.7,
+        },
+        status=lambda c, a, g: ("ik_stuck" if g == "x+" else "error") if (c, a) == ("dual", "roll") else "ok",
+    )
     on.loc[(on["controller"] == "single") & (on["axis"] == "x") & (on["goal"] == "x+"), "accuracy"] = math.nan
     s = summarise(pd.concat([paper, on]), [vs["paper"], vs[name]]).set_index("variant")
     p, o = s.loc["paper"], s.loc[name]
-    assert p["gap_position"] == pytest.approx(0.1) and p["gap_pitch"] == pytest.approx(0.5) and p["gap_roll"] == pytest.approx(0.1)
-    assert p["gap_orientation"] == pytest.approx((0.1 + 0.5 + 0.1) / 3) and p["gap_orientation_high"] == pytest.approx(0.7 / 3)
+    assert (
+        p["gap_position"] == pytest.approx(0.1)
+        and p["gap_pitch"] == pytest.approx(0.5)
+        and p["gap_roll"] == pytest.approx(0.1)
+    )
+    assert p["gap_orientation"] == pytest.approx((0.1 + 0.5 + 0.1) / 3) and p["gap_orientation_high"] == pytest.approx(
+        0.7 / 3
+    )
     assert p["dual_pitch"] == 1.0 and p["ik_stuck_dual"] == 0.0 and p["n_runs"] == 3 * 19 * 2 == p["n_usable"]
     assert o["gap_pitch"] == pytest.approx(1.0 - (0.5 + 0.5 + 0.8) / 3) and o["d_gap_pitch"] == pytest.approx(-0.1)
     assert o["d_gap_orientation_high"] == pytest.approx(-0.1) and o["d_gap_position"] == pytest.approx(0.0)
@@ -102,7 +147,11 @@ def test_an_inf_only_variant_borrows_the_other_controllers_from_its_base():
     inf = _runs(timing.name, "paper", timing.switch, {c: (lambda a, lvl: 0.6) for c in CONTROLLERS})
     inf = inf[inf["controller"] == "inf"]
     s = summarise(pd.concat([paper, inf]), [vs["paper"], timing]).set_index("variant").loc[timing.name]
-    assert s["gap_position"] == pytest.approx(0.4) and s["d_gap_orientation"] == pytest.approx(0.4) and s["n_runs"] == 3 * 19 * 2
+    assert (
+        s["gap_position"] == pytest.approx(0.4)
+        and s["d_gap_orientation"] == pytest.approx(0.4)
+        and s["n_runs"] == 3 * 19 * 2
+    )
 
 
 def test_published_gaps_from_table_1():
@@ -116,19 +165,34 @@ def test_published_gaps_from_table_1():
 def test_markdown_has_a_row_per_variant_with_changes_against_the_base():
     vs = {v.name: v for v in variants()}
     paper = _runs("paper", "paper", "", {c: (lambda a, lvl: 1.0) for c in CONTROLLERS})
-    on = _runs("paper + phase=random", "paper", "phase", {"dual": lambda a, lvl: 1.0, "inf": lambda a, lvl: 0.75, "single": lambda a, lvl: 1.0})
+    on = _runs(
+        "paper + phase=random",
+        "paper",
+        "phase",
+        {"dual": lambda a, lvl: 1.0, "inf": lambda a, lvl: 0.75, "single": lambda a, lvl: 1.0},
+    )
     md = attribution_markdown(summarise(pd.concat([paper, on]), [vs["paper"], vs["paper + phase=random"]]))
     lines = md.splitlines()
-    assert lines[0].count("|") == 12 and lines[2].startswith("| published (Table 1) | +0.057 | +0.217 | -- | -- | -- | +0.330 |")
+    assert lines[0].count("|") == 12 and lines[2].startswith(
+        "| published (Table 1) | +0.057 | +0.217 | -- | -- | -- | +0.330 |"
+    )
     assert lines[3].startswith("| **paper** | +0.000 | +0.000 |")
-    assert lines[4].startswith("| paper + phase=random | +0.250 (+0.250) | +0.250 (+0.250) |") and "0.0 % (+0.0)" in lines[4]
+    assert (
+        lines[4].startswith("| paper + phase=random | +0.250 (+0.250) | +0.250 (+0.250) |")
+        and "0.0 % (+0.0)" in lines[4]
+    )
     assert "Runs per variant: 114;" in md
 
 
 def test_run_attribution_end_to_end_resumes_and_uses_cached_models(tmp_path, monkeypatch):
     """Two goals, no oscillation and high pitch: the paper, a run-time switch, a training
     switch (its model pre-placed in the cache: nothing is trained), the timing variant."""
-    names = ["paper", "paper + time_index=authors", "paper + em_init=random", next(v.name for v in variants() if v.inf_overrides)]
+    names = [
+        "paper",
+        "paper + time_index=authors",
+        "paper + em_init=random",
+        next(v.name for v in variants() if v.inf_overrides),
+    ]
     cached = model_path(dataclasses.replace(PAPER, em_init="random"), tmp_path / "models")
     cached.parent.mkdir(parents=True)
     shutil.copy(shipped_model_path(PAPER), cached)  # a stand-in: the cache is trusted
@@ -148,9 +212,13 @@ def test_run_attribution_end_to_end_resumes_and_uses_cached_models(tmp_path, mon
     assert (tmp_path / "attribution.md").read_text().count("\n| ") >= 5
     assert load_results(tmp_path / "attribution.parquet")["run_id"].is_unique
     # Resuming reruns nothing.
-    monkeypatch.setattr(attribution, "run_tasks", lambda tasks, **kw: [] if not tasks else pytest.fail(f"reran {len(tasks)} tasks"))
+    monkeypatch.setattr(
+        attribution, "run_tasks", lambda tasks, **kw: [] if not tasks else pytest.fail(f"reran {len(tasks)} tasks")
+    )
     again, runs2 = run_attribution(tmp_path, names, workers=1, **design)
-    pd.testing.assert_frame_equal(runs.sort_values("run_id").reset_index(drop=True), runs2.sort_values("run_id").reset_index(drop=True))
+    pd.testing.assert_frame_equal(
+        runs.sort_values("run_id").reset_index(drop=True), runs2.sort_values("run_id").reset_index(drop=True)
+    )
 
 
 def test_unknown_variant_is_one_clear_error(tmp_path):
@@ -172,7 +240,12 @@ def test_cli_errors_are_one_line(tmp_path, capfd):
     assert capfd.readouterr().err == f"duallqr attribution: error: OUT '{f}' exists and is not a directory\n"
     assert main(["attribution", str(tmp_path / "out"), "--variant", "nope", "--quiet"]) == 1
     err = capfd.readouterr().err
-    assert err.startswith("duallqr attribution: error: unknown attribution variants ['nope'] (expected some of: paper; authors; ") and err.count("\n") == 1
+    assert (
+        err.startswith(
+            "duallqr attribution: error: unknown attribution variants ['nope'] (expected some of: paper; authors; "
+        )
+        and err.count("\n") == 1
+    )
 
 
 def test_cli_runs_the_attribution_and_writes_table_1_from_its_own_runs(tmp_path, capfd, monkeypatch):
@@ -212,7 +285,9 @@ def test_a_non_zero_em_seed_retrains_every_model_under_its_own_name(tmp_path):
     p1, p2 = model_path(AUTHORS, tmp_path, em_seed=1), model_path(AUTHORS, tmp_path, em_seed=2)
     assert p1.name == "frame_transform=mirrored,em_init=random,n_components=5,pairing=cross,em_seed=1.npz"
     assert p1.parent == tmp_path and p1 != p2 and model_path(PAPER, tmp_path, em_seed=1).parent == tmp_path
-    assert model_path(dataclasses.replace(AUTHORS, ik="differential"), tmp_path, em_seed=1) == p1  # a run-time switch shares it
+    assert (
+        model_path(dataclasses.replace(AUTHORS, ik="differential"), tmp_path, em_seed=1) == p1
+    )  # a run-time switch shares it
 
 
 def test_train_model_passes_the_em_seed_to_the_fit(tmp_path, monkeypatch):
@@ -254,12 +329,23 @@ def test_the_em_seed_table_against_closed_form(tmp_path, monkeypatch):
     def fake(out_dir, names=None, em_seed=0, **kw):
         calls.append((out_dir.name, em_seed, names))
         g = {0: 0.1, 1: 0.3, 2: 0.2}[em_seed]  # InfLQR's deficit on every axis, per seed
-        runs = pd.concat([_runs(n, n, "", {"dual": lambda a, lvl: 1.0, "inf": lambda a, lvl: 1.0 - g, "single": lambda a, lvl: 0.8}) for n in ("paper", "authors")])
+        runs = pd.concat(
+            [
+                _runs(
+                    n, n, "", {"dual": lambda a, lvl: 1.0, "inf": lambda a, lvl: 1.0 - g, "single": lambda a, lvl: 0.8}
+                )
+                for n in ("paper", "authors")
+            ]
+        )
         return summarise(runs, [vs["paper"], vs["authors"]]), runs
 
     monkeypatch.setattr(attribution, "run_attribution", fake)
     out = attribution.run_em_seeds(tmp_path / "s", [0, 1, 2, 1], ["paper", "authors"], workers=1)
-    assert calls == [("em-seed-0", 0, ["paper", "authors"]), ("em-seed-1", 1, ["paper", "authors"]), ("em-seed-2", 2, ["paper", "authors"])]
+    assert calls == [
+        ("em-seed-0", 0, ["paper", "authors"]),
+        ("em-seed-1", 1, ["paper", "authors"]),
+        ("em-seed-2", 2, ["paper", "authors"]),
+    ]
     assert list(out["em_seed"]) == [0, 0, 1, 1, 2, 2] and (tmp_path / "s" / "em_seeds.parquet").exists()
     md = (tmp_path / "s" / "em_seeds.md").read_text()
     assert md == em_seed_markdown(out)
@@ -274,8 +360,14 @@ def test_cli_em_seeds_option(tmp_path, capfd, monkeypatch):
     from drake_duallqr.cli import main
 
     seen = {}
-    monkeypatch.setattr(attribution, "run_em_seeds", lambda out, seeds, names, **kw: seen.update(out=out, seeds=seeds, names=names) or pd.DataFrame(
-        [{"variant": "authors", "em_seed": s, **{m: 0.1 * s for m in METRICS}} for s in seeds]))
+    monkeypatch.setattr(
+        attribution,
+        "run_em_seeds",
+        lambda out, seeds, names, **kw: (
+            seen.update(out=out, seeds=seeds, names=names)
+            or pd.DataFrame([{"variant": "authors", "em_seed": s, **{m: 0.1 * s for m in METRICS}} for s in seeds])
+        ),
+    )
     assert main(["attribution", str(tmp_path / "o"), "--em-seeds", "0:2", "--variant", "authors", "--quiet"]) == 0
     assert seen == {"out": tmp_path / "o", "seeds": [0, 1, 2], "names": ["authors"]}
     assert "| **authors, over 3 seeds** |" in capfd.readouterr().out
@@ -284,4 +376,7 @@ def test_cli_em_seeds_option(tmp_path, capfd, monkeypatch):
             main(["attribution", str(tmp_path / "o"), "--em-seeds", bad, "--quiet"])
         assert exc.value.code == 2 and "argument --em-seeds: expected" in capfd.readouterr().err
     assert main(["attribution", str(tmp_path / "o"), "--em-seeds", "0,1", "--paper", str(tmp_path), "--quiet"]) == 1
-    assert capfd.readouterr().err == "duallqr attribution: error: --em-seeds writes em_seeds.md, not Table 1: --paper and --authors do not apply\n"
+    assert (
+        capfd.readouterr().err
+        == "duallqr attribution: error: --em-seeds writes em_seeds.md, not Table 1: --paper and --authors do not apply\n"
+    )

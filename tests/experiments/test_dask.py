@@ -23,7 +23,9 @@ from drake_duallqr.experiments.sweep import SweepSpec, read_results, run_sweep  
 
 def tiny():
     # 2 controllers x 1 rho x (none + 1 oscillation) x 1 goal = 4 runs in 2 chunks.
-    return SweepSpec(controllers=("dual", "single"), rhos=(0.0,), axes=("x",), amplitudes=("high",), goals=("central",)).validate()
+    return SweepSpec(
+        controllers=("dual", "single"), rhos=(0.0,), axes=("x",), amplitudes=("high",), goals=("central",)
+    ).validate()
 
 
 def rows(out):
@@ -33,7 +35,9 @@ def rows(out):
 
 @pytest.fixture(scope="module")
 def cluster():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as c:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as c:
         yield c
 
 

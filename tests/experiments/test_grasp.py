@@ -4,8 +4,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from drake_duallqr.experiments.grasp import (GRASP_RHOS, LATENCY_MODELS, SLIP_CONTACT_S, TRIAL_COLUMNS, failure_cause, grasp_figures, grasp_summary,
-                                             grasp_tasks, run_grasp_experiment, trial_runs)
+from drake_duallqr.experiments.grasp import (
+    GRASP_RHOS,
+    LATENCY_MODELS,
+    SLIP_CONTACT_S,
+    TRIAL_COLUMNS,
+    failure_cause,
+    grasp_figures,
+    grasp_summary,
+    grasp_tasks,
+    run_grasp_experiment,
+    trial_runs,
+)
 
 
 def test_the_papers_range_gives_110_attempts():
@@ -31,15 +41,24 @@ def test_one_grasp_trial_end_to_end(tmp_path):
     assert s["attempts"] == 1 and s["success_rate"] == 1.0 and s["fastest_rho"] == -1.2 and s["failures"] == []
     assert sum(s["contacts_per_trial"]["-1.2"].values()) == 1
     paths = grasp_figures(df, kept, tmp_path)
-    assert [p.name for p in paths] == ["grasp_boxplots.png", "grasp_vs_paper.png", "grasp_contacts.png", "grasp_approach_rho-1.2.png"]
+    assert [p.name for p in paths] == [
+        "grasp_boxplots.png",
+        "grasp_vs_paper.png",
+        "grasp_contacts.png",
+        "grasp_approach_rho-1.2.png",
+    ]
     assert all(p.stat().st_size > 5000 for p in paths)
 
 
 def test_a_failure_is_a_timeout_a_slip_or_a_bounce():
     assert failure_cause({"success": True, "status": "ok"}) == ""
     assert failure_cause({"success": False, "status": "ok", "contacts": 0, "longest_contact_s": 0.0}) == "timeout"
-    assert failure_cause({"success": False, "status": "ok", "contacts": math.nan}) == "timeout"  # no contact book (the rigid cup)
-    assert failure_cause({"success": False, "status": "ok", "contacts": 3, "longest_contact_s": SLIP_CONTACT_S}) == "slip"
+    assert (
+        failure_cause({"success": False, "status": "ok", "contacts": math.nan}) == "timeout"
+    )  # no contact book (the rigid cup)
+    assert (
+        failure_cause({"success": False, "status": "ok", "contacts": 3, "longest_contact_s": SLIP_CONTACT_S}) == "slip"
+    )
     assert failure_cause({"success": False, "status": "ok", "contacts": 3, "longest_contact_s": 0.03}) == "bounce"
     assert failure_cause({"success": False, "status": "ik_stuck"}) == "ik_stuck"
 
@@ -49,12 +68,28 @@ def test_the_summary_reports_failures_contacts_and_the_spread_at_low_rho():
     for rho, times, contacts in ((-3.0, [15.0, 16.0, 15.2], [4, 1, 2]), (-1.2, [14.9, 15.0, 14.95], [0, 1, 1])):
         for trial, (t, c) in enumerate(zip(times, contacts)):
             ok = t < 16.0
-            rows.append({"rho": rho, "trial": trial, "success": ok, "time_to_grasp_s": t, "accuracy": 1.0, "translation_m": 1.0, "contacts": c,
-                         "bounces": c - 1 if ok and c else c, "longest_contact_s": 0.02, "failure": "" if ok else "bounce"})
+            rows.append(
+                {
+                    "rho": rho,
+                    "trial": trial,
+                    "success": ok,
+                    "time_to_grasp_s": t,
+                    "accuracy": 1.0,
+                    "translation_m": 1.0,
+                    "contacts": c,
+                    "bounces": c - 1 if ok and c else c,
+                    "longest_contact_s": 0.02,
+                    "failure": "" if ok else "bounce",
+                }
+            )
     s = grasp_summary(pd.DataFrame(rows))
-    assert s["successes"] == 5 and s["failures"] == [{"rho": -3.0, "trial": 1, "failure": "bounce", "contacts": 1, "bounces": 1, "longest_contact_s": 0.02}]
+    assert s["successes"] == 5 and s["failures"] == [
+        {"rho": -3.0, "trial": 1, "failure": "bounce", "contacts": 1, "bounces": 1, "longest_contact_s": 0.02}
+    ]
     assert s["fastest_rho"] == -1.2 and s["fastest_time_s"] == pytest.approx(14.95)
-    assert s["time_sd_rho_le_-1.8_s"] == pytest.approx(np.std([15.0, 16.0, 15.2], ddof=1)) and s["time_sd_rho_gt_-1.8_s"] == pytest.approx(0.05)
+    assert s["time_sd_rho_le_-1.8_s"] == pytest.approx(np.std([15.0, 16.0, 15.2], ddof=1)) and s[
+        "time_sd_rho_gt_-1.8_s"
+    ] == pytest.approx(0.05)
     assert s["contacts_per_trial"] == {"-3": {"1": 1, "2": 1, "4": 1}, "-1.2": {"0": 1, "1": 2}}
     per = {r["rho"]: r for r in s["per_rho"]}
     assert per[-3.0]["trials_bounced"] == 3 and per[-1.2]["time_sd_s"] == pytest.approx(0.05)

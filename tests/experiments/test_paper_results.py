@@ -60,7 +60,11 @@ def test_transcription_matches_the_papers_latex_cell_by_cell(latex):
     cells, _ = latex
     assert len(P.TABLE1) == len(cells)
     for (g, m, metric), c in P.TABLE1.items():
-        assert (c.mean, c.sd, c.letters, c.bold) == cells[(P.GROUP_LABELS[g], CONTROLLER_LABELS[m], metric)], (g, m, metric)
+        assert (c.mean, c.sd, c.letters, c.bold) == cells[(P.GROUP_LABELS[g], CONTROLLER_LABELS[m], metric)], (
+            g,
+            m,
+            metric,
+        )
     frame = P.paper_table1()
     assert list(frame.columns) == ["oscillation", "controller", "metric", "mean", "sd", "letters", "bold"]
     assert len(frame) == 63 and not frame.duplicated(["oscillation", "controller", "metric"]).any()
@@ -81,8 +85,10 @@ def test_bold_is_tukey_group_a_and_the_best_mean_carries_a():
 
 
 def _plain_headline(metric, other):
-    rel = [(P.TABLE1[(g, "dual", metric)].mean - P.TABLE1[(g, other, metric)].mean) / P.TABLE1[(g, other, metric)].mean
-           for g in P.OSCILLATION_GROUPS]
+    rel = [
+        (P.TABLE1[(g, "dual", metric)].mean - P.TABLE1[(g, other, metric)].mean) / P.TABLE1[(g, other, metric)].mean
+        for g in P.OSCILLATION_GROUPS
+    ]
     return 100.0 * sum(rel) / len(rel)
 
 

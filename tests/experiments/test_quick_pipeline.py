@@ -8,7 +8,9 @@ import pandas as pd
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "drake_duallqr.cli", *args], capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "drake_duallqr.cli", *args], capture_output=True, text=True, timeout=600
+    )
 
 
 def test_quick_sweep_then_report(tmp_path):
@@ -21,7 +23,15 @@ def test_quick_sweep_then_report(tmp_path):
     r = cli("report", str(out), "--json")  # into out/_report, beside the data
     assert r.returncode == 0, r.stderr
     rep = out / "_report"
-    for name in ("fig_accuracy_distance.png", "table1.md", "table1.tex", "table1_vs_paper.md", "headline.md", "claims.md", "summary.json"):
+    for name in (
+        "fig_accuracy_distance.png",
+        "table1.md",
+        "table1.tex",
+        "table1_vs_paper.md",
+        "headline.md",
+        "claims.md",
+        "summary.json",
+    ):
         assert (rep / name).stat().st_size > 0, name
     table = (rep / "table1.md").read_text()
     assert all(m in table for m in ("DualLQR", "InfLQR", "Single LQR"))

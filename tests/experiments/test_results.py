@@ -21,8 +21,17 @@ from drake_duallqr.experiments.results import (
 
 def test_part_files_are_the_files_a_parquet_dataset_reader_reads(tmp_path, synthetic):
     df = synthetic().iloc[:4]
-    names = ["part-0.parquet", "results-1.parquet", "sub/part-2.parquet", "_sweep/part-3.parquet", "_x.parquet",
-             ".part-4.parquet", "a/.b/part-5.parquet", "a/_c/part-6.parquet", "a/d/part-7.parquet"]
+    names = [
+        "part-0.parquet",
+        "results-1.parquet",
+        "sub/part-2.parquet",
+        "_sweep/part-3.parquet",
+        "_x.parquet",
+        ".part-4.parquet",
+        "a/.b/part-5.parquet",
+        "a/_c/part-6.parquet",
+        "a/d/part-7.parquet",
+    ]
     for i, name in enumerate(names):
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         df.iloc[i % 4 : i % 4 + 1].to_parquet(tmp_path / name, index=False)
@@ -30,7 +39,11 @@ def test_part_files_are_the_files_a_parquet_dataset_reader_reads(tmp_path, synth
     expected = sorted(pads.dataset(str(tmp_path), format="parquet").files)
     assert [str(p) for p in part_files(tmp_path)] == expected
     assert [p.relative_to(tmp_path).as_posix() for p in part_files(tmp_path)] == [
-        "a/d/part-7.parquet", "part-0.parquet", "results-1.parquet", "sub/part-2.parquet"]
+        "a/d/part-7.parquet",
+        "part-0.parquet",
+        "results-1.parquet",
+        "sub/part-2.parquet",
+    ]
     assert is_hidden("_report/claims.md") and is_hidden(".part-1.parquet.tmp") and not is_hidden("report/claims.md")
 
 
@@ -147,6 +160,8 @@ def test_reading_and_reporting_import_no_drake():
     import subprocess
     import sys
 
-    code = ("import sys, drake_duallqr.experiments.results, drake_duallqr.experiments.report; "
-            "sys.exit('pydrake' in sys.modules)")
+    code = (
+        "import sys, drake_duallqr.experiments.results, drake_duallqr.experiments.report; "
+        "sys.exit('pydrake' in sys.modules)"
+    )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

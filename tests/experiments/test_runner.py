@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from drake_duallqr.experiments import runner as R
 from drake_duallqr.scenario import Run, preset
 from drake_duallqr.station import RunResult, Station
-from drake_duallqr.experiments import runner as R
 
 
 def _result(metrics, status="ok", wall=0.25):
@@ -20,7 +20,15 @@ def _result(metrics, status="ok", wall=0.25):
 # ----------------------------------------------------------------------------- rows
 def test_to_row_is_keys_then_metrics_status_message_wall_time():
     row = _result({"accuracy": 0.75, "n_final": 4}, status="ik_stuck", wall=1.5).to_row(run_id="a|b", rho=-0.3)
-    assert row == {"run_id": "a|b", "rho": -0.3, "accuracy": 0.75, "n_final": 4, "status": "ik_stuck", "message": "", "wall_time_s": 1.5}
+    assert row == {
+        "run_id": "a|b",
+        "rho": -0.3,
+        "accuracy": 0.75,
+        "n_final": 4,
+        "status": "ik_stuck",
+        "message": "",
+        "wall_time_s": 1.5,
+    }
     assert list(row) == ["run_id", "rho", "accuracy", "n_final", "status", "message", "wall_time_s"]
 
 
@@ -46,7 +54,9 @@ def test_run_task_rows_match_the_station_and_reuse_it():
     station = Station(preset("paper", controller="dual", rho=0.0))  # independent of the cache
     for (keys, run), row in zip(runs, out.rows):
         direct = station.run(run).to_row(**keys)
-        assert {k: v for k, v in row.items() if k != "wall_time_s"} == {k: v for k, v in direct.items() if k != "wall_time_s"}
+        assert {k: v for k, v in row.items() if k != "wall_time_s"} == {
+            k: v for k, v in direct.items() if k != "wall_time_s"
+        }
         assert row["wall_time_s"] > 0
     assert list(out.kept) == [1] and out.kept[1].run.axis == "roll"
     cached = next(iter(R._STATIONS.values()))
@@ -56,7 +66,11 @@ def test_run_task_rows_match_the_station_and_reuse_it():
 
 def test_an_unreachable_goal_is_a_row_not_a_crash():
     far = Run(goal=[2.0, 0.0, 0.0, 0.0, 0.0, 0.0], axis="none", amplitude="none")
-    out = R.run_task(R.make_task("paper", [({"trial": 0}, far), ({"trial": 1}, Run(axis="none", amplitude="none"))], check_reachable=True))
+    out = R.run_task(
+        R.make_task(
+            "paper", [({"trial": 0}, far), ({"trial": 1}, Run(axis="none", amplitude="none"))], check_reachable=True
+        )
+    )
     bad, good = out.rows
     assert bad["status"] == "error" and bad["message"] and "accuracy" not in bad
     assert good["status"] == "ok" and good["accuracy"] >= 0.88
@@ -81,7 +95,10 @@ def test_a_dead_worker_raises_instead_of_hanging():
 
 
 def test_run_tasks_returns_task_order_and_reports_progress():
-    tasks = [R.make_task("paper", [({"i": i}, Run(goal=g, axis="none", amplitude="none"))], keep=(0,), rho=0.0) for i, g in enumerate(("x+", "central", "yaw-"))]
+    tasks = [
+        R.make_task("paper", [({"i": i}, Run(goal=g, axis="none", amplitude="none"))], keep=(0,), rho=0.0)
+        for i, g in enumerate(("x+", "central", "yaw-"))
+    ]
     seen = []
     results = R.run_tasks(tasks, workers=2, skipped=4, progress=lambda p: seen.append((p.done, p.total, p.skipped)))
     assert [r.rows[0]["i"] for r in results] == [0, 1, 2]

@@ -6,10 +6,22 @@ import pytest
 
 from drake_duallqr.cli import main
 from drake_duallqr.experiments.sensitivity import (
-    RUN_COLUMNS, SEED_CHECK, Cell, grid, pitch_at_end, run_sensitivity, sensitivity_table, summarise, with_dwell,
+    RUN_COLUMNS,
+    SEED_CHECK,
+    Cell,
+    grid,
+    pitch_at_end,
+    run_sensitivity,
+    sensitivity_table,
+    summarise,
+    with_dwell,
 )
 from drake_duallqr.learning.demos import (
-    POSE_COLUMNS, default_demonstrations_path, demonstration_statistics, demonstrations_from_table, read_demonstration_table,
+    POSE_COLUMNS,
+    default_demonstrations_path,
+    demonstration_statistics,
+    demonstrations_from_table,
+    read_demonstration_table,
 )
 from drake_duallqr.learning.tpgmm import TPGMM, load_model
 from drake_duallqr.scenario import Run, preset
@@ -18,8 +30,12 @@ from drake_duallqr.station import Station
 
 def test_the_default_cell_is_the_shipped_set():
     shipped = read_demonstration_table(default_demonstrations_path())
-    pd.testing.assert_frame_equal(Cell().demonstrations().reset_index(drop=True), shipped.reset_index(drop=True), check_dtype=False)
-    assert Cell().name == "dwell00_start1_pitch0.02" and Cell(0.15, 0.5, 0.2, 3).name == "dwell15_start0.5_pitch0.2_seed3"
+    pd.testing.assert_frame_equal(
+        Cell().demonstrations().reset_index(drop=True), shipped.reset_index(drop=True), check_dtype=False
+    )
+    assert (
+        Cell().name == "dwell00_start1_pitch0.02" and Cell(0.15, 0.5, 0.2, 3).name == "dwell15_start0.5_pitch0.2_seed3"
+    )
 
 
 def test_grid_is_the_factorial_then_the_seed_check():
@@ -47,7 +63,9 @@ def test_with_dwell_repeats_the_last_sample_for_the_fraction_of_the_task():
     assert sizes[0] == 11 + 3 and sizes[1] == 21 + 5
     d1 = out[out["demo"] == 1]
     np.testing.assert_allclose(d1["t"].to_numpy()[-5:], 15.0 + 0.5 * np.arange(1, 6))
-    np.testing.assert_array_equal(d1[POSE_COLUMNS].to_numpy()[-6:], np.repeat(df[POSE_COLUMNS].to_numpy()[-1:], 6, axis=0))
+    np.testing.assert_array_equal(
+        d1[POSE_COLUMNS].to_numpy()[-6:], np.repeat(df[POSE_COLUMNS].to_numpy()[-1:], 6, axis=0)
+    )
     pd.testing.assert_frame_equal(out[out["demo"] == 0].iloc[:11].reset_index(drop=True), df.iloc[:11])
     # After resampling, the last 20 % of the task is the grasp pose.
     x = demonstrations_from_table(out, n_samples=51).x_W[1]
@@ -62,7 +80,12 @@ def _model(sigma_start, sigma_end):
     cov = np.zeros((13, 13))
     cov[0, 0] = 800.0
     cov[1:7, 1:7], cov[7:, 7:] = sigma_start, sigma_end
-    return TPGMM(priors=np.ones(1), means=np.r_[50.0, np.zeros(12)][None], covariances=cov[None], time_axis=np.linspace(0, 100, 11))
+    return TPGMM(
+        priors=np.ones(1),
+        means=np.r_[50.0, np.zeros(12)][None],
+        covariances=cov[None],
+        time_axis=np.linspace(0, 100, 11),
+    )
 
 
 def test_pitch_at_end_closed_form():
@@ -80,7 +103,10 @@ def test_pitch_at_end_closed_form():
 
 def test_late_pitch_weight_reads_only_the_late_steps():
     """Two components far apart in time: from 70 % on only the late one is active."""
-    early, late = _model(np.eye(6) * 1e-4, np.eye(6) * 1e-2), _model(np.diag([1e-4] * 4 + [4e-4, 1e-4]), np.eye(6) * 1e-4)
+    early, late = (
+        _model(np.eye(6) * 1e-4, np.eye(6) * 1e-2),
+        _model(np.diag([1e-4] * 4 + [4e-4, 1e-4]), np.eye(6) * 1e-4),
+    )
     cov = np.concatenate([early.covariances, late.covariances])
     cov[:, 0, 0] = 25.0
     means = np.zeros((2, 13))
@@ -93,16 +119,41 @@ def test_late_pitch_weight_reads_only_the_late_steps():
 
 
 def test_summary_verdicts():
-    trained = pd.DataFrame({"cell": ["a", "b", "c"], "dwell": 0.0, "start_scale": 1.0, "goal_pitch": [0.02, 0.1, 0.2], "seed": 0,
-                            "fraction_within_limits": [0.86, 0.93, 0.90], "pitch_sd_start": 0.02, "pitch_sd_end": 0.01, "start_pitch_weight": 0.1, "start_pitch_weight_late": 0.2})
+    trained = pd.DataFrame(
+        {
+            "cell": ["a", "b", "c"],
+            "dwell": 0.0,
+            "start_scale": 1.0,
+            "goal_pitch": [0.02, 0.1, 0.2],
+            "seed": 0,
+            "fraction_within_limits": [0.86, 0.93, 0.90],
+            "pitch_sd_start": 0.02,
+            "pitch_sd_end": 0.01,
+            "start_pitch_weight": 0.1,
+            "start_pitch_weight_late": 0.2,
+        }
+    )
     rows = []
     for cell, (medium, high) in {"a": (0.95, 0.80), "b": (0.90, 0.89), "c": (0.88, 0.95)}.items():
-        rows += [{"cell": cell, "axis": a, "amplitude_level": lvl, "goal": "central", "status": "ok", "accuracy": acc}
-                 for a, lvl, acc in (("none", "none", 1.0), ("pitch", "medium", medium), ("pitch", "high", high), ("x", "high", 1.0))]
-    rows.append({"cell": "a", "axis": "pitch", "amplitude_level": "high", "goal": "x-", "status": "error", "accuracy": np.nan})
+        rows += [
+            {"cell": cell, "axis": a, "amplitude_level": lvl, "goal": "central", "status": "ok", "accuracy": acc}
+            for a, lvl, acc in (
+                ("none", "none", 1.0),
+                ("pitch", "medium", medium),
+                ("pitch", "high", high),
+                ("x", "high", 1.0),
+            )
+        ]
+    rows.append(
+        {"cell": "a", "axis": "pitch", "amplitude_level": "high", "goal": "x-", "status": "error", "accuracy": np.nan}
+    )
     s = summarise(trained, pd.DataFrame(rows))
     assert s["claim_a"].tolist() == [False, True, True] and s["statistic_near"].tolist() == [True, False, True]
-    assert s["both"].tolist() == [False, False, True] and s["runs"].tolist() == [5, 4, 4] and s["usable"].tolist() == [4, 4, 4]
+    assert (
+        s["both"].tolist() == [False, False, True]
+        and s["runs"].tolist() == [5, 4, 4]
+        and s["usable"].tolist() == [4, 4, 4]
+    )
     assert s["orientation high"].tolist() == [0.80, 0.89, 0.95]
     table = sensitivity_table(s)
     assert "yes, statistic far" in table and "**yes**" in table and "in 2 of 3 cells" in table
@@ -111,8 +162,17 @@ def test_summary_verdicts():
 def test_tiny_grid_end_to_end(tmp_path):
     cells = [Cell(), Cell(0.1, 1.0, 0.2)]
     osc = (("none", "none"), ("pitch", "high"))
-    summary, runs = run_sensitivity(tmp_path, cells=cells, goals=("central",), oscillations=osc, n_demos=6, n_components=3, seed=0,
-                                    n_samples=40, workers=1)
+    summary, runs = run_sensitivity(
+        tmp_path,
+        cells=cells,
+        goals=("central",),
+        oscillations=osc,
+        n_demos=6,
+        n_components=3,
+        seed=0,
+        n_samples=40,
+        workers=1,
+    )
     assert list(runs.columns) == RUN_COLUMNS and len(runs) == 4 and set(runs["status"]) <= {"ok", "ik_stuck"}
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "cells.parquet"), summary)
     assert (tmp_path / "sensitivity.md").read_text() == sensitivity_table(summary)
@@ -120,10 +180,16 @@ def test_tiny_grid_end_to_end(tmp_path):
         df = cell.demonstrations(6)
         assert row.fraction_within_limits == demonstration_statistics(df)["fraction_within_limits"]
         model = load_model(row.model)
-        assert model.n_components == 3 and model.n_steps == 40 and row.pitch_sd_start == pitch_at_end(model)["pitch_sd_start"]
+        assert (
+            model.n_components == 3
+            and model.n_steps == 40
+            and row.pitch_sd_start == pitch_at_end(model)["pitch_sd_start"]
+        )
     # A run, repeated directly in this process with the cell's model file.
     r = runs[(runs["cell"] == cells[1].name) & (runs["axis"] == "pitch")].iloc[0]
-    direct = Station(preset("paper", controller="dual", rho=0.0, model=summary["model"].iloc[1])).run(Run(goal="central", axis="pitch", amplitude="high"))
+    direct = Station(preset("paper", controller="dual", rho=0.0, model=summary["model"].iloc[1])).run(
+        Run(goal="central", axis="pitch", amplitude="high")
+    )
     assert r["accuracy"] == direct.metrics["accuracy"]
     assert summary["pitch high"].iloc[1] == r["accuracy"]
 

@@ -18,5 +18,7 @@ def test_the_model_and_the_arm_behind_it_delay_by_34_ms():
     t, y = model_step_response()
     assert centroid_delay(t, y) == pytest.approx(servoj_delay(), abs=2e-4)
     t, y = arm_step_response(servoj=True)
-    assert centroid_delay(t, y) == pytest.approx(servoj_delay(), abs=1.0 / 1200.0 + 2e-4)  # the filter takes the IK output one step later
+    assert centroid_delay(t, y) == pytest.approx(
+        servoj_delay(), abs=1.0 / 1200.0 + 2e-4
+    )  # the filter takes the IK output one step later
     assert y.max() < 1.01

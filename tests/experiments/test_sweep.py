@@ -4,7 +4,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from drake_duallqr.experiments.sweep import RESULT_COLUMNS, SweepSpec, plan_runs, read_results, run_id, run_sweep, sweep_spec
+from drake_duallqr.experiments.sweep import (
+    RESULT_COLUMNS,
+    SweepSpec,
+    plan_runs,
+    read_results,
+    run_id,
+    run_sweep,
+    sweep_spec,
+)
 
 
 def tiny(**kw):
@@ -87,9 +95,19 @@ def test_beyond_the_paper_options_are_seeded_and_recorded(tmp_path):
 def test_ablation_table_on_a_tiny_design(tmp_path):
     from drake_duallqr.experiments.ablation import ablation_table, run_ablation
 
-    df = run_ablation(tmp_path, variants=["kinematic 6 Hz (paper preset)", "+ InfLQR compute delay 1.1 ms (measured)"], workers=1, goals=("central",), oscillations=(("none", "none"), ("roll", "high")))
+    df = run_ablation(
+        tmp_path,
+        variants=["kinematic 6 Hz (paper preset)", "+ InfLQR compute delay 1.1 ms (measured)"],
+        workers=1,
+        goals=("central",),
+        oscillations=(("none", "none"), ("roll", "high")),
+    )
     assert len(df) == 2 * 2 * 2 and (tmp_path / "ablation.md").is_file()
-    base = df[df["variant"].str.startswith("kinematic") & (df["controller"] == "inf") & (df["axis"] == "roll")]["accuracy"].iloc[0]
-    slow = df[df["variant"].str.startswith("+ InfLQR") & (df["controller"] == "inf") & (df["axis"] == "roll")]["accuracy"].iloc[0]
+    base = df[df["variant"].str.startswith("kinematic") & (df["controller"] == "inf") & (df["axis"] == "roll")][
+        "accuracy"
+    ].iloc[0]
+    slow = df[df["variant"].str.startswith("+ InfLQR") & (df["controller"] == "inf") & (df["axis"] == "roll")][
+        "accuracy"
+    ].iloc[0]
     assert slow <= base  # a compute delay cannot help a tracking controller here
     assert "| + InfLQR compute delay 1.1 ms (measured) | orientation |" in ablation_table(df)

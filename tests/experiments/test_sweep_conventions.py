@@ -11,11 +11,27 @@ from drake_duallqr.experiments.sweep import SweepSpec, conventions_key, read_res
 
 
 def tiny(**kw):
-    return SweepSpec(**{**dict(controllers=("inf",), rhos=(0.0,), axes=("roll",), amplitudes=("high",), goals=("central",), include_none=False), **kw}).validate()
+    return SweepSpec(
+        **{
+            **dict(
+                controllers=("inf",),
+                rhos=(0.0,),
+                axes=("roll",),
+                amplitudes=("high",),
+                goals=("central",),
+                include_none=False,
+            ),
+            **kw,
+        }
+    ).validate()
 
 
 def test_run_ids_carry_the_conventions_the_runs_really_use():
-    assert run_id("paper", "dual", 0.0, "x", "high", "central") == run_id("paper", "dual", 0.0, "x", "high", "central", conventions_key(tiny())) == "paper|dual|+0.00|x|high|central"
+    assert (
+        run_id("paper", "dual", 0.0, "x", "high", "central")
+        == run_id("paper", "dual", 0.0, "x", "high", "central", conventions_key(tiny()))
+        == "paper|dual|+0.00|x|high|central"
+    )
     assert conventions_key(tiny(conventions=AUTHORS)) == "authors"
     assert conventions_key(tiny(conventions=PAPER.with_assignments(["ik=position"]))) == "paper+ik=position"
     assert run_id("paper", "dual", 0.0, "x", "high", "central", "authors") == "paper|dual|+0.00|x|high|central|authors"
@@ -69,6 +85,9 @@ def test_bad_convention_settings_are_one_line_errors(tmp_path):
     from drake_duallqr.conventions import shipped_model_path
 
     model.write_bytes(shipped_model_path(PAPER).read_bytes())
-    with pytest.raises(ValueError, match=f"model {model} was trained with frame_transform=proper, but the run's conventions say frame_transform=mirrored"):
+    with pytest.raises(
+        ValueError,
+        match=f"model {model} was trained with frame_transform=proper, but the run's conventions say frame_transform=mirrored",
+    ):
         run_sweep(tiny(conventions=AUTHORS, model=str(model)), tmp_path / "out", workers=1)
     assert not (tmp_path / "out").exists()

@@ -26,8 +26,18 @@ SAMPLE = (
     ("paper", "paper", {"controller": "inf", "rho": 0.0}, (("pitch", "high", "central"), ("none", "none", "z-"))),
     ("paper", "paper", {"controller": "single", "rho": -0.3}, (("yaw", "medium", "x+"), ("y", "low", "central"))),
     ("authors", "paper", {"controller": "dual", "rho": 0.0, "conventions": "authors"}, (("roll", "high", "central"),)),
-    ("authors", "paper", {"controller": "inf", "rho": 0.0, "conventions": "authors"}, (("yaw", "high", "central"), ("x", "low", "y-"), ("x", "high", "x-"))),
-    ("authors", "paper", {"controller": "single", "rho": -0.3, "conventions": "authors"}, (("pitch", "medium", "y+"), ("z", "high", "central"), ("roll", "high", "x-"))),
+    (
+        "authors",
+        "paper",
+        {"controller": "inf", "rho": 0.0, "conventions": "authors"},
+        (("yaw", "high", "central"), ("x", "low", "y-"), ("x", "high", "x-")),
+    ),
+    (
+        "authors",
+        "paper",
+        {"controller": "single", "rho": -0.3, "conventions": "authors"},
+        (("pitch", "medium", "y+"), ("z", "high", "central"), ("roll", "high", "x-")),
+    ),
     ("grasp", "grasp", {"controller": "dual", "rho": 0.0}, (("pendulum", 0.3, "central"),)),
 )
 
@@ -42,8 +52,11 @@ def _digest(*arrays) -> str:
 def _row(result) -> dict:
     """A run's metrics and status (floats exactly, as JSON's shortest round trip), and a
     digest of its whole log."""
-    row = {k: (float(v) if isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) else v)
-           for k, v in result.to_row().items() if k != "wall_time_s"}
+    row = {
+        k: (float(v) if isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) else v)
+        for k, v in result.to_row().items()
+        if k != "wall_time_s"
+    }
     row["log_sha256"] = _digest(result.t, result.x_WE, result.x_WT, result.x_WE_desired, result.u_W)
     return row
 
@@ -56,8 +69,21 @@ def sample_rows() -> list:
     for name, preset_name, overrides, runs in SAMPLE:
         station = Station(preset(preset_name, **overrides))
         for axis, level, goal in runs:
-            run = Run(goal=goal, release_angle=level) if axis == "pendulum" else Run(axis=axis, amplitude=level, goal=goal)
-            rows.append({"set": name, **{k: str(v) for k, v in overrides.items()}, "axis": axis, "level": str(level), "goal": goal, **_row(station.run(run))})
+            run = (
+                Run(goal=goal, release_angle=level)
+                if axis == "pendulum"
+                else Run(axis=axis, amplitude=level, goal=goal)
+            )
+            rows.append(
+                {
+                    "set": name,
+                    **{k: str(v) for k, v in overrides.items()},
+                    "axis": axis,
+                    "level": str(level),
+                    "goal": goal,
+                    **_row(station.run(run)),
+                }
+            )
     return rows
 
 
@@ -65,7 +91,12 @@ def execute_digest() -> dict:
     """``execute --robot sim --apple sim`` on a simulated clock: every command's digest."""
     from drake_duallqr.drivers.kinematics import tool_pose
     from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, simulated_interfaces
-    from drake_duallqr.hardware_station import HardwareStation, attach_simulated_apple, hardware_scenario, make_apple_source
+    from drake_duallqr.hardware_station import (
+        HardwareStation,
+        attach_simulated_apple,
+        hardware_scenario,
+        make_apple_source,
+    )
     from drake_duallqr.protocol import START_Q
 
     clock = SimulatedClock()
@@ -74,13 +105,21 @@ def execute_digest() -> dict:
     attach_simulated_apple(robot, source)
     result = HardwareStation(hardware_scenario(rho=-1.2), simulated_interfaces(robot), source, clock=clock).run()
     t, action, q = result.commands
-    return {"status": result.status, "ticks": len(t), "commands_sha256": _digest(t, q), "actions": sorted(set(map(str, action))),
-            "success": bool(result.metrics.get("success"))}
+    return {
+        "status": result.status,
+        "ticks": len(t),
+        "commands_sha256": _digest(t, q),
+        "actions": sorted(set(map(str, action))),
+        "success": bool(result.metrics.get("success")),
+    }
 
 
 def main() -> int:
-    doc = {"versions": {p: version(p) for p in ("drake", "numpy", "scipy", "scikit-learn")},
-           "rows": sample_rows(), "execute": execute_digest()}
+    doc = {
+        "versions": {p: version(p) for p in ("drake", "numpy", "scipy", "scikit-learn")},
+        "rows": sample_rows(),
+        "execute": execute_digest(),
+    }
     OUT.write_text(json.dumps(doc, indent=1) + "\n")
     print(f"wrote {OUT} ({len(doc['rows'])} runs)")
     return 0

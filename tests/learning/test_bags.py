@@ -41,11 +41,15 @@ def _tf_msg(parent, child, x, t):
         translation=T["geometry_msgs/msg/Vector3"](x=x[0], y=x[1], z=x[2]),
         rotation=T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]),
     )
-    stamped = T["geometry_msgs/msg/TransformStamped"](header=T["std_msgs/msg/Header"](stamp=_time(t), frame_id=parent), child_frame_id=child, transform=tr)
+    stamped = T["geometry_msgs/msg/TransformStamped"](
+        header=T["std_msgs/msg/Header"](stamp=_time(t), frame_id=parent), child_frame_id=child, transform=tr
+    )
     return T["tf2_msgs/msg/TFMessage"](transforms=[stamped])
 
 
-def write_pose_bag(path, t, x, topic="/tool_pose", storage=StoragePlugin.SQLITE3, msgtype="geometry_msgs/msg/PoseStamped"):
+def write_pose_bag(
+    path, t, x, topic="/tool_pose", storage=StoragePlugin.SQLITE3, msgtype="geometry_msgs/msg/PoseStamped"
+):
     with Writer(path, version=8, storage_plugin=storage) as writer:
         conn = writer.add_connection(topic, msgtype, typestore=STORE)
         for ti, xi in zip(t, x):
@@ -87,11 +91,23 @@ def test_tf_chain_via_a_base_frame(tmp_path):
     with Writer(tmp_path / "tf", version=8) as writer:
         static = writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=STORE)
         tf = writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=STORE)
-        writer.write(static, int(1000e9), STORE.serialize_cdr(_tf_msg("world", "base_link", X_world_base, 1000.0), "tf2_msgs/msg/TFMessage"))
+        writer.write(
+            static,
+            int(1000e9),
+            STORE.serialize_cdr(_tf_msg("world", "base_link", X_world_base, 1000.0), "tf2_msgs/msg/TFMessage"),
+        )
         for ti, xi in zip(t, x):
-            writer.write(tf, int((1000.0 + ti) * 1e9), STORE.serialize_cdr(_tf_msg("base_link", "tool0", xi, 1000.0 + ti), "tf2_msgs/msg/TFMessage"))
+            writer.write(
+                tf,
+                int((1000.0 + ti) * 1e9),
+                STORE.serialize_cdr(_tf_msg("base_link", "tool0", xi, 1000.0 + ti), "tf2_msgs/msg/TFMessage"),
+            )
             # An unrelated frame moving too: it must not add samples.
-            writer.write(tf, int((1000.0 + ti) * 1e9) + 1, STORE.serialize_cdr(_tf_msg("world", "camera", xi, 1000.0 + ti + 1e-3), "tf2_msgs/msg/TFMessage"))
+            writer.write(
+                tf,
+                int((1000.0 + ti) * 1e9) + 1,
+                STORE.serialize_cdr(_tf_msg("world", "camera", xi, 1000.0 + ti + 1e-3), "tf2_msgs/msg/TFMessage"),
+            )
     t_read, x_read = read_bag_poses(tmp_path / "tf", "tool0", frame="world")
     assert len(t_read) == len(t)
     np.testing.assert_allclose(x_read[:, :3], compose_pose(X_world_base, x)[:, :3], atol=1e-9)
@@ -106,9 +122,14 @@ def test_bad_bags_give_one_line_errors(tmp_path):
         (lambda: read_bag_poses(good, "/missing"), r"no topic /missing \(topics: /tool_pose\)"),
         (lambda: read_bag_poses(good, "tool0", frame="base_link"), "no topic tool0 and no /tf"),
         (lambda: read_bag_poses(good, "/tool_pose", frame="world"), "in frame 'base_link', not 'world'"),
-        (lambda: read_bag_poses(write_pose_bag(tmp_path / "few", t[:5], x[:5]), "/tool_pose"), "5 poses on /tool_pose; at least 10"),
-        (lambda: read_bag_poses(write_pose_bag(tmp_path / "str", t, x, msgtype="std_msgs/msg/String"), "/tool_pose"),
-         "has type std_msgs/msg/String; expected geometry_msgs/msg/PoseStamped"),
+        (
+            lambda: read_bag_poses(write_pose_bag(tmp_path / "few", t[:5], x[:5]), "/tool_pose"),
+            "5 poses on /tool_pose; at least 10",
+        ),
+        (
+            lambda: read_bag_poses(write_pose_bag(tmp_path / "str", t, x, msgtype="std_msgs/msg/String"), "/tool_pose"),
+            "has type std_msgs/msg/String; expected geometry_msgs/msg/PoseStamped",
+        ),
         (lambda: read_bag_poses(tmp_path / "nothing", "/tool_pose"), "bag not found"),
         (lambda: demonstrations_from_bags([good], "/tool_pose"), "at least 2 are needed"),
         (lambda: demonstrations_from_bags([good, good], "/tool_pose"), "two bags are named 'good'"),
@@ -123,7 +144,9 @@ def test_bad_bags_give_one_line_errors(tmp_path):
 
 def test_cli_from_bags_to_a_trained_model(tmp_path, capsys):
     demos = _demo(seed=1, n=6)
-    bags = [str(write_pose_bag(tmp_path / f"demo{i}", t, x, storage=StoragePlugin.MCAP)) for i, (t, x) in enumerate(demos)]
+    bags = [
+        str(write_pose_bag(tmp_path / f"demo{i}", t, x, storage=StoragePlugin.MCAP)) for i, (t, x) in enumerate(demos)
+    ]
     out = tmp_path / "demos.parquet"
     assert main(["demos", "--from-bag", *bags, "--topic", "/tool_pose", "--out", str(out), "--json"]) == 0
     stats = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

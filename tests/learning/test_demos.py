@@ -12,8 +12,8 @@ from drake_duallqr.learning.demos import (
     write_demonstration_table,
 )
 from drake_duallqr.learning.synthetic import generate_demonstrations
-from drake_duallqr.protocol import CENTRAL_GOAL
 from drake_duallqr.poses import relative_pose
+from drake_duallqr.protocol import CENTRAL_GOAL
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +134,9 @@ def test_generator_spreads_are_options_with_the_same_draws():
     from drake_duallqr.learning.synthetic import GOAL_SPREAD, NOMINAL_START_POSE, START_SPREAD
 
     base = generate_demonstrations(5, seed=2)
-    pd.testing.assert_frame_equal(base, generate_demonstrations(5, seed=2, start_spread=START_SPREAD.copy(), goal_spread=list(GOAL_SPREAD)))
+    pd.testing.assert_frame_equal(
+        base, generate_demonstrations(5, seed=2, start_spread=START_SPREAD.copy(), goal_spread=list(GOAL_SPREAD))
+    )
     still = generate_demonstrations(5, seed=2, start_spread=np.zeros(6))
     np.testing.assert_array_equal(still["t"].to_numpy(), base["t"].to_numpy())  # same draws, same timing
     first = still.groupby("demo").head(1)[["x", "y", "z", "roll", "pitch", "yaw"]].to_numpy()
@@ -143,15 +145,28 @@ def test_generator_spreads_are_options_with_the_same_draws():
     pitch = []
     for wide in (0.0, 0.3):
         df = generate_demonstrations(30, seed=2, goal_spread=np.r_[GOAL_SPREAD[:4], wide, GOAL_SPREAD[5]])
-        pitch.append(np.array([relative_pose(g[POSE_COLUMNS].to_numpy()[0], g[POSE_COLUMNS].to_numpy()[-1])[4] for _, g in df.groupby("demo")]))
+        pitch.append(
+            np.array(
+                [
+                    relative_pose(g[POSE_COLUMNS].to_numpy()[0], g[POSE_COLUMNS].to_numpy()[-1])[4]
+                    for _, g in df.groupby("demo")
+                ]
+            )
+        )
     assert np.abs(pitch[0] - CENTRAL_GOAL[4]).max() < 0.01 and 0.2 < np.abs(pitch[1] - CENTRAL_GOAL[4]).max() <= 0.31
 
 
-@pytest.mark.parametrize("kw, message", [
-    ({"start_spread": [0.1] * 5}, r"start_spread must be 6 finite half-ranges >= 0 \(x, y, z, roll, pitch, yaw\), got \[0.1, 0.1, 0.1, 0.1, 0.1\]"),
-    ({"goal_spread": [0.1] * 5 + [-0.1]}, "goal_spread must be 6 finite half-ranges >= 0"),
-    ({"goal_spread": [np.nan] * 6}, "goal_spread must be 6 finite"),
-])
+@pytest.mark.parametrize(
+    "kw, message",
+    [
+        (
+            {"start_spread": [0.1] * 5},
+            r"start_spread must be 6 finite half-ranges >= 0 \(x, y, z, roll, pitch, yaw\), got \[0.1, 0.1, 0.1, 0.1, 0.1\]",
+        ),
+        ({"goal_spread": [0.1] * 5 + [-0.1]}, "goal_spread must be 6 finite half-ranges >= 0"),
+        ({"goal_spread": [np.nan] * 6}, "goal_spread must be 6 finite"),
+    ],
+)
 def test_bad_generator_spreads_are_one_line(kw, message):
     with pytest.raises(ValueError, match=message):
         generate_demonstrations(2, **kw)

@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
 
-from drake_duallqr.learning.gaussians import check_spd, gmm_log_likelihood, gmr, lintrans, product_of_gaussians, spd_inverse
+from drake_duallqr.learning.gaussians import (
+    check_spd,
+    gmm_log_likelihood,
+    gmr,
+    lintrans,
+    product_of_gaussians,
+    spd_inverse,
+)
 
 
 def random_spd(rng, d, scale=1.0):

@@ -39,7 +39,9 @@ def test_one_component_has_no_spread():
     rng = np.random.default_rng(0)
     S, m = random_spd(rng, 4), rng.normal(size=4)
     t = np.array([-1.0, 0.3, 2.0])
-    np.testing.assert_array_equal(gmr(np.ones(1), m[None], S[None], t, covariance="moment_matched")[1], gmr(np.ones(1), m[None], S[None], t)[1])
+    np.testing.assert_array_equal(
+        gmr(np.ones(1), m[None], S[None], t, covariance="moment_matched")[1], gmr(np.ones(1), m[None], S[None], t)[1]
+    )
 
 
 def test_moment_matched_is_the_mixture_covariance(mixture):
@@ -62,7 +64,9 @@ def test_moment_matched_agrees_with_a_monte_carlo_of_the_joint_mixture():
     rng = np.random.default_rng(7)
     priors = np.array([0.5, 0.5])
     means = np.array([[0.0, -1.0, 0.5], [0.0, 1.0, -0.5]])
-    covs = np.array([[[1.0, 0.3, 0.0], [0.3, 0.2, 0.05], [0.0, 0.05, 0.1]], [[1.0, -0.2, 0.1], [-0.2, 0.3, 0.0], [0.1, 0.0, 0.15]]])
+    covs = np.array(
+        [[[1.0, 0.3, 0.0], [0.3, 0.2, 0.05], [0.0, 0.05, 0.1]], [[1.0, -0.2, 0.1], [-0.2, 0.3, 0.0], [0.1, 0.0, 0.15]]]
+    )
     n = 2_000_000
     comp = rng.choice(2, size=n, p=priors)
     X = np.empty((n, 3))
@@ -87,7 +91,9 @@ def test_on_the_shipped_model_precisions_differ_as_reported():
         m, c = model.marginal(j)
         _, paper = gmr(model.priors, m, c, model.time_axis)
         _, mm = gmr(model.priors, m, c, model.time_axis, covariance="moment_matched")
-        ratios.append(np.diagonal(np.linalg.inv(paper), axis1=1, axis2=2) / np.diagonal(np.linalg.inv(mm), axis1=1, axis2=2))
+        ratios.append(
+            np.diagonal(np.linalg.inv(paper), axis1=1, axis2=2) / np.diagonal(np.linalg.inv(mm), axis1=1, axis2=2)
+        )
     r = np.concatenate(ratios).ravel()
     assert np.all(r >= 1.0 - 1e-9)  # moment matching can only widen
     assert 1.0 < np.median(r) < 1.5 and r.max() > 2.0

@@ -19,7 +19,9 @@ def random_spd(rng, D, low=1e-3, high=1.0):
 def random_mixture(rng, J, K):
     """A random J-frame, K-component mixture over [t, pose]: priors, means, covariances."""
     priors = rng.dirichlet(np.ones(K))
-    means = np.concatenate([np.broadcast_to(np.linspace(10, 90, K)[:, None], (J, K, 1)), rng.normal(0, 0.3, (J, K, 6))], axis=2)
+    means = np.concatenate(
+        [np.broadcast_to(np.linspace(10, 90, K)[:, None], (J, K, 1)), rng.normal(0, 0.3, (J, K, 6))], axis=2
+    )
     covs = np.stack([[random_spd(rng, 7) for _ in range(K)] for _ in range(J)])
     covs[..., 0, 0] += 100.0  # time spread of a component, percent^2
     return priors, means, covs
@@ -49,7 +51,10 @@ def test_one_frame_one_component_is_the_conditional_gaussian():
     mu_hand = m[1:] + S[1:, 0] * (t - m[0]) / S[0, 0]
     sigma_hand = S[1:, 1:] - np.outer(S[1:, 0], S[1:, 0]) / S[0, 0]
     fast = ProductGmr([1.0], m[None, None], S[None, None])
-    for mu, sigma in (product_gmr([1.0], m[None, None], S[None, None], np.zeros((1, 6)), t), fast.regress(t, np.zeros((1, 6)))):
+    for mu, sigma in (
+        product_gmr([1.0], m[None, None], S[None, None], np.zeros((1, 6)), t),
+        fast.regress(t, np.zeros((1, 6))),
+    ):
         np.testing.assert_allclose(mu, mu_hand, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(sigma, sigma_hand, rtol=1e-12, atol=1e-14)
 
@@ -106,7 +111,9 @@ def test_fast_path_matches_the_reference(J, K):
             np.testing.assert_allclose(sigma, sigma_ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(sigma_ref)))
 
 
-@pytest.mark.parametrize("transform, covariance", [("mirrored", "paper"), ("proper", "moment_matched"), ("mirrored", "moment_matched")])
+@pytest.mark.parametrize(
+    "transform, covariance", [("mirrored", "paper"), ("proper", "moment_matched"), ("mirrored", "moment_matched")]
+)
 def test_fast_path_matches_the_reference_under_the_authors_conventions(transform, covariance):
     rng = np.random.default_rng(17)
     for J, K in ((2, 5), (3, 2)):
@@ -128,7 +135,10 @@ def test_the_conventions_change_nothing_where_they_cannot():
     x = random_frames(rng, 2)
     x[:, 3:] = 0.0
     for args in ((), ("mirrored",)):
-        np.testing.assert_array_equal(ProductGmr(priors, means, covs, *args).regress(40.0, x)[1], ProductGmr(priors, means, covs).regress(40.0, x)[1])
+        np.testing.assert_array_equal(
+            ProductGmr(priors, means, covs, *args).regress(40.0, x)[1],
+            ProductGmr(priors, means, covs).regress(40.0, x)[1],
+        )
     one = random_mixture(rng, 2, 1)
     a, b = ProductGmr(*one, covariance="moment_matched").regress(40.0, x), ProductGmr(*one).regress(40.0, x)
     np.testing.assert_array_equal(a[0], b[0])

@@ -4,9 +4,16 @@ from scipy.stats import multivariate_normal
 from sklearn.mixture import GaussianMixture
 
 from drake_duallqr.learning.demos import demonstrations_from_table
-from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.gaussians import spd_inverse
-from drake_duallqr.learning.tpgmm import FORMAT_VERSION, default_model_path, fit_tpgmm, kbins_init, load_model, select_components
+from drake_duallqr.learning.synthetic import generate_demonstrations
+from drake_duallqr.learning.tpgmm import (
+    FORMAT_VERSION,
+    default_model_path,
+    fit_tpgmm,
+    kbins_init,
+    load_model,
+    select_components,
+)
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +40,15 @@ def test_em_really_starts_from_kbins(demos):
     """One EM iteration by sklearn equals one hand-written EM step from the k-bins start."""
     X = demos.encoding()
     w, m, c = kbins_init(X, demos.n_demos, 3, reg=1e-6)
-    gm = GaussianMixture(3, covariance_type="full", reg_covar=1e-6, max_iter=1, weights_init=w, means_init=m, precisions_init=spd_inverse(c))
+    gm = GaussianMixture(
+        3,
+        covariance_type="full",
+        reg_covar=1e-6,
+        max_iter=1,
+        weights_init=w,
+        means_init=m,
+        precisions_init=spd_inverse(c),
+    )
     import warnings
 
     with warnings.catch_warnings():

@@ -8,8 +8,8 @@ from scipy.stats import multivariate_normal
 from sklearn.mixture import GaussianMixture
 
 from drake_duallqr.learning.demos import Demonstrations, demonstrations_from_table
-from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.gaussians import spd_inverse
+from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import AUTHORS_FIT_OPTIONS, fit_tpgmm, load_model, random_init
 from drake_duallqr.poses import encode_in_frame
 
@@ -31,7 +31,9 @@ def test_mirrored_encoding_changes_the_positions_only(demos):
     prop, mir = demos.in_frames(), demos.in_frames(transform="mirrored")
     np.testing.assert_array_equal(mir[..., 3:], prop[..., 3:])
     f = demos.frames()
-    np.testing.assert_allclose(mir[..., :3], encode_in_frame(demos.x_W[:, None], f[:, :, None], "mirrored")[..., :3], atol=0)
+    np.testing.assert_allclose(
+        mir[..., :3], encode_in_frame(demos.x_W[:, None], f[:, :, None], "mirrored")[..., :3], atol=0
+    )
     assert np.max(np.abs(mir[..., :3] - prop[..., :3])) > 0.05
     # The end frame is each demonstration's last pose: both put it at the origin.
     np.testing.assert_allclose(mir[:, 1, -1], 0.0, atol=1e-15)
@@ -57,7 +59,9 @@ def test_cross_pairing_is_every_start_with_every_end(demos):
             np.testing.assert_array_equal(cross[e, s, :, :7], matched[s, :, :7])
             np.testing.assert_array_equal(cross[e, s, :, 7:], matched[e, :, 7:])
     np.testing.assert_array_equal(cross[np.arange(M), np.arange(M)], matched)
-    with pytest.raises(ValueError, match="cross pairing pairs start and end frames only; it takes no extra frames \\(got 1\\)"):
+    with pytest.raises(
+        ValueError, match="cross pairing pairs start and end frames only; it takes no extra frames \\(got 1\\)"
+    ):
         demos.encoding(extra_frames=np.zeros((M, 1, 6)), pairing="cross")
     with pytest.raises(ValueError, match="pairing must be one of matched, cross, got 'all'"):
         demos.encoding(pairing="all")
@@ -71,7 +75,9 @@ def test_cross_pairing_fits_m_squared_sequences_from_kbins(demos):
 
 def test_random_init_is_pbdlibs_random_start():
     rng = np.random.default_rng(0)
-    X = rng.normal(size=(5000, 3)) @ np.array([[1.0, 0.3, 0.0], [0.0, 2.0, 0.5], [0.0, 0.0, 0.5]]) + np.array([1.0, -2.0, 3.0])
+    X = rng.normal(size=(5000, 3)) @ np.array([[1.0, 0.3, 0.0], [0.0, 2.0, 0.5], [0.0, 0.0, 0.5]]) + np.array(
+        [1.0, -2.0, 3.0]
+    )
     C = (X - X.mean(axis=0)).T @ (X - X.mean(axis=0)) / (len(X) - 1)
     w, m, c = random_init(X, 4000, reg=1e-8, rng=1)
     np.testing.assert_array_equal(w, 1.0 / 4000)
@@ -147,7 +153,17 @@ def test_gaussian_mixture_from_random_start_converges_like_sklearn_alone(demos):
     fit equals sklearn's GaussianMixture given the same start."""
     X = demos.encoding()
     w, m, c = random_init(X, 3, 1e-8, np.random.default_rng(6))
-    gm = GaussianMixture(3, covariance_type="full", reg_covar=1e-8, max_iter=200, tol=1e-6, weights_init=w, means_init=m, precisions_init=spd_inverse(c), random_state=6)
+    gm = GaussianMixture(
+        3,
+        covariance_type="full",
+        reg_covar=1e-8,
+        max_iter=200,
+        tol=1e-6,
+        weights_init=w,
+        means_init=m,
+        precisions_init=spd_inverse(c),
+        random_state=6,
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         gm.fit(X)

@@ -54,7 +54,13 @@ def cli_main(capfd):
 
 def cli_proc(*args, timeout=300, **kw) -> CliResult:
     """``duallqr ARGS`` as a separate process."""
-    r = subprocess.run([sys.executable, "-m", "drake_duallqr.cli", *map(str, args)], capture_output=True, text=True, timeout=timeout, **kw)
+    r = subprocess.run(
+        [sys.executable, "-m", "drake_duallqr.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        **kw,
+    )
     return CliResult(r.returncode, r.stdout, r.stderr)
 
 
@@ -107,7 +113,9 @@ def tools():
     """The helpers above for test modules (conftest is not importable under importlib mode)."""
     from types import SimpleNamespace
 
-    return SimpleNamespace(cli_proc=cli_proc, children=children, descendants=descendants, alive=alive, wait_for=wait_for)
+    return SimpleNamespace(
+        cli_proc=cli_proc, children=children, descendants=descendants, alive=alive, wait_for=wait_for
+    )
 
 
 # ----------------------------------------------------------------------------- files
@@ -141,7 +149,12 @@ def read_only_dir(tmp_path):
         yield d
         d.chmod(0o755)
         return
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "duallqr-test", str(d)], capture_output=True).returncode != 0:
+    if (
+        subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=1m", "duallqr-test", str(d)], capture_output=True
+        ).returncode
+        != 0
+    ):
         pytest.skip("root without mount(8): no way to make a read-only directory here")
     try:
         (d / "kept.txt").write_text("keep me")

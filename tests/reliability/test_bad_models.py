@@ -49,25 +49,85 @@ def _flip(b):
 
 # (id, make(tmp_path, arrays) -> path, expected message regex)
 CASES = [
-    ("not_a_zip", lambda tp, a: _bytes(tp, b"definitely not a zip"), r"cannot read model file .*bad\.npz: not a valid \.npz \(ValueError\)"),
+    (
+        "not_a_zip",
+        lambda tp, a: _bytes(tp, b"definitely not a zip"),
+        r"cannot read model file .*bad\.npz: not a valid \.npz \(ValueError\)",
+    ),
     ("empty", lambda tp, a: _bytes(tp, b""), r"not a valid \.npz \(EOFError\)"),
-    ("truncated", lambda tp, a: _bytes(tp, _shipped_bytes()[: len(_shipped_bytes()) // 2]), r"not a valid \.npz \(BadZipFile\)"),
+    (
+        "truncated",
+        lambda tp, a: _bytes(tp, _shipped_bytes()[: len(_shipped_bytes()) // 2]),
+        r"not a valid \.npz \(BadZipFile\)",
+    ),
     ("corrupt_bytes", lambda tp, a: _bytes(tp, _flip(_shipped_bytes())), r"not a valid \.npz \(BadZipFile\)"),
-    ("pickled_objects", lambda tp, a: _npz(tp, a, priors=np.array([object()] * 6, dtype=object)), r"not a valid \.npz \(ValueError\)"),
-    ("format_version_99", lambda tp, a: _npz(tp, a, format_version=np.array(99)), r"has format version 99; this program reads version 1"),
-    ("format_version_1_5", lambda tp, a: _npz(tp, a, format_version=np.array(1.5)), r"has format version 1\.5; this program reads version 1"),
-    ("format_version_array", lambda tp, a: _npz(tp, a, format_version=np.array([1, 1])), r"'format_version' must be a single number, got an array of shape \(2,\)"),
-    ("format_version_text", lambda tp, a: _npz(tp, a, format_version=np.array("one")), r"'format_version' holds <U3 values, expected numbers"),
+    (
+        "pickled_objects",
+        lambda tp, a: _npz(tp, a, priors=np.array([object()] * 6, dtype=object)),
+        r"not a valid \.npz \(ValueError\)",
+    ),
+    (
+        "format_version_99",
+        lambda tp, a: _npz(tp, a, format_version=np.array(99)),
+        r"has format version 99; this program reads version 1",
+    ),
+    (
+        "format_version_1_5",
+        lambda tp, a: _npz(tp, a, format_version=np.array(1.5)),
+        r"has format version 1\.5; this program reads version 1",
+    ),
+    (
+        "format_version_array",
+        lambda tp, a: _npz(tp, a, format_version=np.array([1, 1])),
+        r"'format_version' must be a single number, got an array of shape \(2,\)",
+    ),
+    (
+        "format_version_text",
+        lambda tp, a: _npz(tp, a, format_version=np.array("one")),
+        r"'format_version' holds <U3 values, expected numbers",
+    ),
     ("missing_priors", lambda tp, a: _npz(tp, a, priors=None), r"lacks arrays: priors"),
-    ("not_positive_definite", lambda tp, a: _npz(tp, a, covariances=_indefinite(a["covariances"])), r"covariance 2 is not positive definite \(smallest eigenvalue -"),
-    ("zero_covariance", lambda tp, a: _npz(tp, a, covariances=np.concatenate([a["covariances"][:5], np.zeros((1, 13, 13))])), r"covariance 5 is not positive definite \(smallest eigenvalue 0\)"),
-    ("asymmetric_covariance", lambda tp, a: _npz(tp, a, covariances=a["covariances"] + 1e-3 * np.triu(np.ones((13, 13)), 1)), r"covariance is not symmetric \(max asymmetry 0\.001\)"),
-    ("covariance_shape", lambda tp, a: _npz(tp, a, covariances=a["covariances"][:, :12, :13]), r"inconsistent model shapes: priors \(6,\), means \(6, 13\), covariances \(6, 12, 13\)"),
-    ("covariance_text", lambda tp, a: _npz(tp, a, covariances=np.array(["a"])), r"'covariances' holds <U1 values, expected numbers"),
-    ("nan_mean", lambda tp, a: _npz(tp, a, means=np.where(np.arange(13) == 3, np.nan, a["means"])), r"'means' has NaN/inf entries"),
-    ("priors_sum", lambda tp, a: _npz(tp, a, priors=a["priors"] * 2), r"priors must be positive and sum to 1 \(sum 2\)"),
+    (
+        "not_positive_definite",
+        lambda tp, a: _npz(tp, a, covariances=_indefinite(a["covariances"])),
+        r"covariance 2 is not positive definite \(smallest eigenvalue -",
+    ),
+    (
+        "zero_covariance",
+        lambda tp, a: _npz(tp, a, covariances=np.concatenate([a["covariances"][:5], np.zeros((1, 13, 13))])),
+        r"covariance 5 is not positive definite \(smallest eigenvalue 0\)",
+    ),
+    (
+        "asymmetric_covariance",
+        lambda tp, a: _npz(tp, a, covariances=a["covariances"] + 1e-3 * np.triu(np.ones((13, 13)), 1)),
+        r"covariance is not symmetric \(max asymmetry 0\.001\)",
+    ),
+    (
+        "covariance_shape",
+        lambda tp, a: _npz(tp, a, covariances=a["covariances"][:, :12, :13]),
+        r"inconsistent model shapes: priors \(6,\), means \(6, 13\), covariances \(6, 12, 13\)",
+    ),
+    (
+        "covariance_text",
+        lambda tp, a: _npz(tp, a, covariances=np.array(["a"])),
+        r"'covariances' holds <U1 values, expected numbers",
+    ),
+    (
+        "nan_mean",
+        lambda tp, a: _npz(tp, a, means=np.where(np.arange(13) == 3, np.nan, a["means"])),
+        r"'means' has NaN/inf entries",
+    ),
+    (
+        "priors_sum",
+        lambda tp, a: _npz(tp, a, priors=a["priors"] * 2),
+        r"priors must be positive and sum to 1 \(sum 2\)",
+    ),
     ("rate_zero", lambda tp, a: _npz(tp, a, rate_hz=np.array(0.0)), r"rate_hz must be > 0"),
-    ("one_step_time_axis", lambda tp, a: _npz(tp, a, time_axis=np.array([0.0])), r"time_axis must be increasing with at least 2 steps"),
+    (
+        "one_step_time_axis",
+        lambda tp, a: _npz(tp, a, time_axis=np.array([0.0])),
+        r"time_axis must be increasing with at least 2 steps",
+    ),
     ("frame_count", lambda tp, a: _npz(tp, a, n_frames=np.array(3)), r"n_frames 3 does not match means of width 13"),
     ("missing_file", lambda tp, a: tp / "nowhere.npz", r"model file not found: .*nowhere\.npz"),
     ("directory", lambda tp, a: (tp / "m.npz").mkdir() or tp / "m.npz", r"model file is a directory: .*m\.npz"),
@@ -87,7 +147,9 @@ def test_simulate_refuses_a_bad_model_before_running(tmp_path, arrays, cli_main)
     replay = tmp_path / "replay.html"
     replay.write_text("previous replay")
     line = cli_main("simulate", "--model", path, "--record", replay).one_line_error()
-    assert re.search(r"duallqr simulate: error: model file .*bad\.npz: covariance 2 is not positive definite", line), line
+    assert re.search(r"duallqr simulate: error: model file .*bad\.npz: covariance 2 is not positive definite", line), (
+        line
+    )
     assert replay.read_text() == "previous replay"
 
 

@@ -54,7 +54,9 @@ def test_a_model_rewritten_while_the_sweep_runs_changes_none_of_its_rows(tmp_pat
     pd.testing.assert_frame_equal(_rows(tmp_path / "s"), _rows(tmp_path / "ref"), check_exact=True)
     # and the difference is real: the other model gives other rows
     run_sweep(SweepSpec(**TINY, model=str(other_model)), tmp_path / "other", workers=1)
-    assert not _rows(tmp_path / "other")[["accuracy", "translation_m"]].equals(_rows(tmp_path / "ref")[["accuracy", "translation_m"]])
+    assert not _rows(tmp_path / "other")[["accuracy", "translation_m"]].equals(
+        _rows(tmp_path / "ref")[["accuracy", "translation_m"]]
+    )
 
 
 def test_the_sweep_runs_from_a_private_copy_hidden_from_readers(tmp_path):
@@ -80,7 +82,7 @@ def test_two_writers_of_one_output_at_once_both_succeed_and_the_file_is_one_of_t
                     f.write(text[: len(text) // 2])
                     f.flush()
                     barrier.wait(timeout=10)  # both are half-way through their file
-                    f.write(text[len(text) // 2:])
+                    f.write(text[len(text) // 2 :])
                 barrier.wait(timeout=10)
         except Exception as exc:  # noqa: BLE001 - the test reports any failure
             errors.append(exc)
@@ -166,11 +168,25 @@ def test_a_second_sweep_in_a_directory_a_sweep_is_running_in_is_refused(tmp_path
 
     out = tmp_path / "s"
     out.mkdir()
-    one = ["--controllers", "dual", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+    one = [
+        "--controllers",
+        "dual",
+        "--axes",
+        "x",
+        "--amplitudes",
+        "high",
+        "--goals",
+        "central",
+        "--workers",
+        "1",
+        "--quiet",
+    ]
     with locked(out):  # as a running sweep holds it
         line = refused("sweep", "--rho=0", *one, "--out", out, keep=[out])
-    assert line.endswith("another sweep is running in '" + str(out) + "': wait for it to end, or choose another --out "
-                         "(two sweeps in one directory would run every run twice)"), line
+    assert line.endswith(
+        "another sweep is running in '" + str(out) + "': wait for it to end, or choose another --out "
+        "(two sweeps in one directory would run every run twice)"
+    ), line
     with locked(out):
         with pytest.raises(ValueError, match="another sweep is running"):
             run_sweep(SweepSpec(**TINY), out, workers=1)

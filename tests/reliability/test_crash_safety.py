@@ -17,11 +17,46 @@ from drake_duallqr.experiments.sweep import plan_runs, read_results, run_id, swe
 
 # 2 controllers x 5 rho x (none, x high) x 1 goal = 20 runs in 10 chunks: long enough
 # to be killed in the middle, short enough for a test.
-ARGS = ["sweep", "--controllers", "dual,single", "--rho=-1,-0.5,0,0.5,1", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--quiet"]
-SPEC = sweep_spec("paper", controllers=("dual", "single"), rhos=(-1.0, -0.5, 0.0, 0.5, 1.0), axes=("x",), amplitudes=("high",), goals=("central",))
+ARGS = [
+    "sweep",
+    "--controllers",
+    "dual,single",
+    "--rho=-1,-0.5,0,0.5,1",
+    "--axes",
+    "x",
+    "--amplitudes",
+    "high",
+    "--goals",
+    "central",
+    "--quiet",
+]
+SPEC = sweep_spec(
+    "paper",
+    controllers=("dual", "single"),
+    rhos=(-1.0, -0.5, 0.0, 0.5, 1.0),
+    axes=("x",),
+    amplitudes=("high",),
+    goals=("central",),
+)
 # A 6-run sweep (3 chunks) for the kills inside a write, one worker.
-SMALL_ARGS = ["sweep", "--controllers", "dual", "--rho=-1,0,1", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--quiet", "--workers", "1"]
-SMALL_SPEC = sweep_spec("paper", controllers=("dual",), rhos=(-1.0, 0.0, 1.0), axes=("x",), amplitudes=("high",), goals=("central",))
+SMALL_ARGS = [
+    "sweep",
+    "--controllers",
+    "dual",
+    "--rho=-1,0,1",
+    "--axes",
+    "x",
+    "--amplitudes",
+    "high",
+    "--goals",
+    "central",
+    "--quiet",
+    "--workers",
+    "1",
+]
+SMALL_SPEC = sweep_spec(
+    "paper", controllers=("dual",), rhos=(-1.0, 0.0, 1.0), axes=("x",), amplitudes=("high",), goals=("central",)
+)
 
 
 def _expected_ids(spec):
@@ -41,7 +76,12 @@ def check_complete(out: Path, spec):
 
 
 def _start(args, out):
-    return subprocess.Popen([sys.executable, "-m", "drake_duallqr.cli", *args, "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "drake_duallqr.cli", *args, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _reap(tools, pids):
@@ -164,7 +204,12 @@ KILL_SCRIPT = textwrap.dedent(
 )
 def test_sigkill_of_the_parent_while_writing(tmp_path, cli_main, where, n, parts_left):
     out = tmp_path / "sweep"
-    p = subprocess.run([sys.executable, "-c", KILL_SCRIPT, where, str(n), *SMALL_ARGS, "--out", str(out)], capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [sys.executable, "-c", KILL_SCRIPT, where, str(n), *SMALL_ARGS, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == -signal.SIGKILL, p.stderr
     files = sorted(p.name for p in out.glob("*.parquet") if not p.name.startswith("."))
     assert len(files) == parts_left, files

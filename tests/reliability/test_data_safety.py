@@ -16,7 +16,19 @@ from drake_duallqr.learning.demos import read_demonstration_table
 from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import default_model_path
 
-ONE = ["--controllers", "dual", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+ONE = [
+    "--controllers",
+    "dual",
+    "--axes",
+    "x",
+    "--amplitudes",
+    "high",
+    "--goals",
+    "central",
+    "--workers",
+    "1",
+    "--quiet",
+]
 
 
 def test_rho_0_and_0_001_are_two_runs_each(tmp_path, cli_main):
@@ -32,12 +44,25 @@ def test_rho_0_and_0_001_are_two_runs_each(tmp_path, cli_main):
 
 @pytest.mark.parametrize(
     "rho, names, runs",
-    [("0,0,0.5", {}, 4), ("0,-0", {}, 2), ("0", {"--controllers": "dual,dual", "--goals": "central,central", "--axes": "x,x"}, 2)],
+    [
+        ("0,0,0.5", {}, 4),
+        ("0,-0", {}, 2),
+        ("0", {"--controllers": "dual,dual", "--goals": "central,central", "--axes": "x,x"}, 2),
+    ],
     ids=["rho_repeated", "minus_zero", "names_repeated"],
 )
 def test_repeated_list_entries_run_once(tmp_path, cli_main, rho, names, runs):
-    args = {"--controllers": "dual", "--axes": "x", "--amplitudes": "high", "--goals": "central", "--workers": "1", **names}
-    r = cli_main("sweep", f"--rho={rho}", *[v for kv in args.items() for v in kv], "--quiet", "--out", tmp_path / "s", "--json")
+    args = {
+        "--controllers": "dual",
+        "--axes": "x",
+        "--amplitudes": "high",
+        "--goals": "central",
+        "--workers": "1",
+        **names,
+    }
+    r = cli_main(
+        "sweep", f"--rho={rho}", *[v for kv in args.items() for v in kv], "--quiet", "--out", tmp_path / "s", "--json"
+    )
     assert r.rc == 0, r.err
     summary = json.loads(r.out.splitlines()[-1])
     assert summary["runs"] == summary["ran"] == runs
@@ -61,8 +86,11 @@ def test_a_model_retrained_in_place_is_not_resumed_into(tmp_path, cli_main, refu
     df.iloc[:2].to_parquet(part)  # the sweep was killed half-way ...
     assert cli_main("train", "--out", model, "-K", "5", "--quiet").rc == 0  # ... and the model retrained in place
     line = refused("sweep", "--rho=0,1", *ONE, "--out", out, "--model", model, keep=[out])
-    assert re.search(r"the model file '.*m\.npz' has changed since the sweep in '.*s' started \(sha256 \w{12} then, \w{12} now\): "
-                     r"its results would mix two models; to start fresh, choose another --out or delete '.*s'", line), line
+    assert re.search(
+        r"the model file '.*m\.npz' has changed since the sweep in '.*s' started \(sha256 \w{12} then, \w{12} now\): "
+        r"its results would mix two models; to start fresh, choose another --out or delete '.*s'",
+        line,
+    ), line
 
 
 def test_a_changed_preset_is_not_resumed_into(tmp_path, cli_main, refused):
@@ -72,14 +100,19 @@ def test_a_changed_preset_is_not_resumed_into(tmp_path, cli_main, refused):
     m["inputs"]["scenario"]["sha256"] = "0" * 64  # as if the paper preset had changed since
     (out / "_sweep.json").write_text(json.dumps(m))
     line = refused("sweep", "--rho=0,1", *ONE, "--out", out, keep=[out])
-    assert re.search(r"the scenario preset 'paper' has changed since the sweep .* started \(sha256 000000000000 then", line), line
+    assert re.search(
+        r"the scenario preset 'paper' has changed since the sweep .* started \(sha256 000000000000 then", line
+    ), line
 
 
 def test_another_design_is_not_resumed_into_and_the_message_names_what_differs(tmp_path, cli_main, refused):
     out = tmp_path / "s"
     _small_sweep(cli_main, out)
     line = refused("sweep", "--rho=0,2", *ONE, "--out", out, keep=[out])
-    assert re.search(r"holds a different sweep \(rhos \[0\.0, 1\.0\] there, \[0\.0, 2\.0\] here; see '.*_sweep\.json'\); to start fresh", line), line
+    assert re.search(
+        r"holds a different sweep \(rhos \[0\.0, 1\.0\] there, \[0\.0, 2\.0\] here; see '.*_sweep\.json'\); to start fresh",
+        line,
+    ), line
 
 
 def test_a_manifest_from_before_inputs_were_recorded_resumes_with_a_note(tmp_path, cli_main):
@@ -117,7 +150,9 @@ def test_parquet_rows_the_sweep_did_not_write_are_never_folded_in(tmp_path, file
     out.mkdir()
     pd.DataFrame({"run_id": ["mine-1", "mine-2"], "value": [1.0, 2.0]}).to_parquet(out / "mine.parquet")
     line = refused("sweep", "--rho=0", *ONE, "--out", out, keep=[out])
-    assert re.search(r"'.*s' holds Parquet files no sweep wrote \('mine\.parquet'\); a sweep would read them as its results", line), line
+    assert re.search(
+        r"'.*s' holds Parquet files no sweep wrote \('mine\.parquet'\); a sweep would read them as its results", line
+    ), line
 
 
 def test_demos_never_overwrites_its_input(tmp_path, refused):
@@ -162,7 +197,11 @@ def test_simulate_checks_every_output_before_the_run(tmp_path, monkeypatch, refu
     assert "cannot write --plot 'nodir/p.png': the directory 'nodir' does not exist" in line, line
 
 
-@pytest.mark.parametrize("option, name", [("--out", "samples.csv"), ("--plot", "plot.jpg"), ("--record", "replay")], ids=["samples_csv", "plot_jpg", "record_no_suffix"])
+@pytest.mark.parametrize(
+    "option, name",
+    [("--out", "samples.csv"), ("--plot", "plot.jpg"), ("--record", "replay")],
+    ids=["samples_csv", "plot_jpg", "record_no_suffix"],
+)
 def test_simulate_refuses_an_output_of_another_type(tmp_path, monkeypatch, refused, option, name):
     """Before: --out samples.csv received Parquet bytes, over the user's CSV."""
     monkeypatch.chdir(tmp_path)
@@ -192,7 +231,11 @@ def test_the_quick_preset_keeps_its_run_ids():
     """Two-decimal rhos keep their old ids, so results written before resume."""
     spec = sweep_spec("quick")
     assert run_id("paper", "dual", -1.5, "x", "high", "central") == "paper|dual|-1.50|x|high|central"
-    assert {run_id("paper", "inf", r, "none", "none", "y+") for r in spec.rhos} == {"paper|inf|-1.50|none|none|y+", "paper|inf|+0.00|none|none|y+", "paper|inf|+1.50|none|none|y+"}
+    assert {run_id("paper", "inf", r, "none", "none", "y+") for r in spec.rhos} == {
+        "paper|inf|-1.50|none|none|y+",
+        "paper|inf|+0.00|none|none|y+",
+        "paper|inf|+1.50|none|none|y+",
+    }
     # Distinct floats, distinct ids, each reading back as its value (tests/reliability/test_run_ids.py: all of them).
     a, b = (run_id("paper", "dual", r, "x", "high", "central").split("|")[2] for r in (0.1 + 0.2, 0.3))
     assert a != b and float(a) == 0.1 + 0.2 and float(b) == 0.3

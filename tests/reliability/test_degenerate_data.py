@@ -26,15 +26,23 @@ def _constant(df):
 
 
 CASES = {
-    "all_constant": (lambda g: pd.concat([_constant(g).assign(demo=i) for i in range(10)]),
-                     "none of the 10 demonstrations moves (each holds one pose throughout): there is no motion to learn"),
-    "constant_but_at_other_poses": (lambda g: pd.concat([_constant(g).assign(demo=i, x=0.3 + 0.01 * i) for i in range(10)]),
-                                    "none of the 10 demonstrations moves"),
-    "one_demonstration_repeated": (lambda g: pd.concat([g.assign(demo=i) for i in range(10)]),
-                                   "the 10 demonstrations are one trajectory repeated (identical after resampling): a TP-GMM "
-                                   "learns its variances from how demonstrations differ; at least 2 different ones are needed"),
-    "repeated_slower_and_later": (lambda g: pd.concat([g.assign(demo=1), g.assign(demo=2, t=g["t"] * 2), g.assign(demo=3, t=g["t"] + 5)]),
-                                  "the 3 demonstrations are one trajectory repeated"),
+    "all_constant": (
+        lambda g: pd.concat([_constant(g).assign(demo=i) for i in range(10)]),
+        "none of the 10 demonstrations moves (each holds one pose throughout): there is no motion to learn",
+    ),
+    "constant_but_at_other_poses": (
+        lambda g: pd.concat([_constant(g).assign(demo=i, x=0.3 + 0.01 * i) for i in range(10)]),
+        "none of the 10 demonstrations moves",
+    ),
+    "one_demonstration_repeated": (
+        lambda g: pd.concat([g.assign(demo=i) for i in range(10)]),
+        "the 10 demonstrations are one trajectory repeated (identical after resampling): a TP-GMM "
+        "learns its variances from how demonstrations differ; at least 2 different ones are needed",
+    ),
+    "repeated_slower_and_later": (
+        lambda g: pd.concat([g.assign(demo=1), g.assign(demo=2, t=g["t"] * 2), g.assign(demo=3, t=g["t"] + 5)]),
+        "the 3 demonstrations are one trajectory repeated",
+    ),
 }
 
 

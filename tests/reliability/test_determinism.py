@@ -10,7 +10,9 @@ from drake_duallqr.experiments.sweep import SweepSpec, read_results, run_sweep
 
 # 2 controllers x 1 rho x 2 oscillations (none, x high) x 1 goal = 4 runs in 2 chunks,
 # so workers=2 really runs the chunks in two processes.
-SPEC = SweepSpec(controllers=("dual", "inf"), rhos=(0.0,), axes=("x",), amplitudes=("high",), goals=("central",), seed=0)
+SPEC = SweepSpec(
+    controllers=("dual", "inf"), rhos=(0.0,), axes=("x",), amplitudes=("high",), goals=("central",), seed=0
+)
 
 
 def _canonical(out_dir) -> pd.DataFrame:

@@ -15,7 +15,9 @@ from drake_duallqr.learning.tpgmm import default_model_path
 
 
 def _cli(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "drake_duallqr.cli", *map(str, args)], stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "drake_duallqr.cli", *map(str, args)], stderr=subprocess.PIPE, text=True, **kw
+    )
 
 
 @pytest.mark.parametrize("argv", [["demos", "--stats"], ["show", "--json"], ["--help"]], ids=["demos", "show", "help"])
@@ -59,7 +61,23 @@ def test_a_full_disk_while_a_sweep_writes_a_part_is_one_line(tmp_path, cli_main,
 
     monkeypatch.setattr(pd.DataFrame, "to_parquet", full)
     out = tmp_path / "s"
-    r = cli_main("sweep", "--controllers", "dual", "--rho=0", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet", "--out", out)
+    r = cli_main(
+        "sweep",
+        "--controllers",
+        "dual",
+        "--rho=0",
+        "--axes",
+        "x",
+        "--amplitudes",
+        "high",
+        "--goals",
+        "central",
+        "--workers",
+        "1",
+        "--quiet",
+        "--out",
+        out,
+    )
     line = r.one_line_error()
     assert r.rc == 1 and re.search(r"cannot write '.*/s/part-\d+-\w+\.parquet': no space left on device", line), line
     assert not [p for p in out.iterdir() if p.suffix in (".parquet", ".tmp")]  # nothing half-written
@@ -73,7 +91,10 @@ def test_a_sweep_directory_holding_unrelated_parquet_is_one_line(tmp_path, files
     (out / "sub").mkdir()
     pd.DataFrame({"y": [3]}).to_parquet(out / "sub" / "more.parquet")
     line = refused("sweep", "--rho=0", "--goals", "central", "--out", out, keep=[out])
-    assert re.search(r"holds Parquet files no sweep wrote \('measurements\.parquet' and 1 more\); .*choose a new or empty --out", line), line
+    assert re.search(
+        r"holds Parquet files no sweep wrote \('measurements\.parquet' and 1 more\); .*choose a new or empty --out",
+        line,
+    ), line
 
 
 @pytest.fixture

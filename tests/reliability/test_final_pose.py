@@ -37,8 +37,11 @@ def test_a_200_pose_bag_at_20_hz_ends_at_its_last_pose(tmp_path):
                 stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((1000.0 + ti - sec) * 1e9)))
                 msg = T["geometry_msgs/msg/PoseStamped"](
                     header=T["std_msgs/msg/Header"](stamp=stamp, frame_id="base_link"),
-                    pose=T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=xi[0], y=xi[1], z=xi[2]),
-                                                     orientation=T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0])))
+                    pose=T["geometry_msgs/msg/Pose"](
+                        position=T["geometry_msgs/msg/Point"](x=xi[0], y=xi[1], z=xi[2]),
+                        orientation=T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]),
+                    ),
+                )
                 w.write(conn, int((1000.0 + ti) * 1e9), store.serialize_cdr(msg, "geometry_msgs/msg/PoseStamped"))
         return path
 

@@ -15,14 +15,31 @@ import pytest
 from drake_duallqr.experiments.sweep import read_results
 from drake_duallqr.learning.tpgmm import default_model_path
 
-ARGS = ["sweep", "--controllers", "dual,single,inf", "--rho=-1,-0.5,0,0.5,1", "--axes", "x,y", "--amplitudes", "high", "--goals", "central", "--quiet"]
+ARGS = [
+    "sweep",
+    "--controllers",
+    "dual,single,inf",
+    "--rho=-1,-0.5,0,0.5,1",
+    "--axes",
+    "x,y",
+    "--amplitudes",
+    "high",
+    "--goals",
+    "central",
+    "--quiet",
+]
 N_RUNS = 3 * 5 * 3
 
 
 def _start(args):
     # A session of its own: SIGINT to its process group reaches the workers too, as Ctrl-C would.
-    return subprocess.Popen([sys.executable, "-m", "drake_duallqr.cli", *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "drake_duallqr.cli", *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def _interrupt(tools, proc, ready):
@@ -47,7 +64,10 @@ def test_ctrl_c_during_a_sweep_says_how_to_resume_and_the_resume_completes(tmp_p
     assert proc.returncode == -signal.SIGINT
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in err, err  # before: a KeyboardInterrupt traceback per worker
-    m = re.fullmatch(rf"duallqr sweep: interrupted with (\d+) of {N_RUNS} runs saved in '.*s': rerun the same command to continue", lines[0])
+    m = re.fullmatch(
+        rf"duallqr sweep: interrupted with (\d+) of {N_RUNS} runs saved in '.*s': rerun the same command to continue",
+        lines[0],
+    )
     assert m, lines[0]
     kept = read_results(out)
     assert int(m.group(1)) == len(kept) > 0  # the count is what is on disk
@@ -64,7 +84,11 @@ def test_ctrl_c_during_grasp_writes_nothing(tmp_path, tools):
     out = tmp_path / "g"
     proc = _start(["grasp", "--rho=0", "--trials", "2", "--workers", "1", "--quiet", "--model", model, "--out", out])
     # pydrake imported and the first trial running: the process holds > 150 MB by then.
-    rss = lambda: int(next(l for l in open(f"/proc/{proc.pid}/status") if l.startswith("VmRSS")).split()[1]) if tools.alive(proc.pid) else 0
+    rss = lambda: (
+        int(next(l for l in open(f"/proc/{proc.pid}/status") if l.startswith("VmRSS")).split()[1])
+        if tools.alive(proc.pid)
+        else 0
+    )
     err = _interrupt(tools, proc, lambda: rss() > 150_000)
     assert proc.returncode == -signal.SIGINT, err
     # The signal lands during the first trial, or (on a loaded machine) while the runner is

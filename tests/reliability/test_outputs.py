@@ -25,7 +25,20 @@ CAUSE = {
     "existing_file": r"('.*afile' is a file, not a directory|'.*afile' exists and is not a directory)",
     "the_input": r"is the input .*: an output never overwrites an input",
 }
-SWEEP = ["--controllers", "dual", "--rho=0", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+SWEEP = [
+    "--controllers",
+    "dual",
+    "--rho=0",
+    "--axes",
+    "x",
+    "--amplitudes",
+    "high",
+    "--goals",
+    "central",
+    "--workers",
+    "1",
+    "--quiet",
+]
 ABLATION = ["--variant", "kinematic 6 Hz (paper preset)", "--workers", "1", "--quiet"]
 
 # command id -> (kind, suffix, argv(out, ctx)); ctx holds the input files.
@@ -33,25 +46,75 @@ COMMANDS = {
     "demos --out": ("file", ".csv", lambda out, c: ["demos", "--demos", c["demos"], "--out", out, "--quiet"]),
     "train --out": ("file", ".npz", lambda out, c: ["train", "--demos", c["demos"], "--out", out, "--quiet"]),
     "simulate --record": ("file", ".html", lambda out, c: ["simulate", "--model", c["model"], "--record", out]),
-    "simulate --out": ("file", ".parquet", lambda out, c: ["simulate", "--model", c["model"], "--no-replay", "--out", out]),
-    "simulate --plot": ("file", ".png", lambda out, c: ["simulate", "--model", c["model"], "--no-replay", "--plot", out]),
+    "simulate --out": (
+        "file",
+        ".parquet",
+        lambda out, c: ["simulate", "--model", c["model"], "--no-replay", "--out", out],
+    ),
+    "simulate --plot": (
+        "file",
+        ".png",
+        lambda out, c: ["simulate", "--model", c["model"], "--no-replay", "--plot", out],
+    ),
     "execute --out": ("file", ".parquet", lambda out, c: ["execute", "--model", c["model"], "--dry-run", "--out", out]),
-    "execute --commands": ("file", ".parquet", lambda out, c: ["execute", "--model", c["model"], "--dry-run", "--commands", out]),
-    "execute --record": ("file", ".html", lambda out, c: ["execute", "--model", c["model"], "--dry-run", "--record", out]),
+    "execute --commands": (
+        "file",
+        ".parquet",
+        lambda out, c: ["execute", "--model", c["model"], "--dry-run", "--commands", out],
+    ),
+    "execute --record": (
+        "file",
+        ".html",
+        lambda out, c: ["execute", "--model", c["model"], "--dry-run", "--record", out],
+    ),
     "execute --plot": ("file", ".png", lambda out, c: ["execute", "--model", c["model"], "--dry-run", "--plot", out]),
     "sweep --out": ("dir", None, lambda out, c: ["sweep", *SWEEP, "--model", c["model"], "--out", out]),
-    "grasp --out": ("dir", None, lambda out, c: ["grasp", "--rho=0", "--trials", "1", "--workers", "1", "--quiet", "--model", c["model"], "--out", out]),
+    "grasp --out": (
+        "dir",
+        None,
+        lambda out, c: [
+            "grasp",
+            "--rho=0",
+            "--trials",
+            "1",
+            "--workers",
+            "1",
+            "--quiet",
+            "--model",
+            c["model"],
+            "--out",
+            out,
+        ],
+    ),
     "ablation OUT": ("dir", None, lambda out, c: ["ablation", out, *ABLATION]),
     "beyond OUT": ("dir", None, lambda out, c: ["beyond", out, "--workers", "1", "--quiet"]),
     "sensitivity OUT": ("dir", None, lambda out, c: ["sensitivity", out, "--workers", "1", "--quiet"]),
-    "attribution OUT": ("dir", None, lambda out, c: ["attribution", out, "--paper", c["results"], "--variant", "paper", "--workers", "1", "--quiet"]),
+    "attribution OUT": (
+        "dir",
+        None,
+        lambda out, c: ["attribution", out, "--paper", c["results"], "--variant", "paper", "--workers", "1", "--quiet"],
+    ),
     "report --out": ("dir", None, lambda out, c: ["report", c["results"], "--out", out]),
 }
 # The input each command's output is aimed at in the "the_input" case.
-INPUT_OF = {"demos --out": "demos", "train --out": "demos", "simulate --record": "model", "simulate --out": "model",
-            "simulate --plot": "model", "execute --out": "model", "execute --commands": "model", "execute --record": "model",
-            "execute --plot": "model", "sensitivity OUT": "shipped", "attribution OUT": "results", "sweep --out": "model", "grasp --out": "model", "ablation OUT": "shipped",
-            "beyond OUT": "shipped", "report --out": "results"}
+INPUT_OF = {
+    "demos --out": "demos",
+    "train --out": "demos",
+    "simulate --record": "model",
+    "simulate --out": "model",
+    "simulate --plot": "model",
+    "execute --out": "model",
+    "execute --commands": "model",
+    "execute --record": "model",
+    "execute --plot": "model",
+    "sensitivity OUT": "shipped",
+    "attribution OUT": "results",
+    "sweep --out": "model",
+    "grasp --out": "model",
+    "ablation OUT": "shipped",
+    "beyond OUT": "shipped",
+    "report --out": "results",
+}
 
 
 @pytest.fixture
@@ -63,22 +126,34 @@ def ctx(tmp_path, read_only_dir, monkeypatch):
     shutil.copy(default_model_path(), work / "model.npz")
     pd.DataFrame({"run_id": ["a"], "controller": ["dual"]}).to_parquet(work / "results.parquet")
     (work / "afile").write_text("a file, not a directory")
-    return {"work": work, "ro": read_only_dir, "demos": work / "demos.csv", "model": work / "model.npz",
-            "results": work / "results.parquet", "shipped": default_model_path()}
+    return {
+        "work": work,
+        "ro": read_only_dir,
+        "demos": work / "demos.csv",
+        "model": work / "model.npz",
+        "results": work / "results.parquet",
+        "shipped": default_model_path(),
+    }
 
 
 def _target(kind, suffix, target, c, input_key):
     if target == "the_input":
         return c[input_key]
     if kind == "file":
-        base = {"read_only": c["ro"], "missing_dir": c["work"] / "missing", "existing_file": c["work"] / "afile"}[target]
+        base = {"read_only": c["ro"], "missing_dir": c["work"] / "missing", "existing_file": c["work"] / "afile"}[
+            target
+        ]
         return base / f"x{suffix}"
-    return {"read_only": c["ro"], "missing_dir": c["work"] / "missing" / "sub", "existing_file": c["work"] / "afile"}[target]
+    return {"read_only": c["ro"], "missing_dir": c["work"] / "missing" / "sub", "existing_file": c["work"] / "afile"}[
+        target
+    ]
 
 
 @pytest.mark.parametrize("target", TARGETS)
 @pytest.mark.parametrize("command", list(COMMANDS))
-def test_an_output_that_cannot_be_written_is_refused_before_anything_runs(cli_main, files, ctx, tmp_path, command, target):
+def test_an_output_that_cannot_be_written_is_refused_before_anything_runs(
+    cli_main, files, ctx, tmp_path, command, target
+):
     kind, suffix, argv = COMMANDS[command]
     out = _target(kind, suffix, target, ctx, INPUT_OF[command])
     before = files.snapshot(tmp_path, ctx["shipped"])

@@ -10,7 +10,9 @@ from drake_duallqr.drivers.apple_sources import ReplayApple, read_pose_log
 
 def _log(path, **change):
     t = np.arange(0.0, 2.0, 1 / 120)
-    df = pd.DataFrame({"t": t, "x": 0.5 + 0.05 * np.sin(3 * t), "y": -0.2, "z": 0.4, "roll": 0.0, "pitch": 0.1, "yaw": 3.0})
+    df = pd.DataFrame(
+        {"t": t, "x": 0.5 + 0.05 * np.sin(3 * t), "y": -0.2, "z": 0.4, "roll": 0.0, "pitch": 0.1, "yaw": 3.0}
+    )
     for k, f in change.items():
         df[k] = f(df[k]) if callable(f) else f
     df.to_csv(path, index=False)
@@ -18,14 +20,28 @@ def _log(path, **change):
 
 
 CASES = {
-    "millimetres": (dict(x=lambda v: v * 1000, y=lambda v: v * 1000, z=lambda v: v * 1000),
-                    r"the apple at row 0 is 6\d\d\.\d+ m from the robot's base; positions are in metres and at most 2 m away \(millimetres\?\)"),
-    "centimetres": (dict(x=lambda v: v * 100, y=lambda v: v * 100, z=lambda v: v * 100), r"m from the robot's base; .*\(millimetres\?\)"),
+    "millimetres": (
+        dict(x=lambda v: v * 1000, y=lambda v: v * 1000, z=lambda v: v * 1000),
+        r"the apple at row 0 is 6\d\d\.\d+ m from the robot's base; positions are in metres and at most 2 m away \(millimetres\?\)",
+    ),
+    "centimetres": (
+        dict(x=lambda v: v * 100, y=lambda v: v * 100, z=lambda v: v * 100),
+        r"m from the robot's base; .*\(millimetres\?\)",
+    ),
     "out_of_the_workspace": (dict(x=3.0), r"the apple at row 0 is 3\.03\d* m from the robot's base"),
-    "degrees": (dict(yaw=lambda v: np.degrees(v)), r"column 'yaw' has 171\.887 at row 0; angles are in radians and \|yaw\| must be at most 2 pi = 6\.283 \(degrees\?\)"),
-    "milliseconds": (dict(t=lambda v: v * 1000), r"t is in seconds and its median step is 8\.33333 s \(milliseconds\?\)"),
+    "degrees": (
+        dict(yaw=lambda v: np.degrees(v)),
+        r"column 'yaw' has 171\.887 at row 0; angles are in radians and \|yaw\| must be at most 2 pi = 6\.283 \(degrees\?\)",
+    ),
+    "milliseconds": (
+        dict(t=lambda v: v * 1000),
+        r"t is in seconds and its median step is 8\.33333 s \(milliseconds\?\)",
+    ),
     "nan": (dict(z=lambda v: v.where(v.index != 7)), r"column 'z' has a missing or non-numeric value at row 7"),
-    "inf": (dict(roll=lambda v: v.where(v.index != 3, np.inf)), r"column 'roll' has a missing or non-numeric value at row 3"),
+    "inf": (
+        dict(roll=lambda v: v.where(v.index != 3, np.inf)),
+        r"column 'roll' has a missing or non-numeric value at row 3",
+    ),
     "time_backwards": (dict(t=lambda v: v.where(v.index != 5, 0.0)), r"t is not increasing at row 5"),
 }
 
@@ -61,20 +77,28 @@ def test_execute_refuses_it_before_anything_connects(tmp_path, cli_main, monkeyp
     assert not (tmp_path / "run.parquet").exists()
 
 
-@pytest.mark.parametrize("option, value, message", [
-    ("--workspace-margin", "1000", "expected at most 1 m (limits), got 1000"),
-    ("--max-pose-age", "1e9", "expected at most 1 s (limits), got 1e9"),
-    ("--max-stale", "3600", "expected at most 10 s (limits), got 3600"),
-    ("--mocap-latency", "5", "expected at most 1 s (limits), got 5"),
-])
+@pytest.mark.parametrize(
+    "option, value, message",
+    [
+        ("--workspace-margin", "1000", "expected at most 1 m (limits), got 1000"),
+        ("--max-pose-age", "1e9", "expected at most 1 s (limits), got 1e9"),
+        ("--max-stale", "3600", "expected at most 10 s (limits), got 3600"),
+        ("--mocap-latency", "5", "expected at most 1 s (limits), got 5"),
+    ],
+)
 def test_a_safety_setting_that_would_guard_nothing_is_refused(tmp_path, cli_main, monkeypatch, option, value, message):
     """Before: a 1000 m workspace margin, or a watchdog that waits 1e9 s, ran the arm
     with that guard gone."""
     import drake_duallqr.hardware_station as hs
 
-    monkeypatch.setattr(hs, "open_rig", lambda *a, **k: (_ for _ in ()).throw(AssertionError("the robot was connected")))
+    monkeypatch.setattr(
+        hs, "open_rig", lambda *a, **k: (_ for _ in ()).throw(AssertionError("the robot was connected"))
+    )
     r = cli_main("execute", "--robot", "sim", "--apple", "sim", option, value)
-    assert r.rc == 2 and r.one_line_error() == f"duallqr execute: error: argument {option}: {message} (see duallqr execute --help)"
+    assert (
+        r.rc == 2
+        and r.one_line_error() == f"duallqr execute: error: argument {option}: {message} (see duallqr execute --help)"
+    )
 
 
 def test_the_defaults_and_the_paper_settings_are_within_the_bounds():

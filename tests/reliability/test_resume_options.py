@@ -2,8 +2,8 @@
 same sweep; another set is still refused."""
 
 import dataclasses
-import re
 import json
+import re
 
 import pandas as pd
 import pytest
@@ -11,7 +11,9 @@ import pytest
 from drake_duallqr.experiments.manifest import check_resume, make_manifest
 from drake_duallqr.experiments.sweep import SweepSpec, read_results
 
-BASE = SweepSpec(controllers=("dual", "inf"), rhos=(0.0, 1.0), axes=("x", "y"), amplitudes=("low", "high"), goals=("central", "x+"))
+BASE = SweepSpec(
+    controllers=("dual", "inf"), rhos=(0.0, 1.0), axes=("x", "y"), amplitudes=("low", "high"), goals=("central", "x+")
+)
 INPUTS = {"model": {"path": "m.npz", "sha256": "a" * 64}, "scenario": {"preset": "paper", "sha256": "b" * 64}}
 
 
@@ -28,7 +30,9 @@ def test_the_same_values_in_another_order_are_the_same_sweep(tmp_path, field):
     assert check_resume(out, make_manifest(reordered, INPUTS)) == ""
 
 
-@pytest.mark.parametrize("field, other", [("controllers", ("dual", "single")), ("rhos", (0.0, 2.0)), ("goals", ("central",))])
+@pytest.mark.parametrize(
+    "field, other", [("controllers", ("dual", "single")), ("rhos", (0.0, 2.0)), ("goals", ("central",))]
+)
 def test_another_set_is_still_a_different_sweep(tmp_path, field, other):
     out = _started(tmp_path, BASE)
     with pytest.raises(ValueError, match=f"holds a different sweep \\({field} "):
@@ -36,7 +40,19 @@ def test_another_set_is_still_a_different_sweep(tmp_path, field, other):
 
 
 def test_a_resume_listing_the_rhos_in_another_order_goes_on(tmp_path, cli_main):
-    one = ["--controllers", "dual", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+    one = [
+        "--controllers",
+        "dual",
+        "--axes",
+        "x",
+        "--amplitudes",
+        "high",
+        "--goals",
+        "central",
+        "--workers",
+        "1",
+        "--quiet",
+    ]
     out = tmp_path / "s"
     assert cli_main("sweep", "--rho=0,1", *one, "--out", out).rc == 0
     rows = read_results(out)
@@ -56,7 +72,20 @@ def test_the_same_model_under_another_spelling_is_the_same_sweep(tmp_path, cli_m
 
     monkeypatch.chdir(tmp_path)
     shutil.copy(default_model_path(), tmp_path / "m.npz")
-    one = ["--rho=0", "--controllers", "dual", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+    one = [
+        "--rho=0",
+        "--controllers",
+        "dual",
+        "--axes",
+        "x",
+        "--amplitudes",
+        "high",
+        "--goals",
+        "central",
+        "--workers",
+        "1",
+        "--quiet",
+    ]
     assert cli_main("sweep", *one, "--out", "s", "--model", "m.npz").rc == 0
     for spelling in ("./m.npz", tmp_path / "m.npz"):
         r = cli_main("sweep", *one, "--out", "s", "--model", spelling, "--json")
@@ -71,9 +100,25 @@ def test_another_model_file_is_named_as_another_model(tmp_path, cli_main, refuse
 
     monkeypatch.chdir(tmp_path)
     shutil.copy(default_model_path(), tmp_path / "m.npz")
-    one = ["--rho=0", "--controllers", "dual", "--axes", "x", "--amplitudes", "high", "--goals", "central", "--workers", "1", "--quiet"]
+    one = [
+        "--rho=0",
+        "--controllers",
+        "dual",
+        "--axes",
+        "x",
+        "--amplitudes",
+        "high",
+        "--goals",
+        "central",
+        "--workers",
+        "1",
+        "--quiet",
+    ]
     assert cli_main("sweep", *one, "--out", "s", "--model", "m.npz").rc == 0
     assert cli_main("train", "--out", "k3.npz", "-K", "3", "--quiet").rc == 0
     line = refused("sweep", *one, "--out", "s", "--model", "k3.npz", keep=[tmp_path / "s"])
-    assert re.search(r"'s' holds a sweep of another model \('m\.npz' there, sha256 \w{12}; 'k3\.npz' here, sha256 \w{12}\): "
-                     r"its results would mix two models; to start fresh", line), line
+    assert re.search(
+        r"'s' holds a sweep of another model \('m\.npz' there, sha256 \w{12}; 'k3\.npz' here, sha256 \w{12}\): "
+        r"its results would mix two models; to start fresh",
+        line,
+    ), line

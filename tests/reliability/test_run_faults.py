@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from drake_duallqr import models as M
+from drake_duallqr.poses import relative_pose
 from drake_duallqr.scenario import Run, preset
 from drake_duallqr.station import Station
-from drake_duallqr.poses import relative_pose
 
 # Reachable at rest (0.92 m from the shoulder) but not while oscillating along its y axis.
 EDGE_GOAL = "0.5382,0.2603,-0.133,0.0047,0.0069,1.4632"
@@ -36,8 +36,16 @@ def no_simulation(monkeypatch):
 @pytest.mark.parametrize(
     "goal, extra, message",
     [
-        ("1.5,0,0,0,0,0", [], r"^duallqr simulate: error: the goal is out of the UR5e's reach: 1\.90 m from the shoulder \(at most 1\.01 m\)$"),
-        (EDGE_GOAL, ["--axis", "y", "--amplitude", "high"], r"^duallqr simulate: error: the oscillating target at t = 3\.93 s is out of the UR5e's reach: 1\.02 m from the shoulder"),
+        (
+            "1.5,0,0,0,0,0",
+            [],
+            r"^duallqr simulate: error: the goal is out of the UR5e's reach: 1\.90 m from the shoulder \(at most 1\.01 m\)$",
+        ),
+        (
+            EDGE_GOAL,
+            ["--axis", "y", "--amplitude", "high"],
+            r"^duallqr simulate: error: the oscillating target at t = 3\.93 s is out of the UR5e's reach: 1\.02 m from the shoulder",
+        ),
     ],
     ids=["goal", "oscillation"],
 )
@@ -59,7 +67,9 @@ def _sigma_min(plant, q):
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q)
     E = M.tool_frame(plant)
-    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kQDot, E, np.zeros(3), plant.world_frame(), plant.world_frame())
+    J = plant.CalcJacobianSpatialVelocity(
+        ctx, JacobianWrtVariable.kQDot, E, np.zeros(3), plant.world_frame(), plant.world_frame()
+    )
     return np.linalg.svd(J, compute_uv=False).min()
 
 
@@ -135,8 +145,8 @@ def test_nan_target_mid_run_holds_and_flags_the_run(controller):
 
 
 def test_pose_command_holds_on_a_non_finite_command():
-    from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
     from drake_duallqr.systems.pose_command import PoseCommand

@@ -21,7 +21,9 @@ from drake_duallqr.protocol import CONTROLLERS, GOAL_NAMES, OSCILLATION_AXES, OS
 
 rhos = st.floats(min_value=-10.0, max_value=10.0, allow_nan=False)
 # Grid-like values too (two decimals, the paper's step), where the short form applies.
-grid_rhos = st.one_of(rhos, st.integers(-1000, 1000).map(lambda i: i / 100.0), st.sampled_from([0.0, -0.0, 1e-7, -1e-7, 0.001]))
+grid_rhos = st.one_of(
+    rhos, st.integers(-1000, 1000).map(lambda i: i / 100.0), st.sampled_from([0.0, -0.0, 1e-7, -1e-7, 0.001])
+)
 specs = st.builds(
     lambda c, r, a, l, g: S.sweep_spec("paper", controllers=c, rhos=r, axes=a, amplitudes=l, goals=g),
     st.lists(st.sampled_from(CONTROLLERS), min_size=1, max_size=4).map(tuple),
@@ -60,7 +62,10 @@ def _fake_runner(stop_after, calls):
         for i, task in enumerate(tasks):
             if stop_after is not None and i >= stop_after:
                 raise RunInterrupted("test")
-            rows = [{**keys, "accuracy": 1.0, "n_final": 1, "status": "ok", "message": "", "wall_time_s": float(len(calls))} for keys, _ in task.runs]
+            rows = [
+                {**keys, "accuracy": 1.0, "n_final": 1, "status": "ok", "message": "", "wall_time_s": float(len(calls))}
+                for keys, _ in task.runs
+            ]
             calls.append([r["run_id"] for r in rows])
             res = TaskResult(rows)
             consume(res)

@@ -20,8 +20,14 @@ SIGNALS = [signal.SIGTERM, signal.SIGHUP]
 
 
 def _start(args, cwd=None):
-    return subprocess.Popen([sys.executable, "-m", "drake_duallqr.cli", *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, cwd=cwd)
+    return subprocess.Popen(
+        [sys.executable, "-m", "drake_duallqr.cli", *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        cwd=cwd,
+    )
 
 
 def _signal(tools, proc, ready, signum, group):
@@ -40,25 +46,50 @@ def _signal(tools, proc, ready, signum, group):
 
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
 def test_a_signal_during_execute_stops_the_arm_confirms_it_and_writes_the_log(tmp_path, tools, signum):
-    proc = _start(["execute", "--robot", "sim", "--apple", "sim", "--json", "--out", "run.parquet", "--commands", "cmd.parquet"], cwd=tmp_path)
+    proc = _start(
+        ["execute", "--robot", "sim", "--apple", "sim", "--json", "--out", "run.parquet", "--commands", "cmd.parquet"],
+        cwd=tmp_path,
+    )
     started = time.monotonic()
     # A few seconds into the approach (the arm moving), as in a supervisor's stop.
     out, err = _signal(tools, proc, lambda: time.monotonic() - started > 8.0, signum, group=signum == signal.SIGHUP)
     assert proc.returncode == -signum, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in err, err
-    assert re.fullmatch(rf"duallqr execute: interrupted by {signum.name} after \d+ ticks \(the arm was seen at rest [0-9.]+ s after the stop request "
-                        r"\(after stopJ: .*\)\); wrote run\.parquet, cmd\.parquet", lines[0]), lines[0]
+    assert re.fullmatch(
+        rf"duallqr execute: interrupted by {signum.name} after \d+ ticks \(the arm was seen at rest [0-9.]+ s after the stop request "
+        r"\(after stopJ: .*\)\); wrote run\.parquet, cmd\.parquet",
+        lines[0],
+    ), lines[0]
     summary = json.loads(out.strip().splitlines()[-1])
     assert summary["status"] == "interrupted" and summary["interrupted"] == signum.name
-    assert summary["stop"]["steps"] == ["stopJ"] and summary["stop_confirmed"] and summary["stop"]["reason"] == f"interrupted by {signum.name}"
+    assert (
+        summary["stop"]["steps"] == ["stopJ"]
+        and summary["stop_confirmed"]
+        and summary["stop"]["reason"] == f"interrupted by {signum.name}"
+    )
     commands = pd.read_parquet(tmp_path / "cmd.parquet")
-    assert (commands["action"] == "send").sum() == summary["ticks_commanded"] > 100  # the arm was moving when the signal came
+    assert (
+        (commands["action"] == "send").sum() == summary["ticks_commanded"] > 100
+    )  # the arm was moving when the signal came
     assert len(pd.read_parquet(tmp_path / "run.parquet")) > 30
 
 
-ARGS = ["sweep", "--controllers", "dual,single,inf", "--rho=-1,-0.5,0,0.5,1", "--axes", "x,y", "--amplitudes", "high", "--goals", "central",
-        "--quiet", "--workers", "2"]
+ARGS = [
+    "sweep",
+    "--controllers",
+    "dual,single,inf",
+    "--rho=-1,-0.5,0,0.5,1",
+    "--axes",
+    "x,y",
+    "--amplitudes",
+    "high",
+    "--goals",
+    "central",
+    "--quiet",
+    "--workers",
+    "2",
+]
 
 
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
@@ -71,7 +102,10 @@ def test_a_signal_to_a_sweeps_process_group_keeps_the_saved_runs(tmp_path, tools
     assert proc.returncode == -signum, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in err, err
-    m = re.fullmatch(rf"duallqr sweep: interrupted by {signum.name} with (\d+) of 45 runs saved in '.*s': rerun the same command to continue", lines[0])
+    m = re.fullmatch(
+        rf"duallqr sweep: interrupted by {signum.name} with (\d+) of 45 runs saved in '.*s': rerun the same command to continue",
+        lines[0],
+    )
     assert m, lines[0]
     assert int(m.group(1)) == len(read_results(out)) > 0
 

@@ -3,7 +3,6 @@ Drake log line, no Drake or numpy warning, no path that splits the line. The Dra
 cases run as real processes: pydrake sets up its logging on import."""
 
 import re
-import shutil
 import subprocess
 import sys
 
@@ -14,7 +13,13 @@ from drake_duallqr.learning.tpgmm import default_model_path
 
 
 def _run(*args, cwd=None, timeout=300):
-    return subprocess.run([sys.executable, "-m", "drake_duallqr.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "drake_duallqr.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+    )
 
 
 def test_a_refused_simulate_starts_no_meshcat_and_prints_one_line(tmp_path):
@@ -22,7 +27,9 @@ def test_a_refused_simulate_starts_no_meshcat_and_prints_one_line(tmp_path):
     came first, then the error."""
     r = _run("simulate", "--goal=1.5,0,0,0,0,0", cwd=tmp_path)
     assert r.returncode == 1
-    assert r.stderr.splitlines() == ["duallqr simulate: error: the goal is out of the UR5e's reach: 1.90 m from the shoulder (at most 1.01 m)"], r.stderr
+    assert r.stderr.splitlines() == [
+        "duallqr simulate: error: the goal is out of the UR5e's reach: 1.90 m from the shoulder (at most 1.01 m)"
+    ], r.stderr
     assert not any(tmp_path.iterdir())
 
 
@@ -50,7 +57,9 @@ def test_numpy_runtime_warnings_stay_off_stderr_in_show(tmp_path):
     np.savez(tmp_path / "m.npz", **{**arrays, "n_data": np.array(-5)})
     r = _run("show", tmp_path / "m.npz")
     assert r.returncode == 1
-    assert r.stderr.splitlines() == [f"duallqr show: error: model file {tmp_path / 'm.npz'}: 'n_data' must be a whole number >= 0, got -5"], r.stderr
+    assert r.stderr.splitlines() == [
+        f"duallqr show: error: model file {tmp_path / 'm.npz'}: 'n_data' must be a whole number >= 0, got -5"
+    ], r.stderr
 
 
 def test_a_runtime_warning_inside_a_command_is_silenced(cli_main, monkeypatch, capfd):
@@ -92,5 +101,7 @@ def test_a_malformed_rho_grid_is_one_line_not_a_traceback(cli_main):
 def test_a_library_message_with_a_control_character_stays_one_line(cli_main, monkeypatch):
     from drake_duallqr.learning import tpgmm
 
-    monkeypatch.setattr(tpgmm, "load_model", lambda path=None: (_ for _ in ()).throw(ValueError("two\nlines\rand a tab\t")))
+    monkeypatch.setattr(
+        tpgmm, "load_model", lambda path=None: (_ for _ in ()).throw(ValueError("two\nlines\rand a tab\t"))
+    )
     assert cli_main("show").one_line_error() == "duallqr show: error: two\\nlines\\rand a tab\\t"

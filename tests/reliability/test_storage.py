@@ -32,7 +32,9 @@ def test_a_damaged_part_is_set_aside_and_its_runs_run_again(tmp_path, damage):
     assert summary["ran"] == 2 and summary["skipped"] == 2
     assert len(notes) == 1 and re.fullmatch(
         r"note: '.*s': 'part-2-bbbbbbbb\.parquet' did not read \(damaged: zero bytes or cut short\), "
-        r"set aside as 'part-2-bbbbbbbb\.parquet\.damaged'; its runs run again", notes[0]), notes
+        r"set aside as 'part-2-bbbbbbbb\.parquet\.damaged'; its runs run again",
+        notes[0],
+    ), notes
     assert summary["set_aside"] == ["part-2-bbbbbbbb.parquet.damaged"]
     assert (out / "part-2-bbbbbbbb.parquet.damaged").read_bytes() == damaged  # kept, for a look
     got = read_results(out)
@@ -40,7 +42,9 @@ def test_a_damaged_part_is_set_aside_and_its_runs_run_again(tmp_path, damage):
     keep = rows.iloc[:2]["run_id"]
     pd.testing.assert_frame_equal(got.set_index("run_id").loc[keep].reset_index(), rows.iloc[:2].reset_index(drop=True))
     cols = [c for c in rows.columns if c != "wall_time_s"]
-    pd.testing.assert_frame_equal(got.sort_values("run_id")[cols].reset_index(drop=True), rows.sort_values("run_id")[cols].reset_index(drop=True))
+    pd.testing.assert_frame_equal(
+        got.sort_values("run_id")[cols].reset_index(drop=True), rows.sort_values("run_id")[cols].reset_index(drop=True)
+    )
 
 
 def test_the_cli_says_so_in_one_note_line(tmp_path, cli_main):
@@ -52,7 +56,12 @@ def test_the_cli_says_so_in_one_note_line(tmp_path, cli_main):
     r = cli_main("sweep", "--rho=0,1", *ONE, "--out", out)
     assert r.rc == 0, r.err
     notes = [line for line in r.lines if ": note: " in line]
-    assert len(notes) == 1 and notes[0].startswith("duallqr sweep: note: ") and "set aside as" in notes[0] and "Traceback" not in r.err
+    assert (
+        len(notes) == 1
+        and notes[0].startswith("duallqr sweep: note: ")
+        and "set aside as" in notes[0]
+        and "Traceback" not in r.err
+    )
     assert len(read_results(out)) == 4
 
 
@@ -63,5 +72,8 @@ def test_a_report_on_a_damaged_part_says_how_to_mend_it(tmp_path, cli_main):
     final.write_bytes(final.read_bytes()[:100])
     r = cli_main("report", out, "--out", tmp_path / "rep")
     line = r.one_line_error()
-    assert re.search(r"cannot read results .*results-\d+\.parquet as Parquet: ArrowInvalid: .* \(a damaged part: rerun the sweep's "
-                     r"command, which sets it aside and runs its runs again\)$", line), line
+    assert re.search(
+        r"cannot read results .*results-\d+\.parquet as Parquet: ArrowInvalid: .* \(a damaged part: rerun the sweep's "
+        r"command, which sets it aside and runs its runs again\)$",
+        line,
+    ), line

@@ -26,7 +26,10 @@ def test_angles_in_degrees_are_refused_like_millimetres(tmp_path, model_out, ref
     df[["roll", "pitch", "yaw"]] = np.degrees(df[["roll", "pitch", "yaw"]])
     df.to_csv(tmp_path / "deg.csv", index=False)
     line = refused("train", "--demos", tmp_path / "deg.csv", "--out", model_out, keep=[tmp_path])
-    assert re.search(r"deg\.csv: column '(roll|pitch|yaw)' has -?[\d.]+ at row \d+; angles are in radians and \|\1\| must be at most 2 pi = 6\.283 \(degrees\?\)", line), line
+    assert re.search(
+        r"deg\.csv: column '(roll|pitch|yaw)' has -?[\d.]+ at row \d+; angles are in radians and \|\1\| must be at most 2 pi = 6\.283 \(degrees\?\)",
+        line,
+    ), line
 
 
 def test_unwrapped_angles_within_two_pi_still_train(tmp_path, cli_main, model_out):
@@ -43,7 +46,9 @@ def test_a_demo_column_holding_lists_is_one_line(tmp_path, model_out, labels, re
     df["demo"] = labels(len(df))
     df.to_parquet(tmp_path / "bad.parquet")
     line = refused("train", "--demos", tmp_path / "bad.parquet", "--out", model_out, keep=[tmp_path])
-    assert re.search(r"bad\.parquet: column 'demo' holds (ndarray|dict) values \(first at row 0\); a label must be one value", line), line
+    assert re.search(
+        r"bad\.parquet: column 'demo' holds (ndarray|dict) values \(first at row 0\); a label must be one value", line
+    ), line
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +88,9 @@ def test_a_model_with_a_huge_unused_array_is_read_without_decompressing_it(tmp_p
     assert "junk" not in read and set(read) <= set(arrays)
 
 
-@pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "---\n"], ids=["empty", "blank_lines", "comment", "document_marker"])
+@pytest.mark.parametrize(
+    "text", ["", "\n\n", "# only a comment\n", "---\n"], ids=["empty", "blank_lines", "comment", "document_marker"]
+)
 def test_an_empty_scenario_file_is_one_line_naming_it(tmp_path, cli_main, text):
     p = tmp_path / "s.yaml"
     p.write_text(text)
@@ -100,7 +107,11 @@ def test_extra_frames_load_from_yaml(tmp_path):
     assert Scenario.from_yaml(p).extra_frames == s.extra_frames
 
 
-@pytest.mark.parametrize("text, key", [("rho: 1.0\nrho: -2.0\n", "rho"), ("preset: grasp\narm: !ServoArm {lag_s: 0.03, lag_s: 0.5}\n", "lag_s")], ids=["top_level", "inside_a_variant"])
+@pytest.mark.parametrize(
+    "text, key",
+    [("rho: 1.0\nrho: -2.0\n", "rho"), ("preset: grasp\narm: !ServoArm {lag_s: 0.03, lag_s: 0.5}\n", "lag_s")],
+    ids=["top_level", "inside_a_variant"],
+)
 def test_a_scenario_key_given_twice_is_refused(tmp_path, cli_main, text, key):
     """Before: YAML kept the last value without a word."""
     p = tmp_path / "s.yaml"
@@ -116,7 +127,11 @@ def interrupted_sweep(tmp_path_factory):
     from drake_duallqr.experiments.sweep import run_sweep, sweep_spec
 
     out = tmp_path_factory.mktemp("sweep") / "s"
-    run_sweep(sweep_spec("paper", rhos=(0.0, 1.5), axes=("x", "roll"), amplitudes=("high",), goals=("central",)), out, workers=2)
+    run_sweep(
+        sweep_spec("paper", rhos=(0.0, 1.5), axes=("x", "roll"), amplitudes=("high",), goals=("central",)),
+        out,
+        workers=2,
+    )
     f = next(out.glob("results-*.parquet"))
     pd.read_parquet(f).iloc[:14].to_parquet(f)
     return out
@@ -127,8 +142,11 @@ def test_report_on_an_interrupted_sweep_says_runs_are_missing(tmp_path, interrup
     out = tmp_path / "s"
     shutil.copytree(interrupted_sweep, out)
     line = refused("report", out, keep=[tmp_path])
-    assert re.search(r"results '.*s' are incomplete: 4 of 18 planned runs are missing \(an interrupted sweep: rerun the same duallqr sweep "
-                     r"command to finish it, or report the 14 runs there are with --partial\)$", line), line
+    assert re.search(
+        r"results '.*s' are incomplete: 4 of 18 planned runs are missing \(an interrupted sweep: rerun the same duallqr sweep "
+        r"command to finish it, or report the 14 runs there are with --partial\)$",
+        line,
+    ), line
 
 
 def test_a_partial_report_says_how_many_runs_it_lacks(tmp_path, cli_main, interrupted_sweep):
@@ -136,7 +154,10 @@ def test_a_partial_report_says_how_many_runs_it_lacks(tmp_path, cli_main, interr
     shutil.copytree(interrupted_sweep, out)
     r = cli_main("report", out, "--partial", "--json")
     assert r.rc == 0, r.err
-    assert "**Partial report**: 4 of the sweep's 18 planned runs are missing" in (out / "_report" / "report.md").read_text()
+    assert (
+        "**Partial report**: 4 of the sweep's 18 planned runs are missing"
+        in (out / "_report" / "report.md").read_text()
+    )
     counts = __import__("json").loads(r.out.splitlines()[-1])["counts"]
     assert (counts["planned"], counts["missing"], counts["total"]) == (18, 4, 14)
 
@@ -152,13 +173,25 @@ def test_a_partial_report_says_how_many_runs_it_lacks(tmp_path, cli_main, interr
 )
 def test_grasp_creates_nothing_before_refusing_its_options(tmp_path, argv, message, refused):
     """Before: results/grasp (here g) was created, then the rho was refused."""
-    line = refused("grasp", *[a.replace("{tmp}", str(tmp_path)) for a in argv], "--out", tmp_path / "g", "--quiet", keep=[tmp_path])
+    line = refused(
+        "grasp", *[a.replace("{tmp}", str(tmp_path)) for a in argv], "--out", tmp_path / "g", "--quiet", keep=[tmp_path]
+    )
     assert re.search(message, line), line
 
 
 def test_sweep_with_a_missing_model_creates_nothing(tmp_path, refused):
     """Before: the directory and its manifest were made, then every chunk failed."""
-    line = refused("sweep", "--rho=0", "--goals", "central", "--model", tmp_path / "missing.npz", "--out", tmp_path / "s", keep=[tmp_path])
+    line = refused(
+        "sweep",
+        "--rho=0",
+        "--goals",
+        "central",
+        "--model",
+        tmp_path / "missing.npz",
+        "--out",
+        tmp_path / "s",
+        keep=[tmp_path],
+    )
     assert re.search(r"model file not found: .*missing\.npz", line), line
 
 
@@ -169,14 +202,20 @@ def test_a_rho_grid_never_goes_beyond_its_stop(refused):
 
     assert _rho_range("0:1:0.35") == (0.0, 0.35, 0.7)
     assert _rho_range("-10:10:7") == (-10.0, -3.0, 4.0)
-    assert _rho_range("-3:3:0.3") == tuple(round(-3.0 + 0.3 * i, 1) for i in range(21))  # the paper's grid, stop included
+    assert _rho_range("-3:3:0.3") == tuple(
+        round(-3.0 + 0.3 * i, 1) for i in range(21)
+    )  # the paper's grid, stop included
     assert _rho_range("0:0.3:0.1") == (0.0, 0.1, 0.2, 0.3)  # 0.3 / 0.1 = 2.9999999999999996
 
 
 @pytest.mark.parametrize(
     "argv",
-    [["demos", "--seed", "-1", "--out", "{tmp}/d.csv"], ["train", "--seed", "-1", "--out", "{tmp}/m.npz"],
-     ["train", "--seed", "9999999999999", "--out", "{tmp}/m.npz"], ["grasp", "--seed", "-1", "--rho=0", "--out", "{tmp}/g"]],
+    [
+        ["demos", "--seed", "-1", "--out", "{tmp}/d.csv"],
+        ["train", "--seed", "-1", "--out", "{tmp}/m.npz"],
+        ["train", "--seed", "9999999999999", "--out", "{tmp}/m.npz"],
+        ["grasp", "--seed", "-1", "--rho=0", "--out", "{tmp}/g"],
+    ],
     ids=["demos_negative", "train_negative", "train_too_large", "grasp_negative"],
 )
 def test_a_seed_numpy_or_scikit_learn_cannot_take_is_refused_by_the_parser(tmp_path, refused, argv):

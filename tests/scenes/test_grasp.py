@@ -13,9 +13,19 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_duallqr import models as M
-from drake_duallqr.poses import compose_pose, relative_pose, to_rigid_transform
 from drake_duallqr.control.servoj import servoj_delay
-from drake_duallqr.scenario import BellowsCupParameters, CupParameters, Pendulum, Run, ServoArm, ServoJ, Sinusoid, goal_pose, preset
+from drake_duallqr.poses import compose_pose, relative_pose, to_rigid_transform
+from drake_duallqr.scenario import (
+    BellowsCupParameters,
+    CupParameters,
+    Pendulum,
+    Run,
+    ServoArm,
+    ServoJ,
+    Sinusoid,
+    goal_pose,
+    preset,
+)
 from drake_duallqr.scenes.grasp import GRASP_HOLD_S, GraspScene
 from drake_duallqr.station import Station
 
@@ -57,7 +67,9 @@ class World:
 def _build(servo="explicit", servoj=True, cup=None, pivot="universal") -> World:
     builder = DiagramBuilder()
     target = Pendulum(pivot=pivot, cup=cup if cup is not None else BellowsCupParameters())
-    scene = GraspScene(builder, preset("grasp", arm=ServoArm(servo=servo, servoj=ServoJ() if servoj else None), target=target))
+    scene = GraspScene(
+        builder, preset("grasp", arm=ServoArm(servo=servo, servoj=ServoJ() if servoj else None), target=target)
+    )
     builder.ExportInput(scene.X_WE_desired, "X_WE_desired")
     h = scene.time_step
     ports = {"x_WE": scene.x_WE, "x_WT": scene.x_WT, "q": scene.q, "pressure": scene.pressure, "grasped": scene.grasped}
@@ -264,7 +276,9 @@ def test_implicit_servo_grasps_too(servoj):
 
 def test_the_scene_takes_its_settings_from_the_scenario():
     lag, cup = 0.05, CupParameters(max_lateral=0.02, suction_efficiency=0.2)
-    scene = GraspScene(DiagramBuilder(), preset("grasp", arm=ServoArm(lag_s=lag, plant_steps_per_control=5), target=Pendulum(cup=cup)))
+    scene = GraspScene(
+        DiagramBuilder(), preset("grasp", arm=ServoArm(lag_s=lag, plant_steps_per_control=5), target=Pendulum(cup=cup))
+    )
     assert scene.servoj is None and scene.bellows is None
     np.testing.assert_allclose(scene.kd / scene.kp, lag, rtol=1e-12)
     assert scene.time_step == pytest.approx(1.0 / 600.0, rel=1e-15)

@@ -74,4 +74,7 @@ def test_add_ur5e_diff_ik_returns_the_system_it_added():
     np.testing.assert_array_equal(ik.get_parameters().get_nominal_joint_position(), M.START_Q)
     # On the control instants themselves: Drake's own integrator (the same steps, in C++).
     plain = add_ur5e_diff_ik(builder, plant, M.tool_frame(plant), 30.0, name="plain_ik")
-    assert isinstance(plain, DifferentialInverseKinematicsIntegrator) and plain.GetUniquePeriodicDiscreteUpdateAttribute().offset_sec() == 0.0
+    assert (
+        isinstance(plain, DifferentialInverseKinematicsIntegrator)
+        and plain.GetUniquePeriodicDiscreteUpdateAttribute().offset_sec() == 0.0
+    )

@@ -30,7 +30,9 @@ def test_a_replayed_log_is_sampled_with_its_age(tmp_path):
     t = np.arange(0.0, 1.0, 0.1)
     x = np.column_stack([0.5 + t, -0.2 * t, np.full_like(t, 0.3), np.zeros_like(t), np.zeros_like(t), 0.1 * t])
     path = tmp_path / "poses.csv"
-    pd.DataFrame(np.column_stack([10.0 + t, x]), columns=["t", "x", "y", "z", "roll", "pitch", "yaw"]).to_csv(path, index=False)
+    pd.DataFrame(np.column_stack([10.0 + t, x]), columns=["t", "x", "y", "z", "roll", "pitch", "yaw"]).to_csv(
+        path, index=False
+    )
     clock = SimulatedClock()
     source = ReplayApple(path, clock=clock)
     system = ApplePoseSource(source, H, offset=0.0)

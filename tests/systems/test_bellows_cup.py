@@ -35,7 +35,9 @@ def world():
     parser = Parser(plant)
     M.register_models_package(parser)
     (apple,) = parser.AddModels(url=f"package://{M.MODELS_PACKAGE}/apple_pendulum_universal.sdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("apple_pivot_base", apple), RigidTransform([1.0, 1.0, 1.0]))
+    plant.WeldFrames(
+        plant.world_frame(), plant.GetFrameByName("apple_pivot_base", apple), RigidTransform([1.0, 1.0, 1.0])
+    )
     plant.Finalize()
     context = plant.CreateDefaultContext()
     poses = list(plant.get_body_poses_output_port().Eval(context))
@@ -59,7 +61,7 @@ def _poses(world, X_WL, p_WC):
     return poses
 
 
-def _fix(cup, context, poses, bellows_state=np.zeros(6)):
+def _fix(cup, context, poses, bellows_state=(0.0,) * 6):
     cup.get_body_poses_input_port().FixValue(context, AbstractValue.Make(poses))
     cup.get_contact_results_input_port().FixValue(context, AbstractValue.Make(ContactResults()))
     cup.get_bellows_state_input_port().FixValue(context, bellows_state)
@@ -82,11 +84,19 @@ def _pressures(cup, context, t_end):
 def test_the_bellows_elements_in_the_plant(world):
     plant, bellows, _, _, _, _ = world
     assert plant.num_positions(bellows.instance) == 3 and plant.num_velocities(bellows.instance) == 3
-    assert bellows.axial.position_lower_limits()[0] == -P.stroke and bellows.axial.position_upper_limits()[0] == P.extension
-    assert bellows.bend_x.position_upper_limits()[0] == P.max_bend and bellows.axial.default_damping() == P.axial_damping
+    assert (
+        bellows.axial.position_lower_limits()[0] == -P.stroke
+        and bellows.axial.position_upper_limits()[0] == P.extension
+    )
+    assert (
+        bellows.bend_x.position_upper_limits()[0] == P.max_bend and bellows.axial.default_damping() == P.axial_damping
+    )
     elements = [plant.get_force_element(ForceElementIndex(i)) for i in range(plant.num_force_elements())]
     springs = {type(e).__name__: e for e in elements}
-    assert springs["PrismaticSpring"].stiffness() == P.axial_stiffness and springs["RevoluteSpring"].default_stiffness() == P.bend_stiffness
+    assert (
+        springs["PrismaticSpring"].stiffness() == P.axial_stiffness
+        and springs["RevoluteSpring"].default_stiffness() == P.bend_stiffness
+    )
     assert bellows.lip.default_mass() == P.lip_mass
     assert len([g for g in plant.GetCollisionGeometriesForBody(bellows.lip)]) == LIP_SPHERES + 2  # ring, floor, fold
     context = plant.CreateDefaultContext()  # at rest the lip is bellows_length ahead of the root
@@ -99,7 +109,9 @@ def test_a_seated_lip_evacuates_the_chamber_and_grasps_after_18_ms(world):
     _fix(cup, context, _seated(world))
     assert cup.get_sealed_output_port().Eval(context)[0] == 1.0
     p = _pressures(cup, context, 0.05)
-    expected = P.vacuum_bar + (P.ambient_bar - P.vacuum_bar) * np.exp(-np.arange(1, len(p) + 1) * H / P.seal_time_constant)
+    expected = P.vacuum_bar + (P.ambient_bar - P.vacuum_bar) * np.exp(
+        -np.arange(1, len(p) + 1) * H / P.seal_time_constant
+    )
     np.testing.assert_allclose(p[:, 0], expected, rtol=1e-12)
     k = int(np.argmax(p[:, 1] > 0.5))  # first sample with the grasp
     t_grasp = k * H  # the update at k h latched it
@@ -150,7 +162,9 @@ def test_a_bellows_pressed_fast_pushes_the_air_out_and_one_springing_back_draws_
     still = _pressures(cup, context, 0.005)
     assert np.all(fast[:, 0] < still[:, 0])
     # One step from ambient: the evacuation, then the pumping factor 1 - A v h / V.
-    first = (P.vacuum_bar + (P.ambient_bar - P.vacuum_bar) * math.exp(-H / P.seal_time_constant)) * (1.0 - P.suction_area * 0.3 * H / P.chamber_volume)
+    first = (P.vacuum_bar + (P.ambient_bar - P.vacuum_bar) * math.exp(-H / P.seal_time_constant)) * (
+        1.0 - P.suction_area * 0.3 * H / P.chamber_volume
+    )
     assert fast[0, 0] == pytest.approx(first, rel=1e-12)
 
 
@@ -164,7 +178,10 @@ def test_the_suction_force_pulls_the_apple_to_the_lip_and_reacts_on_the_mount(wo
     magnitude = 0.3 * PASCAL_PER_BAR * P.suction_area
     np.testing.assert_allclose(on_apple.F_Bq_W.translational(), [0.0, 0.0, -magnitude], atol=1e-12)
     np.testing.assert_allclose(on_mount.F_Bq_W.translational(), [0.0, 0.0, magnitude], atol=1e-12)
-    assert on_apple.body_index == plant.GetBodyByName("apple", apple).index() and on_mount.body_index == bellows.root.body().index()
+    assert (
+        on_apple.body_index == plant.GetBodyByName("apple", apple).index()
+        and on_mount.body_index == bellows.root.body().index()
+    )
     # Applied at the lip's centre (in the mount's frame), on the same line: no net moment.
     X_WB = poses[int(bellows.root.body().index())]
     np.testing.assert_allclose(X_WB @ on_mount.p_BoBq_B, [0.0, 0.0, 0.0], atol=1e-12)

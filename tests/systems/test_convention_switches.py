@@ -11,8 +11,8 @@ from drake_duallqr.control.authors_dual import MovingFrameDualLqr
 from drake_duallqr.control.lqr import FiniteHorizonLqr, finite_horizon_lqr
 from drake_duallqr.control.timing import authors_step_index
 from drake_duallqr.learning.demos import demonstrations_from_table
-from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.gaussians import gmr
+from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import fit_tpgmm
 from drake_duallqr.poses import compose_pose, pose_difference, relative_pose
 from drake_duallqr.systems.frame_lqr import FrameLqrController
@@ -99,7 +99,9 @@ def _product_gmr_by_hand(model, x_frames, t, transform, covariance):
     return mu, np.einsum("k,kop->op", h, cc + np.einsum("ko,kp->kop", cm, cm)) - np.outer(mu, mu)  # E[xx'] - mu mu'
 
 
-@pytest.mark.parametrize("transform, covariance", [("mirrored", "paper"), ("proper", "moment_matched"), ("mirrored", "moment_matched")])
+@pytest.mark.parametrize(
+    "transform, covariance", [("mirrored", "paper"), ("proper", "moment_matched"), ("mirrored", "moment_matched")]
+)
 def test_inf_lqr_reference_and_command_under_the_conventions(model, transform, covariance):
     rate, n, rho, k = 6.0, 30, -0.5, 12
     sys = InfLqrController(model, rate, n, rho, transform=transform, covariance=covariance)
@@ -113,7 +115,15 @@ def test_inf_lqr_reference_and_command_under_the_conventions(model, transform, c
     K = np.linalg.solve(R + dt**2 * P, dt * P)
     np.testing.assert_allclose(sys.GetOutputPort("u_W").Eval(ctx), K @ pose_difference(mu, X_WE), rtol=1e-6, atol=1e-8)
     paper = InfLqrController(model, rate, n, rho)
-    assert np.max(np.abs(paper.GetOutputPort("u_W").Eval(_eval(paper, k / rate, x_WE=X_WE, x_WS=X_WS, x_WT=X_WT)) - sys.GetOutputPort("u_W").Eval(ctx))) > 1e-4
+    assert (
+        np.max(
+            np.abs(
+                paper.GetOutputPort("u_W").Eval(_eval(paper, k / rate, x_WE=X_WE, x_WS=X_WS, x_WT=X_WT))
+                - sys.GetOutputPort("u_W").Eval(ctx)
+            )
+        )
+        > 1e-4
+    )
 
 
 def test_gmr_source_under_the_conventions(model):
@@ -124,9 +134,15 @@ def test_gmr_source_under_the_conventions(model):
         mu, sigma = gmr(model.priors, *model.marginal(j), np.linspace(0, 100, n)[k], covariance="moment_matched")
         np.testing.assert_allclose(sys.GetOutputPort(f"sigma_{name}").Eval(ctx), sigma[0].ravel())
         R = _R(x_F)
-        np.testing.assert_allclose(sys.GetOutputPort(f"mu_W_{name}").Eval(ctx), np.r_[R.T @ mu[0, :3] + x_F[:3], mu[0, 3:] + x_F[3:]], atol=1e-12)
+        np.testing.assert_allclose(
+            sys.GetOutputPort(f"mu_W_{name}").Eval(ctx),
+            np.r_[R.T @ mu[0, :3] + x_F[:3], mu[0, 3:] + x_F[3:]],
+            atol=1e-12,
+        )
         A = scipy.linalg.block_diag(R.T, np.eye(3))
-        np.testing.assert_allclose(sys.GetOutputPort(f"sd_W_{name}").Eval(ctx), np.sqrt(np.diag(A @ sigma[0] @ A.T)), rtol=1e-10)
+        np.testing.assert_allclose(
+            sys.GetOutputPort(f"sd_W_{name}").Eval(ctx), np.sqrt(np.diag(A @ sigma[0] @ A.T)), rtol=1e-10
+        )
 
 
 # ------------------------------------------------------------------ time index
@@ -148,16 +164,22 @@ def test_the_authors_time_index_differs_exactly_where_its_rule_does():
 # ------------------------------------------------------------------ moving frame
 def test_moving_frame_dual_is_the_kernel_step(model):
     n, rate, rho = 30, 6.0, 0.0
-    sys = MovingFrameDualLqrController(model, rate, n, rho, transform="mirrored", covariance="moment_matched", time_index="authors")
+    sys = MovingFrameDualLqrController(
+        model, rate, n, rho, transform="mirrored", covariance="moment_matched", time_index="authors"
+    )
     ctx = _eval(sys, 11 / rate, x_WE=X_WE, x_WS=X_WS, x_WT=X_WT)
     with pytest.raises(RuntimeError, match="set_initial_target"):
         sys.GetOutputPort("u_W").Eval(ctx)
     x_WT0 = compose_pose(X_WT, np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0]))  # the target at t = 0, rolled
     kernel = sys.set_initial_target(ctx, x_WT0)
     # The end LQR's reference: the end frame moved by the target's pose in M = S at t = 0.
-    ref_M = model.moved_frame_trajectory(1, relative_pose(X_WS, x_WT0), "mirrored", "moment_matched", np.linspace(0, 100, n))
+    ref_M = model.moved_frame_trajectory(
+        1, relative_pose(X_WS, x_WT0), "mirrored", "moment_matched", np.linspace(0, 100, n)
+    )
     np.testing.assert_array_equal(kernel.lqr_M.Kp, FiniteHorizonLqr.fit(*ref_M, 1 / rate, rho).Kp)
-    step = MovingFrameDualLqr(kernel.lqr_S, kernel.lqr_M, kernel.x_TM).step(authors_step_index(11 / rate, rate, n), X_WE, X_WS, X_WT)
+    step = MovingFrameDualLqr(kernel.lqr_S, kernel.lqr_M, kernel.x_TM).step(
+        authors_step_index(11 / rate, rate, n), X_WE, X_WS, X_WT
+    )
     u_W = sys.GetOutputPort("u_W").Eval(ctx)
     np.testing.assert_allclose(X_WE + u_W / rate, step.x_WE_goal, atol=1e-14)
     np.testing.assert_array_equal(sys.GetOutputPort("u_M").Eval(ctx), step.u)
@@ -165,4 +187,3 @@ def test_moving_frame_dual_is_the_kernel_step(model):
     np.testing.assert_allclose(kernel.moving_frame(x_WT0), X_WS, atol=1e-12)
     with pytest.raises(ValueError, match="6 finite numbers"):
         sys.set_initial_target(ctx, np.full(6, np.nan), X_WS)
-

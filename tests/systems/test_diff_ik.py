@@ -2,13 +2,16 @@
 
 import numpy as np
 import pytest
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.inverse_kinematics import DifferentialInverseKinematicsIntegrator, DifferentialInverseKinematicsParameters
+from pydrake.multibody.inverse_kinematics import (
+    DifferentialInverseKinematicsIntegrator,
+    DifferentialInverseKinematicsParameters,
+)
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
-from pydrake.common.value import AbstractValue
 
 from drake_duallqr import models as M
 from drake_duallqr.systems.diff_ik import DifferentialIk
@@ -35,7 +38,7 @@ def _goal(plant, dx):
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, M.START_Q)
     X = M.tool_frame(plant).CalcPoseInWorld(ctx)
-    return RigidTransform(RollPitchYaw(0.1, -0.05, 0.2) .ToRotationMatrix() @ X.rotation(), X.translation() + dx)
+    return RigidTransform(RollPitchYaw(0.1, -0.05, 0.2).ToRotationMatrix() @ X.rotation(), X.translation() + dx)
 
 
 def _trajectory(plant, ik, X_goal, times):
@@ -57,7 +60,12 @@ def _trajectory(plant, ik, X_goal, times):
 def test_each_step_is_drakes_integrator_bit_for_bit(arm, limits):
     X_goal = _goal(arm, np.array([0.05, -0.08, 0.03]))
     times = np.arange(1, 25) / 6.0 + 1e-6
-    drake = _trajectory(arm, DifferentialInverseKinematicsIntegrator(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm, limits)), X_goal, times)
+    drake = _trajectory(
+        arm,
+        DifferentialInverseKinematicsIntegrator(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm, limits)),
+        X_goal,
+        times,
+    )
     ours = _trajectory(arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm, limits)), X_goal, times)
     assert np.max(np.abs(np.diff(drake, axis=0))) > 1e-3  # it moves
     np.testing.assert_array_equal(ours, drake)
@@ -67,9 +75,13 @@ def test_an_offset_grid_takes_the_same_steps_offset_later(arm):
     X_goal, d = _goal(arm, np.array([0.04, 0.02, -0.03])), 0.0123
     times = np.arange(0, 12) / 6.0 + 0.5e-3
     plain = _trajectory(arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm)), X_goal, times)
-    offset = _trajectory(arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=d), X_goal, times + d)
+    offset = _trajectory(
+        arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=d), X_goal, times + d
+    )
     np.testing.assert_array_equal(offset, plain)
-    early = _trajectory(arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=d), X_goal, [d - 1e-4])
+    early = _trajectory(
+        arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=d), X_goal, [d - 1e-4]
+    )
     np.testing.assert_array_equal(early[0], M.START_Q)  # nothing before the first arrival
     with pytest.raises(ValueError, match="offset_s >= 0"):
         DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=-1.0)

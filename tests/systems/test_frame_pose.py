@@ -39,7 +39,9 @@ def test_frame_pose_composes_the_fixed_offset():
     ctx = sys.CreateDefaultContext()
     sys.get_input_port().FixValue(ctx, poses)
     # target is 0.04 m along the apple body's +Y, which Rz(pi/2) turns to -X_W.
-    np.testing.assert_allclose(sys.get_output_port().Eval(ctx), [1.0 - M.APPLE_RADIUS, 2.0, 3.0, 0.0, 0.0, np.pi / 2], atol=1e-12)
+    np.testing.assert_allclose(
+        sys.get_output_port().Eval(ctx), [1.0 - M.APPLE_RADIUS, 2.0, 3.0, 0.0, 0.0, np.pi / 2], atol=1e-12
+    )
 
 
 def test_frame_pose_needs_a_finalised_plant():

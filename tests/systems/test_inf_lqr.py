@@ -3,8 +3,8 @@ import pytest
 import scipy.linalg
 
 from drake_duallqr.learning.demos import demonstrations_from_table
-from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.gaussians import gmr
+from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import fit_tpgmm
 from drake_duallqr.poses import pose_difference, task_parameters
 from drake_duallqr.systems.inf_lqr import InfLqrController

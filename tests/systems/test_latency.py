@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import DiscreteTimeDelay, PassThrough, Sine
@@ -92,5 +91,4 @@ def test_zero_latency_is_pass_through():
     delay_context = delay.GetMyMutableContextFromRoot(context)
     initialize_delay(delay, delay_context, X0)  # no-op
     context.SetTime(0.37)
-    np.testing.assert_allclose(delay.get_output_port().Eval(delay_context), _signal(0.37),
-                               atol=1e-12)
+    np.testing.assert_allclose(delay.get_output_port().Eval(delay_context), _signal(0.37), atol=1e-12)

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from drake_duallqr.poses import relative_pose, rpy_to_matrix
-from drake_duallqr.protocol import AMPLITUDES, FREQUENCY
 from drake_duallqr.systems.oscillating_apple import (
     PARAMETER_NAMES,
     OscillatingApple,
@@ -55,9 +53,7 @@ def test_translation_along_own_x(apple):
     assert abs(x[1] - X_DEFAULT[1]) > 0.09
     # and zero at t = 0, negative half a period later
     np.testing.assert_allclose(_eval(system, context, 0.0), X_DEFAULT, atol=1e-12)
-    np.testing.assert_allclose(
-        _eval(system, context, 3 * np.pi / 2)[:3], X_DEFAULT[:3] - 0.1 * R[:, 0], atol=1e-12
-    )
+    np.testing.assert_allclose(_eval(system, context, 3 * np.pi / 2)[:3], X_DEFAULT[:3] - 0.1 * R[:, 0], atol=1e-12)
 
 
 def test_roll_about_own_x(apple):
@@ -69,9 +65,7 @@ def test_roll_about_own_x(apple):
     d = relative_pose(X_DEFAULT, x)  # disturbance in the target's own frame
     np.testing.assert_allclose(d, [0, 0, 0, a, 0, 0], atol=1e-12)
     # cross-check with Drake: X_WT = X_default * RotX(a)
-    X = RigidTransform(RollPitchYaw(X_DEFAULT[3:]), X_DEFAULT[:3]) @ RigidTransform(
-        RollPitchYaw(a, 0, 0), np.zeros(3)
-    )
+    X = RigidTransform(RollPitchYaw(X_DEFAULT[3:]), X_DEFAULT[:3]) @ RigidTransform(RollPitchYaw(a, 0, 0), np.zeros(3))
     np.testing.assert_allclose(x[3:], RollPitchYaw(X.rotation()).vector(), atol=1e-12)
 
 
@@ -82,9 +76,7 @@ def test_each_axis_in_own_frame(apple, axis, index):
     t = 1.1
     expected = np.zeros(6)
     expected[index] = 0.2 * np.sin(t + 0.4)
-    np.testing.assert_allclose(
-        relative_pose(X_DEFAULT, _eval(system, context, t)), expected, atol=1e-12
-    )
+    np.testing.assert_allclose(relative_pose(X_DEFAULT, _eval(system, context, t)), expected, atol=1e-12)
 
 
 def test_decay_halves_amplitude(apple):
@@ -92,8 +84,9 @@ def test_decay_halves_amplitude(apple):
     tau = 3.0
     t_half = tau * np.log(2.0)
     # Compare sine peaks: phase pi/2 and w chosen so that w * t_half = 2 pi.
-    system.set_oscillation(context, X_DEFAULT, axis="z", amplitude=0.1, decay_tau=tau,
-                           phase=np.pi / 2, frequency=2 * np.pi / t_half)
+    system.set_oscillation(
+        context, X_DEFAULT, axis="z", amplitude=0.1, decay_tau=tau, phase=np.pi / 2, frequency=2 * np.pi / t_half
+    )
     d0 = relative_pose(X_DEFAULT, _eval(system, context, 0.0))[2]
     d1 = relative_pose(X_DEFAULT, _eval(system, context, t_half))[2]
     assert d0 == pytest.approx(0.1, abs=1e-12)
@@ -109,14 +102,12 @@ def test_none_is_default(apple):
 
 def test_two_axes_position_and_orientation(apple):
     system, context = apple
-    system.set_oscillation(context, X_DEFAULT, axis="x", amplitude=0.10,
-                           axis2="pitch", amplitude2=0.30)
+    system.set_oscillation(context, X_DEFAULT, axis="x", amplitude=0.10, axis2="pitch", amplitude2=0.30)
     t = np.pi / 2
     d = relative_pose(X_DEFAULT, _eval(system, context, t))
     np.testing.assert_allclose(d, [0.10, 0, 0, 0, 0.30, 0], atol=1e-12)
     # phase2 defaults to phase; an explicit phase2 of pi flips the second one
-    system.set_oscillation(context, X_DEFAULT, axis="x", amplitude=0.10,
-                           axis2="pitch", amplitude2=0.30, phase2=np.pi)
+    system.set_oscillation(context, X_DEFAULT, axis="x", amplitude=0.10, axis2="pitch", amplitude2=0.30, phase2=np.pi)
     d = relative_pose(X_DEFAULT, _eval(system, context, t))
     np.testing.assert_allclose(d, [0.10, 0, 0, 0, -0.30, 0], atol=1e-12)
 
@@ -134,8 +125,7 @@ def test_parameters_per_context_and_cache_invalidation():
 
 def test_pure_function_vectorised_matches_system(apple):
     system, context = apple
-    kw = dict(axis="yaw", amplitude=0.45, frequency=1.0, phase=0.1, decay_tau=10.0,
-              axis2="z", amplitude2=0.05)
+    kw = dict(axis="yaw", amplitude=0.45, frequency=1.0, phase=0.1, decay_tau=10.0, axis2="z", amplitude2=0.05)
     system.set_oscillation(context, X_DEFAULT, **kw)
     t = np.linspace(0.0, 10.0, 17)
     xs = oscillating_pose(t, X_DEFAULT, **kw)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_duallqr.poses import from_rigid_transform

@@ -40,7 +40,9 @@ def test_one_step_puts_the_tool_on_the_goal_within_the_solvers_tolerance(plant):
     ctx, q = step(ik, M.START_Q, x_goal)
     e = pose_error(drake_tool_pose(plant, q), to_rigid_transform(x_goal).GetAsMatrix4())
     assert 0.5 * float(e @ e) < 1e-6 and np.max(np.abs(q - M.START_Q)) > 0.3
-    np.testing.assert_array_equal(q, solve_ik(to_rigid_transform(x_goal).GetAsMatrix4(), M.START_Q).q)  # the kernel's answer, seeded with the joints
+    np.testing.assert_array_equal(
+        q, solve_ik(to_rigid_transform(x_goal).GetAsMatrix4(), M.START_Q).q
+    )  # the kernel's answer, seeded with the joints
     assert ik.failures(ctx) == 0
     event = ik.GetUniquePeriodicDiscreteUpdateAttribute()
     assert event.period_sec() == pytest.approx(1.0 / 6.0) and event.offset_sec() == 0.0

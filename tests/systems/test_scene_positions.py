@@ -22,4 +22,6 @@ def test_positions_put_the_arm_and_the_apples_target_where_the_inputs_say():
     pc = plant.CreateDefaultContext()
     plant.SetPositions(pc, q)
     np.testing.assert_allclose(from_rigid_transform(target.CalcPoseInWorld(pc)), x_WT, atol=1e-12)
-    np.testing.assert_allclose(from_rigid_transform(M.tool_frame(plant).CalcPoseInWorld(pc)), M.start_tool_pose(), atol=1e-12)
+    np.testing.assert_allclose(
+        from_rigid_transform(M.tool_frame(plant).CalcPoseInWorld(pc)), M.start_tool_pose(), atol=1e-12
+    )

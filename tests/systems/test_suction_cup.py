@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import MultibodyPlant
@@ -91,7 +90,9 @@ def _forces(cup, context):
 def test_ports(world):
     cup, context = _cup(world)
     assert [cup.get_input_port(i).get_name() for i in range(cup.num_input_ports())] == [
-        "body_poses", "body_spatial_velocities"]
+        "body_poses",
+        "body_spatial_velocities",
+    ]
     names = [cup.get_output_port(i).get_name() for i in range(cup.num_output_ports())]
     assert names == ["pressure", "grasped", "sealed", "applied_spatial_force"]
     assert cup.get_pressure_output_port().size() == 1
@@ -111,8 +112,13 @@ def test_seal_geometry_closed_form():
 
 @pytest.mark.parametrize(
     "field, value",
-    [("max_lateral", -0.01), ("seal_time_constant", 0.0), ("vacuum_bar", 0.95),
-     ("hold_stiffness", np.nan), ("grasp_threshold_bar", 1.0)],
+    [
+        ("max_lateral", -0.01),
+        ("seal_time_constant", 0.0),
+        ("vacuum_bar", 0.95),
+        ("hold_stiffness", np.nan),
+        ("grasp_threshold_bar", 1.0),
+    ],
 )
 def test_bad_params_raise(field, value):
     with pytest.raises(ValueError, match=field.split("_")[0]):
@@ -224,8 +230,7 @@ def test_suction_pulls_apple_to_mouth_when_sealed(world):
     f = apple_f.F_Bq_W.translational()
     expected = 0.1 * 0.5 * 1e5 * np.pi * M.CUP_MOUTH_RADIUS**2  # 2.4 N
     assert np.linalg.norm(f) == pytest.approx(expected)
-    np.testing.assert_allclose(f / np.linalg.norm(f), (p_WE - p_WC) / np.linalg.norm(p_WE - p_WC),
-                               atol=1e-12)
+    np.testing.assert_allclose(f / np.linalg.norm(f), (p_WE - p_WC) / np.linalg.norm(p_WE - p_WC), atol=1e-12)
     np.testing.assert_allclose(apple_f.F_Bq_W.rotational(), np.zeros(3), atol=1e-15)
     # the application point is the apple centre: 0.04 m behind the target along -Y_T
     np.testing.assert_allclose(p_WC, X_WT @ np.array([0.0, -M.APPLE_RADIUS, 0.0]), atol=1e-12)
@@ -260,12 +265,10 @@ def test_holding_spring_restores_pose_and_balances(world):
     R_WE = X_WE_START.rotation().matrix()
     np.testing.assert_allclose(f, -params.hold_stiffness * (R_WE @ delta), atol=1e-9)
     tau_T = apple_f.F_Bq_W.rotational() - np.cross(p_WT - p_WC, f)  # back to T
-    np.testing.assert_allclose(
-        tau_T, -params.hold_rotational_stiffness * angle * R_WE[:, 2], atol=1e-9)
+    np.testing.assert_allclose(tau_T, -params.hold_rotational_stiffness * angle * R_WE[:, 2], atol=1e-9)
     # equal and opposite: the total wrench about any point vanishes
     p_WE = X_WE_START.translation()
-    total_tau = (apple_f.F_Bq_W.rotational() + np.cross(p_WC - p_WE, f)
-                 + tool_f.F_Bq_W.rotational())
+    total_tau = apple_f.F_Bq_W.rotational() + np.cross(p_WC - p_WE, f) + tool_f.F_Bq_W.rotational()
     np.testing.assert_allclose(total_tau, np.zeros(3), atol=1e-12)
     np.testing.assert_allclose(f + tool_f.F_Bq_W.translational(), np.zeros(3), atol=1e-12)
     # damping opposes the apple's velocity relative to the cup
@@ -293,8 +296,7 @@ def test_in_diagram_grasps_and_holds_apple():
     builder = DiagramBuilder()
     plant, arm, _ = _make_plant()
     builder.AddSystem(plant)
-    cup = add_suction_cup(builder, plant, M.tool_frame(plant), M.target_frame(plant),
-                          TIME_STEP)
+    cup = add_suction_cup(builder, plant, M.tool_frame(plant), M.target_frame(plant), TIME_STEP)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)

@@ -41,9 +41,12 @@ def _simulate(t_end=16.0, **oscillation):
     b.Connect(apple.get_x_WT_output_port(), delay.get_input_port())
     b.Connect(delay.get_output_port(), predictor.get_input_port_measured())
     logs = {}
-    for name, port, size in (("true", apple.get_x_WT_output_port(), 6), ("delayed", delay.get_output_port(), 6),
-                             ("predicted", predictor.get_output_port_predicted(), 6),
-                             ("frequency", predictor.get_output_port_frequency(), 1)):
+    for name, port, size in (
+        ("true", apple.get_x_WT_output_port(), 6),
+        ("delayed", delay.get_output_port(), 6),
+        ("predicted", predictor.get_output_port_predicted(), 6),
+        ("frequency", predictor.get_output_port_frequency(), 1),
+    ):
         logs[name] = b.AddSystem(VectorLogSink(size, LOG_PERIOD))
         b.Connect(port, logs[name].get_input_port())
     diagram = b.Build()
@@ -108,7 +111,9 @@ def test_state_and_outputs_are_the_banks():
         z, out = out, z
         np.testing.assert_array_equal(context.get_discrete_state(0).get_value(), z)
         context.SetTime(t + 0.5 * PERIOD)
-        np.testing.assert_array_equal(predictor.get_output_port_predicted().Eval(context), bank.predict(z, y, t + 0.5 * PERIOD, LATENCY))
+        np.testing.assert_array_equal(
+            predictor.get_output_port_predicted().Eval(context), bank.predict(z, y, t + 0.5 * PERIOD, LATENCY)
+        )
         assert predictor.get_output_port_frequency().Eval(context)[0] == bank.frequency(z)
 
 

@@ -33,7 +33,9 @@ def test_tool_pose_is_the_dh_forward_kinematics_of_the_input():
     ctx = sys.CreateDefaultContext()
     rng = np.random.default_rng(0)
     # The start configuration, and random ones away from the Euler singularity (|pitch| = pi/2).
-    configs = [M.START_Q, M.START_Q + 0.3] + [q for q in rng.uniform(-np.pi, np.pi, (40, 6)) if abs(dh_tool_pose(q)[4]) < 1.4][:20]
+    configs = [M.START_Q, M.START_Q + 0.3] + [
+        q for q in rng.uniform(-np.pi, np.pi, (40, 6)) if abs(dh_tool_pose(q)[4]) < 1.4
+    ][:20]
     assert len(configs) == 22
     for q in configs:
         sys.get_input_port().FixValue(ctx, q)

@@ -176,7 +176,14 @@ def test_servoj_failing_is_a_fault():
         rig.tick(0)
 
 
-@pytest.mark.parametrize("state, message", [({"robot_mode": 5}, "robot mode 5"), ({"safety_mode": 3}, "safety mode 3"), ({"program_running": False}, "program is not running")])
+@pytest.mark.parametrize(
+    "state, message",
+    [
+        ({"robot_mode": 5}, "robot mode 5"),
+        ({"safety_mode": 3}, "safety mode 3"),
+        ({"program_running": False}, "program is not running"),
+    ],
+)
 def test_refuses_to_start_unless_ready(state, message):
     rig = Rig(**state)
     with pytest.raises(SafetyFault, match=message):
@@ -200,8 +207,14 @@ def test_a_dry_run_sends_nothing_and_reports_the_arm_as_following():
 
 
 def test_bad_settings_are_one_line_errors():
-    for kwargs, message in [({"gain": 5000}, "gain"), ({"lookahead_time": 0.5}, "lookahead"), ({"step_fraction": 2.0}, "fraction"),
-                            ({"max_pose_age": 2.0, "max_stale": 1.0}, "stale"), ({"suction_output": 9}, "suction_output"), ({"seal_ticks": 0}, "seal_ticks")]:
+    for kwargs, message in [
+        ({"gain": 5000}, "gain"),
+        ({"lookahead_time": 0.5}, "lookahead"),
+        ({"step_fraction": 2.0}, "fraction"),
+        ({"max_pose_age": 2.0, "max_stale": 1.0}, "stale"),
+        ({"suction_output": 9}, "suction_output"),
+        ({"seal_ticks": 0}, "seal_ticks"),
+    ]:
         with pytest.raises(ValueError, match=message) as info:
             DriverSettings(**kwargs)
         assert "\n" not in str(info.value)

@@ -24,8 +24,17 @@ from drake_duallqr.protocol import START_Q
 __all__ = ["Controller", "FAULTS", "POLYSCOPE_VERSION", "SERIAL_NUMBER", "safety_status_bits"]
 
 #: What ``inject`` accepts (``servoj_delay:SECONDS``, ``rtde_drop[:SECONDS]`` take an argument).
-FAULTS = ("script_silent", "program_stop", "rtde_drop", "protective_stop", "emergency_stop", "dashboard_refuse",
-          "servoj_delay", "urcap_request", "clear")
+FAULTS = (
+    "script_silent",
+    "program_stop",
+    "rtde_drop",
+    "protective_stop",
+    "emergency_stop",
+    "dashboard_refuse",
+    "servoj_delay",
+    "urcap_request",
+    "clear",
+)
 POLYSCOPE_VERSION = "URSoftware 5.11.1.108318 (Nov 2021)"
 SERIAL_NUMBER = "20235500001"
 STOPPING, STOPPED, PLAYING, PAUSING, PAUSED = 0, 1, 2, 3, 4  # RTDE runtime_state
@@ -42,8 +51,17 @@ SCRIPT_START_DELAY = 0.05  # s from upload to the program running
 def safety_status_bits(safety_mode: int) -> int:
     """RTDE ``safety_status_bits`` of a safety mode (bit 0 normal, 2 protective stopped,
     5 system / 6 robot emergency stopped, 7 emergency stopped, 10 stopped due to safety)."""
-    return {1: 1 << 0, 2: 1 << 1, 3: 1 << 2 | 1 << 10, 4: 1 << 3, 5: 1 << 4 | 1 << 10,
-            6: 1 << 5 | 1 << 7 | 1 << 10, 7: 1 << 6 | 1 << 7 | 1 << 10, 8: 1 << 8, 9: 1 << 9}.get(safety_mode, 0)
+    return {
+        1: 1 << 0,
+        2: 1 << 1,
+        3: 1 << 2 | 1 << 10,
+        4: 1 << 3,
+        5: 1 << 4 | 1 << 10,
+        6: 1 << 5 | 1 << 7 | 1 << 10,
+        7: 1 << 6 | 1 << 7 | 1 << 10,
+        8: 1 << 8,
+        9: 1 << 9,
+    }.get(safety_mode, 0)
 
 
 class Controller:
@@ -58,7 +76,9 @@ class Controller:
         self.lock = threading.RLock()
         self.clock = WallClock()
         self.t0, self.wall0 = self.clock.now(), time.time()
-        self.robot = SimulatedUr5e(q0, clock=self.clock, apple=self._apple_function(apple, horizon), program_running=False)
+        self.robot = SimulatedUr5e(
+            q0, clock=self.clock, apple=self._apple_function(apple, horizon), program_running=False
+        )
         self.robot.model = ArmModel(q0)
         # Robot time 0 is now (the pendulum's preparation above may have taken seconds).
         self.wall0 = time.time() - (self.clock.now() - self.robot._t0)
@@ -122,19 +142,26 @@ class Controller:
         robot = self.robot
         known = {
             "timestamp": lambda: robot._t,
-            "actual_q": lambda: robot.model.q, "actual_qd": lambda: robot.model.qd,
-            "target_q": lambda: robot.model.target, "target_qd": lambda: robot.model.qd,
+            "actual_q": lambda: robot.model.q,
+            "actual_qd": lambda: robot.model.qd,
+            "target_q": lambda: robot.model.target,
+            "target_qd": lambda: robot.model.qd,
             "actual_TCP_pose": lambda: ur_tcp_pose(robot.model.q),
             "target_TCP_pose": lambda: ur_tcp_pose(robot.model.target),
-            "robot_mode": lambda: robot.robot_mode, "safety_mode": lambda: robot.safety_mode,
+            "robot_mode": lambda: robot.robot_mode,
+            "safety_mode": lambda: robot.safety_mode,
             "runtime_state": lambda: self.runtime_state,
             "robot_status_bits": lambda: int(robot.robot_mode >= 4) | int(self.runtime_state == PLAYING) << 1,
             "safety_status_bits": lambda: safety_status_bits(robot.safety_mode),
             "standard_analog_input0": lambda: robot.pressure_bar * robot.vacuum.volts_per_bar,
-            "actual_digital_output_bits": lambda: robot.digital_out | self.configurable_out << 8 | robot.tool_digital_out << 16,
-            "speed_scaling": lambda: 1.0, "target_speed_fraction": lambda: self.speed_slider,
+            "actual_digital_output_bits": lambda: (
+                robot.digital_out | self.configurable_out << 8 | robot.tool_digital_out << 16
+            ),
+            "speed_scaling": lambda: 1.0,
+            "target_speed_fraction": lambda: self.speed_slider,
             "joint_mode": lambda: 253 if robot.robot_mode == RUNNING else 257,
-            "actual_main_voltage": lambda: 48.0, "actual_robot_voltage": lambda: 48.0,
+            "actual_main_voltage": lambda: 48.0,
+            "actual_robot_voltage": lambda: 48.0,
             "output_bit_registers0_to_31": lambda: self.out_bits & 0xFFFFFFFF,
             "output_bit_registers32_to_63": lambda: self.out_bits >> 32 & 0xFFFFFFFF,
             "input_bit_registers0_to_31": lambda: self.in_bits & 0xFFFFFFFF,
@@ -166,7 +193,9 @@ class Controller:
                 robot.tool_digital_out = robot.tool_digital_out & ~m | int(values.get("tool_digital_output", 0)) & m
             if "configurable_digital_output_mask" in values:
                 m = int(values["configurable_digital_output_mask"])
-                self.configurable_out = self.configurable_out & ~m | int(values.get("configurable_digital_output", 0)) & m
+                self.configurable_out = (
+                    self.configurable_out & ~m | int(values.get("configurable_digital_output", 0)) & m
+                )
             if values.get("speed_slider_mask") == 1 and "speed_slider_fraction" in values:
                 self.speed_slider = min(max(float(values["speed_slider_fraction"]), 0.0), 1.0)
             for name, v in values.items():
@@ -196,7 +225,9 @@ class Controller:
                 self.log(f"{source}: ignored {len(text)} bytes that are not a def/sec ... end program")
                 return False
             if self.robot.robot_mode != RUNNING or self.robot.safety_mode != NORMAL:
-                self.log(f"{source}: program refused (robot mode {self.robot.robot_mode}, safety mode {self.robot.safety_mode})")
+                self.log(
+                    f"{source}: program refused (robot mode {self.robot.robot_mode}, safety mode {self.robot.safety_mode})"
+                )
                 return False
             if self.script is not None:
                 self._end_program("replaced by a new program")
@@ -314,17 +345,32 @@ class Controller:
             robot = self.robot
             robot.update()
             return {
-                "t": self.now(), "ticks": self.ticks, "q": robot.model.q.tolist(), "qd": robot.model.qd.tolist(),
-                "target_q": robot.model.target.tolist(), "arm_mode": robot.model.mode,
-                "program_running": self.runtime_state == PLAYING, "runtime_state": self.runtime_state,
-                "robot_mode": robot.robot_mode, "safety_mode": robot.safety_mode,
-                "register_offset": self.offset, "commands": dict(self.commands), "executed": dict(self.executed),
-                "unsupported": dict(self.unsupported), "last_motion": self.last_motion,
-                "digital_out": robot.digital_out, "analog_input0": robot.pressure_bar * robot.vacuum.volts_per_bar,
-                "sealed": robot.sealed(), "uploads": self.uploads, "script_silent": self.silent,
-                "servoj_delay": self.servoj_delay, "dashboard_refused": self.dashboard_refused,
-                "rtde_refused": self.rtde_refused_until is not None, "rtde_generation": self.rtde_generation,
-                "output_int_register_0": self.out_int[self.offset], "events": list(self.events[-30:]),
+                "t": self.now(),
+                "ticks": self.ticks,
+                "q": robot.model.q.tolist(),
+                "qd": robot.model.qd.tolist(),
+                "target_q": robot.model.target.tolist(),
+                "arm_mode": robot.model.mode,
+                "program_running": self.runtime_state == PLAYING,
+                "runtime_state": self.runtime_state,
+                "robot_mode": robot.robot_mode,
+                "safety_mode": robot.safety_mode,
+                "register_offset": self.offset,
+                "commands": dict(self.commands),
+                "executed": dict(self.executed),
+                "unsupported": dict(self.unsupported),
+                "last_motion": self.last_motion,
+                "digital_out": robot.digital_out,
+                "analog_input0": robot.pressure_bar * robot.vacuum.volts_per_bar,
+                "sealed": robot.sealed(),
+                "uploads": self.uploads,
+                "script_silent": self.silent,
+                "servoj_delay": self.servoj_delay,
+                "dashboard_refused": self.dashboard_refused,
+                "rtde_refused": self.rtde_refused_until is not None,
+                "rtde_generation": self.rtde_generation,
+                "output_int_register_0": self.out_int[self.offset],
+                "events": list(self.events[-30:]),
                 "recipes": {k: list(v) for k, v in self.recipes.items()},
                 "wall_time": self.wall_time(robot._t),
                 "apple_x_WT": None if robot.apple is None else np.asarray(robot.apple(robot._t)).tolist(),

@@ -67,8 +67,12 @@ class UrControllerEmulator:
             raise RuntimeError("the emulator is already started")
         ctx = multiprocessing.get_context("spawn")
         self._channel, child = ctx.Pipe(duplex=True)
-        self._process = ctx.Process(target=run, args=(self.host, self.q0, self.apple, self.max_seconds, child),
-                                    daemon=True, name=f"ur-emulator-{self.host}")
+        self._process = ctx.Process(
+            target=run,
+            args=(self.host, self.q0, self.apple, self.max_seconds, child),
+            daemon=True,
+            name=f"ur-emulator-{self.host}",
+        )
         self._process.start()
         child.close()
         deadline = time.monotonic() + START_TIMEOUT
@@ -149,7 +153,9 @@ class UrControllerEmulator:
             return
 
 
-def serve_forever(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 3600.0, faults=(), log=print) -> dict:
+def serve_forever(
+    host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 3600.0, faults=(), log=print
+) -> dict:
     """Run the emulator in this process until Ctrl-C or ``max_seconds``; return its final
     state. ``faults``: ``(fault, at)`` pairs scheduled at start. ``log``: called with a line
     once it listens and on the way out."""

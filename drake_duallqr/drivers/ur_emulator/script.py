@@ -38,8 +38,23 @@ import numpy as np
 from drake_duallqr.control.servoj import ServoJModel, check_servoj_arguments
 
 __all__ = [
-    "NO_CMD", "SPEEDJ", "SERVOJ", "GET_STEPTIME", "SPEED_STOP", "SERVO_STOP", "PROTECTIVE_STOP", "STOPL", "STOPJ",
-    "SET_WATCHDOG", "IS_STEADY", "STOP_SCRIPT", "REALTIME_COMMANDS", "READY", "DONE", "ArmModel", "ControlScript",
+    "NO_CMD",
+    "SPEEDJ",
+    "SERVOJ",
+    "GET_STEPTIME",
+    "SPEED_STOP",
+    "SERVO_STOP",
+    "PROTECTIVE_STOP",
+    "STOPL",
+    "STOPJ",
+    "SET_WATCHDOG",
+    "IS_STEADY",
+    "STOP_SCRIPT",
+    "REALTIME_COMMANDS",
+    "READY",
+    "DONE",
+    "ArmModel",
+    "ControlScript",
     "register_offset",
 ]
 

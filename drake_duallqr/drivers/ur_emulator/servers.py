@@ -173,8 +173,9 @@ def _ticker(c: Controller, stop, deadline) -> None:
             next_tick = time.monotonic()
 
 
-def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0, channel=None, stop=None,
-        ports=None) -> dict:
+def run(
+    host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0, channel=None, stop=None, ports=None
+) -> dict:
     """Serve the emulated controller on ``host`` until ``max_seconds`` pass, ``stop`` (an
     Event) is set or the channel says ``("stop",)``. Returns the final state.
 
@@ -195,7 +196,11 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
         if not 0.0 < float(max_seconds) <= MAX_SECONDS:
             raise ValueError(f"max_seconds must be in (0, {MAX_SECONDS:g}], got {max_seconds}")
         c = Controller(START_Q if q0 is None else q0, apple, horizon=min(float(max_seconds), 10.0))
-        for kind, port in [("dashboard", ports["dashboard"]), *[("script", p) for p in ports["script"]], ("rtde", ports["rtde"])]:
+        for kind, port in [
+            ("dashboard", ports["dashboard"]),
+            *[("script", p) for p in ports["script"]],
+            ("rtde", ports["rtde"]),
+        ]:
             s = _listen(host, port)
             listeners[s], kinds[s] = port, kind
     except (OSError, ValueError) as exc:
@@ -212,6 +217,7 @@ def run(host: str = "127.0.0.1", q0=None, apple=None, max_seconds: float = 60.0,
         channel.send(("ready", None))
     counts = {}
     try:
+
         def sync_rtde_listener():  # closed while rtde_drop refuses connections
             rtde = [s for s, k in kinds.items() if k == "rtde"]
             if c.rtde_refused() and rtde:

@@ -57,8 +57,14 @@ def check_claims(df, chosen, required=REQUIRED_ACCURACY):
     else:
         vals = {g: acc.get((g, "dual"), math.nan) for g in groups}
         low = [f"{g} {v:.3f}" for g, v in vals.items() if not v >= required - ACCURACY_EPS]
-        claims.append(_claim(name, not low, f"rho {rhos['dual']:g}; lowest {min(vals.values()):.3f} under "
-                             f"{min(vals, key=vals.get)}" + (f"; below: {', '.join(low)}" if low else "")))
+        claims.append(
+            _claim(
+                name,
+                not low,
+                f"rho {rhos['dual']:g}; lowest {min(vals.values()):.3f} under "
+                f"{min(vals, key=vals.get)}" + (f"; below: {', '.join(low)}" if low else ""),
+            )
+        )
 
     # (b) DualLQR travels least.
     name = "(b) DualLQR has the lowest mean translation in every oscillation group (each method at its chosen rho)"
@@ -72,7 +78,16 @@ def check_claims(df, chosen, required=REQUIRED_ACCURACY):
             if not all(d <= v for v in others.values()):
                 worse.append(f"{g}: dual {d:.3f} vs " + ", ".join(f"{m} {v:.3f}" for m, v in others.items()))
         holds = not worse and len(groups) == len(OSCILLATION_GROUPS)
-        claims.append(_claim(name, holds, "; ".join(worse) if worse else f"dual lowest in all {len(groups)} groups present" + ("" if len(groups) == len(OSCILLATION_GROUPS) else " (needs all 7)")))
+        claims.append(
+            _claim(
+                name,
+                holds,
+                "; ".join(worse)
+                if worse
+                else f"dual lowest in all {len(groups)} groups present"
+                + ("" if len(groups) == len(OSCILLATION_GROUPS) else " (needs all 7)"),
+            )
+        )
 
     # (c) Single LQR's translation grows most with position oscillation.
     name = "(c) Single LQR's translation grows most from no oscillation to high position oscillation"
@@ -81,22 +96,30 @@ def check_claims(df, chosen, required=REQUIRED_ACCURACY):
         claims.append(_claim(name, False, "needs none and high-position runs of all three methods"))
     else:
         top = max(inc, key=inc.get)
-        claims.append(_claim(name, top == "single", "increase (m): " + ", ".join(f"{m} {v:+.3f}" for m, v in inc.items())))
+        claims.append(
+            _claim(name, top == "single", "increase (m): " + ", ".join(f"{m} {v:+.3f}" for m, v in inc.items()))
+        )
 
     # (d) InfLQR loses accuracy under orientation oscillation.
-    name = (f"(d) InfLQR loses accuracy under high orientation oscillation: more than DualLQR does, "
-            f"and ends below {required:g}")
+    name = (
+        f"(d) InfLQR loses accuracy under high orientation oscillation: more than DualLQR does, "
+        f"and ends below {required:g}"
+    )
     drop = {m: acc.get(("none", m), math.nan) - acc.get(("high, orientation", m), math.nan) for m in ("inf", "dual")}
     inf_ho = acc.get(("high, orientation", "inf"), math.nan)
     if any(math.isnan(v) for v in drop.values()):
         claims.append(_claim(name, False, "needs none and high-orientation runs of InfLQR and DualLQR"))
     else:
         holds = drop["inf"] > drop["dual"] and inf_ho < required
-        claims.append(_claim(name, holds, f"drop InfLQR {drop['inf']:+.3f} (to {inf_ho:.3f}), DualLQR {drop['dual']:+.3f}"))
+        claims.append(
+            _claim(name, holds, f"drop InfLQR {drop['inf']:+.3f} (to {inf_ho:.3f}), DualLQR {drop['dual']:+.3f}")
+        )
 
     # (e) rho trades accuracy for distance, under oscillation.
-    name = ("(e) under oscillation, translation decreases with rho and accuracy at the highest rho is below "
-            "that at the lowest, for every method")
+    name = (
+        "(e) under oscillation, translation decreases with rho and accuracy at the highest rho is below "
+        "that at the lowest, for every method"
+    )
     osc = df[df["oscillation"] != "none"]
     parts, holds = [], bool(len(rhos))
     for m in rhos:
@@ -109,8 +132,13 @@ def check_claims(df, chosen, required=REQUIRED_ACCURACY):
         r = float(stats.spearmanr(per.index, t).statistic) if len(per) > 2 else -1.0 * np.sign(t.iloc[0] - t.iloc[-1])
         ok = t.iloc[-1] < t.iloc[0] and r <= -0.8 and a.iloc[-1] < a.iloc[0]
         holds &= bool(ok)
-        parts.append(f"{m}: translation {t.iloc[0]:.3f} -> {t.iloc[-1]:.3f} m (Spearman {r:+.2f}), accuracy "
-                     f"{a.iloc[0]:.3f} -> {a.iloc[-1]:.3f} from rho {per.index[0]:g} to {per.index[-1]:g}")
-    claims.append(_claim(name + " (translation: Spearman <= -0.8 over rho; pooled over oscillating groups)",
-                         holds, "; ".join(parts)))
+        parts.append(
+            f"{m}: translation {t.iloc[0]:.3f} -> {t.iloc[-1]:.3f} m (Spearman {r:+.2f}), accuracy "
+            f"{a.iloc[0]:.3f} -> {a.iloc[-1]:.3f} from rho {per.index[0]:g} to {per.index[-1]:g}"
+        )
+    claims.append(
+        _claim(
+            name + " (translation: Spearman <= -0.8 over rho; pooled over oscillating groups)", holds, "; ".join(parts)
+        )
+    )
     return claims

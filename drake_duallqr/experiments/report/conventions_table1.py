@@ -57,8 +57,12 @@ def format_four_columns_markdown(table: pd.DataFrame, rotation_metric: str = "ro
     lines = []
     for metric in METRICS:
         t = table[table["metric"] == metric]
-        lines += [f"### {units[metric]}", "", "| oscillation | method | paper | ours, paper conventions | ours, authors conventions | authors - paper |",
-                  "|---|---|---:|---:|---:|---:|"]
+        lines += [
+            f"### {units[metric]}",
+            "",
+            "| oscillation | method | paper | ours, paper conventions | ours, authors conventions | authors - paper |",
+            "|---|---|---:|---:|---:|---:|",
+        ]
         for g in OSCILLATION_GROUPS:
             for m in CONTROLLERS:
                 r = t[(t["oscillation"] == g) & (t["controller"] == m)]
@@ -69,8 +73,10 @@ def format_four_columns_markdown(table: pd.DataFrame, rotation_metric: str = "ro
                 text = "n/a" if d != d else _num(d, DECIMALS[metric][0] + (1 if metric != "accuracy" else 0))
                 diff = text if text.startswith(("-", "n")) else "+" + text
                 label = g if m == CONTROLLERS[0] else ""
-                lines.append(f"| {label} | {CONTROLLER_LABELS[m]} | {_cell(r, 'paper', metric)} | {_cell(r, 'ours_paper', metric)} | "
-                             f"{_cell(r, 'ours_authors', metric)} | {diff} |")
+                lines.append(
+                    f"| {label} | {CONTROLLER_LABELS[m]} | {_cell(r, 'paper', metric)} | {_cell(r, 'ours_paper', metric)} | "
+                    f"{_cell(r, 'ours_authors', metric)} | {diff} |"
+                )
         lines.append("")
     return "\n".join(lines)
 
@@ -81,7 +87,13 @@ def format_four_columns_latex(table: pd.DataFrame) -> str:
     cols = "ll" + "rrrr" * len(METRICS)
     head = " & ".join(f"\\multicolumn{{4}}{{c}}{{{m}}}" for m in METRICS)
     sub = " & ".join(["paper & ours P & ours A & A$-$P"] * len(METRICS))
-    lines = [f"\\begin{{tabular}}{{{cols}}}", "\\toprule", f"oscillation & method & {head} \\\\", f" & & {sub} \\\\", "\\midrule"]
+    lines = [
+        f"\\begin{{tabular}}{{{cols}}}",
+        "\\toprule",
+        f"oscillation & method & {head} \\\\",
+        f" & & {sub} \\\\",
+        "\\midrule",
+    ]
     for g in OSCILLATION_GROUPS:
         for m in CONTROLLERS:
             cells = []
@@ -92,8 +104,14 @@ def format_four_columns_latex(table: pd.DataFrame) -> str:
                     continue
                 r = r.iloc[0]
                 dm = DECIMALS[metric][0]
-                cells += [_num(r["paper_mean"], dm), _num(r["ours_paper_mean"], dm), _num(r["ours_authors_mean"], dm),
-                          "--" if r["diff"] != r["diff"] else f"{r['diff']:+.{dm}f}"]
-            lines.append(f"{g if m == CONTROLLERS[0] else ''} & {CONTROLLER_LABELS[m]} & " + " & ".join(cells) + " \\\\")
+                cells += [
+                    _num(r["paper_mean"], dm),
+                    _num(r["ours_paper_mean"], dm),
+                    _num(r["ours_authors_mean"], dm),
+                    "--" if r["diff"] != r["diff"] else f"{r['diff']:+.{dm}f}",
+                ]
+            lines.append(
+                f"{g if m == CONTROLLERS[0] else ''} & {CONTROLLER_LABELS[m]} & " + " & ".join(cells) + " \\\\"
+            )
     lines += ["\\bottomrule", "\\end{tabular}"]
     return "\n".join(lines) + "\n"

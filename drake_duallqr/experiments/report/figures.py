@@ -62,8 +62,15 @@ def plot_accuracy_distance(df, path, rotation_metric="rotation_rad", required=RE
                     if s.empty:
                         continue
                     ax.errorbar(
-                        s["rho"], s["mean"], yerr=s["ci95"].fillna(0.0), color=shade,
-                        lw=1.2, marker=".", ms=3, capsize=2, elinewidth=0.8,
+                        s["rho"],
+                        s["mean"],
+                        yerr=s["ci95"].fillna(0.0),
+                        color=shade,
+                        lw=1.2,
+                        marker=".",
+                        ms=3,
+                        capsize=2,
+                        elinewidth=0.8,
                         label=group.split(",")[0],
                     )
                 if metric == "accuracy":

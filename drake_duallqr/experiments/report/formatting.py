@@ -71,8 +71,14 @@ def format_table1_markdown(table, title="Table 1"):
             tm = tg[tg["controller"] == m].set_index("metric")
             if tm.empty:
                 continue
-            cells = [_md_cell(tm.at[k, "mean"], tm.at[k, "sd"], tm.at[k, "letters"], tm.at[k, "bold"], k) for k in METRICS]
-            lines.append(f"| {label} | {CONTROLLER_LABELS[m]} | {tm['rho'].iloc[0]:g} | {int(tm['n'].iloc[0])} | " + " | ".join(cells) + " |")
+            cells = [
+                _md_cell(tm.at[k, "mean"], tm.at[k, "sd"], tm.at[k, "letters"], tm.at[k, "bold"], k) for k in METRICS
+            ]
+            lines.append(
+                f"| {label} | {CONTROLLER_LABELS[m]} | {tm['rho'].iloc[0]:g} | {int(tm['n'].iloc[0])} | "
+                + " | ".join(cells)
+                + " |"
+            )
             label = ""
     return "\n".join(lines) + "\n"
 
@@ -109,9 +115,11 @@ def format_table1_latex(table, caption=None):
     rhos = table.groupby("controller")["rho"].first()
     if caption is None:
         chosen = ", ".join(f"{CONTROLLER_LABELS[m]} \\(\\rho={rhos[m]:g}\\)" for m in CONTROLLERS if m in rhos)
-        caption = ("Performance in simulation of best models for each oscillation level \\& method "
-                   f"({chosen}). Each value shows the average and standard deviation. Bold values indicate "
-                   "the best method. Superscripts indicate grouping using Tukey's HSD test.")
+        caption = (
+            "Performance in simulation of best models for each oscillation level \\& method "
+            f"({chosen}). Each value shows the average and standard deviation. Bold values indicate "
+            "the best method. Superscripts indicate grouping using Tukey's HSD test."
+        )
     lines = [
         "\\begin{table}[t]",
         "    \\centering",
@@ -140,7 +148,13 @@ def format_comparison_markdown(cmp, title):
         "|---|---|---|---:|---:|---:|---:|---|---|",
     ]
     for r in cmp.itertuples(index=False):
-        ours = _md_cell(r.ours_mean, r.ours_sd, r.ours_letters if isinstance(r.ours_letters, str) else "", bool(r.ours_bold is True), r.metric)
+        ours = _md_cell(
+            r.ours_mean,
+            r.ours_sd,
+            r.ours_letters if isinstance(r.ours_letters, str) else "",
+            bool(r.ours_bold is True),
+            r.metric,
+        )
         paper = _md_cell(r.paper_mean, r.paper_sd, r.paper_letters, r.paper_bold, r.metric)
         ours_rho = "n/a" if pd.isna(r.ours_rho) else f"{r.ours_rho:g}"
         bold_ours = "n/a" if pd.isna(r.ours_mean) else ("yes" if r.ours_bold is True else "no")
@@ -168,8 +182,10 @@ def format_headline_markdown(hl, title):
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for r in hl.itertuples(index=False):
-        lines.append(f"| {r.metric} | {CONTROLLER_LABELS[r.other]} | {_num(r.ours_pct, 1)} | {r.n_groups} | "
-                     f"{r.paper_pct:g} | {_num(r.paper_table_pct, 1)} | {_num(r.diff, 1)} |")
+        lines.append(
+            f"| {r.metric} | {CONTROLLER_LABELS[r.other]} | {_num(r.ours_pct, 1)} | {r.n_groups} | "
+            f"{r.paper_pct:g} | {_num(r.paper_table_pct, 1)} | {_num(r.diff, 1)} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -180,7 +196,9 @@ def format_claims_markdown(claims, title: str | None = None, heading: bool = Tru
     if title:
         lines += [f"## {title}", ""]
     for c in claims:
-        lines.append(f"- **{'holds' if c['holds'] else 'does not hold'}**: {c['claim']}.  \n  Evidence: {c['evidence']}")
+        lines.append(
+            f"- **{'holds' if c['holds'] else 'does not hold'}**: {c['claim']}.  \n  Evidence: {c['evidence']}"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -210,8 +228,10 @@ def format_selection_markdown(selections, required=REQUIRED_ACCURACY):
     ]
     for rule, sel in selections.items():
         for m, s in sel.items():
-            lines.append(f"| {CONTROLLER_LABELS[m]} | {rule} | {s.rho:g} | {s.deciding_group or '-'} | "
-                         f"{'YES' if s.fallback else 'no'} | {CHOSEN_RHO[m]:g} ({SELECTION_GROUP[m]}) | {s.explanation} |")
+            lines.append(
+                f"| {CONTROLLER_LABELS[m]} | {rule} | {s.rho:g} | {s.deciding_group or '-'} | "
+                f"{'YES' if s.fallback else 'no'} | {CHOSEN_RHO[m]:g} ({SELECTION_GROUP[m]}) | {s.explanation} |"
+            )
     lines += ["", "Rhos reaching the requirement, per group (rule-independent):", ""]
     first = next(iter(selections.values()))
     for m, s in first.items():

@@ -63,20 +63,22 @@ def table1(df, chosen, rotation_metric="rotation_rad", alpha=ALPHA):
                 best = tested[int(np.argmax(means) if HIGHER_IS_BETTER[metric] else np.argmin(means))]
             for m in methods:
                 v = samples[m]
-                rows.append({
-                    "oscillation": g,
-                    "controller": m,
-                    "metric": metric,
-                    "column": column,
-                    "rho": rhos[m],
-                    "n": int(v.size),
-                    "mean": float(v.mean()) if v.size else math.nan,
-                    "sd": float(v.std(ddof=1)) if v.size > 1 else math.nan,
-                    "letters": letters.get(m, ""),
-                    # Shares a letter with the best = not significantly worse than it.
-                    "bold": bool(best is not None and set(letters.get(m, "")) & set(letters[best])),
-                    "best": m == best,
-                })
+                rows.append(
+                    {
+                        "oscillation": g,
+                        "controller": m,
+                        "metric": metric,
+                        "column": column,
+                        "rho": rhos[m],
+                        "n": int(v.size),
+                        "mean": float(v.mean()) if v.size else math.nan,
+                        "sd": float(v.std(ddof=1)) if v.size > 1 else math.nan,
+                        "letters": letters.get(m, ""),
+                        # Shares a letter with the best = not significantly worse than it.
+                        "bold": bool(best is not None and set(letters.get(m, "")) & set(letters[best])),
+                        "best": m == best,
+                    }
+                )
     return pd.DataFrame(rows, columns=TABLE1_COLUMNS)
 
 
@@ -98,7 +100,19 @@ def compare_with_paper(table):
     """
     paper = paper_table1()
     ours = table.rename(columns={c: f"ours_{c}" for c in ("rho", "n", "mean", "sd", "letters", "bold")})
-    ours = ours[["oscillation", "controller", "metric", "ours_rho", "ours_n", "ours_mean", "ours_sd", "ours_letters", "ours_bold"]]
+    ours = ours[
+        [
+            "oscillation",
+            "controller",
+            "metric",
+            "ours_rho",
+            "ours_n",
+            "ours_mean",
+            "ours_sd",
+            "ours_letters",
+            "ours_bold",
+        ]
+    ]
     paper = paper.rename(columns={c: f"paper_{c}" for c in ("mean", "sd", "letters", "bold")})
     paper["paper_rho"] = paper["controller"].map(CHOSEN_RHO)
     out = paper.merge(ours, on=["oscillation", "controller", "metric"], how="left")
@@ -109,9 +123,26 @@ def compare_with_paper(table):
     out["ours_bold"] = [None if pd.isna(v) else bool(v) for v in out["ours_bold"]]
     out["bold_match"] = [o is not None and o == p for o, p in zip(out["ours_bold"], out["paper_bold"])]
     out.loc[out["ours_mean"].isna(), "letters_match"] = False
-    cols = ["oscillation", "controller", "metric", "ours_rho", "ours_n", "ours_mean", "ours_sd", "ours_letters",
-            "ours_bold", "paper_rho", "paper_mean", "paper_sd", "paper_letters", "paper_bold", "diff",
-            "rel_diff_pct", "letters_match", "bold_match"]
+    cols = [
+        "oscillation",
+        "controller",
+        "metric",
+        "ours_rho",
+        "ours_n",
+        "ours_mean",
+        "ours_sd",
+        "ours_letters",
+        "ours_bold",
+        "paper_rho",
+        "paper_mean",
+        "paper_sd",
+        "paper_letters",
+        "paper_bold",
+        "diff",
+        "rel_diff_pct",
+        "letters_match",
+        "bold_match",
+    ]
     return out[cols]
 
 
@@ -158,13 +189,15 @@ def headline(table):
     rows = []
     for (metric, other), printed in HEADLINE.items():
         pct, n = ours[(metric, other)]
-        rows.append({
-            "metric": metric,
-            "other": other,
-            "ours_pct": pct,
-            "n_groups": n,
-            "paper_pct": printed,
-            "paper_table_pct": from_paper[(metric, other)][0],
-            "diff": pct - printed,
-        })
+        rows.append(
+            {
+                "metric": metric,
+                "other": other,
+                "ours_pct": pct,
+                "n_groups": n,
+                "paper_pct": printed,
+                "paper_table_pct": from_paper[(metric, other)][0],
+                "diff": pct - printed,
+            }
+        )
     return pd.DataFrame(rows)

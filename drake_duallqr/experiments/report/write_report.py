@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from drake_duallqr._atomic import atomic_path
+from drake_duallqr._paths import check_output_dir, quote
 from drake_duallqr.experiments.paper_results import CHOSEN_RHO
 from drake_duallqr.experiments.report.claims import check_claims
 from drake_duallqr.experiments.report.figures import plot_accuracy_distance
@@ -31,7 +32,6 @@ from drake_duallqr.experiments.report.formatting import (
 )
 from drake_duallqr.experiments.report.selection import SELECTION_RULES, at_rho, chosen_rhos, select_rho
 from drake_duallqr.experiments.report.table1 import compare_with_paper, headline, table1
-from drake_duallqr._paths import check_output_dir, quote
 from drake_duallqr.experiments.results import is_hidden, load_results, metric_columns, planned_runs, usable_runs
 from drake_duallqr.protocol import REQUIRED_ACCURACY
 
@@ -40,8 +40,16 @@ __all__ = ["REPORT_DIR", "REPORT_FILES", "default_report_dir", "write_report"]
 #: Name of the default report directory inside a results directory.
 REPORT_DIR = "_report"
 #: The files :func:`write_report` writes.
-REPORT_FILES = ("fig_accuracy_distance.png", "table1.md", "table1.tex", "table1_vs_paper.md", "headline.md",
-                "claims.md", "report.md", "summary.json")
+REPORT_FILES = (
+    "fig_accuracy_distance.png",
+    "table1.md",
+    "table1.tex",
+    "table1_vs_paper.md",
+    "headline.md",
+    "claims.md",
+    "report.md",
+    "summary.json",
+)
 
 
 def default_report_dir(results_path) -> Path:
@@ -137,9 +145,11 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
     planned = planned_runs(results_path)
     missing = planned - len(raw) if planned is not None and planned > len(raw) else 0
     if missing and not partial:
-        raise ValueError(f"results {quote(results_path)} are incomplete: {missing} of {planned} planned runs are missing "
-                         f"(an interrupted sweep: rerun the same duallqr sweep command to finish it, or report the {len(raw)} "
-                         "runs there are with --partial)")
+        raise ValueError(
+            f"results {quote(results_path)} are incomplete: {missing} of {planned} planned runs are missing "
+            f"(an interrupted sweep: rerun the same duallqr sweep command to finish it, or report the {len(raw)} "
+            "runs there are with --partial)"
+        )
     df, counts = usable_runs(raw, rotation_metric)
     if df.empty:
         raise ValueError(f"results {results_path}: none of {counts['total']} runs is usable ({counts})")
@@ -156,13 +166,20 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
     at_paper = None
     if paper_rhos != chosen and _has_rhos(df, paper_rhos):
         tab_p = table1(df, paper_rhos, rotation_metric)
-        at_paper = {"table1": tab_p, "comparison": compare_with_paper(tab_p), "headline": headline(tab_p), "claims": check_claims(df, paper_rhos)}
+        at_paper = {
+            "table1": tab_p,
+            "comparison": compare_with_paper(tab_p),
+            "headline": headline(tab_p),
+            "claims": check_claims(df, paper_rhos),
+        }
 
     chord_note = ""
     if rotation_metric == "rotation_rad":
-        chord_note = ("\nNote: the paper's rotation column was computed by the authors' code as a sum of quaternion "
-                      "chords (about half the angle for small steps); rotation here is the paper's formula "
-                      "(`rotation_rad`). Use `rotation_metric='rotation_chord'` for a like-for-like rotation column.\n")
+        chord_note = (
+            "\nNote: the paper's rotation column was computed by the authors' code as a sum of quaternion "
+            "chords (about half the angle for small steps); rotation here is the paper's formula "
+            "(`rotation_rad`). Use `rotation_metric='rotation_chord'` for a like-for-like rotation column.\n"
+        )
     files = {}
 
     def write(name, text):
@@ -170,11 +187,17 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
             tmp.write_text(text)
         files[name] = str(out / name)
 
-    files["fig_accuracy_distance.png"] = str(plot_accuracy_distance(df, out / "fig_accuracy_distance.png", rotation_metric))
+    files["fig_accuracy_distance.png"] = str(
+        plot_accuracy_distance(df, out / "fig_accuracy_distance.png", rotation_metric)
+    )
     write("table1.md", format_table1_markdown(tab, f"Table 1 reproduced (rhos: {_rho_list(chosen)})"))
     write("table1.tex", format_table1_latex(tab))
-    text = "# Table 1: ours against the paper\n" + chord_note + "\n" + format_comparison_markdown(
-        cmp, f"At our selected rhos ({_rho_list(chosen)})")
+    text = (
+        "# Table 1: ours against the paper\n"
+        + chord_note
+        + "\n"
+        + format_comparison_markdown(cmp, f"At our selected rhos ({_rho_list(chosen)})")
+    )
     hl_text = "# Headline percentages\n" + chord_note + "\n" + format_headline_markdown(hl, "At our selected rhos")
     if at_paper is not None:
         title = f"At the paper's rhos ({_rho_list(CHOSEN_RHO)})"
@@ -188,31 +211,47 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
     write("headline.md", hl_text)
     claims_text = format_claims_markdown(claims)
     if at_paper is not None:  # the paper judged its claims at its rhos: so do we, beside ours
-        claims_text = (format_claims_markdown(claims, f"At our selected rhos ({_rho_list(chosen)})")
-                       + "\n" + format_claims_markdown(at_paper["claims"], f"At the paper's rhos ({_rho_list(CHOSEN_RHO)})", heading=False))
+        claims_text = (
+            format_claims_markdown(claims, f"At our selected rhos ({_rho_list(chosen)})")
+            + "\n"
+            + format_claims_markdown(
+                at_paper["claims"], f"At the paper's rhos ({_rho_list(CHOSEN_RHO)})", heading=False
+            )
+        )
     write("claims.md", claims_text)
 
     excluded = ", ".join(f"{k} {v}" for k, v in counts["excluded_by_status"].items()) or "none"
     if planned is not None:
         counts["planned"], counts["missing"] = planned, missing
-    report = [
-        "# Simulation experiment: report",
-        "",
-        f"Results: `{results_path}`; rotation column `{rotation_metric}`.",
-        "",
-        f"Runs: {counts['total']} in all, {counts['usable']} used, {counts['excluded']} excluded "
-        f"(by status: {excluded}; non-finite metrics with an accepted status: {counts['excluded_nan_metrics']}). "
-        f"Runs with status ik_stuck kept in the statistics: {counts['ik_stuck_used']}. "
-        f"Repeated run_id rows dropped: {counts['duplicate_rows_dropped']}. "
-        f"Status counts: {', '.join(f'{k} {v}' for k, v in counts['status_counts'].items())}.",
-        "",
-    ] + ([f"**Partial report**: {missing} of the sweep's {planned} planned runs are missing (the sweep did not finish).", ""] if missing else []) + [
-        format_selection_markdown(selections),
-        "Files: " + ", ".join(f"[{n}]({n})" for n in files if n != "report.md") + ", [summary.json](summary.json).",
-        "",
-        "![accuracy and distance against rho](fig_accuracy_distance.png)",
-        "",
-    ]
+    report = (
+        [
+            "# Simulation experiment: report",
+            "",
+            f"Results: `{results_path}`; rotation column `{rotation_metric}`.",
+            "",
+            f"Runs: {counts['total']} in all, {counts['usable']} used, {counts['excluded']} excluded "
+            f"(by status: {excluded}; non-finite metrics with an accepted status: {counts['excluded_nan_metrics']}). "
+            f"Runs with status ik_stuck kept in the statistics: {counts['ik_stuck_used']}. "
+            f"Repeated run_id rows dropped: {counts['duplicate_rows_dropped']}. "
+            f"Status counts: {', '.join(f'{k} {v}' for k, v in counts['status_counts'].items())}.",
+            "",
+        ]
+        + (
+            [
+                f"**Partial report**: {missing} of the sweep's {planned} planned runs are missing (the sweep did not finish).",
+                "",
+            ]
+            if missing
+            else []
+        )
+        + [
+            format_selection_markdown(selections),
+            "Files: " + ", ".join(f"[{n}]({n})" for n in files if n != "report.md") + ", [summary.json](summary.json).",
+            "",
+            "![accuracy and distance against rho](fig_accuracy_distance.png)",
+            "",
+        ]
+    )
     write("report.md", "\n".join(report))
 
     summary = {
@@ -227,7 +266,9 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
         "comparison": _records(cmp),
         "headline": _records(hl),
         "claims": claims,
-        "at_paper_rho": None if at_paper is None else {k: v if k == "claims" else _records(v) for k, v in at_paper.items()},
+        "at_paper_rho": None
+        if at_paper is None
+        else {k: v if k == "claims" else _records(v) for k, v in at_paper.items()},
         "files": dict(files, **{"summary.json": str(out / "summary.json")}),
     }
     summary = _jsonable(summary)

@@ -4,7 +4,12 @@ import numpy as np
 import pandas as pd
 
 from drake_duallqr.experiments.paper_results import CHOSEN_RHO, paper_table1
-from drake_duallqr.experiments.report.conventions_table1 import FOUR_COLUMNS, format_four_columns_latex, format_four_columns_markdown, four_columns
+from drake_duallqr.experiments.report.conventions_table1 import (
+    FOUR_COLUMNS,
+    format_four_columns_latex,
+    format_four_columns_markdown,
+    four_columns,
+)
 from drake_duallqr.experiments.report.table1 import table1
 from drake_duallqr.experiments.results import add_oscillation
 
@@ -39,10 +44,15 @@ def test_markdown_and_latex(synthetic):
     paper, authors = _pair(synthetic)
     t = four_columns(paper, authors)
     md = format_four_columns_markdown(t)
-    assert md.count("### ") == 3 and md.count("| paper | ours, paper conventions | ours, authors conventions | authors - paper |") == 3
+    assert (
+        md.count("### ") == 3
+        and md.count("| paper | ours, paper conventions | ours, authors conventions | authors - paper |") == 3
+    )
     rows = [line for line in md.splitlines() if line.startswith("| none |")]
     # published accuracy of DualLQR without oscillation, then ours, then the difference
-    assert rows[0].startswith("| none | DualLQR | **0.96±0.11**<sup>a</sup> | **0.95±0.01**<sup>a</sup> | **0.90±0.01**<sup>a</sup> |") and rows[0].endswith("| -0.05 |")
+    assert rows[0].startswith(
+        "| none | DualLQR | **0.96±0.11**<sup>a</sup> | **0.95±0.01**<sup>a</sup> | **0.90±0.01**<sup>a</sup> |"
+    ) and rows[0].endswith("| -0.05 |")
     tex = format_four_columns_latex(t)
     assert tex.count("\\\\") == 2 + 21 and "0.96 &" in tex and "-0.05" in tex
 

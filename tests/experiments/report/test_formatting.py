@@ -25,8 +25,12 @@ TEX = Path(__file__).parents[1] / "data" / "paper_table1.tex"
 def paper_as_table1():
     """The paper's Table 1 in the shape of report.table1.table1's result."""
     paper = P.paper_table1()
-    return paper.assign(column=paper.metric.map({"accuracy": "accuracy", "translation": "translation_m", "rotation": "rotation_chord"}),
-                        rho=paper.controller.map(P.CHOSEN_RHO), n=40, best=False)
+    return paper.assign(
+        column=paper.metric.map({"accuracy": "accuracy", "translation": "translation_m", "rotation": "rotation_chord"}),
+        rho=paper.controller.map(P.CHOSEN_RHO),
+        n=40,
+        best=False,
+    )
 
 
 def _rows(lines):
@@ -66,17 +70,33 @@ def test_comparison_headline_and_claims_markdown():
     cmp = compare_with_paper(paper_as_table1().iloc[9:])  # no "none" group
     md = format_comparison_markdown(cmp, "Side by side")
     assert "Tukey letters agree in 54 of 63 cells, bold marks in 54 of 63." in md
-    assert "| None | DualLQR | accuracy | n/a±n/a (n/a) | **0.96±0.11**<sup>a</sup> (0) | n/a | n/a | n/a / a | n/a / yes |" in md
-    assert "| High, Orientation | InfLQR | accuracy | 0.55±0.25<sup>b</sup> (0) | 0.55±0.25<sup>b</sup> (0) | 0.000 | 0.0 | b / b | no / no |" in md
+    assert (
+        "| None | DualLQR | accuracy | n/a±n/a (n/a) | **0.96±0.11**<sup>a</sup> (0) | n/a | n/a | n/a / a | n/a / yes |"
+        in md
+    )
+    assert (
+        "| High, Orientation | InfLQR | accuracy | 0.55±0.25<sup>b</sup> (0) | 0.55±0.25<sup>b</sup> (0) | 0.000 | 0.0 | b / b | no / no |"
+        in md
+    )
     hl = format_headline_markdown(headline(paper_as_table1()), "H")
     assert "| translation | InfLQR | -3.7 | 7 | -3.9 | -3.7 | 0.2 |" in hl and "the conclusion -3.7 %" in hl
-    claims = format_claims_markdown([{"claim": "(a) x", "holds": True, "evidence": "e1"}, {"claim": "(b) y", "holds": False, "evidence": "e2"}])
-    assert claims.splitlines()[2:] == ["- **holds**: (a) x.  ", "  Evidence: e1", "- **does not hold**: (b) y.  ", "  Evidence: e2"]
+    claims = format_claims_markdown(
+        [{"claim": "(a) x", "holds": True, "evidence": "e1"}, {"claim": "(b) y", "holds": False, "evidence": "e2"}]
+    )
+    assert claims.splitlines()[2:] == [
+        "- **holds**: (a) x.  ",
+        "  Evidence: e1",
+        "- **does not hold**: (b) y.  ",
+        "  Evidence: e2",
+    ]
 
 
 def test_selection_markdown_names_the_papers_choice():
-    rows = [{"controller": "single", "oscillation": g, "rho": r, "accuracy": 0.9 if r <= t else 0.5}
-            for g, t in (("medium, orientation", -0.3), ("none", 0.3)) for r in (-0.3, 0.0, 0.3)]
+    rows = [
+        {"controller": "single", "oscillation": g, "rho": r, "accuracy": 0.9 if r <= t else 0.5}
+        for g, t in (("medium, orientation", -0.3), ("none", 0.3))
+        for r in (-0.3, 0.0, 0.3)
+    ]
     sel = {rule: select_rho(pd.DataFrame(rows), rule=rule) for rule in ("paper", "hardest_group")}
     md = format_selection_markdown(sel)
     assert "the paper's Single LQR choice (-0.3 under medium orientation)" in md

@@ -12,7 +12,9 @@ def mean_table(spec, rhos=RHOS):
     """One run per (method, group, rho) with accuracy spec[method][group](rho)."""
     rows = [
         {"controller": m, "oscillation": g, "rho": r, "accuracy": f(r)}
-        for m, groups in spec.items() for g, f in groups.items() for r in rhos
+        for m, groups in spec.items()
+        for g, f in groups.items()
+        for r in rhos
     ]
     return pd.DataFrame(rows)
 
@@ -29,10 +31,18 @@ def test_selection_rule_reproduces_the_papers_statements():
     spec = {
         # reaches under high orientation at -0.6 and 0.0 but not -0.3 (as in the paper)
         "dual": {"high, orientation": upto(0.0, hole=-0.3), "high, position": upto(0.3), "none": upto(0.6)},
-        "inf": {"high, orientation": never, "high, position": upto(0.0), "medium, orientation": never,
-                "none": upto(0.6)},
-        "single": {"high, orientation": never, "high, position": upto(0.3), "medium, orientation": upto(-0.3),
-                   "none": upto(0.6)},
+        "inf": {
+            "high, orientation": never,
+            "high, position": upto(0.0),
+            "medium, orientation": never,
+            "none": upto(0.6),
+        },
+        "single": {
+            "high, orientation": never,
+            "high, position": upto(0.3),
+            "medium, orientation": upto(-0.3),
+            "none": upto(0.6),
+        },
     }
     sel = select_rho(mean_table(spec))
     assert {m: (s.rho, s.deciding_group, s.fallback) for m, s in sel.items()} == {
@@ -65,9 +75,13 @@ def test_selection_fallback_when_nothing_reaches():
 
 
 def test_selection_conflicting_group_is_skipped_and_harder_wins():
-    spec = {"dual": {"high, orientation": lambda r: 0.9 if r == 0.6 else 0.5,
-                     "high, position": lambda r: 0.9 if r == -0.6 else 0.5,
-                     "none": upto(0.6)}}
+    spec = {
+        "dual": {
+            "high, orientation": lambda r: 0.9 if r == 0.6 else 0.5,
+            "high, position": lambda r: 0.9 if r == -0.6 else 0.5,
+            "none": upto(0.6),
+        }
+    }
     s = select_rho(mean_table(spec))["dual"]
     assert s.rho == 0.6 and s.deciding_group is None and not s.fallback
     assert ("high, position", "conflict") in s.skipped_groups

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from drake_duallqr.experiments.report.stats import _tukey_kramer_pvalues, compact_letter_display, curve_stats, tukey_pvalues
+from drake_duallqr.experiments.report.stats import (
+    _tukey_kramer_pvalues,
+    compact_letter_display,
+    curve_stats,
+    tukey_pvalues,
+)
 from drake_duallqr.experiments.results import add_oscillation
 
 

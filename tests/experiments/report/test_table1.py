@@ -83,11 +83,13 @@ def test_headline_on_a_constructed_table():
 
 
 def test_headline_averages_over_groups_where_both_exist():
-    rows = [{"oscillation": "none", "controller": "dual", "metric": "accuracy", "mean": 1.0},
-            {"oscillation": "none", "controller": "inf", "metric": "accuracy", "mean": 0.8},
-            {"oscillation": "high, position", "controller": "dual", "metric": "accuracy", "mean": 0.9},
-            {"oscillation": "high, position", "controller": "inf", "metric": "accuracy", "mean": 0.6},
-            {"oscillation": "high, orientation", "controller": "dual", "metric": "accuracy", "mean": 0.5}]
+    rows = [
+        {"oscillation": "none", "controller": "dual", "metric": "accuracy", "mean": 1.0},
+        {"oscillation": "none", "controller": "inf", "metric": "accuracy", "mean": 0.8},
+        {"oscillation": "high, position", "controller": "dual", "metric": "accuracy", "mean": 0.9},
+        {"oscillation": "high, position", "controller": "inf", "metric": "accuracy", "mean": 0.6},
+        {"oscillation": "high, orientation", "controller": "dual", "metric": "accuracy", "mean": 0.5},
+    ]
     pct = headline_percentages(pd.DataFrame(rows))
     assert pct[("accuracy", "inf")] == (pytest.approx((25.0 + 50.0) / 2), 2)
     assert np.isnan(pct[("accuracy", "single")][0]) and pct[("accuracy", "single")][1] == 0

@@ -69,7 +69,10 @@ def test_write_report_at_other_rhos_adds_the_papers_rhos(tmp_path, synthetic):
     # The claims too, at both: ours first, then the paper's, five each.
     claims = (tmp_path / "out" / "claims.md").read_text()
     ours, paper = claims.split("## At the paper's rhos (dual 0, inf 0, single -0.3)")
-    assert "## At our selected rhos (dual 0.3, inf 0, single -0.3)" in ours and ours.count("- **") == paper.count("- **") == 5
+    assert (
+        "## At our selected rhos (dual 0.3, inf 0, single -0.3)" in ours
+        and ours.count("- **") == paper.count("- **") == 5
+    )
     assert claims.count("# Qualitative claims") == 1 and len(summary["at_paper_rho"]["claims"]) == 5
     assert "rho 0.3" in ours and "rho 0;" in paper  # claim (a) names DualLQR's rho
     # Without the paper's rhos in the sweep there is nothing to repeat.
