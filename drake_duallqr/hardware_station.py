@@ -28,8 +28,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from pydrake.systems.analysis import Simulator, SimulatorStatus
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.analysis import SimulatorStatus
 
 from drake_duallqr import _interrupt
 from drake_duallqr.control.servoj import servoj_delay
@@ -40,15 +39,7 @@ from drake_duallqr.poses import compose_pose
 from drake_duallqr.protocol import CENTRAL_GOAL, GRASP_LATENCY_S
 from drake_duallqr.scenario import Run, Scenario, preset
 from drake_duallqr.scenes.hardware import HardwareScene
-from drake_duallqr.station import (
-    RunResult,
-    Station,
-    add_controllers,
-    add_loggers,
-    add_pose_command,
-    add_reference,
-    add_task_frames,
-)
+from drake_duallqr.station import RunResult, Station
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 
 __all__ = [
@@ -251,41 +242,11 @@ class HardwareStation(Station):
         self.info = {"dry_run": settings.dry_run, **(info or {})}
         super().__init__(scenario, model)
 
-    def _build(self, meshcat) -> None:
-        s, b = self.scenario, DiagramBuilder()
-        self.scene = scene = HardwareScene(b, s, self.robot, self.apple_source, self.settings, self.clock)
-        self._delay = self._predictor = None
-        self._frames = frames = add_task_frames(b, self.x_WS, scene.x_WT, s.extra_frames)
-        u_W = add_controllers(b, s, self.model, self.n_control, frames, scene.x_WE)
-        self._adopt_controller(u_W)
-        self._cmd = add_pose_command(b, s, scene.x_WE, u_W, scene.X_WE_desired)
-        period = 1.0 / s.log_rate_hz
-        self._logs = add_loggers(
-            b,
-            period,
-            {
-                "x_WE": scene.x_WE,
-                "x_WT": scene.x_WT,
-                "x_WT_measured": scene.x_WT,
-                "x_WE_desired": self._cmd.GetOutputPort("x_WE_desired"),
-                "u_W": self._cmd.GetOutputPort("u_W_sampled"),
-                "pressure": scene.pressure,
-                "grasped": scene.grasped,
-                "q": scene.q,
-                "q_commanded": scene.q_commanded,
-                "apple_age": scene.apple_age,
-            },
-        )
-        if s.log_reference:
-            self._logs.update(add_loggers(b, period, add_reference(b, s, self.model, self.n_control, frames)))
-        self.visualizer = None
-        self.diagram = b.Build()
-        self.diagram.set_name(f"duallqr_hardware_{s.controller}")
-        self.simulator = Simulator(self.diagram)
-        self.simulator.set_target_realtime_rate(0.0)  # PacedLoop paces it on the clock
-        self.simulator.set_monitor(scene.monitor)
-        self.context = self.simulator.get_mutable_context()
-        self._default_context = self.diagram.CreateDefaultContext()
+    NAME = "duallqr_hardware"
+
+    def _make_scene(self) -> HardwareScene:
+        """The robot and the measured apple, in place of the simulated world."""
+        return HardwareScene(self.scenario, self.robot, self.apple_source, self.settings, self.clock)
 
     def _set_start_frame(self, x_WS) -> None:
         """The start frame (and any extra frames, given in it) from the measured tool pose."""

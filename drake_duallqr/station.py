@@ -16,7 +16,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_duallqr import models as M
 from drake_duallqr import reach
@@ -51,7 +51,8 @@ __all__ = [
     "run_oscillation",
     "run_phase",
     "run_key",
-    "add_scene",
+    "make_scene",
+    "leaf_systems",
     "add_target_measurement",
     "add_task_frames",
     "add_controllers",
@@ -67,11 +68,17 @@ STUCK_POSITION_M = 0.02
 
 
 # ------------------------------------------------------------------------ builders
-def add_scene(builder, scenario: Scenario) -> Scene:
+def make_scene(scenario: Scenario) -> Scene:
     """The scene of the scenario's arm: kinematic (the paper's) or the servo arm's."""
-    return (
-        KinematicScene(builder, scenario) if isinstance(scenario.arm, KinematicArm) else GraspScene(builder, scenario)
-    )
+    return KinematicScene(scenario) if isinstance(scenario.arm, KinematicArm) else GraspScene(scenario)
+
+
+def leaf_systems(diagram) -> list:
+    """The leaf systems of ``diagram`` and of the Diagrams inside it, depth first."""
+    out = []
+    for system in diagram.GetSystems():
+        out.extend(leaf_systems(system) if hasattr(system, "GetSystems") else [system])
+    return out
 
 
 def add_target_measurement(builder, scenario: Scenario, x_WT):
@@ -192,12 +199,12 @@ def add_pose_command(builder, scenario: Scenario, x_WE, u_W, X_WE_desired) -> Po
 
 
 def add_loggers(builder, period_s: float, ports: dict) -> dict:
-    """A VectorLogSink every ``period_s`` on each port of ``{name: port}``; returns ``{name: sink}``."""
+    """``LogVectorOutput`` every ``period_s`` on each port of ``{name: port}``, each sink
+    named ``log_<name>``; returns ``{name: sink}``."""
     logs = {}
     for name, port in ports.items():
-        sink = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period_s))
-        builder.Connect(port, sink.get_input_port())
-        logs[name] = sink
+        logs[name] = sink = LogVectorOutput(port, builder, period_s)
+        sink.set_name(f"log_{name}")
     return logs
 
 
@@ -307,41 +314,52 @@ class Station:
             raise ValueError(f"x_WS must be 6 finite numbers x,y,z,roll,pitch,yaw, got {x_WS!r}")
         self._build(meshcat)
 
+    #: The Diagram's name: the preset and the controller follow.
+    NAME = "duallqr"
+
+    def _make_scene(self) -> Scene:
+        """The world the controllers are wired around (:func:`make_scene`; the hardware
+        station's is the robot)."""
+        return make_scene(self.scenario)
+
     def _build(self, meshcat) -> None:
+        """One Diagram around the scene's exported ports, the same for every scene:
+        the measured target, the task frames, the controller, PoseCommand, the loggers."""
         s, b = self.scenario, DiagramBuilder()
-        self.scene = scene = add_scene(b, s)
-        self._delay, self._predictor, x_WT_meas, x_WT_ctrl = add_target_measurement(b, s, scene.x_WT)
-        frames = add_task_frames(b, self.x_WS, x_WT_ctrl, s.extra_frames)
-        u_W = add_controllers(b, s, self.model, self.n_control, frames, scene.x_WE)
+        self.scene = scene = self._make_scene()
+        station = b.AddSystem(scene.diagram)
+        x_WE, x_WT = station.GetOutputPort("x_WE"), station.GetOutputPort("x_WT")
+        self._delay, self._predictor, x_WT_meas, x_WT_ctrl = add_target_measurement(b, s, x_WT)
+        self._frames = frames = add_task_frames(b, self.x_WS, x_WT_ctrl, s.extra_frames)
+        u_W = add_controllers(b, s, self.model, self.n_control, frames, x_WE)
         self._adopt_controller(u_W)
-        self._cmd = add_pose_command(b, s, scene.x_WE, u_W, scene.X_WE_desired)
-        period = 1.0 / s.log_rate_hz
-        self._logs = add_loggers(
-            b,
-            period,
-            {
-                "x_WE": scene.x_WE,
-                "x_WT": scene.x_WT,
-                "x_WT_measured": x_WT_meas,
-                "x_WE_desired": self._cmd.GetOutputPort("x_WE_desired"),
-                "u_W": self._cmd.GetOutputPort("u_W_sampled"),
-            },
-        )
+        self._cmd = add_pose_command(b, s, x_WE, u_W, station.GetInputPort("X_WE_desired"))
+        logged = {
+            "x_WE": x_WE,
+            "x_WT": x_WT,
+            "x_WT_measured": x_WT_meas,
+            "x_WE_desired": self._cmd.GetOutputPort("x_WE_desired"),
+            "u_W": self._cmd.GetOutputPort("u_W_sampled"),
+            **{name: station.GetOutputPort(name) for name in scene.logged},
+        }
         if s.log_reference:
-            self._logs.update(add_loggers(b, period, add_reference(b, s, self.model, self.n_control, frames)))
-        if scene.grasped is not None:
-            self._logs.update(add_loggers(b, period, {"pressure": scene.pressure, "grasped": scene.grasped}))
+            logged.update(add_reference(b, s, self.model, self.n_control, frames))
+        self._logs = add_loggers(b, 1.0 / s.log_rate_hz, logged)
         self.visualizer = None
-        if meshcat is not None:
-            self.visualizer, _ = add_scene_visualizer(b, meshcat, scene.q, scene.x_WT)
+        if meshcat is not None:  # (the scene plant is held: the Diagram refers to it)
+            self.visualizer, self._visual_plant = add_scene_visualizer(b, meshcat, station.GetOutputPort("q"), x_WT)
         self.diagram = b.Build()
-        self.diagram.set_name(f"duallqr_{s.preset}_{s.controller}")
+        self.diagram.set_name(f"{self.NAME}_{s.preset}_{s.controller}")
         self.simulator = Simulator(self.diagram)
-        self.simulator.set_target_realtime_rate(0.0)
+        self.simulator.set_target_realtime_rate(0.0)  # (a hardware run is paced by its loop)
         if scene.monitor is not None:  # e.g. the grasp scene ends the run after the grasp
             self.simulator.set_monitor(scene.monitor)
         self.context = self.simulator.get_mutable_context()
         self._default_context = self.diagram.CreateDefaultContext()
+
+    def systems(self) -> list:
+        """Every leaf system of the Diagram, the scene's included (depth first)."""
+        return leaf_systems(self.diagram)
 
     def _adopt_controller(self, u_W) -> None:
         """Keep the controller that needs per-run set-up (the moving-frame DualLQR)."""
@@ -393,7 +411,8 @@ class Station:
         self.scene.reset(ctx, run, osc)
         self._cmd.set_initial_pose(self._cmd.GetMyMutableContextFromRoot(ctx), self.x_WS)
         if self._delay is not None:
-            x_WT0 = self.scene.x_WT.Eval(self.scene.x_WT.get_system().GetMyContextFromRoot(ctx))
+            scene = self.scene.diagram
+            x_WT0 = scene.GetOutputPort("x_WT").Eval(scene.GetMyContextFromRoot(ctx))
             initialize_delay(self._delay, self._delay.GetMyMutableContextFromRoot(ctx), x_WT0)
             if self._predictor is not None:
                 self._predictor.initialize(self._predictor.GetMyMutableContextFromRoot(ctx), x_WT0)

@@ -85,7 +85,7 @@ def test_the_log_has_simulates_columns_plus_joints_and_apple_age(grasp_run, tmp_
 
 def test_the_controllers_are_the_simulations_systems(grasp_run):
     _, station, _ = grasp_run
-    kinds = {type(s) for s in station.diagram.GetSystems()}
+    kinds = {type(s) for s in station.systems()}
     assert {FrameLqrController, PrecisionWeightedCombiner, PoseCommand} <= kinds
     assert isinstance(station, Station)
 
@@ -285,7 +285,7 @@ def test_the_baselines_run_on_the_robot_too(controller, system):
     station = HardwareStation(
         hardware_scenario(controller=controller, rho=-1.2), simulated_interfaces(robot), source, clock=clock
     )
-    assert system in {type(s).__name__ for s in station.diagram.GetSystems()}
+    assert system in {type(s).__name__ for s in station.systems()}
     result = station.run()
     # Both grasp; their commands outrun the arm (status ik_stuck: more than 2 cm between
     # the commanded and the measured tool), and the joint-step cap binds more often.

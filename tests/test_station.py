@@ -65,9 +65,9 @@ def test_the_predictor_compensates_the_latency():
     run = Run(axis="x", amplitude="high")
     delayed = Station(preset("paper", latency_s=0.1, latency_period_s=1 / 600))
     predicted = Station(preset("paper", latency_s=0.1, latency_period_s=1 / 600, predict_latency=True))
-    names = {s.get_name() for s in predicted.diagram.GetSystems()}
+    names = {s.get_name() for s in predicted.systems()}
     assert {"target_delay", "target_predictor"} <= names
-    assert "target_predictor" not in {s.get_name() for s in delayed.diagram.GetSystems()}
+    assert "target_predictor" not in {s.get_name() for s in delayed.systems()}
     a, b = delayed.run(run), predicted.run(run)
     np.testing.assert_array_equal(a.x_WT_measured, b.x_WT_measured)  # the same delay line
     assert a.metrics["accuracy"] < 0.9 and b.metrics["accuracy"] >= 0.95  # measured 0.80 and 1.00

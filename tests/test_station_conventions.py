@@ -80,9 +80,7 @@ def test_gmr_covariance_changes_the_gains_only():
     for controller in ("dual", "inf"):
         paper = Station(preset("paper", controller=controller))
         mm = Station(preset("paper", controller=controller, conventions={"gmr_covariance": "moment_matched"}))
-        assert sorted(s.get_name() for s in paper.diagram.GetSystems()) == sorted(
-            s.get_name() for s in mm.diagram.GetSystems()
-        )
+        assert sorted(s.get_name() for s in paper.systems()) == sorted(s.get_name() for s in mm.systems())
         _differ(paper.run(run), mm.run(run))
     # With one component there is no spread of means: the same run.
     d = demonstrations_from_table(generate_demonstrations(6, seed=1), n_samples=30)
@@ -98,7 +96,7 @@ def test_gmr_covariance_changes_the_gains_only():
 def test_the_moving_frame_changes_dual_lqr_only():
     run = Run(goal="x+", axis="pitch", amplitude="high")
     dual = Station(preset("paper", conventions={"dual_end_state": "moving_frame"}))
-    names = {s.get_name() for s in dual.diagram.GetSystems()}
+    names = {s.get_name() for s in dual.systems()}
     assert isinstance(dual.diagram.GetSubsystemByName("dual_moving_frame"), MovingFrameDualLqrController)
     assert not {"lqr_S", "lqr_T", "combiner"} & names
     _differ(Station(preset("paper")).run(run), dual.run(run))
@@ -162,7 +160,7 @@ def test_the_random_phase_is_the_run_ids_in_any_process():
 
 def test_position_ik_puts_the_tool_on_each_command_at_once():
     station = Station(preset("paper", conventions={"ik": "position"}))
-    assert "position_ik" in {s.get_name() for s in station.diagram.GetSystems()}
+    assert "position_ik" in {s.get_name() for s in station.systems()}
     r = station.run(Run(goal="central", axis="roll", amplitude="high"))
     assert r.status == "ok"
     # Every 30 Hz sample between control instants (one at an instant is logged before
@@ -211,7 +209,7 @@ def test_the_authors_conventions_run_on_the_simulated_robot_too():
     station = HardwareStation(
         hardware_scenario(rho=-1.2, conventions="authors"), simulated_interfaces(robot), source, clock=clock
     )
-    kinds = {type(s) for s in station.diagram.GetSystems()}
+    kinds = {type(s) for s in station.systems()}
     assert {MovingFrameDualLqrController, PositionIk} <= kinds
     result = station.run()
     assert result.fault == "" and result.conventions == "authors" and robot.servo_commands > 1000

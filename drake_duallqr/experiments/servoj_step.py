@@ -52,9 +52,10 @@ def arm_step_response(servoj: bool = True, duration: float = 0.25):
     from drake_duallqr.scenes.grasp import GraspScene
 
     builder = DiagramBuilder()
-    scene = GraspScene(builder, preset("grasp", servoj=servoj, target=Pendulum(cup=CupParameters(), pivot="hinge")))
-    builder.ExportInput(scene.X_WE_desired, "X_WE_desired")
-    log = LogVectorOutput(scene.q, builder, scene.time_step)
+    scene = GraspScene(preset("grasp", servoj=servoj, target=Pendulum(cup=CupParameters(), pivot="hinge")))
+    station = builder.AddSystem(scene.diagram)
+    builder.ExportInput(station.GetInputPort("X_WE_desired"), "X_WE_desired")
+    log = LogVectorOutput(station.GetOutputPort("q"), builder, scene.time_step)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

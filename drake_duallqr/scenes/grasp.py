@@ -71,9 +71,8 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
 
 Cost: see docs/performance.md (``benchmarks/bench_runs.py``).
 
-Attributes (ports of systems in the builder): ``X_WE_desired`` (input, RigidTransform),
-``q`` (6), ``x_WE`` (6), ``x_WT`` (6), ``pressure`` (1, bar), ``grasped`` (1, 0/1);
-``monitor``; ``plant``, ``scene_graph``, ``ik_plant``, ``ik``, ``servoj`` (the filter or None), ``cup``,
+``diagram`` exports ``X_WE_desired`` (input, RigidTransform), ``q`` (6), ``x_WE`` (6),
+``x_WT`` (6), ``pressure`` (1, bar), ``grasped`` (1, 0/1). Attributes: ``monitor``; ``plant``, ``scene_graph``, ``ik_plant``, ``ik``, ``servoj`` (the filter or None), ``cup``,
 ``bellows`` (or None), ``grasp_clock``, ``time_step``, ``kp``, ``kd`` (6 each).
 """
 
@@ -84,13 +83,14 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import FixedOffsetFrame, PdControllerGains
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import AffineSystem, LinearSystem, MatrixGain, Multiplexer, Saturation
 
 from drake_duallqr import models as M
 from drake_duallqr.control.servoj import servoj_state_space
 from drake_duallqr.poses import to_rigid_transform
 from drake_duallqr.scenario import BellowsCupParameters, Pendulum, Run, Scenario, ServoArm
+from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.bellows import add_bellows, filter_bellows_collisions
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
 from drake_duallqr.suction import BellowsCupParams, SuctionCupParams
@@ -138,12 +138,11 @@ def arm_pd_gains(ik_plant, lag_s: float = ServoArm.lag_s):
     return inertia * wn**2, 2.0 * inertia * wn
 
 
-class GraspScene:
-    """The ``grasp`` preset's world, built into ``builder`` (see the module docstring).
+class GraspScene(Scene):
+    """The ``grasp`` preset's world as a Diagram (see the module docstring).
 
     Parameters
     ----------
-    builder : DiagramBuilder.
     scenario : :class:`~drake_duallqr.scenario.Scenario` with ``arm: ServoArm`` (its
         ``ik_rate_hz``, ``lag_s``, ``servo``, ``servoj`` and ``plant_steps_per_control``)
         and ``control_rate_hz``. ``target: Pendulum`` swings the apple and sets the pivot
@@ -151,7 +150,7 @@ class GraspScene:
         ``x_WT`` the paper's sinusoid (the ablations' dynamic arm).
     """
 
-    def __init__(self, builder, scenario: Scenario):
+    def __init__(self, scenario: Scenario):
         servo_arm = scenario.arm
         if not isinstance(servo_arm, ServoArm):
             raise ValueError(f"GraspScene takes arm: !ServoArm, got {type(servo_arm).__name__}")
@@ -163,6 +162,7 @@ class GraspScene:
         cup_params = BellowsCupParams(**cup_overrides) if bellows else SuctionCupParams(**cup_overrides)
         universal = target is not None and target.pivot == "universal"
 
+        builder = DiagramBuilder()
         # Arm-only kinematic plant: differential IK and the PD design.
         ik_plant = MultibodyPlant(0.0)
         set_reflected_inertia(ik_plant, M.add_ur5e(ik_plant))
@@ -265,6 +265,7 @@ class GraspScene:
             self.x_WT = self.apple.get_output_port()
         self.pressure = self.cup.get_pressure_output_port()
         self.grasped = self.cup.get_grasped_output_port()
+        self._export(builder, "station")
 
     def _add_joint_servo(self, builder, servo_arm: ServoArm):
         """IK joint targets -> (servoJ filter ->) the joint PD -> the arm; returns the filter or None."""

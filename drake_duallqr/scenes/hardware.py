@@ -13,10 +13,11 @@ too, the controllers and IK update at the instant, the driver sends ``lead`` aft
 IK runs open loop on its own joints (streamed targets, as in the grasp scene), started
 at the measured joints.
 
-Ports: ``X_WE_desired`` (input, RigidTransform), ``q`` (6, measured), ``x_WE`` (6,
-from the project's UR5e kinematics), ``x_WT`` (6, MEASURED: on hardware the true pose
-is not known), ``pressure`` (1, bar), ``grasped`` (1), ``monitor`` (ends the run
-``hold_s`` after the grasp); also ``apple_age`` (1, s) and ``q_commanded`` (6).
+``diagram`` exports ``X_WE_desired`` (input, RigidTransform), ``q`` (6, measured),
+``x_WE`` (6, from the project's UR5e kinematics), ``x_WT`` (6, MEASURED: on hardware the
+true pose is not known), ``pressure`` (1, bar), ``grasped`` (1), and also ``q_commanded``
+(6) and ``apple_age`` (1, s), all logged; ``monitor`` ends the run ``hold_s`` after the
+grasp.
 """
 
 from __future__ import annotations
@@ -24,10 +25,11 @@ from __future__ import annotations
 import math
 
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from drake_duallqr import models as M
 from drake_duallqr.scenario import Run, Scenario
+from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.grasp import GRASP_HOLD_S
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
 from drake_duallqr.systems.apple_pose_source import ApplePoseSource
@@ -36,12 +38,11 @@ from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings, Ur5eRtdeDrive
 __all__ = ["HardwareScene"]
 
 
-class HardwareScene:
+class HardwareScene(Scene):
     """See the module docstring.
 
     Parameters
     ----------
-    builder : DiagramBuilder.
     scenario : reads ``control_rate_hz`` and ``arm.ik_rate_hz`` (either arm variant:
         the arm's dynamics are the robot's own); ``latency`` and ``predictor`` must be
         None (the latency is real, and measured).
@@ -53,7 +54,6 @@ class HardwareScene:
 
     def __init__(
         self,
-        builder,
         scenario: Scenario,
         robot,
         apple,
@@ -66,6 +66,7 @@ class HardwareScene:
                 "on hardware the latency is real and measured: the scenario must have latency: null and predictor: null"
             )
         h = 1.0 / scenario.control_rate_hz
+        builder = DiagramBuilder()
         ik_plant = MultibodyPlant(0.0)
         M.add_ur5e(ik_plant)
         ik_plant.Finalize()
@@ -94,6 +95,12 @@ class HardwareScene:
         self.grasped = self.driver.GetOutputPort("grasped")
         self.apple_age = self.apple.GetOutputPort("age")
         self.q_commanded = self.driver.GetOutputPort("q_commanded")
+        self._export(
+            builder,
+            "station",
+            extra=("q_commanded", "apple_age"),
+            logged=("pressure", "grasped", "q", "q_commanded", "apple_age"),
+        )
 
     def first_pose(self, timeout: float = 2.0, duration: float = 0.0):
         """Prepare the apple source for ``duration`` s, start it and wait (on the clock) for

@@ -2,9 +2,11 @@
 sinusoidal :class:`~drake_duallqr.systems.oscillating_apple.OscillatingApple`."""
 
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr import models as M
 from drake_duallqr.scenario import KinematicArm, Run, Scenario, Sinusoid
+from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
 from drake_duallqr.systems.tool_pose import ToolPose
@@ -12,24 +14,21 @@ from drake_duallqr.systems.tool_pose import ToolPose
 __all__ = ["KinematicScene"]
 
 
-class KinematicScene:
+class KinematicScene(Scene):
     """A :class:`~drake_duallqr.scenes.Scene` for ``arm: KinematicArm``, ``target: Sinusoid``.
 
-    Ports: ``X_WE_desired`` (input, RigidTransform), ``q`` (6), ``x_WE`` (6), ``x_WT``
-    (6, the true target pose); no suction cup (``pressure``, ``grasped`` None) and no
-    monitor. Also ``plant`` (the arm-only kinematic plant), ``ik`` (differential IK, or the
+    ``diagram`` exports ``X_WE_desired`` (input, RigidTransform), ``q`` (6), ``x_WE`` (6),
+    ``x_WT`` (6, the true target pose); no suction cup (``pressure``, ``grasped`` None) and
+    no monitor. Also ``plant`` (the arm-only kinematic plant), ``ik`` (differential IK, or the
     authors' position-level IK: ``Scenario.conventions.ik``), ``apple``.
     """
 
-    pressure = None
-    grasped = None
-    monitor = None
-
-    def __init__(self, builder, scenario: Scenario):
+    def __init__(self, scenario: Scenario):
         if not (isinstance(scenario.arm, KinematicArm) and isinstance(scenario.target, Sinusoid)):
             raise ValueError(
                 f"KinematicScene takes arm: !KinematicArm and target: !Sinusoid, got {type(scenario.arm).__name__} and {type(scenario.target).__name__}"
             )
+        builder = DiagramBuilder()
         plant = MultibodyPlant(0.0)
         M.add_ur5e(plant)
         plant.Finalize()
@@ -46,6 +45,7 @@ class KinematicScene:
         self.q = self.ik.get_output_port()
         self.x_WE = fk.get_output_port()
         self.x_WT = self.apple.get_output_port()
+        self._export(builder, "station")
 
     def reset(self, root_context, run: Run, oscillation: dict) -> None:
         """Arm at START_Q, target oscillation from the run."""

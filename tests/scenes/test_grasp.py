@@ -67,13 +67,12 @@ class World:
 def _build(servo="explicit", servoj=True, cup=None, pivot="universal") -> World:
     builder = DiagramBuilder()
     target = Pendulum(pivot=pivot, cup=cup if cup is not None else BellowsCupParameters())
-    scene = GraspScene(
-        builder, preset("grasp", arm=ServoArm(servo=servo, servoj=ServoJ() if servoj else None), target=target)
-    )
-    builder.ExportInput(scene.X_WE_desired, "X_WE_desired")
+    scene = GraspScene(preset("grasp", arm=ServoArm(servo=servo, servoj=ServoJ() if servoj else None), target=target))
+    station = builder.AddSystem(scene.diagram)
+    builder.ExportInput(station.GetInputPort("X_WE_desired"), "X_WE_desired")
     h = scene.time_step
-    ports = {"x_WE": scene.x_WE, "x_WT": scene.x_WT, "q": scene.q, "pressure": scene.pressure, "grasped": scene.grasped}
-    logs = {name: LogVectorOutput(port, builder, h) for name, port in ports.items()}
+    names = ("x_WE", "x_WT", "q", "pressure", "grasped")  # the scene's exported outputs
+    logs = {name: LogVectorOutput(station.GetOutputPort(name), builder, h) for name in names}
     diagram = builder.Build()
     simulator = Simulator(diagram)
     return World(scene, diagram, simulator, simulator.get_mutable_context(), logs)
@@ -276,23 +275,21 @@ def test_implicit_servo_grasps_too(servoj):
 
 def test_the_scene_takes_its_settings_from_the_scenario():
     lag, cup = 0.05, CupParameters(max_lateral=0.02, suction_efficiency=0.2)
-    scene = GraspScene(
-        DiagramBuilder(), preset("grasp", arm=ServoArm(lag_s=lag, plant_steps_per_control=5), target=Pendulum(cup=cup))
-    )
+    scene = GraspScene(preset("grasp", arm=ServoArm(lag_s=lag, plant_steps_per_control=5), target=Pendulum(cup=cup)))
     assert scene.servoj is None and scene.bellows is None
     np.testing.assert_allclose(scene.kd / scene.kp, lag, rtol=1e-12)
     assert scene.time_step == pytest.approx(1.0 / 600.0, rel=1e-15)
     assert (scene.cup.params.max_lateral, scene.cup.params.suction_efficiency) == (0.02, 0.2)
     assert scene.cup.params.max_gap == 0.005  # not overridden: SuctionCupParams' default
-    bellows = GraspScene(DiagramBuilder(), preset("grasp", cup={"lip_tolerance": 0.004}, pivot="hinge"))
+    bellows = GraspScene(preset("grasp", cup={"lip_tolerance": 0.004}, pivot="hinge"))
     assert bellows.cup.params.lip_tolerance == 0.004 and bellows.bellows.params is bellows.cup.params
     assert bellows.plant.GetJointByName("apple_pivot").num_positions() == 1 and bellows.servoj is not None
-    sinusoid = GraspScene(DiagramBuilder(), preset("grasp", target=Sinusoid()))
+    sinusoid = GraspScene(preset("grasp", target=Sinusoid()))
     assert sinusoid.x_WT.get_system() is sinusoid.apple  # the paper's target, pendulum parked
     with pytest.raises(ValueError, match="ServoArm"):
-        GraspScene(DiagramBuilder(), preset("paper"))
+        GraspScene(preset("paper"))
     with pytest.raises(ValueError, match="SuctionCupParams.max_gap"):
-        GraspScene(DiagramBuilder(), preset("grasp", target=Pendulum(cup=CupParameters(max_gap=-1.0))))
+        GraspScene(preset("grasp", target=Pendulum(cup=CupParameters(max_gap=-1.0))))
 
 
 def test_unknown_servo_is_refused():

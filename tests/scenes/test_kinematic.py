@@ -19,10 +19,8 @@ X_WS = M.start_tool_pose()
 
 
 def _world(ik_rate_hz=6.0):
-    builder = DiagramBuilder()
-    scene = KinematicScene(builder, preset("paper", arm=KinematicArm(ik_rate_hz=ik_rate_hz)))
-    builder.ExportInput(scene.X_WE_desired, "X_WE_desired")
-    diagram = builder.Build()
+    scene = KinematicScene(preset("paper", arm=KinematicArm(ik_rate_hz=ik_rate_hz)))
+    diagram = scene.diagram  # the scene is a Diagram with exported ports: simulated alone here
     simulator = Simulator(diagram)
     return scene, diagram, simulator, simulator.get_mutable_context()
 
@@ -42,6 +40,10 @@ def test_reset_puts_the_arm_at_the_start_and_the_target_at_the_goal():
     ctx.SetTime(np.pi / 2)  # a quarter period: +0.1 m along the target's own y
     np.testing.assert_allclose(relative_pose(x_rest, _eval(scene.x_WT, ctx)), [0, 0.1, 0, 0, 0, 0], atol=1e-12)
     assert scene.monitor is None and scene.pressure is None and scene.grasped is None
+    # The exported ports, by name: what every scene gives the station.
+    names = [diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())]
+    assert names == ["q", "x_WE", "x_WT"] and diagram.get_input_port().get_name() == "X_WE_desired"
+    np.testing.assert_array_equal(diagram.GetOutputPort("q").Eval(ctx), M.START_Q)
 
 
 def test_the_arm_follows_a_commanded_pose():
@@ -57,7 +59,7 @@ def test_the_arm_follows_a_commanded_pose():
 
 def test_the_scene_refuses_a_servo_arm():
     with pytest.raises(ValueError, match="KinematicArm"):
-        KinematicScene(DiagramBuilder(), preset("grasp", target="sinusoid"))
+        KinematicScene(preset("grasp", target="sinusoid"))
     assert isinstance(preset("grasp").arm, ServoArm)
 
 
