@@ -198,7 +198,7 @@ def test_sweep_with_a_missing_model_creates_nothing(tmp_path, refused):
 def test_a_rho_grid_never_goes_beyond_its_stop(refused):
     """Before: round((stop - start) / step) + 1 values, so 0:1:0.35 gave 0, 0.35, 0.7 and 1.05,
     and -10:10:7 ended at 11 (then refused as out of range)."""
-    from drake_duallqr.cli.parser import _rho_range
+    from drake_duallqr.cli.options import _rho_range
 
     assert _rho_range("0:1:0.35") == (0.0, 0.35, 0.7)
     assert _rho_range("-10:10:7") == (-10.0, -3.0, 4.0)
