@@ -1,7 +1,7 @@
-"""The command line's parser: every command and its options.
+"""The command line's parser: ``duallqr`` itself, its exit statuses and every command.
 
-Their value types, and the options several commands share, are in
-:mod:`drake_duallqr.cli.options`.
+The core commands' parsers are in :mod:`drake_duallqr.cli.core_parsers`; the option
+value types, and the options several commands share, in :mod:`drake_duallqr.cli.options`.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from drake_duallqr.cli.commands import cmd_demos, cmd_show, cmd_simulate, cmd_train
+from drake_duallqr.cli.core_parsers import add_core_parsers
 from drake_duallqr.cli.emulate import cmd_emulate
 from drake_duallqr.cli.experiments import (
     cmd_ablation,
@@ -23,24 +23,19 @@ from drake_duallqr.cli.experiments import (
 from drake_duallqr.cli.options import (
     _add_convention_args,
     _add_executor_args,
-    _amplitude_arg,
     _at_most,
     _bounded_float,
     _csv_list,
     _em_seeds_arg,
     _finite_float,
-    _goal_arg,
     _nonnegative_float,
     _positive_float,
     _positive_int,
-    _rate,
-    _reg,
     _rho_range,
     _seed,
 )
 from drake_duallqr.cli.robot import cmd_execute
 from drake_duallqr.limits import (
-    MAX_DEMO_RATE_HZ,
     MAX_MOCAP_LATENCY_S,
     MAX_POSE_AGE_S,
     MAX_STALE_S,
@@ -85,191 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--verbose", action="store_true", help="keep Drake's log lines and numpy's warnings on stderr")
 
-    d = sub.add_parser("demos", parents=[common], help="generate synthetic demonstrations, or print a set's statistics")
-    d.add_argument(
-        "--out",
-        type=Path,
-        help="write a generated set (or, with --demos, that set; with --from-bag, the bags' demonstrations) to FILE (.csv or .parquet); never one of the inputs",
-    )
-    d.add_argument("--demos", type=Path, help="statistics of this file instead of the shipped set")
-    d.add_argument("--n", type=_positive_int, default=40, help="number of demonstrations to generate (default 40)")
-    d.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
-    d.add_argument(
-        "--rate",
-        type=_rate(MAX_DEMO_RATE_HZ),
-        default=20.0,
-        help="recording rate of generated demonstrations, or the rate bags are resampled at, Hz (default 20)",
-    )
-    d.add_argument(
-        "--from-bag",
-        type=Path,
-        nargs="+",
-        metavar="BAG",
-        help="convert rosbag2 files (sqlite3 or MCAP; one bag = one demonstration) to --out (needs the ros extra)",
-    )
-    d.add_argument(
-        "--topic",
-        help="with --from-bag: the geometry_msgs/PoseStamped topic of the tool pose, or with --frame the tool's TF child frame",
-    )
-    d.add_argument(
-        "--frame",
-        metavar="BASE",
-        help="with --from-bag: the base frame (poses through /tf from BASE to --topic, or the frame_id a PoseStamped topic must have)",
-    )
-    d.add_argument("--stats", action="store_true", help="print the set's statistics as a table")
-    d.add_argument("--json", action="store_true", help="print the statistics as one JSON object on the last line")
-    d.add_argument("--quiet", action="store_true", help="no progress or status messages")
-    d.set_defaults(func=cmd_demos)
-
-    t = sub.add_parser("train", parents=[common], help="fit a TP-GMM to demonstrations and write a model file")
-    t.add_argument("--demos", type=Path, help="demonstration file (.csv or .parquet; default the shipped set)")
-    t.add_argument(
-        "--components",
-        "-K",
-        type=_positive_int,
-        default=None,
-        help="number of Gaussian components (default: the conventions' n_components, 6 for paper, 5 for authors)",
-    )
-    t.add_argument("--select", action="store_true", help="choose K by BIC over --k-min..--k-max")
-    t.add_argument("--k-min", type=_positive_int, default=2)
-    t.add_argument("--k-max", type=_positive_int, default=12)
-    t.add_argument(
-        "--via-frame",
-        type=_finite_float,
-        action="append",
-        metavar="PERCENT",
-        help="add a task frame at each demonstration's pose at PERCENT of the task (repeatable; beyond the paper)",
-    )
-    t.add_argument(
-        "--samples",
-        type=_positive_int,
-        default=96,
-        help="resampled length N of each demonstration (default 96: 16 s at 6 Hz)",
-    )
-    t.add_argument(
-        "--rate",
-        type=_positive_float,
-        default=6.0,
-        help="model steps per second at execution (default 6); --samples / --rate is the task's duration, at most 600 s",
-    )
-    t.add_argument("--reg", type=_reg, default=1e-8, help="covariance regularisation (default 1e-8)")
-    t.add_argument("--seed", type=_seed, default=0)
-    t.add_argument(
-        "--out",
-        type=Path,
-        default=Path("model.npz"),
-        help="model file to write (.npz; default model.npz); never the --demos file",
-    )
-    _add_convention_args(
-        t,
-        "train as the paper or as the authors' code did (frame transform, EM start, K, pairing); the model file records them",
-    )
-    t.add_argument("--json", action="store_true")
-    t.add_argument("--quiet", action="store_true")
-    t.set_defaults(func=cmd_train)
-
-    s = sub.add_parser("show", parents=[common], help="summarise a model file")
-    s.add_argument("model", type=Path, nargs="?", help="model file (default the shipped model)")
-    s.add_argument("--json", action="store_true")
-    s.set_defaults(func=cmd_show)
-
-    m = sub.add_parser(
-        "simulate", parents=[common], help="run one scenario in Drake; print metrics, write a Meshcat replay"
-    )
-    m.add_argument(
-        "--controller",
-        choices=["dual", "inf", "single"],
-        default=None,
-        help="DualLQR, InfLQR or Single LQR (default dual)",
-    )
-    m.add_argument("--rho", type=_finite_float, default=None, help="control cost: R = 10^rho I (default 0)")
-    m.add_argument(
-        "--axis",
-        choices=["none", "x", "y", "z", "roll", "pitch", "yaw"],
-        default="x",
-        help="oscillation axis in the target's own frame (default x)",
-    )
-    m.add_argument(
-        "--amplitude",
-        type=_amplitude_arg,
-        default="high",
-        help="none, low, medium, high (paper levels) or metres/radians (default high)",
-    )
-    m.add_argument("--frequency", type=_finite_float, default=1.0, help="oscillation frequency, rad/s (default 1)")
-    m.add_argument(
-        "--decay",
-        type=_positive_float,
-        default=None,
-        help="oscillation decay time constant, s (default none: the paper's undamped sinusoid)",
-    )
-    m.add_argument("--phase", type=_finite_float, default=0.0, help="oscillation phase at t = 0, rad (default 0)")
-    m.add_argument(
-        "--axis2",
-        choices=["none", "x", "y", "z", "roll", "pitch", "yaw"],
-        default="none",
-        help="a second, simultaneous oscillation axis (e.g. x with pitch, like the real apple)",
-    )
-    m.add_argument(
-        "--amplitude2", type=_amplitude_arg, default=0.0, help="amplitude of the second axis (level or number)"
-    )
-    m.add_argument(
-        "--release-angle",
-        type=_finite_float,
-        default=0.30,
-        help="grasp preset: pendulum amplitude at release, rad (default 0.30)",
-    )
-    m.add_argument(
-        "--release-phase",
-        type=_finite_float,
-        default=0.0,
-        help="grasp preset: swing phase at t = 0, rad (default 0: released at rest from the extreme)",
-    )
-    m.add_argument(
-        "--goal",
-        type=_goal_arg,
-        default="central",
-        help="central, x+, x-, y+, y-, z+, z-, roll+, roll-, yaw+, yaw- or x,y,z,roll,pitch,yaw in the start frame",
-    )
-    m.add_argument(
-        "--preset",
-        choices=["paper", "grasp", "authors"],
-        default="paper",
-        help="paper: kinematic arm, 6 Hz (default); grasp: dynamic arm behind UR's servoJ filter, 120 Hz, motion-capture delay, bellows suction cup; authors: paper with the authors' conventions",
-    )
-    _add_convention_args(
-        m, "run as the paper's equations or as the authors' code (the model must share the frame transform)"
-    )
-    m.add_argument(
-        "--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)"
-    )
-    m.add_argument("--model", type=Path, help="model file (default the shipped model)")
-    m.add_argument(
-        "--extra-frame",
-        type=_goal_arg,
-        action="append",
-        metavar="POSE",
-        help="a fixed extra task frame x,y,z,roll,pitch,yaw in the start frame, for a model trained with --via-frame (repeatable)",
-    )
-    m.add_argument(
-        "--predict", action="store_true", help="compensate the latency with the target predictor (beyond the paper)"
-    )
-    m.add_argument(
-        "--config",
-        type=Path,
-        help="scenario YAML (fields of drake_duallqr.scenario.Scenario); options given here override it",
-    )
-    m.add_argument("--meshcat", action="store_true", help="serve Meshcat live on localhost and run in real time")
-    m.add_argument(
-        "--record",
-        type=Path,
-        default=Path("replay.html"),
-        help="self-contained Meshcat replay to write (default replay.html)",
-    )
-    m.add_argument("--no-replay", action="store_true", help="do not write the replay (faster)")
-    m.add_argument("--out", type=Path, help="write the 30 Hz samples to FILE.parquet")
-    m.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
-    m.add_argument("--json", action="store_true", help="print the run's metrics as one JSON object on the last line")
-    m.set_defaults(func=cmd_simulate)
+    add_core_parsers(sub, common)
 
     x = sub.add_parser(
         "execute",

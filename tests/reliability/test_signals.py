@@ -112,10 +112,12 @@ def test_a_signal_to_a_sweeps_process_group_keeps_the_saved_runs(tmp_path, tools
 
 def test_main_in_process_returns_128_plus_the_signal(monkeypatch, capsys):
     """``main`` (the tests' entry) returns the shell's status; ``run`` then ends the process by the signal."""
-    import drake_duallqr.cli.parser as parser
+    import drake_duallqr.cli.core_parsers as core_parsers
     from drake_duallqr.cli import main
 
-    monkeypatch.setattr(parser, "cmd_show", lambda args: os.kill(os.getpid(), signal.SIGTERM) or time.sleep(5) or 0)
+    monkeypatch.setattr(
+        core_parsers, "cmd_show", lambda args: os.kill(os.getpid(), signal.SIGTERM) or time.sleep(5) or 0
+    )
     assert main(["show"]) == 143
     assert capsys.readouterr().err.strip() == "duallqr show: interrupted by SIGTERM"
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # handlers restored after the command
