@@ -1,11 +1,11 @@
 """The ``duallqr`` command line: argument parsing, checks, progress and printing only.
 
-Modules: :mod:`.parser` (every command's options; :mod:`.core_parsers` those of the core
-commands, :mod:`.robot_parsers` those of the robot commands), :mod:`.options` (their
-value types), :mod:`.commands` (demos, train, show, simulate), :mod:`.experiments`
-(sweep, grasp, ablation, beyond, report), :mod:`.common` (what they share),
-:mod:`.entry` (the entry point and its exit statuses: every failure is one line on
-stderr).
+Modules: :mod:`.parser` (``duallqr`` and its exit statuses), :mod:`.core_parsers`,
+:mod:`.robot_parsers` and :mod:`.experiment_parsers` (every command's options, by group),
+:mod:`.options` (their value types), :mod:`.commands` (demos, train, show, simulate),
+:mod:`.experiments` (sweep, grasp, ablation, beyond, report), :mod:`.common` (what they
+share), :mod:`.entry` (the entry point and its exit statuses: every failure is one line
+on stderr).
 
 This module imports nothing heavy, so that Ctrl-C while the rest loads (numpy, pandas,
 a few hundred milliseconds) still ends with one line and status 130.

@@ -1,35 +1,18 @@
-"""The command line's parser: ``duallqr`` itself, its exit statuses and every command.
+"""The command line's parser: ``duallqr`` itself and its exit statuses.
 
-The core commands' parsers are in :mod:`drake_duallqr.cli.core_parsers`, the robot
-commands' in :mod:`drake_duallqr.cli.robot_parsers`; the option value types, and the
-options several commands share, in :mod:`drake_duallqr.cli.options`.
+Each group of commands adds its own parsers: :mod:`drake_duallqr.cli.core_parsers`
+(demos, train, show, simulate), :mod:`drake_duallqr.cli.robot_parsers` (execute,
+emulate) and :mod:`drake_duallqr.cli.experiment_parsers` (sweep, grasp, ablation,
+beyond, sensitivity, attribution, report); their option value types, and the options
+several commands share, are in :mod:`drake_duallqr.cli.options`.
 """
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from drake_duallqr.cli.core_parsers import add_core_parsers
-from drake_duallqr.cli.experiments import (
-    cmd_ablation,
-    cmd_attribution,
-    cmd_beyond,
-    cmd_grasp,
-    cmd_report,
-    cmd_sensitivity,
-    cmd_sweep,
-)
-from drake_duallqr.cli.options import (
-    _add_convention_args,
-    _add_executor_args,
-    _csv_list,
-    _em_seeds_arg,
-    _positive_float,
-    _positive_int,
-    _rho_range,
-    _seed,
-)
+from drake_duallqr.cli.experiment_parsers import add_experiment_parsers
 from drake_duallqr.cli.robot_parsers import add_robot_parsers
 
 __all__ = ["build_parser", "cli_reference"]
@@ -72,201 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_core_parsers(sub, common)
     add_robot_parsers(sub, common)
-
-    w = sub.add_parser(
-        "sweep", parents=[common], help="run the paper's simulation factorial (resumable Parquet dataset)"
-    )
-    w.add_argument(
-        "--preset",
-        choices=["paper", "quick"],
-        default="paper",
-        help="paper: the full 13,167-run factorial; quick: a subset for a first look (default paper)",
-    )
-    w.add_argument(
-        "--out",
-        type=Path,
-        help="results directory (default results/PRESET); a new one, or one this sweep started (resumed only with the same options and inputs)",
-    )
-    _add_executor_args(w)
-    w.add_argument("--controllers", type=_csv_list("controllers"), help="subset, e.g. dual,inf")
-    w.add_argument("--rho", type=_rho_range, help="rho values: start:stop:step or a comma list")
-    w.add_argument("--axes", type=_csv_list("axes"), help="oscillation axes, e.g. x,roll")
-    w.add_argument("--amplitudes", type=_csv_list("levels"), help="amplitude levels, e.g. low,high")
-    w.add_argument("--goals", type=_csv_list("goals"), help="goal names, e.g. central,x+")
-    w.add_argument("--model", type=Path, help="model file (default the shipped model of the conventions)")
-    _add_convention_args(
-        w, "run every run as the paper's equations or as the authors' code (run ids and --out default say which)"
-    )
-    w.add_argument(
-        "--decay",
-        type=_positive_float,
-        default=None,
-        help="damped oscillation: decay time constant, s (default none, as the paper)",
-    )
-    w.add_argument("--random-phase", action="store_true", help="a seeded random oscillation phase per run (default 0)")
-    w.add_argument(
-        "--axis2",
-        choices=["x", "y", "z", "roll", "pitch", "yaw"],
-        default=None,
-        help="add a second oscillation axis to every run",
-    )
-    w.add_argument("--amplitude2", choices=["low", "medium", "high"], default=None, help="level of the second axis")
-    w.add_argument("--json", action="store_true")
-    w.add_argument("--quiet", action="store_true")
-    w.set_defaults(func=cmd_sweep)
-
-    g = sub.add_parser(
-        "grasp", parents=[common], help="the apple-grasping experiment (grasp preset): trials per control cost"
-    )
-    g.add_argument("--rho", type=_rho_range, help="control costs (default -3.0:0.0:0.3, the paper's range)")
-    g.add_argument("--trials", type=_positive_int, default=10, help="trials per control cost (default 10)")
-    g.add_argument("--seed", type=_seed, default=0)
-    g.add_argument("--controller", choices=["dual", "inf", "single"], default="dual")
-    g.add_argument("--model", type=Path, help="model file (default the shipped model)")
-    g.add_argument("--out", type=Path, default=Path("results/grasp"), help="output directory (default results/grasp)")
-    g.add_argument(
-        "--latency-model",
-        choices=["chain", "lumped"],
-        default="chain",
-        help="chain: motion capture (2 frames at 240 Hz) + UR's servoJ filter, the preset (default); lumped: one 45 ms delay + the 30 ms first-order servo",
-    )
-    _add_executor_args(g)
-    g.add_argument("--json", action="store_true")
-    g.add_argument("--quiet", action="store_true")
-    g.set_defaults(func=cmd_grasp)
-
-    from drake_duallqr.experiments.ablation import VARIANTS  # names only: no pydrake
-    from drake_duallqr.experiments.results import ROTATION_METRICS
-
-    a = sub.add_parser(
-        "ablation",
-        parents=[common],
-        help="latency, compute delay and arm dynamics switched on and off: DualLQR vs InfLQR (docs/reproduction.md)",
-    )
-    a.add_argument(
-        "out",
-        type=Path,
-        nargs="?",
-        default=Path("results/ablation"),
-        help="output directory for ablation.parquet and ablation.md (default results/ablation)",
-    )
-    a.add_argument(
-        "--variant",
-        dest="variants",
-        action="append",
-        metavar="NAME",
-        help="run only this variant (repeatable; quote the name): " + "; ".join(VARIANTS),
-    )
-    _add_executor_args(a)
-    a.add_argument("--quiet", action="store_true")
-    a.set_defaults(func=cmd_ablation)
-
-    b = sub.add_parser(
-        "beyond",
-        parents=[common],
-        help="latency compensation measured: the target predictor at 0, 45 and 100 ms, paper and grasp presets (docs/beyond.md)",
-    )
-    b.add_argument(
-        "out",
-        type=Path,
-        nargs="?",
-        default=Path("results/beyond"),
-        help="output directory for latency_paper.parquet and latency_grasp.parquet (default results/beyond)",
-    )
-    _add_executor_args(b)
-    b.add_argument("--quiet", action="store_true")
-    b.set_defaults(func=cmd_beyond)
-
-    v = sub.add_parser(
-        "sensitivity",
-        parents=[common],
-        help="claim (a) against the demonstrations' dwell, start spread and goal pitch spread: a sensitivity, not a tuning (docs/reproduction.md)",
-    )
-    v.add_argument(
-        "out",
-        type=Path,
-        nargs="?",
-        default=Path("results/sensitivity"),
-        help="output directory for models/, cells.parquet, runs.parquet and sensitivity.md (default results/sensitivity)",
-    )
-    _add_executor_args(v)
-    v.add_argument("--quiet", action="store_true")
-    v.set_defaults(func=cmd_sensitivity)
-
-    at = sub.add_parser(
-        "attribution",
-        parents=[common],
-        help="each convention switch alone on top of paper and removed from authors (627 runs per variant at the paper's rhos), and Table 1 under both conventions (docs/reproduction.md)",
-    )
-    at.add_argument(
-        "out",
-        type=Path,
-        nargs="?",
-        default=Path("results/attribution"),
-        help="output directory for models/, runs/, attribution.parquet, summary.parquet, attribution.md and table1_conventions.* (default results/attribution; resumable)",
-    )
-    at.add_argument(
-        "--variant",
-        dest="variants",
-        action="append",
-        metavar="NAME",
-        help="run only this variant (repeatable; quote the name): 'paper', 'authors', 'paper + SWITCH=VALUE', 'authors - SWITCH (=VALUE)', "
-        "'BASE + InfLQR compute delay ... (measured)' (attribution.md lists them)",
-    )
-    at.add_argument(
-        "--paper",
-        type=Path,
-        help="paper-conventions sweep results for Table 1 (default: the attribution's own 'paper' runs)",
-    )
-    at.add_argument(
-        "--authors",
-        type=Path,
-        help="authors-conventions sweep results for Table 1 (default: the attribution's own 'authors' runs)",
-    )
-    at.add_argument(
-        "--em-seeds",
-        type=_em_seeds_arg,
-        metavar="LIST",
-        help="repeat the variants with every model retrained at each EM seed (e.g. 0:4 or 0,3,7), one directory OUT/em-seed-N per seed, "
-        "and write OUT/em_seeds.md: the spread of each gap over the seeds (instead of Table 1)",
-    )
-    _add_executor_args(at)
-    at.add_argument("--quiet", action="store_true")
-    at.set_defaults(func=cmd_attribution)
-
-    r = sub.add_parser(
-        "report",
-        parents=[common],
-        help="Table 1, figures and the paper's numbers side by side, from a sweep's Parquet",
-        description="Read a sweep's results (its directory or one Parquet file) and write the report: "
-        "Fig. res-lqr, the selection of rho, Table 1 in Markdown and LaTeX beside the paper's, "
-        "the headline percentages, the claims and summary.json. By default it goes to "
-        "RESULTS/_report: Parquet readers skip names starting with '_' or '.', so "
-        "pandas.read_parquet(RESULTS) still reads the runs afterwards; a report directory "
-        "inside RESULTS under any other name is refused.",
-    )
-    r.add_argument("results", type=Path, help="sweep results directory or Parquet file")
-    r.add_argument(
-        "--out",
-        type=Path,
-        help="report directory (default RESULTS/_report, which Parquet readers of RESULTS skip; "
-        "_NAME_report beside a single file)",
-    )
-    r.add_argument(
-        "--rotation",
-        "--rotation-metric",
-        dest="rotation",
-        choices=ROTATION_METRICS,
-        default="rotation_rad",
-        help="rotation distance: the paper's formula (default) or the authors' chord",
-    )
-    r.add_argument(
-        "--partial",
-        action="store_true",
-        help="report a sweep that has not finished (refused otherwise: its tables would lack runs)",
-    )
-    r.add_argument("--json", action="store_true")
-    r.set_defaults(func=cmd_report)
+    add_experiment_parsers(sub, common)
     return p
 
 
