@@ -45,7 +45,7 @@ SETS = ("paper", "authors", "authors_sequential_ik")
 def sample_runs(n: int, seed: int) -> dict:
     """``{(controller, rho): [(axis, level, goal), ...]}``: ``n`` runs of the paper
     factorial drawn without replacement, in the factorial's order within a group."""
-    from drake_duallqr.experiments.sweep import plan_runs, sweep_spec
+    from drake_duallqr.experiments.sweep_design import plan_runs, sweep_spec
 
     spec = sweep_spec("paper")
     every = [(key, run) for key, runs in plan_runs(spec) for run in runs]

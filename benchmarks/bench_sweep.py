@@ -46,7 +46,8 @@ FULL_RUNS = 13167
 
 _WORKER = r"""
 import json, resource, sys, time
-from drake_duallqr.experiments.sweep import plan_runs, run_chunk, sweep_spec
+from drake_duallqr.experiments.sweep import run_chunk
+from drake_duallqr.experiments.sweep_design import plan_runs, sweep_spec
 rhos, goals, limit = json.loads(sys.argv[1])
 spec = sweep_spec("paper", rhos=tuple(rhos), goals=tuple(goals))
 done, t0, trace = 0, time.perf_counter(), []
@@ -61,7 +62,8 @@ print(json.dumps({"runs": done, "wall_s": time.perf_counter() - t0, "trace": tra
 
 
 def subset(rhos, goals, workers, scheduler) -> dict:
-    from drake_duallqr.experiments.sweep import read_results, run_sweep, sweep_spec
+    from drake_duallqr.experiments.sweep import read_results, run_sweep
+    from drake_duallqr.experiments.sweep_design import sweep_spec
     from drake_duallqr.scenario import preset
     from drake_duallqr.station import Station
 
@@ -105,7 +107,8 @@ def what_if_reach_cache(rhos, goals, size, workers) -> dict:
     import functools
 
     from drake_duallqr import reach
-    from drake_duallqr.experiments.sweep import run_sweep, sweep_spec
+    from drake_duallqr.experiments.sweep import run_sweep
+    from drake_duallqr.experiments.sweep_design import sweep_spec
 
     original = reach._solve
     reach._solve = functools.lru_cache(maxsize=size)(original.__wrapped__)

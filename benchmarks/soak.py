@@ -62,7 +62,7 @@ def peak_kb() -> int:
 
 def runs_cycle():
     """(axis, level, goal) of the paper factorial, in sweep order, forever."""
-    from drake_duallqr.experiments.sweep import SWEEP_PRESETS
+    from drake_duallqr.experiments.sweep_design import SWEEP_PRESETS
 
     spec = SWEEP_PRESETS["paper"]
     return itertools.cycle([(a, lvl, g) for g in spec.goals for a, lvl in spec.oscillations()])

@@ -33,7 +33,8 @@ def _out_dir(args, default, option: str = "--out", inputs=None) -> Path:
 
 def cmd_sweep(args) -> int:
     from drake_duallqr.conventions import PAPER
-    from drake_duallqr.experiments.sweep import check_sweep, conventions_key, run_sweep, sweep_spec
+    from drake_duallqr.experiments.sweep import check_sweep, run_sweep
+    from drake_duallqr.experiments.sweep_design import conventions_key, sweep_spec
 
     spec = sweep_spec(
         args.preset,

@@ -211,7 +211,7 @@ def attribution_tasks(variant_list, models: dict, rhos=None, goals=GOAL_NAMES, o
     runs every oscillation x goal at the controller's chosen rho (``rhos``, default the
     paper's), reachability checked. ``models``: variant name -> model file."""
     from drake_duallqr.experiments.paper_results import CHOSEN_RHO
-    from drake_duallqr.experiments.sweep import run_id
+    from drake_duallqr.experiments.sweep_design import run_id
     from drake_duallqr.scenario import Run
 
     rhos = CHOSEN_RHO if rhos is None else rhos

@@ -1,6 +1,6 @@
 """A sweep's manifest, ``_sweep.json``: what the results in a directory were made from.
 
-It holds the sweep's design (every :class:`~drake_duallqr.experiments.sweep.SweepSpec`
+It holds the sweep's design (every :class:`~drake_duallqr.experiments.sweep_design.SweepSpec`
 field, at the top level as before), the number of planned runs, and a SHA-256 of every
 input: the model file (the shipped one too) and the scenario preset the runs are built
 from (its YAML file and the :class:`~drake_duallqr.scenario.Scenario` defaults). A

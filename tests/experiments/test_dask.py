@@ -18,7 +18,8 @@ except ImportError:
     pytest.skip("dask[distributed] not installed (pip install -e '.[dask]')", allow_module_level=True)
 
 from drake_duallqr.experiments.dask_backend import connect, map_chunks  # noqa: E402
-from drake_duallqr.experiments.sweep import SweepSpec, read_results, run_sweep  # noqa: E402
+from drake_duallqr.experiments.sweep import read_results, run_sweep  # noqa: E402
+from drake_duallqr.experiments.sweep_design import SweepSpec  # noqa: E402
 
 
 def tiny():

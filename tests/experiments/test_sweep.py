@@ -4,15 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from drake_duallqr.experiments.sweep import (
-    RESULT_COLUMNS,
-    SweepSpec,
-    plan_runs,
-    read_results,
-    run_id,
-    run_sweep,
-    sweep_spec,
-)
+from drake_duallqr.experiments.sweep import RESULT_COLUMNS, read_results, run_sweep
+from drake_duallqr.experiments.sweep_design import SweepSpec, plan_runs, run_id, sweep_spec
 
 
 def tiny(**kw):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from drake_duallqr.conventions import AUTHORS, PAPER
-from drake_duallqr.experiments.sweep import SweepSpec, conventions_key, read_results, run_id, run_sweep, sweep_spec
+from drake_duallqr.experiments.sweep import read_results, run_sweep
+from drake_duallqr.experiments.sweep_design import SweepSpec, conventions_key, run_id, sweep_spec
 
 
 def tiny(**kw):

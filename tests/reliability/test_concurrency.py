@@ -13,7 +13,8 @@ import pytest
 from drake_duallqr import _atomic
 from drake_duallqr.experiments import results as R
 from drake_duallqr.experiments.manifest import file_sha256
-from drake_duallqr.experiments.sweep import SweepSpec, read_results, run_sweep
+from drake_duallqr.experiments.sweep import read_results, run_sweep
+from drake_duallqr.experiments.sweep_design import SweepSpec
 from drake_duallqr.learning.tpgmm import default_model_path
 
 TINY = dict(controllers=("dual",), rhos=(0.0, 1.0), axes=("x",), amplitudes=("high",), goals=("central",))

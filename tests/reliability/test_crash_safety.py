@@ -13,7 +13,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from drake_duallqr.experiments.sweep import plan_runs, read_results, run_id, sweep_spec
+from drake_duallqr.experiments.sweep import read_results
+from drake_duallqr.experiments.sweep_design import plan_runs, run_id, sweep_spec
 
 # 2 controllers x 5 rho x (none, x high) x 1 goal = 20 runs in 10 chunks: long enough
 # to be killed in the middle, short enough for a test.

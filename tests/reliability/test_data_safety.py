@@ -11,7 +11,8 @@ import pytest
 
 from drake_duallqr.experiments.ablation import ablation_tasks
 from drake_duallqr.experiments.grasp import check_options
-from drake_duallqr.experiments.sweep import read_results, run_id, sweep_spec
+from drake_duallqr.experiments.sweep import read_results
+from drake_duallqr.experiments.sweep_design import run_id, sweep_spec
 from drake_duallqr.learning.demos import read_demonstration_table
 from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import default_model_path

@@ -6,7 +6,8 @@ import io
 import pandas as pd
 import pytest
 
-from drake_duallqr.experiments.sweep import SweepSpec, read_results, run_sweep
+from drake_duallqr.experiments.sweep import read_results, run_sweep
+from drake_duallqr.experiments.sweep_design import SweepSpec
 
 # 2 controllers x 1 rho x 2 oscillations (none, x high) x 1 goal = 4 runs in 2 chunks,
 # so workers=2 really runs the chunks in two processes.

@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 
 from drake_duallqr.experiments.manifest import check_resume, make_manifest
-from drake_duallqr.experiments.sweep import SweepSpec, read_results
+from drake_duallqr.experiments.sweep import read_results
+from drake_duallqr.experiments.sweep_design import SweepSpec
 
 BASE = SweepSpec(
     controllers=("dual", "inf"), rhos=(0.0, 1.0), axes=("x", "y"), amplitudes=("low", "high"), goals=("central", "x+")

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from drake_duallqr.experiments import sweep as S
 from drake_duallqr.experiments.runner import RunInterrupted, TaskResult
+from drake_duallqr.experiments.sweep_design import plan_runs, rho_text, run_id, sweep_spec
 from drake_duallqr.protocol import CONTROLLERS, GOAL_NAMES, OSCILLATION_AXES, OSCILLATION_LEVELS
 
 rhos = st.floats(min_value=-10.0, max_value=10.0, allow_nan=False)
@@ -25,7 +26,7 @@ grid_rhos = st.one_of(
     rhos, st.integers(-1000, 1000).map(lambda i: i / 100.0), st.sampled_from([0.0, -0.0, 1e-7, -1e-7, 0.001])
 )
 specs = st.builds(
-    lambda c, r, a, l, g: S.sweep_spec("paper", controllers=c, rhos=r, axes=a, amplitudes=l, goals=g),
+    lambda c, r, a, l, g: sweep_spec("paper", controllers=c, rhos=r, axes=a, amplitudes=l, goals=g),
     st.lists(st.sampled_from(CONTROLLERS), min_size=1, max_size=4).map(tuple),
     st.lists(grid_rhos, min_size=1, max_size=6).map(tuple),
     st.lists(st.sampled_from(OSCILLATION_AXES), min_size=0, max_size=3).map(tuple),
@@ -35,15 +36,15 @@ specs = st.builds(
 
 
 def _planned(spec):
-    return [S.run_id(spec.preset, c, r, *run) for (c, r), runs in S.plan_runs(spec) for run in runs]
+    return [run_id(spec.preset, c, r, *run) for (c, r), runs in plan_runs(spec) for run in runs]
 
 
 @given(st.lists(grid_rhos, min_size=2, max_size=8))
 def test_run_ids_are_injective_in_rho(values):
-    ids = {S.rho_text(v) for v in values}
+    ids = {rho_text(v) for v in values}
     assert len(ids) == len({v + 0.0 for v in values})  # -0.0 is 0.0, nothing else merges
     for v in values:
-        assert float(S.rho_text(v)) == v  # the id reads back as the value
+        assert float(rho_text(v)) == v  # the id reads back as the value
 
 
 @given(specs)
@@ -102,4 +103,4 @@ def test_interrupted_and_resumed_sweeps_run_every_run_exactly_once(monkeypatch, 
 
 def test_a_rho_the_spec_cannot_take_is_refused_not_keyed():
     with pytest.raises(ValueError, match=r"rho values must be finite in \[-10, 10\]"):
-        S.sweep_spec("paper", rhos=(math.nan,))
+        sweep_spec("paper", rhos=(math.nan,))

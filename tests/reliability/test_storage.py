@@ -6,7 +6,8 @@ import re
 import pandas as pd
 import pytest
 
-from drake_duallqr.experiments.sweep import SweepSpec, read_results, run_sweep
+from drake_duallqr.experiments.sweep import read_results, run_sweep
+from drake_duallqr.experiments.sweep_design import SweepSpec
 
 TINY = SweepSpec(controllers=("dual",), rhos=(0.0, 1.0), axes=("x",), amplitudes=("high",), goals=("central",))
 

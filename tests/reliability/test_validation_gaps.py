@@ -124,7 +124,8 @@ def test_a_scenario_key_given_twice_is_refused(tmp_path, cli_main, text, key):
 def interrupted_sweep(tmp_path_factory):
     """18 runs (3 controllers x rho 0, 1.5 x none / x high / roll high), of which the
     last 4 are lost, as if the sweep had been killed."""
-    from drake_duallqr.experiments.sweep import run_sweep, sweep_spec
+    from drake_duallqr.experiments.sweep import run_sweep
+    from drake_duallqr.experiments.sweep_design import sweep_spec
 
     out = tmp_path_factory.mktemp("sweep") / "s"
     run_sweep(
