@@ -12,7 +12,8 @@ import pandas as pd
 
 from drake_duallqr._paths import check_output_dir
 from drake_duallqr.experiments.ablation import GOALS
-from drake_duallqr.experiments.grasp import grasp_tasks, trials_table
+from drake_duallqr.experiments.grasp import grasp_tasks
+from drake_duallqr.experiments.grasp_results import trials_table
 from drake_duallqr.experiments.runner import make_task, run_tasks, select, write_parquet
 from drake_duallqr.protocol import OSCILLATION_AXES
 

@@ -4,17 +4,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from drake_duallqr.experiments.grasp import (
-    GRASP_RHOS,
-    LATENCY_MODELS,
+from drake_duallqr.experiments.grasp import GRASP_RHOS, LATENCY_MODELS, grasp_tasks, run_grasp_experiment, trial_runs
+from drake_duallqr.experiments.grasp_results import (
     SLIP_CONTACT_S,
     TRIAL_COLUMNS,
     failure_cause,
     grasp_figures,
     grasp_summary,
-    grasp_tasks,
-    run_grasp_experiment,
-    trial_runs,
 )
 
 
