@@ -66,7 +66,7 @@ def _metrics(runs: pd.DataFrame) -> dict:
 
 
 def summarise(runs: pd.DataFrame, variant_list) -> pd.DataFrame:
-    """One row per variant (:class:`~drake_duallqr.experiments.attribution.Variant`, in
+    """One row per variant (:class:`~drake_duallqr.experiments.attribution_variants.Variant`, in
     order): ``variant, base, switch``, :data:`METRICS`, ``n_runs, n_usable`` and ``d_X``
     for every metric. A variant that ran only some controllers borrows the others'
     runs from its base."""

@@ -1,4 +1,4 @@
-"""The attribution ablation (experiments/attribution.py, attribution_table.py)."""
+"""The attribution ablation (experiments/attribution.py, attribution_variants.py, attribution_table.py)."""
 
 import dataclasses
 import math
@@ -11,15 +11,9 @@ import pytest
 from drake_duallqr.conventions import AUTHORS, PAPER, SWITCHES, shipped_model_path
 from drake_duallqr.experiments import attribution
 from drake_duallqr.experiments.ablation import MEASURED_COMPUTE_DELAY_S
-from drake_duallqr.experiments.attribution import (
-    OSCILLATIONS,
-    RUN_COLUMNS,
-    attribution_tasks,
-    model_path,
-    run_attribution,
-    variants,
-)
+from drake_duallqr.experiments.attribution import RUN_COLUMNS, attribution_tasks, model_path, run_attribution
 from drake_duallqr.experiments.attribution_table import METRICS, attribution_markdown, published_gaps, summarise
+from drake_duallqr.experiments.attribution_variants import OSCILLATIONS, variants
 from drake_duallqr.experiments.paper_results import CHOSEN_RHO
 from drake_duallqr.experiments.results import load_results
 from drake_duallqr.protocol import CONTROLLERS, GOAL_NAMES
