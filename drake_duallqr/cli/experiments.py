@@ -161,7 +161,8 @@ def cmd_beyond(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from drake_duallqr.experiments.sensitivity import grid, run_sensitivity, sensitivity_table
+    from drake_duallqr.experiments.sensitivity import run_sensitivity, sensitivity_table
+    from drake_duallqr.experiments.sensitivity_cells import grid
 
     out = _out_dir(args, Path("results/sensitivity"), "OUT")
     if not args.quiet:

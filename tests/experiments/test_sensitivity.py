@@ -1,21 +1,12 @@
-"""The data-side sensitivity (experiments/sensitivity.py, ``duallqr sensitivity``)."""
+"""The data-side sensitivity (experiments/sensitivity.py, sensitivity_cells.py, ``duallqr sensitivity``)."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from drake_duallqr.cli import main
-from drake_duallqr.experiments.sensitivity import (
-    RUN_COLUMNS,
-    SEED_CHECK,
-    Cell,
-    grid,
-    pitch_at_end,
-    run_sensitivity,
-    sensitivity_table,
-    summarise,
-    with_dwell,
-)
+from drake_duallqr.experiments.sensitivity import RUN_COLUMNS, run_sensitivity, sensitivity_table, summarise
+from drake_duallqr.experiments.sensitivity_cells import SEED_CHECK, Cell, grid, pitch_at_end, with_dwell
 from drake_duallqr.learning.demos import (
     POSE_COLUMNS,
     default_demonstrations_path,
