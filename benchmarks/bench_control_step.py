@@ -255,7 +255,7 @@ def predictor_system_step(predictor, t, y, z):
 
 def predictor_steps(predictor, t, y, z):
     """{level: fn(i) -> x_WT_predicted} for the predictor's maths, library and system levels."""
-    from drake_duallqr.estimation.kalman import reference_update
+    from drake_duallqr.estimation.kalman_reference import reference_update
 
     bank, h = predictor.bank, predictor.horizon_s
     out = np.empty(bank.state_size)

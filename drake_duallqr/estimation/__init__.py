@@ -2,7 +2,8 @@
 its bank of Kalman filters over a frequency grid. See
 :mod:`drake_duallqr.estimation.kalman`."""
 
-from drake_duallqr.estimation.kalman import OscillatorBank, reference_update
+from drake_duallqr.estimation.kalman import OscillatorBank
+from drake_duallqr.estimation.kalman_reference import reference_update
 from drake_duallqr.estimation.oscillator import (
     kalman_predict,
     kalman_update,

@@ -39,9 +39,9 @@ log-likelihoods (``n_frequencies``), ``w_hat``, ``t_k`` (time of the last update
 
 * :meth:`OscillatorBank.update` is the per-step fast path: every filter and coordinate at
   once as ``(M, 6)`` arrays, covariance entry by entry;
-* :func:`reference_update` is the same step written one filter at a time with the
-  textbook matrices of :mod:`~drake_duallqr.estimation.oscillator`; they agree to
-  round-off (tested to 1e-12).
+* :func:`~drake_duallqr.estimation.kalman_reference.reference_update` is the same step
+  written one filter at a time with the textbook matrices of
+  :mod:`~drake_duallqr.estimation.oscillator`; they agree to round-off (tested to 1e-12).
 """
 
 from __future__ import annotations
@@ -50,17 +50,9 @@ import math
 
 import numpy as np
 
-from drake_duallqr.estimation.oscillator import (
-    MEASUREMENT,
-    kalman_predict,
-    kalman_update,
-    oscillator_flow,
-    oscillator_flow_scalar,
-    process_noise,
-    transition,
-)
+from drake_duallqr.estimation.oscillator import oscillator_flow, oscillator_flow_scalar, process_noise
 
-__all__ = ["OscillatorBank", "reference_update"]
+__all__ = ["OscillatorBank"]
 
 _TWO_PI = 2.0 * math.pi
 # Rows of the filter block: state, then the 6 entries of each 3x3 covariance.
@@ -370,48 +362,3 @@ class OscillatorBank:
         model = z[n - 6 : n] + a1 * s + b1 * sd
         model[3:] -= _TWO_PI * np.round(model[3:] * (1.0 / _TWO_PI))  # near Drake's angle range
         return np.where(np.isfinite(y), y + delta, model)
-
-
-def reference_update(bank: OscillatorBank, z, y, t) -> np.ndarray:
-    """:meth:`OscillatorBank.update` written one filter and coordinate at a time with the
-    textbook matrices of :mod:`~drake_duallqr.estimation.oscillator`; returns the new state.
-
-    The frequency refinement fits a parabola to the three log-likelihoods around the
-    grid maximum with ``numpy.polyfit`` in ``log w``.
-    """
-    y = np.asarray(y, dtype=float)
-    finite = np.isfinite(y)
-    st = bank.unpack(z)
-    if not st["initialized"]:
-        return bank.initial_state(y, t) if finite.all() else np.array(z, dtype=float)
-    dt = t - st["t_k"]
-    ws = list(bank.grid) + [st["w"]]
-    x, P = st["x"].copy(), st["P"].copy()
-    ell = st["log_likelihood"] * bank.forget
-    transitions = [[transition(w, dt, bank.decay_rate, bank.q_c[i], bank.q_a[i]) for i in range(6)] for w in ws]
-    y = y.copy()
-    for i in range(3, 6):  # angles onto the branch of the refined filter's prediction
-        if finite[i]:
-            F, _ = transitions[-1][i]
-            gap = MEASUREMENT @ F @ x[-1, i] - y[i]
-            y[i] += _TWO_PI * np.round(gap / _TWO_PI)
-    for m in range(len(ws)):
-        for i in range(6):
-            F, Q = transitions[m][i]
-            x[m, i], P[m, i] = kalman_predict(x[m, i], P[m, i], F, Q)
-            if finite[i]:
-                x[m, i], P[m, i], nu, S = kalman_update(x[m, i], P[m, i], y[i], MEASUREMENT, bank.r[i])
-                if m < bank.n_frequencies:
-                    ell[m] -= 0.5 * (nu * nu / S + np.log(S))
-    w = st["w"]
-    if finite.any():
-        j = int(np.argmax(ell))
-        w = bank.grid[j]
-        if 0 < j < bank.n_frequencies - 1:
-            lw = np.log(bank.grid[j - 1 : j + 2])
-            A2, A1, _ = np.polyfit(lw - lw[1], ell[j - 1 : j + 2], 2)
-            if A2 < 0.0:
-                step = lw[2] - lw[1]
-                w = float(np.exp(lw[1] + np.clip(-A1 / (2.0 * A2), -0.5 * step, 0.5 * step)))
-    new = bank.pack(x, P, ell, w, t)
-    return new if np.all(np.isfinite(new)) else np.array(z, dtype=float)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from drake_duallqr.estimation.kalman import OscillatorBank, reference_update
+from drake_duallqr.estimation.kalman import OscillatorBank
+from drake_duallqr.estimation.kalman_reference import reference_update
 from drake_duallqr.estimation.oscillator import MEASUREMENT, kalman_predict, transition
 
 PERIOD = 1.0 / 120.0
