@@ -1,4 +1,4 @@
-"""Task-parameterised GMM: k-bins start, EM, per-frame models, model files.
+"""Task-parameterised GMM: EM, per-frame models, model files.
 
 The joint model is one GMM over ``xi = [t, x_1, ..., x_J]`` (1 + 6 J dimensions, t in
 percent 0..100). Frame j's model is the marginal over ``[t, x_j]``; DualLQR regresses
@@ -16,7 +16,7 @@ Training conventions (options of :func:`fit_tpgmm`, recorded in the model file)
 * ``init``: ``"kbins"`` (the paper's k-bins start) or ``"random"``: pbdlib's
   ``em(random_init=True)``, which the authors called after ``init_hmm_kbins`` and which
   replaces that start by K means drawn from a Gaussian fitted to all the data, every
-  covariance the data's covariance, equal weights (:func:`random_init`).
+  covariance the data's covariance, equal weights (both starts: :mod:`.em_init`).
 * ``pairing``: ``"matched"`` or ``"cross"`` (every start frame with every end frame,
   :meth:`~drake_duallqr.learning.demos.Demonstrations.encoding`).
 * ``n_components``: the authors used 5. :data:`AUTHORS_FIT_OPTIONS` collects their values.
@@ -32,6 +32,7 @@ import numpy as np
 
 from drake_duallqr._atomic import atomic_path
 from drake_duallqr.learning.demos import PAIRINGS
+from drake_duallqr.learning.em_init import DEFAULT_REG, kbins_init, random_init
 from drake_duallqr.learning.gaussians import check_spd, gmm_log_likelihood, gmr, lintrans, regularize, spd_inverse
 from drake_duallqr.learning.model_checks import check_scalars, check_timing
 from drake_duallqr.limits import MAX_MODEL_ARRAY_BYTES
@@ -43,15 +44,12 @@ __all__ = [
     "EM_INITS",
     "AUTHORS_FIT_OPTIONS",
     "TPGMM",
-    "kbins_init",
-    "random_init",
     "fit_tpgmm",
 ]
 __all__ += ["select_components", "load_model", "check_timing", "default_model_path"]
 
 FORMAT_VERSION = 1
 FRAME_DIM = 6
-DEFAULT_REG = 1e-8  # diagonal regularisation: the value the authors passed (see AUTHORS_FIT_OPTIONS)
 DEFAULT_RATE_HZ = 6.0  # one model time step per control step in the paper's simulation
 #: EM starts: the paper's k-bins, or pbdlib's random start (see the module docstring).
 EM_INITS = ("kbins", "random")
@@ -303,56 +301,6 @@ def load_model(path=None, content: bytes | None = None) -> TPGMM:
             f"model file {path}: n_frames {int(data['n_frames'])} does not match means of width {model.means.shape[1]}"
         )
     return model
-
-
-def kbins_init(X, n_demos: int, n_components: int, reg: float = DEFAULT_REG):
-    """k-bins start: each demonstration split into K equal time bins.
-
-    X (n_demos * N, D) stacked demonstrations of equal length N, time in column 0.
-    Returns weights (K,), means (K, D), covariances (K, D, D).
-    """
-    X = np.asarray(X, dtype=float)
-    N = X.shape[0] // n_demos
-    if N * n_demos != X.shape[0]:
-        raise ValueError(f"{X.shape[0]} rows are not {n_demos} demonstrations of equal length")
-    if not 1 <= n_components <= N // 2:
-        raise ValueError(
-            f"number of components must be in 1..{N // 2} for {N} samples per demonstration, got {n_components}"
-        )
-    bins = np.minimum((np.arange(N) * n_components) // N, n_components - 1)
-    labels = np.tile(bins, n_demos)
-    D = X.shape[1]
-    weights = np.empty(n_components)
-    means = np.empty((n_components, D))
-    covs = np.empty((n_components, D, D))
-    for k in range(n_components):
-        Xk = X[labels == k]
-        weights[k] = len(Xk) / len(X)
-        means[k] = Xk.mean(axis=0)
-        covs[k] = regularize(np.cov(Xk, rowvar=False, bias=True), reg)
-    return weights, means, covs
-
-
-def random_init(X, n_components: int, reg: float = DEFAULT_REG, rng=None):
-    """pbdlib's random EM start (``init_params_random``): the data's mean and covariance
-    ``C`` (divided by n - 1), K means drawn from ``N(mean, C)``, every covariance
-    ``C + reg I``, equal weights.
-
-    X (n, D); rng a ``numpy.random.Generator`` (or a seed). Returns weights (K,),
-    means (K, D), covariances (K, D, D).
-    """
-    X = np.asarray(X, dtype=float)
-    if X.ndim != 2 or X.shape[0] < 2:
-        raise ValueError(f"random_init needs data of shape (n >= 2, D), got {X.shape}")
-    if not 1 <= n_components <= X.shape[0]:
-        raise ValueError(
-            f"number of components must be in 1..{X.shape[0]} for {X.shape[0]} samples, got {n_components}"
-        )
-    rng = np.random.default_rng(rng)
-    mean = X.mean(axis=0)
-    C = regularize(np.cov(X, rowvar=False), reg)
-    means = rng.multivariate_normal(mean, C, size=n_components, method="cholesky")
-    return np.full(n_components, 1.0 / n_components), means, np.broadcast_to(C, (n_components,) + C.shape).copy()
 
 
 def fit_tpgmm(

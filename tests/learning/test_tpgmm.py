@@ -4,13 +4,13 @@ from scipy.stats import multivariate_normal
 from sklearn.mixture import GaussianMixture
 
 from drake_duallqr.learning.demos import demonstrations_from_table
+from drake_duallqr.learning.em_init import kbins_init
 from drake_duallqr.learning.gaussians import spd_inverse
 from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import (
     FORMAT_VERSION,
     default_model_path,
     fit_tpgmm,
-    kbins_init,
     load_model,
     select_components,
 )

@@ -8,9 +8,10 @@ from scipy.stats import multivariate_normal
 from sklearn.mixture import GaussianMixture
 
 from drake_duallqr.learning.demos import Demonstrations, demonstrations_from_table
+from drake_duallqr.learning.em_init import random_init
 from drake_duallqr.learning.gaussians import spd_inverse
 from drake_duallqr.learning.synthetic import generate_demonstrations
-from drake_duallqr.learning.tpgmm import AUTHORS_FIT_OPTIONS, fit_tpgmm, load_model, random_init
+from drake_duallqr.learning.tpgmm import AUTHORS_FIT_OPTIONS, fit_tpgmm, load_model
 from drake_duallqr.poses import encode_in_frame
 
 
