@@ -33,8 +33,8 @@ import numpy as np
 from drake_duallqr._atomic import atomic_path
 from drake_duallqr.learning.demos import PAIRINGS
 from drake_duallqr.learning.em_init import DEFAULT_REG, kbins_init, random_init
-from drake_duallqr.learning.gaussians import check_spd, gmm_log_likelihood, gmr, lintrans, regularize, spd_inverse
-from drake_duallqr.learning.model_checks import check_scalars, check_timing
+from drake_duallqr.learning.gaussians import gmm_log_likelihood, gmr, lintrans, regularize, spd_inverse
+from drake_duallqr.learning.model_checks import check_arrays, check_scalars, check_timing
 from drake_duallqr.limits import MAX_MODEL_ARRAY_BYTES
 from drake_duallqr.poses import FRAME_TRANSFORMS, frame_transform_parameters
 
@@ -249,29 +249,9 @@ def load_model(path=None, content: bytes | None = None) -> TPGMM:
         )
     if int(data["frame_dim"]) != FRAME_DIM:
         raise ValueError(f"model file {path} has frame_dim {int(data['frame_dim'])}, expected {FRAME_DIM}")
-    for k, ndim in (("priors", 1), ("means", 2), ("covariances", 3), ("time_axis", 1)):
-        if data[k].ndim != ndim:
-            raise ValueError(f"model file {path}: '{k}' must have {ndim} dimension(s), got shape {data[k].shape}")
-    K, D = data["means"].shape
-    if data["priors"].shape != (K,) or data["covariances"].shape != (K, D, D):
-        raise ValueError(
-            f"model file {path}: inconsistent model shapes: priors {data['priors'].shape}, means {data['means'].shape}, "
-            f"covariances {data['covariances'].shape} (expected (K,), (K, D), (K, D, D))"
-        )
-    for k in ("priors", "means", "covariances", "time_axis"):
-        if not np.all(np.isfinite(data[k])):
-            raise ValueError(f"model file {path}: '{k}' has NaN/inf entries")
-    priors = data["priors"].astype(float)
-    if np.any(priors <= 0) or abs(priors.sum() - 1.0) > 1e-6:
-        raise ValueError(f"model file {path}: priors must be positive and sum to 1 (sum {priors.sum():.6g})")
-    try:
-        check_spd(data["covariances"], "covariance")
-    except ValueError as exc:
-        raise ValueError(f"model file {path}: {exc}") from None
-    t = data["time_axis"].astype(float)
-    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
-        raise ValueError(f"model file {path}: time_axis must be increasing with at least 2 steps")
-    check_scalars(data, f"model file {path}")
+    where = f"model file {path}"
+    check_arrays(data, where)
+    check_scalars(data, where)
     conventions = {}
     for name, (allowed, absent) in _CONVENTIONS.items():
         v = data.get(name)
@@ -283,10 +263,10 @@ def load_model(path=None, content: bytes | None = None) -> TPGMM:
         conventions[name] = str(v)
     try:
         model = TPGMM(
-            priors=priors,
+            priors=data["priors"].astype(float),
             means=data["means"].astype(float),
             covariances=data["covariances"].astype(float),
-            time_axis=t,
+            time_axis=data["time_axis"].astype(float),
             rate_hz=float(data["rate_hz"]),
             reg_covar=float(data.get("reg_covar", DEFAULT_REG)),
             log_likelihood=float(data.get("log_likelihood", np.nan)),
