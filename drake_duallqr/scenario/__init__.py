@@ -15,9 +15,10 @@ dataclasses is written in YAML with the variant's tag, e.g.::
 
 Pure dataclasses: nothing here builds a system; pydrake's YAML loader is imported only
 inside :meth:`Scenario.from_yaml` / :meth:`Scenario.to_yaml`. The variants live in
-:mod:`drake_duallqr.scenario.variants` (re-exported here). Numbers of the paper's
-protocol come from :mod:`drake_duallqr.protocol`; the presets (``presets/*.yaml``) choose
-the variants and state only what differs from the defaults.
+:mod:`drake_duallqr.scenario.variants`, the runs in :mod:`drake_duallqr.scenario.run`
+(both re-exported here). Numbers of the paper's protocol come from
+:mod:`drake_duallqr.protocol`; the presets (``presets/*.yaml``) choose the variants and
+state only what differs from the defaults.
 """
 
 # (No ``from __future__ import annotations``: pydrake's YAML loader reads the field types.)
@@ -28,9 +29,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Union
-
-import numpy as np
+from typing import Optional
 
 from drake_duallqr.conventions import Conventions, as_conventions
 from drake_duallqr.limits import (
@@ -41,16 +40,8 @@ from drake_duallqr.limits import (
     MAX_PLANT_STEPS_PER_CONTROL,
     MIN_LATENCY_PERIOD_S,
 )
-from drake_duallqr.protocol import (
-    AMPLITUDES,
-    AXES,
-    CONTROL_RATE_HZ,
-    CONTROLLERS,
-    FREQUENCY,
-    GOALS,
-    LOG_RATE_HZ,
-    POSITION_AXES,
-)
+from drake_duallqr.protocol import CONTROL_RATE_HZ, CONTROLLERS, LOG_RATE_HZ
+from drake_duallqr.scenario.run import Run, goal_pose, resolve_amplitude
 from drake_duallqr.scenario.variants import (
     HOLDS,
     PIVOTS,
@@ -409,63 +400,3 @@ def preset(name: str, **overrides) -> Scenario:
     """The packaged preset ``name`` (``presets/NAME.yaml``) with :meth:`Scenario.override` overrides."""
     _check(name in PRESETS, f"unknown preset '{name}' (expected one of {', '.join(PRESETS)})")
     return _packaged(name).override(**overrides)
-
-
-# ----------------------------------------------------------------------------- run
-# typing.Union, not X | Y: pydrake's yaml_load_typed reads these as variants.
-Goal = Union[list[float], str]  # noqa: UP007
-Amplitude = Union[str, float]  # noqa: UP007
-
-
-@dataclass
-class Run:
-    """What a sweep varies without rebuilding: the goal and the target's motion.
-
-    ``goal``: a :data:`~drake_duallqr.protocol.GOALS` name or 6 numbers, the target in
-    the start frame. ``amplitude`` / ``amplitude2``: a level (none, low, medium, high) or
-    a number (m on position axes, rad on orientation axes). ``release_angle`` (rad) and
-    ``release_phase`` (0: at rest at the extreme) set the Pendulum's release."""
-
-    goal: Goal = "central"
-    axis: str = "x"
-    amplitude: Amplitude = "high"
-    frequency: float = FREQUENCY
-    phase: float = 0.0
-    decay_tau: float = math.inf
-    axis2: str = "none"
-    amplitude2: Amplitude = 0.0
-    release_angle: float = 0.30
-    release_phase: float = 0.0
-
-
-def goal_pose(goal) -> np.ndarray:
-    """A goal name or 6-vector -> the target pose in the start frame (6,)."""
-    if isinstance(goal, str):
-        if goal not in GOALS:
-            raise ValueError(f"unknown goal '{goal}' (expected one of {', '.join(GOALS)} or x,y,z,roll,pitch,yaw)")
-        return GOALS[goal].copy()
-    g = np.asarray(goal, dtype=float)
-    if g.shape != (6,) or not np.all(np.isfinite(g)):
-        raise ValueError(f"a goal must be 6 finite numbers x,y,z,roll,pitch,yaw, got {goal!r}")
-    return g
-
-
-def resolve_amplitude(axis: str, amplitude) -> float:
-    """Amplitude level name or number -> metres (position axes) or radians."""
-    if axis not in AXES:
-        raise ValueError(f"unknown axis '{axis}' (expected one of {', '.join(AXES)})")
-    if isinstance(amplitude, str):
-        if amplitude not in AMPLITUDES:
-            try:
-                amplitude = float(amplitude)
-            except ValueError:
-                raise ValueError(
-                    f"unknown amplitude '{amplitude}' (expected none, low, medium, high or a number)"
-                ) from None
-        else:
-            pos, rot = AMPLITUDES[amplitude]
-            return 0.0 if axis == "none" else (pos if axis in POSITION_AXES else rot)
-    a = float(amplitude)
-    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
-        raise ValueError(f"amplitude must be in [0, 1] (m or rad), got {a}")
-    return 0.0 if axis == "none" else a
