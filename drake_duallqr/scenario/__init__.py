@@ -16,7 +16,8 @@ dataclasses is written in YAML with the variant's tag, e.g.::
 Pure dataclasses: nothing here builds a system; pydrake's YAML loader is imported only
 inside :meth:`Scenario.from_yaml` / :meth:`Scenario.to_yaml`. The variants live in
 :mod:`drake_duallqr.scenario.variants`, the runs in :mod:`drake_duallqr.scenario.run`
-(both re-exported here). Numbers of the paper's protocol come from
+(both re-exported here), the checks of a file's YAML in
+:mod:`drake_duallqr.scenario.yaml_checks`. Numbers of the paper's protocol come from
 :mod:`drake_duallqr.protocol`; the presets (``presets/*.yaml``) choose the variants and
 state only what differs from the defaults.
 """
@@ -26,7 +27,6 @@ import copy
 import dataclasses
 import functools
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
@@ -46,6 +46,7 @@ from drake_duallqr.scenario.variants import (
     HOLDS,
     PIVOTS,
     SERVOS,
+    VARIANT_NAMES,
     BellowsCupParameters,
     CupParameters,
     KinematicArm,
@@ -58,6 +59,7 @@ from drake_duallqr.scenario.variants import (
     _check,
     _positive,
 )
+from drake_duallqr.scenario.yaml_checks import read_mapping, yaml_error
 
 __all__ = [
     "KinematicArm",
@@ -253,7 +255,7 @@ class Scenario:
         }
         unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(Scenario)})
         _check(not unknown, f"unknown scenario field(s) {', '.join(unknown)}")
-        for name, variants in _VARIANT_NAMES.items():
+        for name, variants in VARIANT_NAMES.items():
             if isinstance(overrides.get(name), str):
                 choice = overrides[name]
                 _check(choice in variants, f"unknown {name} '{choice}' (expected one of {', '.join(variants)})")
@@ -324,68 +326,20 @@ def _divides(period: float, delay: float) -> bool:
     return n >= 1 and abs(n * period - delay) <= 1e-9 * delay
 
 
-_VARIANT_NAMES = {
-    "arm": {"kinematic": KinematicArm, "servo": ServoArm},
-    "target": {"sinusoid": Sinusoid, "pendulum": Pendulum},
-}
-
-
 def _load(text: str, where: str, defaults: Optional["Scenario"] = None) -> "Scenario":
-    import yaml
     from pydrake.common.yaml import yaml_load_typed
 
-    class _Duplicate(yaml.YAMLError):
-        pass
-
-    class _Loader(yaml.SafeLoader):  # variants' tags (!ServoArm) as plain mappings; a repeated key refused
-        def construct_mapping(self, node, deep=False):  # (YAML itself keeps the last one without a word)
-            keys = [self.construct_object(k, deep=True) for k, _ in node.value]
-            for i, (k, _) in enumerate(node.value):
-                if keys[i] in keys[:i]:
-                    raise _Duplicate(
-                        f"{where}: '{keys[i]}' is given twice (line {k.start_mark.line + 1}); give each field once"
-                    )
-            return super().construct_mapping(node, deep=deep)
-
-    _Loader.add_multi_constructor(
-        "!",
-        lambda loader, suffix, node: (
-            loader.construct_mapping(node, deep=True) if isinstance(node, yaml.MappingNode) else None
-        ),
-    )
-    try:
-        raw = yaml.load(text, Loader=_Loader)  # only to find the preset, the file's shape and repeated keys
-    except _Duplicate as exc:
-        raise ValueError(str(exc)) from None
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{where}: not valid YAML ({type(exc).__name__})") from None
-    if raw is None:
-        raise ValueError(f"{where}: the file is empty (expected a mapping of scenario fields)")
-    if not isinstance(raw, dict):
-        raise ValueError(f"{where}: expected a mapping of scenario fields, got {type(raw).__name__}")
+    raw = read_mapping(text, where)  # only to find the preset, the file's shape and repeated keys
     try:
         if defaults is None:
             defaults = preset(str(raw.get("preset", "paper")))
         scenario = yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
     except (RuntimeError, AssertionError, TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {_yaml_error(exc)}") from None
+        raise ValueError(f"{where}: {yaml_error(exc)}") from None
     try:
         return scenario.validate()
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
-
-
-def _yaml_error(exc: Exception) -> str:
-    """pydrake's loader error as one readable line."""
-    text = re.sub(r"<class '(?:[\w]+\.)*(\w+)'>", r"\1", str(exc).splitlines()[0] if str(exc) else "")
-    names = set(re.findall(r"'(\w+)'", text)) if "unknown to the schema" in text else set()
-    for name, variants in _VARIANT_NAMES.items():
-        for cls in variants.values():
-            if names & {f.name for f in dataclasses.fields(cls)}:
-                return f"{text} (a variant's fields need its tag, e.g. {name}: !{cls.__name__} {{...}})"
-    if isinstance(exc, (AssertionError, TypeError)):
-        return f"a value has the wrong shape for its field ({type(exc).__name__}: {text})"
-    return text
 
 
 @functools.cache

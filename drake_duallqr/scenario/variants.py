@@ -30,6 +30,7 @@ __all__ = [
     "Pendulum",
     "Latency",
     "Predictor",
+    "VARIANT_NAMES",
 ]
 
 HOLDS = ("zero_order", "first_order")
@@ -212,3 +213,11 @@ class Predictor:
     extra_periods: float = 0.0
     min_frequency: float = 0.3
     max_frequency: float = 30.0
+
+
+#: The variants by the names :meth:`~drake_duallqr.scenario.Scenario.override` takes for
+#: ``arm`` and ``target`` (each name gives the variant's defaults).
+VARIANT_NAMES = {
+    "arm": {"kinematic": KinematicArm, "servo": ServoArm},
+    "target": {"sinusoid": Sinusoid, "pendulum": Pendulum},
+}
