@@ -15,9 +15,11 @@ dataclasses is written in YAML with the variant's tag, e.g.::
 
 Pure dataclasses: nothing here builds a system; pydrake's YAML loader is imported only
 inside :meth:`Scenario.from_yaml` / :meth:`Scenario.to_yaml`. The variants live in
-:mod:`drake_duallqr.scenario.variants` (re-exported here). Numbers of the paper's
-protocol come from :mod:`drake_duallqr.protocol`; the presets (``presets/*.yaml``) choose
-the variants and state only what differs from the defaults.
+:mod:`drake_duallqr.scenario.variants`, the runs in :mod:`drake_duallqr.scenario.run`
+(both re-exported here), the checks of a file's YAML in
+:mod:`drake_duallqr.scenario.yaml_checks`. Numbers of the paper's protocol come from
+:mod:`drake_duallqr.protocol`; the presets (``presets/*.yaml``) choose the variants and
+state only what differs from the defaults.
 """
 
 # (No ``from __future__ import annotations``: pydrake's YAML loader reads the field types.)
@@ -25,12 +27,9 @@ import copy
 import dataclasses
 import functools
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Union
-
-import numpy as np
+from typing import Optional
 
 from drake_duallqr.conventions import Conventions, as_conventions
 from drake_duallqr.limits import (
@@ -41,20 +40,13 @@ from drake_duallqr.limits import (
     MAX_PLANT_STEPS_PER_CONTROL,
     MIN_LATENCY_PERIOD_S,
 )
-from drake_duallqr.protocol import (
-    AMPLITUDES,
-    AXES,
-    CONTROL_RATE_HZ,
-    CONTROLLERS,
-    FREQUENCY,
-    GOALS,
-    LOG_RATE_HZ,
-    POSITION_AXES,
-)
+from drake_duallqr.protocol import CONTROL_RATE_HZ, CONTROLLERS, LOG_RATE_HZ
+from drake_duallqr.scenario.run import Run, goal_pose, resolve_amplitude
 from drake_duallqr.scenario.variants import (
     HOLDS,
     PIVOTS,
     SERVOS,
+    VARIANT_NAMES,
     BellowsCupParameters,
     CupParameters,
     KinematicArm,
@@ -67,6 +59,7 @@ from drake_duallqr.scenario.variants import (
     _check,
     _positive,
 )
+from drake_duallqr.scenario.yaml_checks import read_mapping, yaml_error
 
 __all__ = [
     "KinematicArm",
@@ -262,7 +255,7 @@ class Scenario:
         }
         unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(Scenario)})
         _check(not unknown, f"unknown scenario field(s) {', '.join(unknown)}")
-        for name, variants in _VARIANT_NAMES.items():
+        for name, variants in VARIANT_NAMES.items():
             if isinstance(overrides.get(name), str):
                 choice = overrides[name]
                 _check(choice in variants, f"unknown {name} '{choice}' (expected one of {', '.join(variants)})")
@@ -333,68 +326,20 @@ def _divides(period: float, delay: float) -> bool:
     return n >= 1 and abs(n * period - delay) <= 1e-9 * delay
 
 
-_VARIANT_NAMES = {
-    "arm": {"kinematic": KinematicArm, "servo": ServoArm},
-    "target": {"sinusoid": Sinusoid, "pendulum": Pendulum},
-}
-
-
 def _load(text: str, where: str, defaults: Optional["Scenario"] = None) -> "Scenario":
-    import yaml
     from pydrake.common.yaml import yaml_load_typed
 
-    class _Duplicate(yaml.YAMLError):
-        pass
-
-    class _Loader(yaml.SafeLoader):  # variants' tags (!ServoArm) as plain mappings; a repeated key refused
-        def construct_mapping(self, node, deep=False):  # (YAML itself keeps the last one without a word)
-            keys = [self.construct_object(k, deep=True) for k, _ in node.value]
-            for i, (k, _) in enumerate(node.value):
-                if keys[i] in keys[:i]:
-                    raise _Duplicate(
-                        f"{where}: '{keys[i]}' is given twice (line {k.start_mark.line + 1}); give each field once"
-                    )
-            return super().construct_mapping(node, deep=deep)
-
-    _Loader.add_multi_constructor(
-        "!",
-        lambda loader, suffix, node: (
-            loader.construct_mapping(node, deep=True) if isinstance(node, yaml.MappingNode) else None
-        ),
-    )
-    try:
-        raw = yaml.load(text, Loader=_Loader)  # only to find the preset, the file's shape and repeated keys
-    except _Duplicate as exc:
-        raise ValueError(str(exc)) from None
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{where}: not valid YAML ({type(exc).__name__})") from None
-    if raw is None:
-        raise ValueError(f"{where}: the file is empty (expected a mapping of scenario fields)")
-    if not isinstance(raw, dict):
-        raise ValueError(f"{where}: expected a mapping of scenario fields, got {type(raw).__name__}")
+    raw = read_mapping(text, where)  # only to find the preset, the file's shape and repeated keys
     try:
         if defaults is None:
             defaults = preset(str(raw.get("preset", "paper")))
         scenario = yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
     except (RuntimeError, AssertionError, TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: {_yaml_error(exc)}") from None
+        raise ValueError(f"{where}: {yaml_error(exc)}") from None
     try:
         return scenario.validate()
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
-
-
-def _yaml_error(exc: Exception) -> str:
-    """pydrake's loader error as one readable line."""
-    text = re.sub(r"<class '(?:[\w]+\.)*(\w+)'>", r"\1", str(exc).splitlines()[0] if str(exc) else "")
-    names = set(re.findall(r"'(\w+)'", text)) if "unknown to the schema" in text else set()
-    for name, variants in _VARIANT_NAMES.items():
-        for cls in variants.values():
-            if names & {f.name for f in dataclasses.fields(cls)}:
-                return f"{text} (a variant's fields need its tag, e.g. {name}: !{cls.__name__} {{...}})"
-    if isinstance(exc, (AssertionError, TypeError)):
-        return f"a value has the wrong shape for its field ({type(exc).__name__}: {text})"
-    return text
 
 
 @functools.cache
@@ -409,63 +354,3 @@ def preset(name: str, **overrides) -> Scenario:
     """The packaged preset ``name`` (``presets/NAME.yaml``) with :meth:`Scenario.override` overrides."""
     _check(name in PRESETS, f"unknown preset '{name}' (expected one of {', '.join(PRESETS)})")
     return _packaged(name).override(**overrides)
-
-
-# ----------------------------------------------------------------------------- run
-# typing.Union, not X | Y: pydrake's yaml_load_typed reads these as variants.
-Goal = Union[list[float], str]  # noqa: UP007
-Amplitude = Union[str, float]  # noqa: UP007
-
-
-@dataclass
-class Run:
-    """What a sweep varies without rebuilding: the goal and the target's motion.
-
-    ``goal``: a :data:`~drake_duallqr.protocol.GOALS` name or 6 numbers, the target in
-    the start frame. ``amplitude`` / ``amplitude2``: a level (none, low, medium, high) or
-    a number (m on position axes, rad on orientation axes). ``release_angle`` (rad) and
-    ``release_phase`` (0: at rest at the extreme) set the Pendulum's release."""
-
-    goal: Goal = "central"
-    axis: str = "x"
-    amplitude: Amplitude = "high"
-    frequency: float = FREQUENCY
-    phase: float = 0.0
-    decay_tau: float = math.inf
-    axis2: str = "none"
-    amplitude2: Amplitude = 0.0
-    release_angle: float = 0.30
-    release_phase: float = 0.0
-
-
-def goal_pose(goal) -> np.ndarray:
-    """A goal name or 6-vector -> the target pose in the start frame (6,)."""
-    if isinstance(goal, str):
-        if goal not in GOALS:
-            raise ValueError(f"unknown goal '{goal}' (expected one of {', '.join(GOALS)} or x,y,z,roll,pitch,yaw)")
-        return GOALS[goal].copy()
-    g = np.asarray(goal, dtype=float)
-    if g.shape != (6,) or not np.all(np.isfinite(g)):
-        raise ValueError(f"a goal must be 6 finite numbers x,y,z,roll,pitch,yaw, got {goal!r}")
-    return g
-
-
-def resolve_amplitude(axis: str, amplitude) -> float:
-    """Amplitude level name or number -> metres (position axes) or radians."""
-    if axis not in AXES:
-        raise ValueError(f"unknown axis '{axis}' (expected one of {', '.join(AXES)})")
-    if isinstance(amplitude, str):
-        if amplitude not in AMPLITUDES:
-            try:
-                amplitude = float(amplitude)
-            except ValueError:
-                raise ValueError(
-                    f"unknown amplitude '{amplitude}' (expected none, low, medium, high or a number)"
-                ) from None
-        else:
-            pos, rot = AMPLITUDES[amplitude]
-            return 0.0 if axis == "none" else (pos if axis in POSITION_AXES else rot)
-    a = float(amplitude)
-    if not (math.isfinite(a) and 0.0 <= a <= 1.0):
-        raise ValueError(f"amplitude must be in [0, 1] (m or rad), got {a}")
-    return 0.0 if axis == "none" else a
