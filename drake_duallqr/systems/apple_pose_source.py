@@ -21,7 +21,8 @@ class ApplePoseSource(LeafSystem):
     Output ports:
         x_WT (6): the latest measured target pose in the world.
         age (1): its age when sampled, s.
-    State (discrete, 8): x_WT (6), age (1), stamp (1, the source's clock, s).
+    State (discrete), one group each: ``x_WT`` (6), ``age`` (1, s), ``stamp`` (1, the
+    source's clock, s).
     """
 
     def __init__(self, source, period: float, offset: float = 0.0):
@@ -29,34 +30,29 @@ class ApplePoseSource(LeafSystem):
         if not (math.isfinite(period) and period > 0.0 and 0.0 <= offset < period):
             raise ValueError(f"apple sampling needs period > 0 and 0 <= offset < period (s), got {period}, {offset}")
         self.source = source
-        self._state = self.DeclareDiscreteState(np.r_[np.full(6, np.nan), math.inf, math.nan])
+        self._x_WT = self.DeclareDiscreteState(np.full(6, np.nan))
+        self._age = self.DeclareDiscreteState(np.array([math.inf]))
+        self._stamp = self.DeclareDiscreteState(np.array([math.nan]))
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=offset, update=self._sample)
         xd = {self.xd_ticket()}
-        self.DeclareVectorOutputPort(
-            "x_WT",
-            6,
-            lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:6]),
-            prerequisites_of_calc=xd,
-        )
-        self.DeclareVectorOutputPort(
-            "age",
-            1,
-            lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[6:7]),
-            prerequisites_of_calc=xd,
-        )
+        for name, group in (("x_WT", self._x_WT), ("age", self._age)):
+            self.DeclareVectorOutputPort(
+                name,
+                6 if name == "x_WT" else 1,
+                lambda c, o, group=group: o.set_value(c.get_discrete_state(group).get_value()),
+                prerequisites_of_calc=xd,
+            )
 
     def initialize(self, context, pose=None) -> None:
         """Start from ``pose`` (an ``ApplePose``), or from no pose at all."""
-        value = (
-            np.r_[np.full(6, np.nan), math.inf, math.nan] if pose is None else np.r_[pose.x_WT, pose.age, pose.stamp]
-        )
-        context.get_mutable_discrete_state(self._state).set_value(value)
+        x, age, stamp = (np.full(6, np.nan), math.inf, math.nan) if pose is None else (pose.x_WT, pose.age, pose.stamp)
+        for group, value in ((self._x_WT, x), (self._age, [age]), (self._stamp, [stamp])):
+            context.get_mutable_discrete_state(group).set_value(np.asarray(value, dtype=float))
 
     def _sample(self, context, discrete_state):
         pose = self.source.latest()
         if pose is None:
             return  # keep the last (none yet, or the previous one: it keeps its age)
-        value = discrete_state.get_mutable_value(int(self._state))
-        value[:6] = pose.x_WT
-        value[6] = pose.age
-        value[7] = pose.stamp
+        discrete_state.set_value(self._x_WT, np.asarray(pose.x_WT, dtype=float))
+        discrete_state.set_value(self._age, np.array([pose.age], dtype=float))
+        discrete_state.set_value(self._stamp, np.array([pose.stamp], dtype=float))

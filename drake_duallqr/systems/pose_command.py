@@ -9,6 +9,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 __all__ = ["PoseCommand"]
 
+# The state, one vector (one read per evaluation on the hot path), by name:
+X_FROM, X_TO, T_K, U, N_HELD = slice(0, 6), slice(6, 12), 12, slice(13, 19), 19
+PREV_FROM, PREV_TO = slice(20, 26), slice(26, 32)  # the previous command's (a delayed output streams it)
+CURRENT = slice(0, 12)  # x_from and x_to: what becomes the previous command's
+STATE_SIZE = 32
+
 
 class PoseCommand(LeafSystem):
     """Samples the command every control period and streams the desired tool pose.
@@ -57,7 +63,7 @@ class PoseCommand(LeafSystem):
         self._delay = float(compute_delay_s)
         self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
         self._u_W = self.DeclareVectorInputPort("u_W", 6)
-        self._state = self.DeclareDiscreteState(32)
+        self._state = self.DeclareDiscreteState(STATE_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0, update=self._update)
         # The zero-order hold issues a due command straight from its inputs (direct
         # feedthrough); the first-order hold reads its state only.
@@ -76,46 +82,47 @@ class PoseCommand(LeafSystem):
 
     def held_steps(self, context) -> int:
         """Control instants so far whose command was not finite (the last pose was held)."""
-        return int(context.get_discrete_state(self._state).get_value()[19])
+        return int(context.get_discrete_state(self._state).get_value()[N_HELD])
 
     def _update(self, context, discrete_state):
         x = self._x_WE.Eval(context)
         u = self._u_W.Eval(context)
         z = context.get_discrete_state(self._state).get_value()
-        previous = z[:12]  # this command's x_from, x_to become the previous command's
+        previous = z[CURRENT]  # this command's x_from, x_to become the previous command's
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
-            held = z[6:12]  # hold the last commanded pose
+            held = z[X_TO]  # hold the last commanded pose
             discrete_state.set_value(
-                self._state, np.concatenate((held, held, (context.get_time(),), np.zeros(6), (z[19] + 1.0,), previous))
+                self._state,
+                np.concatenate((held, held, (context.get_time(),), np.zeros(6), (z[N_HELD] + 1.0,), previous)),
             )
             return
         discrete_state.set_value(
-            self._state, np.concatenate((x, x + self._dt * u, (context.get_time(),), u, (z[19],), previous))
+            self._state, np.concatenate((x, x + self._dt * u, (context.get_time(),), u, (z[N_HELD],), previous))
         )
 
     def desired(self, context) -> np.ndarray:
         # (The logger evaluates this at 30 Hz: one state read, the time as a float.)
         z = context.get_discrete_state_vector().get_value()
-        since = context.get_time() - float(z[12])
+        since = context.get_time() - float(z[T_K])
         if self._zoh:
             if since >= self._dt - 1e-9 and self._delay == 0.0:
                 # A control instant whose update has not been applied yet (systems updating
                 # at this same instant see the old state): issue the command now, so a
                 # zero-order hold reaches the arm without a period of lag.
                 x_to = self._x_WE.Eval(context) + self._dt * self._u_W.Eval(context)
-                return x_to if np.all(np.isfinite(x_to)) else z[6:12]
-            return z[6:12] if since >= self._delay - 1e-9 else z[26:32]
+                return x_to if np.all(np.isfinite(x_to)) else z[X_TO]
+            return z[X_TO] if since >= self._delay - 1e-9 else z[PREV_TO]
         d = self._delay
         if d > 0.0 and since <= d + 1e-9:
             # Still the previous command's ramp, whose end is the value at t_k + d itself
             # (as the value at t_k is without delay, to systems updating at t_k).
             s = (since - d + self._dt) / self._dt
-            return z[20:26] + min(max(s, 0.0), 1.0) * (z[26:32] - z[20:26])
+            return z[PREV_FROM] + min(max(s, 0.0), 1.0) * (z[PREV_TO] - z[PREV_FROM])
         s = (since - d) / self._dt
-        return z[:6] + min(max(s, 0.0), 1.0) * (z[6:12] - z[:6])
+        return z[X_FROM] + min(max(s, 0.0), 1.0) * (z[X_TO] - z[X_FROM])
 
     def _calc_u(self, context, output: BasicVector):
-        output.set_value(context.get_discrete_state_vector().get_value()[13:19])
+        output.set_value(context.get_discrete_state_vector().get_value()[U])
 
     def _calc_x(self, context, output: BasicVector):
         output.set_value(self.desired(context))

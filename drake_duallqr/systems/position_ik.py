@@ -24,7 +24,7 @@ class PositionIk(LeafSystem):
         X_AE_desired (RigidTransform): desired tool pose in the world.
     Output ports:
         joint_positions (6): the applied joints.
-    State (discrete, 7): the joints (6), failed solves so far (1).
+    State (discrete): ``q``, the joints (6); ``failures``, solves so far that did not converge (1).
     """
 
     def __init__(self, period_s: float, offset_s: float = 0.0, **solver_options):
@@ -33,28 +33,30 @@ class PositionIk(LeafSystem):
             raise ValueError(f"need period_s > 0 and offset_s >= 0, got {period_s}, {offset_s}")
         self._options = solver_options
         self._X = self.DeclareAbstractInputPort("X_AE_desired", AbstractValue.Make(RigidTransform()))
-        self._state = self.DeclareDiscreteState(7)
+        self._q = self.DeclareDiscreteState(6)
+        self._failures = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=float(period_s), offset_sec=float(offset_s), update=self._solve
         )
         self.DeclareVectorOutputPort(
             "joint_positions",
             6,
-            lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:6]),
+            lambda c, o: o.set_value(c.get_discrete_state(self._q).get_value()),
             prerequisites_of_calc={self.xd_ticket()},
         )
 
     def SetPositions(self, context, q) -> None:
         """Set the joints (6,) in ``context`` and clear the failure count."""
-        context.SetDiscreteState(self._state, np.r_[np.asarray(q, dtype=float), 0.0])
+        context.SetDiscreteState(self._q, np.asarray(q, dtype=float))
+        context.SetDiscreteState(self._failures, np.zeros(1))
 
     def failures(self, context) -> int:
         """Solves so far that did not converge."""
-        return int(context.get_discrete_state(self._state).get_value()[6])
+        return int(context.get_discrete_state(self._failures).get_value()[0])
 
     def _solve(self, context, discrete_state):
-        z = context.get_discrete_state(self._state).get_value()
-        result = solve_ik(self._X.Eval(context).GetAsMatrix4(), z[:6], **self._options)
-        state = np.empty(7)
-        state[:6], state[6] = result.q, z[6] + (not result.success)
-        discrete_state.set_value(self._state, state)
+        q = context.get_discrete_state(self._q).get_value()
+        result = solve_ik(self._X.Eval(context).GetAsMatrix4(), q, **self._options)
+        discrete_state.set_value(self._q, result.q)
+        failed = context.get_discrete_state(self._failures).get_value()[0] + (not result.success)
+        discrete_state.set_value(self._failures, np.array([failed]))

@@ -28,7 +28,7 @@ def step(ik, q, x_goal):
     ctx = ik.CreateDefaultContext()
     ik.SetPositions(ctx, q)
     ik.GetInputPort("X_AE_desired").FixValue(ctx, to_rigid_transform(x_goal))
-    ctx.SetDiscreteState(ik.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector().get_value())
+    ctx.get_mutable_discrete_state().SetFrom(ik.EvalUniquePeriodicDiscreteUpdate(ctx))
     return ctx, ik.get_output_port().Eval(ctx).copy()
 
 
