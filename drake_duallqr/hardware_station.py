@@ -243,7 +243,7 @@ class HardwareStation(Station):
         info: dict | None = None,
     ):
         if clock is None:
-            from drake_duallqr.drivers.rtde_sim import WallClock
+            from drake_duallqr.drivers.clocks import WallClock
 
             clock = WallClock()
         self.robot, self.apple_source, self.settings, self.clock = robot, apple, settings, clock
@@ -376,8 +376,9 @@ def open_rig(robot: str, apple: str, clock=None, calibration=None, mocap_latency
     (NatNet). Returns ``(interfaces, source, info)``; MissingExtraError or
     ConnectionError when the robot or the motion capture cannot be reached."""
     from drake_duallqr.drivers.apple_sources import load_calibration
+    from drake_duallqr.drivers.clocks import WallClock
     from drake_duallqr.drivers.connection import open_robot
-    from drake_duallqr.drivers.rtde_sim import SimulatedUr5e, WallClock
+    from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 
     kind = parse_apple_spec(apple)  # a bad value fails before anything connects
     calib = load_calibration(calibration) if calibration else None

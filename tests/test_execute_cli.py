@@ -8,6 +8,7 @@ import sys
 import pandas as pd
 import pytest
 
+import drake_duallqr.drivers.clocks as clocks
 import drake_duallqr.drivers.rtde_sim as rtde_sim
 from drake_duallqr.cli import main
 
@@ -109,7 +110,7 @@ def test_a_dry_run_sends_nothing(tmp_path, capsys, monkeypatch):
             made.append(self)
 
     monkeypatch.setattr(rtde_sim, "SimulatedUr5e", CountedUr5e)
-    monkeypatch.setattr(rtde_sim, "WallClock", rtde_sim.SimulatedClock)  # no sleeping in this test
+    monkeypatch.setattr(clocks, "WallClock", clocks.SimulatedClock)  # no sleeping in this test
     assert main(["execute", "--dry-run", "--json", "--out", str(tmp_path / "dry.parquet")]) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     (robot,) = made
@@ -148,14 +149,14 @@ def test_a_robot_that_is_not_ready_is_refused_in_one_line(capsys, monkeypatch):
             super().__init__(*a, safety_mode=3, **k)
 
     monkeypatch.setattr(rtde_sim, "SimulatedUr5e", Stopped)
-    monkeypatch.setattr(rtde_sim, "WallClock", rtde_sim.SimulatedClock)
+    monkeypatch.setattr(clocks, "WallClock", clocks.SimulatedClock)
     assert main(["execute"]) == 1
     err = capsys.readouterr().err.strip()
     assert err == "duallqr execute: error: robot not ready: safety mode 3 (protective stop), expected 1 (normal)"
 
 
 def test_a_fault_during_the_run_writes_the_log_and_is_one_line(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(rtde_sim, "WallClock", rtde_sim.SimulatedClock)
+    monkeypatch.setattr(clocks, "WallClock", clocks.SimulatedClock)
     log = tmp_path / "short.csv"
     pd.DataFrame({"t": [0.0, 0.5, 1.0], "x": 0.5, "y": 0.0, "z": 0.3, "roll": 0.0, "pitch": 0.0, "yaw": 0.0}).to_csv(
         log, index=False

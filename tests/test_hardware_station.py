@@ -8,8 +8,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from drake_duallqr.drivers.clocks import SimulatedClock
 from drake_duallqr.drivers.kinematics import tool_pose
-from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, simulated_interfaces
+from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
+from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import SafetyFault
 from drake_duallqr.hardware_station import (
     HardwareStation,

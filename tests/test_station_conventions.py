@@ -193,8 +193,10 @@ def test_the_authors_preset_runs_the_shipped_authors_model():
 def test_the_authors_conventions_run_on_the_simulated_robot_too():
     """The hardware station wires the same controllers: the moving-frame DualLQR gets its
     gains from the measured apple and start pose, the IK is the position-level one."""
+    from drake_duallqr.drivers.clocks import SimulatedClock
     from drake_duallqr.drivers.kinematics import tool_pose
-    from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, simulated_interfaces
+    from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
+    from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
     from drake_duallqr.hardware_station import (
         HardwareStation,
         attach_simulated_apple,

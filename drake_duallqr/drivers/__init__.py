@@ -3,8 +3,9 @@
 real-robot loop runs every tick. Nothing here needs a robot; the optional extras
 ``robot`` (ur-rtde, natnet) and ``ros`` (rosbags) are imported lazily where used.
 
-Modules: :mod:`.kinematics` (tool pose from joints, numpy), :mod:`.rtde_sim` (the
-simulated UR5e and the ur_rtde-shaped interfaces), :mod:`.rtde_server` (a loopback RTDE
+Modules: :mod:`.kinematics` (tool pose from joints, numpy), :mod:`.clocks` (simulated
+and wall-clock time), :mod:`.rtde_sim` (the simulated UR5e), :mod:`.rtde_sim_interfaces`
+(its ur_rtde-shaped interfaces), :mod:`.rtde_server` (a loopback RTDE
 server for the real ``RTDEReceiveInterface``), :mod:`.ur_emulator` (a UR controller
 emulator the real ur_rtde control/receive/IO/dashboard clients drive), :mod:`.apple_sources`,
 :mod:`.natnet_server` (a loopback Motive for the real ``natnet`` client, with faults) and

@@ -1,8 +1,8 @@
 """Apple-pose sources with one interface: the latest pose of the target frame ``T`` in the
 world (robot ``base_link``) and its age.
 
-Every source takes a clock (``now() -> s``; :class:`~drake_duallqr.drivers.rtde_sim.
-SimulatedClock` or :class:`~drake_duallqr.drivers.rtde_sim.WallClock`), is started once
+Every source takes a clock (``now() -> s``; :class:`~drake_duallqr.drivers.clocks.
+SimulatedClock` or :class:`~drake_duallqr.drivers.clocks.WallClock`), is started once
 (:meth:`start`: time zero for the replay and the pendulum, the connection for NatNet),
 and answers :meth:`latest` with an :class:`ApplePose` ``(x_WT (6,), age s, stamp s)`` or
 None before its first pose. ``age`` is how old the measurement is now; the safety
@@ -69,7 +69,7 @@ def _pose6(x, name) -> np.ndarray:
 class _Timed:
     def __init__(self, clock):
         if clock is None:
-            from drake_duallqr.drivers.rtde_sim import WallClock
+            from drake_duallqr.drivers.clocks import WallClock
 
             clock = WallClock()
         self.clock = clock

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from drake_duallqr._extras import require
-from drake_duallqr.drivers.rtde_sim import RobotInterfaces, SimulatedUr5e, simulated_interfaces
+from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
+from drake_duallqr.drivers.rtde_sim_interfaces import RobotInterfaces, simulated_interfaces
 
 __all__ = ["RECEIVE_VARIABLES", "open_robot"]
 

@@ -294,7 +294,8 @@ def serve(
     socket listens (or the error text); ``stop``: a multiprocessing Event that ends it
     early. Returns the number of sessions served (one thread each, at most four at once).
     """
-    from drake_duallqr.drivers.rtde_sim import SimulatedUr5e, WallClock
+    from drake_duallqr.drivers.clocks import WallClock
+    from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
     from drake_duallqr.protocol import START_Q
 
     try:

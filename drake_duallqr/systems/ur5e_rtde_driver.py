@@ -52,8 +52,9 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_duallqr._interrupt import held
 from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS, check_servoj_arguments, servoj_delay
+from drake_duallqr.drivers.clocks import WallClock
 from drake_duallqr.drivers.kinematics import tool_pose
-from drake_duallqr.drivers.rtde_sim import RobotInterfaces, WallClock
+from drake_duallqr.drivers.rtde_sim_interfaces import RobotInterfaces
 from drake_duallqr.drivers.safety import (
     ROBOT_MODE_RUNNING,
     ROBOT_MODES,

@@ -16,7 +16,7 @@ from drake_duallqr.drivers.apple_sources import (
     load_calibration,
     parse_apple_spec,
 )
-from drake_duallqr.drivers.rtde_sim import SimulatedClock
+from drake_duallqr.drivers.clocks import SimulatedClock
 from drake_duallqr.models import APPLE_ROD_LENGTH
 from drake_duallqr.poses import compose_pose, relative_pose
 

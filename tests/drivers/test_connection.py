@@ -6,7 +6,8 @@ import pytest
 
 from drake_duallqr._extras import MissingExtraError
 from drake_duallqr.drivers.connection import open_robot
-from drake_duallqr.drivers.rtde_sim import SimRTDEControlInterface, SimulatedUr5e
+from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
+from drake_duallqr.drivers.rtde_sim_interfaces import SimRTDEControlInterface
 from drake_duallqr.protocol import START_Q
 
 

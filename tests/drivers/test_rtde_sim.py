@@ -7,14 +7,10 @@ import numpy as np
 import pytest
 
 from drake_duallqr.control.servoj import ServoJModel
+from drake_duallqr.drivers.clocks import SimulatedClock, WallClock
 from drake_duallqr.drivers.kinematics import tool_pose, ur_tcp_pose
-from drake_duallqr.drivers.rtde_sim import (
-    SimulatedClock,
-    SimulatedUr5e,
-    VacuumParameters,
-    WallClock,
-    simulated_interfaces,
-)
+from drake_duallqr.drivers.rtde_sim import SimulatedUr5e, VacuumParameters
+from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.poses import compose_pose
 from drake_duallqr.protocol import START_Q
 

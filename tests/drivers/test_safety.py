@@ -5,7 +5,8 @@ import pytest
 
 from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS
 from drake_duallqr.drivers.kinematics import tool_pose
-from drake_duallqr.drivers.rtde_sim import SimulatedUr5e, simulated_interfaces
+from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
+from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import (
     JointStepLimiter,
     SafetyFault,

@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from drake_duallqr.drivers.rtde_sim import RobotInterfaces, SimulatedClock
+from drake_duallqr.drivers.clocks import SimulatedClock
+from drake_duallqr.drivers.rtde_sim_interfaces import RobotInterfaces
 from drake_duallqr.drivers.stopping import StopSettings, read_joint_speed, stop_and_confirm, wait_at_rest
 
 

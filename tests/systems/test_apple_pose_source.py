@@ -9,7 +9,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from drake_duallqr.drivers.apple_sources import PendulumApple, ReplayApple
-from drake_duallqr.drivers.rtde_sim import SimulatedClock
+from drake_duallqr.drivers.clocks import SimulatedClock
 from drake_duallqr.systems.apple_pose_source import ApplePoseSource
 
 H = 1.0 / 120.0

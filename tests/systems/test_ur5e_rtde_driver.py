@@ -9,8 +9,10 @@ from pydrake.systems.analysis import Simulator
 
 from drake_duallqr import models as M
 from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS
+from drake_duallqr.drivers.clocks import SimulatedClock
 from drake_duallqr.drivers.kinematics import tool_pose
-from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, simulated_interfaces
+from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
+from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import SafetyFault
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings, Ur5eRtdeDriver

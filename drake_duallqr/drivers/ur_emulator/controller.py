@@ -11,9 +11,10 @@ import time
 
 import numpy as np
 
+from drake_duallqr.drivers.clocks import WallClock
 from drake_duallqr.drivers.kinematics import ur_tcp_pose
 from drake_duallqr.drivers.rtde_server import OUTPUT_TYPES, flatten
-from drake_duallqr.drivers.rtde_sim import SimulatedUr5e, WallClock
+from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 from drake_duallqr.drivers.ur_emulator.script import (
     ArmModel,
     ControlScript,
