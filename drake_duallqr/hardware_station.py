@@ -33,8 +33,9 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr import _interrupt
 from drake_duallqr.control.servoj import servoj_delay
-from drake_duallqr.drivers.apple_sources import NatNetApple, PendulumApple, ReplayApple, parse_apple_spec
+from drake_duallqr.drivers.apple_sources import PendulumApple, ReplayApple, parse_apple_spec
 from drake_duallqr.drivers.kinematics import tool_pose
+from drake_duallqr.drivers.natnet_apple import NatNetApple
 from drake_duallqr.drivers.safety import SafetyFault
 from drake_duallqr.poses import compose_pose
 from drake_duallqr.protocol import CENTRAL_GOAL, GRASP_LATENCY_S
@@ -375,9 +376,9 @@ def open_rig(robot: str, apple: str, clock=None, calibration=None, mocap_latency
     sees the source's true apple. ``calibration``: a file for :func:`load_calibration`
     (NatNet). Returns ``(interfaces, source, info)``; MissingExtraError or
     ConnectionError when the robot or the motion capture cannot be reached."""
-    from drake_duallqr.drivers.apple_sources import load_calibration
     from drake_duallqr.drivers.clocks import WallClock
     from drake_duallqr.drivers.connection import open_robot
+    from drake_duallqr.drivers.natnet_apple import load_calibration
     from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 
     kind = parse_apple_spec(apple)  # a bad value fails before anything connects

@@ -7,7 +7,8 @@ Modules: :mod:`.kinematics` (tool pose from joints, numpy), :mod:`.clocks` (simu
 and wall-clock time), :mod:`.rtde_sim` (the simulated UR5e), :mod:`.rtde_sim_interfaces`
 (its ur_rtde-shaped interfaces), :mod:`.rtde_server` (a loopback RTDE
 server for the real ``RTDEReceiveInterface``), :mod:`.ur_emulator` (a UR controller
-emulator the real ur_rtde control/receive/IO/dashboard clients drive), :mod:`.apple_sources`,
+emulator the real ur_rtde control/receive/IO/dashboard clients drive), :mod:`.apple_sources`
+(the pendulum, a replayed log, ``--apple``), :mod:`.natnet_apple` (NatNet and its calibration),
 :mod:`.natnet_server` (a loopback Motive for the real ``natnet`` client, with faults) and
 :mod:`.natnet_packets` (its byte layout), :mod:`.emulated_cell` (both emulators on one
 address), :mod:`.safety`, :mod:`.stopping` (a stop, and the readings that confirm it).

@@ -1,6 +1,6 @@
 """A loopback NatNet server: the Motive side of OptiTrack's NatNet protocol, streaming the
 pendulum apple as a rigid body, so that the *real* ``natnet`` client (PyPI ``natnet``
-0.3.0, the one :class:`~drake_duallqr.drivers.apple_sources.NatNetApple` wraps) can be
+0.3.0, the one :class:`~drake_duallqr.drivers.natnet_apple.NatNetApple` wraps) can be
 tested without Motive, and faults injected. numpy (and scipy, for the pendulum) only.
 
 Facts (byte layout and sources: :mod:`~drake_duallqr.drivers.natnet_packets`):
@@ -27,7 +27,7 @@ The body follows ``PendulumApple(x_WT_rest, angle).pose_at(t - epoch)`` at each 
 mid-exposure ``t``, so another process using the same law and epoch (the UR emulator's
 vacuum) agrees on the apple. Poses are in the world unless ``X_W_M`` (the mocap frame,
 e.g. :data:`MOTIVE_Y_UP`) or ``X_B_T`` is given; :meth:`NatNetServerEmulator.calibration`
-is then what :func:`~drake_duallqr.drivers.apple_sources.load_calibration` must give.
+is then what :func:`~drake_duallqr.drivers.natnet_apple.load_calibration` must give.
 
 The server is a thread of the caller's process (the natnet client is pure Python and
 blocks in ``recvfrom`` without the GIL; measured 238-240 frames/s with it in the same
@@ -149,9 +149,7 @@ class NatNetServerEmulator:
         data_port: int = DATA_PORT,
         start: bool = True,
     ):
-        from drake_duallqr.drivers.apple_sources import (
-            PendulumApple,  # scipy, no pydrake
-        )
+        from drake_duallqr.drivers.apple_sources import PendulumApple  # scipy, no pydrake
         from drake_duallqr.poses import pose_to_matrix
 
         _check_loopback(host)

@@ -46,7 +46,8 @@ class HardwareScene:
         the arm's dynamics are the robot's own); ``latency`` and ``predictor`` must be
         None (the latency is real, and measured).
     robot : ``RobotInterfaces(control, receive, io)`` (``drivers.connection.open_robot``).
-    apple : a started-or-not source of :mod:`drake_duallqr.drivers.apple_sources`.
+    apple : a started-or-not source of :mod:`drake_duallqr.drivers.apple_sources` (or NatNet's,
+        :mod:`drake_duallqr.drivers.natnet_apple`).
     settings : :class:`DriverSettings`.
     clock : the pacing clock (``now()``, ``sleep_until(t)``), for waiting on the first pose.
     """

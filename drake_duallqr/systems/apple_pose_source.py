@@ -1,5 +1,6 @@
 """ApplePoseSource: the latest measured apple pose and its age, sampled from a pose source
-of :mod:`drake_duallqr.drivers.apple_sources` (NatNet, a replayed log, the pendulum)."""
+of :mod:`drake_duallqr.drivers.apple_sources` (the pendulum, a replayed log) or
+:mod:`drake_duallqr.drivers.natnet_apple` (NatNet)."""
 
 from __future__ import annotations
 

@@ -9,14 +9,9 @@ import pandas as pd
 import pytest
 
 from drake_duallqr._extras import MissingExtraError
-from drake_duallqr.drivers.apple_sources import (
-    NatNetApple,
-    PendulumApple,
-    ReplayApple,
-    load_calibration,
-    parse_apple_spec,
-)
+from drake_duallqr.drivers.apple_sources import PendulumApple, ReplayApple, parse_apple_spec
 from drake_duallqr.drivers.clocks import SimulatedClock
+from drake_duallqr.drivers.natnet_apple import NatNetApple, load_calibration
 from drake_duallqr.models import APPLE_ROD_LENGTH
 from drake_duallqr.poses import compose_pose, relative_pose
 

@@ -12,12 +12,8 @@ import pytest
 
 pytest.importorskip("natnet", reason="the robot extra")  # installed by .ci/run
 
-from drake_duallqr.drivers.apple_sources import (
-    NatNetApple,
-    PendulumApple,
-    load_calibration,
-    parse_apple_spec,
-)
+from drake_duallqr.drivers.apple_sources import PendulumApple, parse_apple_spec
+from drake_duallqr.drivers.natnet_apple import NatNetApple, load_calibration
 from drake_duallqr.drivers.natnet_server import (
     MARKERS,
     MOTIVE_Y_UP,
