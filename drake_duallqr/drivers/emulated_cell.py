@@ -19,7 +19,7 @@ from drake_duallqr.protocol import CENTRAL_GOAL, START_Q
 
 __all__ = ["ROBOT_FAULTS", "MOCAP_FAULTS", "parse_fault_spec", "EmulatedCell"]
 
-#: The controller's faults (drivers.ur_emulator) and the motion capture's (drivers.natnet_server).
+#: The controller's faults (drivers.ur_emulator) and the motion capture's (drivers.natnet_faults).
 ROBOT_FAULTS = (
     "script_silent",
     "program_stop",

@@ -32,18 +32,13 @@ is then what :func:`~drake_duallqr.drivers.natnet_apple.load_calibration` must g
 The server is a thread of the caller's process (the natnet client is pure Python and
 blocks in ``recvfrom`` without the GIL; measured 238-240 frames/s with it in the same
 process). Faults (:meth:`NatNetServerEmulator.inject`, or from another process a
-NAT_REQUEST ``"Emulator,FAULT[,AT]"``): ``stall[:S]`` no frames for S s (default 1);
-``lose_body[:S]`` tracking-valid flag cleared, zero pose; ``missing_body[:S]`` body absent
-from frames; ``late:D`` frames sent D s late; ``out_of_order[:S]`` frames sent in
-reversed threes plus a 0.1 s old one after each; ``drop_command[:S]`` connect,
-model-definition and command requests unanswered; ``drop_modeldef[:S]`` model
-definitions only. ``S`` defaults to forever (``duration=`` overrides); ``at`` is in
-seconds since the server started (None: now).
+NAT_REQUEST ``"Emulator,FAULT[,AT]"``; the names and what each does:
+:mod:`~drake_duallqr.drivers.natnet_faults`): ``at`` is in seconds since the server
+started (None: now).
 """
 
 from __future__ import annotations
 
-import heapq
 import ipaddress
 import math
 import select
@@ -54,6 +49,7 @@ import time
 
 import numpy as np
 
+from drake_duallqr.drivers.natnet_faults import FaultSchedule, FaultyStream
 from drake_duallqr.drivers.natnet_packets import (
     CLOCK_HZ,
     COMMAND_PORT,
@@ -76,19 +72,16 @@ from drake_duallqr.drivers.natnet_packets import (
 __all__ = [
     "COMMAND_PORT",
     "DATA_PORT",
-    "FAULTS",
     "MARKERS",
     "MOTIVE_VERSION",
     "MOTIVE_Y_UP",
     "NATNET_VERSION",
     "NatNetServerEmulator",
-    "parse_fault",
     "serve",
 ]
 
 #: Motive's default Y-up mocap frame in the Z-up world (+Y_M = +Z_W): roll pi/2.
 MOTIVE_Y_UP = np.array([0.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0])
-FAULTS = ("stall", "lose_body", "missing_body", "late", "out_of_order", "drop_command", "drop_modeldef")
 CLIENT_TIMEOUT_S = 3.0
 CATCH_UP_TICKS = 12  # behind by more (50 ms at 240 Hz): skip ahead, do not burst
 #: Four markers of the apple body (m, body frame): a tetrahedron of 3.5 cm.
@@ -102,22 +95,6 @@ def _check_loopback(host: str) -> None:
         ok = False
     if not ok:
         raise ValueError(f"the NatNet emulator binds IPv4 loopback addresses only (127.0.0.0/8), not {host!r}")
-
-
-def parse_fault(fault: str):
-    """``"name[:value]"`` -> (name, value or None); ValueError for unknown names/values."""
-    name, _, value = str(fault).partition(":")
-    if name not in FAULTS:
-        raise ValueError(f"unknown NatNet fault {fault!r}: expected one of {', '.join(FAULTS)} (with :SECONDS)")
-    try:
-        v = float(value) if value else None
-    except ValueError:
-        v = None
-    if (value and (v is None or not math.isfinite(v) or v < 0.0)) or (name == "late" and v is None):
-        raise ValueError(
-            f"NatNet fault {fault!r}: {'late needs :SECONDS' if name == 'late' else 'value must be seconds >= 0'}"
-        )
-    return name, v
 
 
 class NatNetServerEmulator:
@@ -178,7 +155,7 @@ class NatNetServerEmulator:
         self._pose_to_matrix = pose_to_matrix
         self.pendulum.prepare(max(time.time() - self.epoch, 0.0) + min(self.max_seconds, 20.0))
         self._prefetching = None
-        self._faults = []  # [start, end, name, value] in server seconds
+        self._faults = FaultSchedule()
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._clients = {}  # address -> last time heard
@@ -216,28 +193,17 @@ class NatNetServerEmulator:
         return time.time() - self.t0 if self.t0 is not None else 0.0
 
     def inject(self, fault: str, at=None, duration=None) -> None:
-        """Schedule ``fault`` (see the module docstring) ``at`` s after the start (None: now)."""
-        name, value = parse_fault(fault)
-        start = self.now() if at is None else float(at)
-        if duration is None and name != "late":
-            duration = 1.0 if (name == "stall" and value is None) else value
-        end = math.inf if duration is None else start + float(duration)
-        with self._lock:
-            self._faults.append([start, end, name, value])
+        """Schedule ``fault`` (see :mod:`~drake_duallqr.drivers.natnet_faults`) ``at`` s after
+        the start (None: now)."""
+        self._faults.add(fault, at, duration, self.now())
 
     def clear(self) -> None:
         """End every fault now."""
-        with self._lock:
-            self._faults.clear()
+        self._faults.clear()
 
     def active(self, name: str, now=None):
         """The value (or True) of the fault ``name`` active at ``now`` (None if none)."""
-        now = self.now() if now is None else now
-        with self._lock:
-            for start, end, n, value in self._faults:
-                if n == name and start <= now < end:
-                    return True if value is None or n != "late" else value
-        return None
+        return self._faults.active(name, self.now() if now is None else now)
 
     def stats(self) -> dict:
         with self._lock:
@@ -361,14 +327,15 @@ class NatNetServerEmulator:
             self._prefetching.start()
 
     def _run(self) -> None:
-        period, k, queue, held, history = 1.0 / self.rate_hz, 0, [], [], {}
+        period, k, stream = 1.0 / self.rate_hz, 0, FaultyStream(self._faults)
         try:
             while not self._stop.is_set():
                 now = self.now()
                 if now >= self.max_seconds:
                     break
                 t_tick = (k + 1) * period
-                deadline = min([t_tick] + [q[0] for q in queue[:1]])
+                due = stream.next_due()
+                deadline = t_tick if due is None else min(t_tick, due)
                 ready, _, _ = select.select([self._cmd, self._data], [], [], max(0.0, min(deadline - now, 0.05)))
                 now = self.now()
                 for sock in ready:
@@ -381,42 +348,28 @@ class NatNetServerEmulator:
                 if now >= t_tick:
                     behind = int(now / period) - k
                     k = k + 1 if behind <= CATCH_UP_TICKS else int(now / period)
-                    self._tick(k, now, queue, held, history)
-                self._send_due(queue, self.now())
+                    self._tick(k, now, stream)
+                self._send_due(stream, self.now())
         finally:
             self._stop.set()
 
-    def _tick(self, k, now, queue, held, history) -> None:
+    def _tick(self, k, now, stream) -> None:
         with self._lock:
             self._stats["ticks"] += 1
             self._clients = {a: t for a, t in self._clients.items() if now - t < CLIENT_TIMEOUT_S}
         t_capture = self.t0 + k / self.rate_hz - self.latency
         self._prefetch(t_capture - self.epoch)
-        if self.active("stall", now):
-            held.clear()
+        if stream.stalled(now):
             return
         pkt = self.frame(
             k, t_capture, valid=not self.active("lose_body", now), present=not self.active("missing_body", now)
         )
-        history[k] = pkt
-        history.pop(k - 48, None)
-        late = self.active("late", now) or 0.0
-        if self.active("out_of_order", now):
-            held.append(pkt)
-            if len(held) < 3:
-                return
-            batch = held[::-1] + ([history[k - 24]] if k - 24 in history else [])
-            held.clear()
-        else:
-            batch, held[:] = held[::-1] + [pkt], []
-        for i, p in enumerate(batch):
-            heapq.heappush(queue, (now + late, k * 8 + i, p))
+        stream.push(k, pkt, now)
 
-    def _send_due(self, queue, now) -> None:
+    def _send_due(self, stream, now) -> None:
         with self._lock:
             clients = list(self._clients)
-        while queue and queue[0][0] <= now:
-            p = heapq.heappop(queue)[2]
+        for p in stream.due(now):
             for addr in clients:
                 try:
                     self._data.sendto(p, addr)
