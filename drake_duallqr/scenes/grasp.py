@@ -22,7 +22,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
   tests: the target lands exactly on the goal, twice on one Context).
 * **Arm**: gravity disabled for the arm's model instance (the real UR5e compensates it
   internally), kept for the apple. Each joint gets a reflected rotor inertia
-  (:data:`REFLECTED_INERTIA`, 0.4 kg m^2 for the three big joints, 0.1 for the wrists: an
+  (:data:`~drake_duallqr.scenes.ur5e.REFLECTED_INERTIA`, 0.4 kg m^2 for the three big joints, 0.1 for the wrists: an
   order-of-magnitude assumption for harmonic drives of ratio ~100 and rotor inertias of
   ~4e-5 / 1e-5 kg m^2; UR publishes none). Without it the bare wrist links have 2e-4..2e-2
   kg m^2 about their axes and a servo designed on them would yield to the apple's contact
@@ -92,50 +92,19 @@ from drake_duallqr.poses import to_rigid_transform
 from drake_duallqr.scenario import BellowsCupParameters, Pendulum, Run, Scenario, ServoArm
 from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.bellows import add_bellows, filter_bellows_collisions
-from drake_duallqr.scenes.ur5e import add_ur5e_ik
+from drake_duallqr.scenes.ur5e import add_ur5e_ik, arm_pd_gains, set_reflected_inertia
 from drake_duallqr.suction import BellowsCupParams, SuctionCupParams
 from drake_duallqr.systems.bellows_cup import BellowsCup
 from drake_duallqr.systems.frame_pose import FramePose
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
 from drake_duallqr.systems.suction_cup import add_suction_cup
 
-__all__ = ["REFLECTED_INERTIA", "GRASP_HOLD_S", "GraspScene", "arm_pd_gains", "set_reflected_inertia"]
+__all__ = ["GRASP_HOLD_S", "GraspScene"]
 
-#: Reflected rotor inertia of the joints (kg m^2), see the module doc.
-REFLECTED_INERTIA = (0.4, 0.4, 0.4, 0.1, 0.1, 0.1)
 #: The run ends this long after ``grasped`` first becomes 1 (s).
 GRASP_HOLD_S = 0.25
 #: Where the pendulum is parked, out of reach, when the target is the sinusoid.
 _PARKED = np.array([3.0, 3.0, 0.5, 0.0, 0.0, 0.0])
-
-
-def set_reflected_inertia(plant, instance, inertia=REFLECTED_INERTIA) -> None:
-    """Give the arm's actuators the reflected rotor inertia ``inertia`` (6,) (kg m^2,
-    gear ratio 1). Call before ``plant.Finalize()``."""
-    by_joint = dict(zip(M.UR5E_JOINT_NAMES, inertia))
-    # (GetJointActuatorIndices(instance) is empty before Finalize in Drake 1.51.)
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_mutable_joint_actuator(index)
-        if actuator.model_instance() == instance:
-            actuator.set_default_gear_ratio(1.0)
-            actuator.set_default_rotor_inertia(by_joint[actuator.joint().name()])
-
-
-def arm_pd_gains(ik_plant, lag_s: float = ServoArm.lag_s):
-    """Per-joint PD gains ``(Kp (6,), Kd (6,))`` of the arm servo.
-
-    Critically damped on the mass-matrix diagonal ``I_i = M_ii(START_Q)`` (reflected rotor
-    inertia included) with ``wn = 2 / lag_s``: ``Kp = I wn^2`` (N m/rad),
-    ``Kd = 2 I wn`` (N m s/rad), so ``Kd / Kp = lag_s``. ``ik_plant`` is the finalised
-    arm-only plant (with :func:`set_reflected_inertia`).
-    """
-    if not (np.isfinite(lag_s) and lag_s > 0.0):
-        raise ValueError(f"lag_s must be finite and > 0, got {lag_s}")
-    context = ik_plant.CreateDefaultContext()
-    ik_plant.SetPositions(context, M.START_Q)
-    inertia = np.diag(ik_plant.CalcMassMatrix(context))
-    wn = 2.0 / lag_s
-    return inertia * wn**2, 2.0 * inertia * wn
 
 
 class GraspScene(Scene):
