@@ -64,7 +64,8 @@ def plot_accuracy_distance(df, path, rotation_metric="rotation_rad", required=RE
                     ax.errorbar(
                         s["rho"],
                         s["mean"],
-                        yerr=s["ci95"].fillna(0.0),
+                        # The interval cut to the metric's range (curve_stats): asymmetric near a bound.
+                        yerr=[s["mean"] - s["lo"], s["hi"] - s["mean"]],
                         color=shade,
                         lw=1.2,
                         marker=".",
@@ -86,7 +87,9 @@ def plot_accuracy_distance(df, path, rotation_metric="rotation_rad", required=RE
             axes[0, col].set_title(f"{CONTROLLER_LABELS[method]}: {kind}", fontsize="medium")
             if j == 0:
                 axes[0, col].legend(loc="lower left", fontsize="x-small", title="oscillation", title_fontsize="x-small")
-    fig.suptitle(f"Accuracy and distance against control cost (95 % t-intervals; rotation column {rotation_metric})")
+    fig.suptitle(
+        f"Accuracy and distance against control cost (95 % t-intervals cut to each metric's range; rotation column {rotation_metric})"
+    )
     # Fixed margins: tight_layout on 18 axes costs seconds (it draws the figure twice).
     fig.subplots_adjust(left=0.045, right=0.99, bottom=0.06, top=0.92, wspace=0.08, hspace=0.08)
     path = Path(path)

@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 from scipy import stats
 
-__all__ = ["ALPHA", "tukey_pvalues", "compact_letter_display", "curve_stats"]
+__all__ = ["ALPHA", "BOUNDS", "tukey_pvalues", "compact_letter_display", "curve_stats"]
 
 #: Significance level of the Tukey HSD tests.
 ALPHA = 0.05
@@ -116,6 +116,11 @@ def compact_letter_display(means, pvalues, alpha=ALPHA, higher_is_better=True):
     return letters
 
 
+#: Where each metric lives: accuracy is a fraction, the distances are lengths.
+BOUNDS = {"accuracy": (0.0, 1.0)}
+DISTANCE_BOUNDS = (0.0, np.inf)
+
+
 def curve_stats(df, column):
     """Mean and 95 % t-interval of one metric per method, oscillation group and rho.
 
@@ -127,8 +132,11 @@ def curve_stats(df, column):
     Returns
     -------
     pandas.DataFrame
-        Columns ``controller, oscillation, rho, n, mean, sd, ci95`` (``ci95`` is the
-        half width ``t(0.975, n - 1) sd / sqrt(n)``; NaN when n < 2), sorted by those keys.
+        Columns ``controller, oscillation, rho, n, mean, sd, ci95, lo, hi`` (``ci95`` is
+        the half width ``t(0.975, n - 1) sd / sqrt(n)``; NaN when n < 2; ``lo`` / ``hi``
+        the interval cut to the metric's range, :data:`BOUNDS`: accuracy in [0, 1], a
+        distance >= 0, so a small sample's interval never claims an impossible value),
+        sorted by those keys.
     """
     d = df[np.isfinite(df[column].to_numpy(dtype=float))]
     g = d.groupby(["controller", "oscillation", "rho"])[column]
@@ -137,4 +145,8 @@ def curve_stats(df, column):
     with np.errstate(invalid="ignore", divide="ignore"):
         t = stats.t.ppf(0.975, np.where(n > 1, n - 1, np.nan))
         out["ci95"] = t * out["sd"].to_numpy() / np.sqrt(n)
+    low, high = BOUNDS.get(column, DISTANCE_BOUNDS)
+    half = out["ci95"].fillna(0.0).to_numpy()
+    out["lo"] = np.clip(out["mean"].to_numpy() - half, low, high)
+    out["hi"] = np.clip(out["mean"].to_numpy() + half, low, high)
     return out.sort_values(["controller", "oscillation", "rho"]).reset_index(drop=True)

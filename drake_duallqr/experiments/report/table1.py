@@ -15,9 +15,18 @@ from drake_duallqr.experiments.paper_results import CHOSEN_RHO, HEADLINE, METRIC
 from drake_duallqr.experiments.report.selection import at_rho, chosen_rhos
 from drake_duallqr.experiments.report.stats import ALPHA, compact_letter_display, tukey_pvalues
 from drake_duallqr.experiments.results import metric_columns
-from drake_duallqr.protocol import CONTROLLERS
+from drake_duallqr.protocol import CONTROLLER_LABELS, CONTROLLERS, GOALS
 
-__all__ = ["HIGHER_IS_BETTER", "TABLE1_COLUMNS", "table1", "compare_with_paper", "headline_percentages", "headline"]
+__all__ = [
+    "HIGHER_IS_BETTER",
+    "TABLE1_COLUMNS",
+    "table1",
+    "compare_with_paper",
+    "headline_percentages",
+    "headline",
+    "protocol_group_size",
+    "small_sample_caveat",
+]
 
 #: Accuracy is better high, distances better low.
 HIGHER_IS_BETTER = {"accuracy": True, "translation": False, "rotation": False}
@@ -201,3 +210,27 @@ def headline(table):
             }
         )
     return pd.DataFrame(rows)
+
+
+def protocol_group_size(group: str) -> int:
+    """Runs of one method in an oscillation group at one rho under the paper's protocol:
+    every goal on each of the group's three axes (without oscillation, every goal once)."""
+    return len(GOALS) * (1 if group == "none" else 3)
+
+
+def small_sample_caveat(tab) -> str:
+    """One line when a group of Table 1 has fewer runs than the paper's protocol (its
+    intervals are wide and the choice of rho rests on few runs), else ''."""
+    t = tab[tab["n"] > 0]
+    if t.empty:
+        return ""
+    short = t[t["n"] < t["oscillation"].map(protocol_group_size)]
+    if short.empty:
+        return ""
+    row = short.loc[short["n"].idxmin()]
+    return (
+        f"caveat: small sample: {len(short.drop_duplicates(['oscillation', 'controller']))} group(s) of Table 1 have "
+        f"fewer runs than the paper's protocol (the smallest: {int(row['n'])} runs of {CONTROLLER_LABELS.get(row['controller'], row['controller'])} in "
+        f"'{row['oscillation']}', against {protocol_group_size(row['oscillation'])}); its intervals are wide "
+        "and the chosen rhos rest on few runs"
+    )

@@ -31,7 +31,7 @@ from drake_duallqr.experiments.report.formatting import (
     format_table1_markdown,
 )
 from drake_duallqr.experiments.report.selection import SELECTION_RULES, at_rho, chosen_rhos, select_rho
-from drake_duallqr.experiments.report.table1 import compare_with_paper, headline, table1
+from drake_duallqr.experiments.report.table1 import compare_with_paper, headline, small_sample_caveat, table1
 from drake_duallqr.experiments.results import is_hidden, load_results, metric_columns, planned_runs, usable_runs
 from drake_duallqr.protocol import REQUIRED_ACCURACY
 
@@ -161,6 +161,7 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
     cmp = compare_with_paper(tab)
     hl = headline(tab)
     claims = check_claims(df, chosen)
+    caveat = small_sample_caveat(tab)
 
     paper_rhos = {m: CHOSEN_RHO[m] for m in chosen}
     at_paper = None
@@ -236,6 +237,7 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
             f"Status counts: {', '.join(f'{k} {v}' for k, v in counts['status_counts'].items())}.",
             "",
         ]
+        + ([f"**{caveat[:1].upper() + caveat[1:]}.**", ""] if caveat else [])
         + (
             [
                 f"**Partial report**: {missing} of the sweep's {planned} planned runs are missing (the sweep did not finish).",
@@ -260,6 +262,7 @@ def write_report(results_path, out_dir=None, rotation_metric="rotation_rad", par
         "counts": counts,
         "required_accuracy": REQUIRED_ACCURACY,
         "chosen_rho": chosen,
+        "caveat": caveat,
         "paper_chosen_rho": dict(CHOSEN_RHO),
         "selection": {rule: {m: s.as_dict() for m, s in sel.items()} for rule, sel in selections.items()},
         "table1": _records(tab),

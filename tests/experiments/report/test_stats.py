@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats
 
@@ -102,3 +103,29 @@ def test_curve_stats_t_interval(synthetic):
     assert row["ci95"] == pytest.approx((hi - lo) / 2)
     one = curve_stats(df.iloc[:1], "translation_m")
     assert one["n"].iloc[0] == 1 and np.isnan(one["ci95"].iloc[0])
+
+
+def test_curve_stats_intervals_stay_inside_each_metrics_range():
+    # Two runs, accuracies 1.0 and 0.5: the t-interval (12.7 sd / sqrt 2) crosses both 0 and 1.
+    df = pd.DataFrame(
+        {
+            "controller": ["dual", "dual"],
+            "oscillation": ["high, orientation"] * 2,
+            "rho": [0.0, 0.0],
+            "accuracy": [1.0, 0.5],
+            "translation_m": [0.01, 0.5],
+        }
+    )
+    acc = curve_stats(df, "accuracy").iloc[0]
+    assert acc["mean"] - acc["ci95"] < 0.0 and acc["mean"] + acc["ci95"] > 1.0  # the raw interval
+    assert (acc["lo"], acc["hi"]) == (0.0, 1.0)
+    dist = curve_stats(df, "translation_m").iloc[0]
+    assert dist["lo"] == 0.0 and dist["hi"] == pytest.approx(dist["mean"] + dist["ci95"])
+    # Far from the bounds the cut interval is the t-interval.
+    wide = pd.DataFrame({**df.iloc[:1].to_dict("list"), "accuracy": [0.5]})
+    wide = pd.concat([wide, wide.assign(accuracy=0.52)], ignore_index=True)
+    row = curve_stats(wide, "accuracy").iloc[0]
+    assert row["lo"] >= 0.0 and row["hi"] <= 1.0
+    assert row["hi"] - row["lo"] == pytest.approx(
+        min(1.0, row["mean"] + row["ci95"]) - max(0.0, row["mean"] - row["ci95"])
+    )

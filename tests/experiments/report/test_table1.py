@@ -5,7 +5,14 @@ import pandas as pd
 import pytest
 
 from drake_duallqr.experiments import paper_results as P
-from drake_duallqr.experiments.report.table1 import compare_with_paper, headline, headline_percentages, table1
+from drake_duallqr.experiments.report.table1 import (
+    compare_with_paper,
+    headline,
+    headline_percentages,
+    protocol_group_size,
+    small_sample_caveat,
+    table1,
+)
 from drake_duallqr.experiments.results import add_oscillation
 from drake_duallqr.protocol import CONTROLLERS
 
@@ -93,3 +100,13 @@ def test_headline_averages_over_groups_where_both_exist():
     pct = headline_percentages(pd.DataFrame(rows))
     assert pct[("accuracy", "inf")] == (pytest.approx((25.0 + 50.0) / 2), 2)
     assert np.isnan(pct[("accuracy", "single")][0]) and pct[("accuracy", "single")][1] == 0
+
+
+def test_a_group_smaller_than_the_papers_protocol_is_one_caveat_line(synthetic):
+    assert (protocol_group_size("none"), protocol_group_size("high, orientation")) == (11, 33)
+    df = add_oscillation(synthetic())  # 2 goals: 2 runs without oscillation, 6 per other group
+    caveat = small_sample_caveat(table1(df, {"dual": 0.0, "inf": 0.3, "single": -0.3}))
+    assert caveat.startswith("caveat: small sample: 21 group(s)") and "\n" not in caveat
+    assert "the smallest: 2 runs of" in caveat and "'none', against 11" in caveat
+    full = pd.DataFrame({"oscillation": ["none", "high, position"], "controller": ["dual", "dual"], "n": [11, 33]})
+    assert small_sample_caveat(full) == ""
