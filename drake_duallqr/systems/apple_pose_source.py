@@ -32,18 +32,26 @@ class ApplePoseSource(LeafSystem):
         self._state = self.DeclareDiscreteState(np.r_[np.full(6, np.nan), math.inf, math.nan])
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=offset, update=self._sample)
         xd = {self.xd_ticket()}
-        self.DeclareVectorOutputPort(
+        self._x_WT = self.DeclareVectorOutputPort(
             "x_WT",
             6,
             lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:6]),
             prerequisites_of_calc=xd,
         )
-        self.DeclareVectorOutputPort(
+        self._age = self.DeclareVectorOutputPort(
             "age",
             1,
             lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[6:7]),
             prerequisites_of_calc=xd,
         )
+
+    # ------------------------------------------------------------------ ports
+
+    def get_x_WT_output_port(self):
+        return self._x_WT
+
+    def get_age_output_port(self):
+        return self._age
 
     def initialize(self, context, pose=None) -> None:
         """Start from ``pose`` (an ``ApplePose``), or from no pose at all."""

@@ -28,7 +28,20 @@ class PrecisionWeightedCombiner(LeafSystem):
             raise ValueError(f"n_frames must be >= 1, got {n_frames}")
         self._u = [self.DeclareVectorInputPort(f"u_{j}", size) for j in range(n_frames)]
         self._d = [self.DeclareVectorInputPort(f"d_{j}", size) for j in range(n_frames)]
-        self.DeclareVectorOutputPort("u_W", size, self._calc)
+        self._u_W = self.DeclareVectorOutputPort("u_W", size, self._calc)
+
+    # ------------------------------------------------------------------ ports
+
+    def get_u_input_port(self, j):
+        """The input ``u_<j>``: frame j's command."""
+        return self._u[j]
+
+    def get_d_input_port(self, j):
+        """The input ``d_<j>``: frame j's precision."""
+        return self._d[j]
+
+    def get_u_W_output_port(self):
+        return self._u_W
 
     def u_input(self, j):
         return self._u[j]

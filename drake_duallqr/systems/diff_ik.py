@@ -41,7 +41,15 @@ class DifferentialIk(LeafSystem):
         self._X = self.DeclareAbstractInputPort("X_AE_desired", AbstractValue.Make(RigidTransform()))
         self._q = self.DeclareDiscreteState(plant.num_positions())
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._h, offset_sec=float(offset_s), update=self._integrate)
-        self.DeclareStateOutputPort("joint_positions", self._q)
+        self._joint_positions = self.DeclareStateOutputPort("joint_positions", self._q)
+
+    # ------------------------------------------------------------------ ports
+
+    def get_X_AE_desired_input_port(self):
+        return self._X
+
+    def get_joint_positions_output_port(self):
+        return self._joint_positions
 
     def get_parameters(self):
         """The DifferentialInverseKinematicsParameters (time step set to the period)."""

@@ -49,8 +49,23 @@ class FrameLqrController(LeafSystem):
         self.frame_name = frame_name
         self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
         self._x_WF = self.DeclareVectorInputPort(f"x_W{frame_name}", 6)
-        self.DeclareVectorOutputPort("u_W", 6, self._calc_u)
-        self.DeclareVectorOutputPort("d_W", 6, self._calc_d)
+        self._u_W = self.DeclareVectorOutputPort("u_W", 6, self._calc_u)
+        self._d_W = self.DeclareVectorOutputPort("d_W", 6, self._calc_d)
+
+    # ------------------------------------------------------------------ ports
+
+    def get_x_WE_input_port(self):
+        return self._x_WE
+
+    def get_x_WF_input_port(self):
+        """The input ``x_W<frame_name>``: frame F's pose (``x_WF`` for the default name)."""
+        return self._x_WF
+
+    def get_u_W_output_port(self):
+        return self._u_W
+
+    def get_d_W_output_port(self):
+        return self._d_W
 
     def step(self, context) -> int:
         return self._index(context.get_time(), self._rate, self._n)

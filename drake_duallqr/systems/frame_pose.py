@@ -37,7 +37,18 @@ class FramePose(LeafSystem):
         self._body_index = int(frame.body().index())
         self._X_BF = frame.GetFixedPoseInBodyFrame()
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareVectorOutputPort(output_name, 6, self._calc, prerequisites_of_calc={self._poses.ticket()})
+        self._x_WF = self.DeclareVectorOutputPort(
+            output_name, 6, self._calc, prerequisites_of_calc={self._poses.ticket()}
+        )
+
+    # ------------------------------------------------------------------ ports
+
+    def get_body_poses_input_port(self):
+        return self._poses
+
+    def get_x_WF_output_port(self):
+        """The output ``output_name`` (``x_WF`` by default): the frame's pose."""
+        return self._x_WF
 
     def _calc(self, context, output: BasicVector):
         X_WF = self._poses.Eval(context)[self._body_index] @ self._X_BF

@@ -49,23 +49,50 @@ class GmrTrajectorySource(LeafSystem):
         self._sigma = np.stack([s for _, s in traj])  # (J, n, 6, 6)
         self._rate = float(rate_hz)
         self._n = n_steps
-        self._frames = []
+        self._frames, self._mu_F, self._sigma_F, self._mu_W_F, self._sd_W_F = [], [], [], [], []
         for j, name in enumerate(frame_names):
             self._frames.append(self.DeclareVectorInputPort(f"x_W{name}", 6))
-            self.DeclareVectorOutputPort(
+            port = self.DeclareVectorOutputPort(
                 f"mu_{name}",
                 6,
                 lambda c, o, j=j: o.set_value(self._mu[j, self._k(c)]),
                 prerequisites_of_calc={self.time_ticket()},
             )
-            self.DeclareVectorOutputPort(
+            self._mu_F.append(port)
+            port = self.DeclareVectorOutputPort(
                 f"sigma_{name}",
                 36,
                 lambda c, o, j=j: o.set_value(self._sigma[j, self._k(c)].ravel()),
                 prerequisites_of_calc={self.time_ticket()},
             )
-            self.DeclareVectorOutputPort(f"mu_W_{name}", 6, lambda c, o, j=j: self._calc_mu_W(c, o, j))
-            self.DeclareVectorOutputPort(f"sd_W_{name}", 6, lambda c, o, j=j: self._calc_sd_W(c, o, j))
+            self._sigma_F.append(port)
+            port = self.DeclareVectorOutputPort(f"mu_W_{name}", 6, lambda c, o, j=j: self._calc_mu_W(c, o, j))
+            self._mu_W_F.append(port)
+            port = self.DeclareVectorOutputPort(f"sd_W_{name}", 6, lambda c, o, j=j: self._calc_sd_W(c, o, j))
+            self._sd_W_F.append(port)
+
+    # ------------------------------------------------------------------ ports
+    # One port of each per frame j (``frame_names[j]``, written F in the getters' names).
+
+    def get_x_WF_input_port(self, j):
+        """The input ``x_W<name_j>``: frame j's pose."""
+        return self._frames[j]
+
+    def get_mu_F_output_port(self, j):
+        """The output ``mu_<name_j>``."""
+        return self._mu_F[j]
+
+    def get_sigma_F_output_port(self, j):
+        """The output ``sigma_<name_j>``."""
+        return self._sigma_F[j]
+
+    def get_mu_W_F_output_port(self, j):
+        """The output ``mu_W_<name_j>``."""
+        return self._mu_W_F[j]
+
+    def get_sd_W_F_output_port(self, j):
+        """The output ``sd_W_<name_j>``."""
+        return self._sd_W_F[j]
 
     def _k(self, context) -> int:
         return self._index(context.get_time(), self._rate, self._n)

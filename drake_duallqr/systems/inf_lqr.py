@@ -90,8 +90,23 @@ class InfLqrController(LeafSystem):
             value_producer=ValueProducer(allocate=AbstractValue.Make(_Reference()).Clone, calc=self._calc_reference),
             prerequisites_of_calc={self.time_ticket()} | {self.input_port_ticket(p.get_index()) for p in self._frames},
         )
-        self.DeclareVectorOutputPort("u_W", 6, self._calc_u)
-        self.DeclareVectorOutputPort("mu_W", 6, self._calc_mu)
+        self._u_W = self.DeclareVectorOutputPort("u_W", 6, self._calc_u)
+        self._mu_W = self.DeclareVectorOutputPort("mu_W", 6, self._calc_mu)
+
+    # ------------------------------------------------------------------ ports
+
+    def get_x_WE_input_port(self):
+        return self._x_WE
+
+    def get_x_WF_input_port(self, j):
+        """The input ``x_W<frame_names[j]>``: frame j's pose."""
+        return self._frames[j]
+
+    def get_u_W_output_port(self):
+        return self._u_W
+
+    def get_mu_W_output_port(self):
+        return self._mu_W
 
     def frame_input(self, j):
         return self._frames[j]

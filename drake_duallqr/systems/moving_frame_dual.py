@@ -64,8 +64,25 @@ class MovingFrameDualLqrController(LeafSystem):
         self._x_WS_in = self.DeclareVectorInputPort("x_WS", 6)
         self._x_WT = self.DeclareVectorInputPort("x_WT", 6)
         self._kernel = self.DeclareAbstractParameter(AbstractValue.Make(None))
-        self.DeclareVectorOutputPort("u_W", 6, self._calc_u_W)
-        self.DeclareVectorOutputPort("u_M", 6, self._calc_u_M)
+        self._u_W = self.DeclareVectorOutputPort("u_W", 6, self._calc_u_W)
+        self._u_M = self.DeclareVectorOutputPort("u_M", 6, self._calc_u_M)
+
+    # ------------------------------------------------------------------ ports
+
+    def get_x_WE_input_port(self):
+        return self._x_WE
+
+    def get_x_WS_input_port(self):
+        return self._x_WS_in
+
+    def get_x_WT_input_port(self):
+        return self._x_WT
+
+    def get_u_W_output_port(self):
+        return self._u_W
+
+    def get_u_M_output_port(self):
+        return self._u_M
 
     def kernel_for(self, x_WT0, x_WS) -> MovingFrameDualLqr:
         """The run's kernel for the target at ``x_WT0`` (6,) at t = 0 and the start frame at

@@ -62,11 +62,30 @@ class PoseCommand(LeafSystem):
         # The zero-order hold issues a due command straight from its inputs (direct
         # feedthrough); the first-order hold reads its state only.
         deps = {self.all_sources_ticket()} if self._zoh else {self.time_ticket(), self.xd_ticket()}
-        self.DeclareAbstractOutputPort(
+        self._X_WE_desired = self.DeclareAbstractOutputPort(
             "X_WE_desired", lambda: AbstractValue.Make(RigidTransform()), self._calc_X, prerequisites_of_calc=deps
         )
-        self.DeclareVectorOutputPort("x_WE_desired", 6, self._calc_x, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("u_W_sampled", 6, self._calc_u, prerequisites_of_calc={self.xd_ticket()})
+        self._x_WE_desired = self.DeclareVectorOutputPort("x_WE_desired", 6, self._calc_x, prerequisites_of_calc=deps)
+        self._u_W_sampled = self.DeclareVectorOutputPort(
+            "u_W_sampled", 6, self._calc_u, prerequisites_of_calc={self.xd_ticket()}
+        )
+
+    # ------------------------------------------------------------------ ports
+
+    def get_x_WE_input_port(self):
+        return self._x_WE
+
+    def get_u_W_input_port(self):
+        return self._u_W
+
+    def get_X_WE_desired_output_port(self):
+        return self._X_WE_desired
+
+    def get_x_WE_desired_output_port(self):
+        return self._x_WE_desired
+
+    def get_u_W_sampled_output_port(self):
+        return self._u_W_sampled
 
     def set_initial_pose(self, context, x_WE0):
         """Hold ``x_WE0`` until the first control instant."""

@@ -37,12 +37,20 @@ class PositionIk(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=float(period_s), offset_sec=float(offset_s), update=self._solve
         )
-        self.DeclareVectorOutputPort(
+        self._joint_positions = self.DeclareVectorOutputPort(
             "joint_positions",
             6,
             lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:6]),
             prerequisites_of_calc={self.xd_ticket()},
         )
+
+    # ------------------------------------------------------------------ ports
+
+    def get_X_AE_desired_input_port(self):
+        return self._X
+
+    def get_joint_positions_output_port(self):
+        return self._joint_positions
 
     def SetPositions(self, context, q) -> None:
         """Set the joints (6,) in ``context`` and clear the failure count."""

@@ -24,7 +24,18 @@ class ScenePositions(LeafSystem):
         self._X_TA = X_TApple
         self._q = self.DeclareVectorInputPort("q", 6)
         self._x_WT = self.DeclareVectorInputPort("x_WT", 6)
-        self.DeclareVectorOutputPort("positions", 13, self._calc)
+        self._positions = self.DeclareVectorOutputPort("positions", 13, self._calc)
+
+    # ------------------------------------------------------------------ ports
+
+    def get_q_input_port(self):
+        return self._q
+
+    def get_x_WT_input_port(self):
+        return self._x_WT
+
+    def get_positions_output_port(self):
+        return self._positions
 
     def _calc(self, context, output: BasicVector):
         x = self._x_WT.Eval(context)

@@ -137,6 +137,15 @@ class TargetPredictor(LeafSystem):
 
     # ------------------------------------------------------------------ ports
 
+    def get_x_WT_measured_input_port(self):
+        return self._x_port
+
+    def get_x_WT_predicted_output_port(self):
+        return self._pred_port
+
+    def get_frequency_output_port(self):
+        return self._w_port
+
     def get_input_port_measured(self):
         return self._x_port
 

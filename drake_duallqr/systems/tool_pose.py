@@ -26,9 +26,17 @@ class ToolPose(LeafSystem):
         self._scratch = plant.CreateDefaultContext()
         self._q = self.DeclareVectorInputPort("q", plant.num_positions())
         # Depends on q only (not on time): cached between control steps.
-        self.DeclareVectorOutputPort(
+        self._x_WE = self.DeclareVectorOutputPort(
             "x_WE", 6, self._calc, prerequisites_of_calc={self.input_port_ticket(self._q.get_index())}
         )
+
+    # ------------------------------------------------------------------ ports
+
+    def get_q_input_port(self):
+        return self._q
+
+    def get_x_WE_output_port(self):
+        return self._x_WE
 
     def _calc(self, context, output: BasicVector):
         self._plant.SetPositions(self._scratch, self._q.Eval(context))

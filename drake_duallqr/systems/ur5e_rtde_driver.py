@@ -183,33 +183,55 @@ class Ur5eRtdeDriver(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=period - lead, update=self._read)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=lead, update=self._send)
         xd = {self.xd_ticket()}
-        self.DeclareVectorOutputPort(
+        self._q_port = self.DeclareVectorOutputPort(
             "q", 6, lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[:6]), prerequisites_of_calc=xd
         )
-        self.DeclareVectorOutputPort(
+        self._x_WE_port = self.DeclareVectorOutputPort(
             "x_WE",
             6,
             lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[6:12]),
             prerequisites_of_calc=xd,
         )
-        self.DeclareVectorOutputPort(
+        self._pressure_port = self.DeclareVectorOutputPort(
             "pressure",
             1,
             lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[12:13]),
             prerequisites_of_calc=xd,
         )
-        self.DeclareVectorOutputPort(
+        self._grasped_port = self.DeclareVectorOutputPort(
             "grasped",
             1,
             lambda c, o: o.set_value(c.get_discrete_state(self._meas).get_value()[13:14]),
             prerequisites_of_calc=xd,
         )
-        self.DeclareVectorOutputPort(
+        self._q_commanded_port = self.DeclareVectorOutputPort(
             "q_commanded",
             6,
             lambda c, o: o.set_value(c.get_discrete_state(self._cmd).get_value()),
             prerequisites_of_calc=xd,
         )
+
+    # ------------------------------------------------------------------ ports
+    def get_q_desired_input_port(self):
+        return self._q_desired
+
+    def get_apple_age_input_port(self):
+        return self._age
+
+    def get_q_output_port(self):
+        return self._q_port
+
+    def get_x_WE_output_port(self):
+        return self._x_WE_port
+
+    def get_pressure_output_port(self):
+        return self._pressure_port
+
+    def get_grasped_output_port(self):
+        return self._grasped_port
+
+    def get_q_commanded_output_port(self):
+        return self._q_commanded_port
 
     # ------------------------------------------------------------------ start / stop
     def start(self, context, x_WT0, n_ticks: int) -> np.ndarray:
