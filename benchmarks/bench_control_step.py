@@ -84,10 +84,10 @@ def controller_diagram(station, controller):
     b = DiagramBuilder()
     if controller == "inf":
         c = b.AddSystem(InfLqrController(station.model, s.control_rate_hz, station.n_control, s.rho))
-        b.ExportInput(c.GetInputPort("x_WE"), "x_WE")
-        b.ExportInput(c.frame_input(0), "x_WS")
-        b.ExportInput(c.frame_input(1), "x_WT")
-        b.ExportOutput(c.GetOutputPort("u_W"), "u_W")
+        b.ExportInput(c.get_x_WE_input_port(), "x_WE")
+        b.ExportInput(c.get_x_WF_input_port(0), "x_WS")
+        b.ExportInput(c.get_x_WF_input_port(1), "x_WT")
+        b.ExportOutput(c.get_u_W_output_port(), "u_W")
     else:
         frames = [(1, "T")] if controller == "single" else [(0, "S"), (1, "T")]
         lqrs = [
@@ -96,19 +96,19 @@ def controller_diagram(station, controller):
             )
             for j, name in frames
         ]
-        i_we = b.ExportInput(lqrs[0].GetInputPort("x_WE"), "x_WE")
+        i_we = b.ExportInput(lqrs[0].get_x_WE_input_port(), "x_WE")
         for c in lqrs[1:]:
-            b.ConnectInput(i_we, c.GetInputPort("x_WE"))
+            b.ConnectInput(i_we, c.get_x_WE_input_port())
         for c, (_, name) in zip(lqrs, frames):
-            b.ExportInput(c.GetInputPort(f"x_W{name}"), f"x_W{name}")
+            b.ExportInput(c.get_x_WF_input_port(), f"x_W{name}")
         if controller == "single":
-            b.ExportOutput(lqrs[0].GetOutputPort("u_W"), "u_W")
+            b.ExportOutput(lqrs[0].get_u_W_output_port(), "u_W")
         else:
             comb = b.AddSystem(PrecisionWeightedCombiner(2))
             for j, c in enumerate(lqrs):
-                b.Connect(c.GetOutputPort("u_W"), comb.u_input(j))
-                b.Connect(c.GetOutputPort("d_W"), comb.d_input(j))
-            b.ExportOutput(comb.get_output_port(), "u_W")
+                b.Connect(c.get_u_W_output_port(), comb.get_u_input_port(j))
+                b.Connect(c.get_d_W_output_port(), comb.get_d_input_port(j))
+            b.ExportOutput(comb.get_u_W_output_port(), "u_W")
     d = b.Build()
     inputs = {d.get_input_port(i).get_name(): d.get_input_port(i) for i in range(d.num_input_ports())}
     return d, inputs, d.GetOutputPort("u_W")
@@ -227,7 +227,7 @@ def recorded_predictor(n_warm=480, n=240):
     )
     ctx = predictor.CreateDefaultContext()
     predictor.initialize(ctx, y[0])
-    fixed = predictor.get_input_port_measured().FixValue(ctx, y[0])
+    fixed = predictor.get_x_WT_measured_input_port().FixValue(ctx, y[0])
     z = []
     for k in range(n_warm + n):
         ctx.SetTime(t[k])
@@ -240,8 +240,8 @@ def recorded_predictor(n_warm=480, n=240):
 def predictor_system_step(predictor, t, y, z):
     """fn(i) -> x_WT_predicted: step ``i`` through Drake (update event, state written back, Eval)."""
     ctx = predictor.CreateDefaultContext()
-    fixed = predictor.get_input_port_measured().FixValue(ctx, y[0])
-    port = predictor.get_output_port_predicted()
+    fixed = predictor.get_x_WT_measured_input_port().FixValue(ctx, y[0])
+    port = predictor.get_x_WT_predicted_output_port()
 
     def step(i):
         ctx.SetTime(t[i])

@@ -102,8 +102,8 @@ def add_target_measurement(builder, scenario: Scenario, x_WT):
             lat.delay_s + p.extra_periods * dt, dt, frequency_bounds=(p.min_frequency, min(p.max_frequency, 1.2 / dt))
         ),
     )
-    builder.Connect(x_WT_meas, predictor.get_input_port_measured())
-    return delay, predictor, x_WT_meas, predictor.get_output_port_predicted()
+    builder.Connect(x_WT_meas, predictor.get_x_WT_measured_input_port())
+    return delay, predictor, x_WT_meas, predictor.get_x_WT_predicted_output_port()
 
 
 def add_task_frames(builder, x_WS, x_WT, extra_frames) -> list:
@@ -155,10 +155,10 @@ def add_controllers(builder, scenario: Scenario, model: TPGMM, n_control: int, t
                 **opts,
             ),
         )
-        builder.Connect(x_WE, ctrl.GetInputPort("x_WE"))
+        builder.Connect(x_WE, ctrl.get_x_WE_input_port())
         for j, port, _ in task_frames:
-            builder.Connect(port, ctrl.frame_input(j))
-        return ctrl.GetOutputPort("u_W")
+            builder.Connect(port, ctrl.get_x_WF_input_port(j))
+        return ctrl.get_u_W_output_port()
     if s.controller == "dual" and conv.dual_end_state == "moving_frame":
         ctrl = builder.AddNamedSystem(
             "dual_moving_frame",
@@ -166,24 +166,25 @@ def add_controllers(builder, scenario: Scenario, model: TPGMM, n_control: int, t
                 model, s.control_rate_hz, n_control, s.rho, covariance=conv.gmr_covariance, **opts
             ),
         )
-        for name, port in (("x_WE", x_WE), ("x_WS", x_WS), ("x_WT", x_WT)):
-            builder.Connect(port, ctrl.GetInputPort(name))
-        return ctrl.GetOutputPort("u_W")
+        builder.Connect(x_WE, ctrl.get_x_WE_input_port())
+        builder.Connect(x_WS, ctrl.get_x_WS_input_port())
+        builder.Connect(x_WT, ctrl.get_x_WT_input_port())
+        return ctrl.get_u_W_output_port()
     lqrs = []
     for j, port, name in task_frames[1:2] if s.controller == "single" else task_frames:
         c = builder.AddNamedSystem(
             f"lqr_{name}", FrameLqrController(frame_lqr_gains(model, j, n_control, s), s.control_rate_hz, name, **opts)
         )
-        builder.Connect(x_WE, c.GetInputPort("x_WE"))
-        builder.Connect(port, c.GetInputPort(f"x_W{name}"))
+        builder.Connect(x_WE, c.get_x_WE_input_port())
+        builder.Connect(port, c.get_x_WF_input_port())
         lqrs.append(c)
     if len(lqrs) == 1:
-        return lqrs[0].GetOutputPort("u_W")
+        return lqrs[0].get_u_W_output_port()
     comb = builder.AddNamedSystem("combiner", PrecisionWeightedCombiner(len(lqrs)))
     for j, c in enumerate(lqrs):
-        builder.Connect(c.GetOutputPort("u_W"), comb.u_input(j))
-        builder.Connect(c.GetOutputPort("d_W"), comb.d_input(j))
-    return comb.get_output_port()
+        builder.Connect(c.get_u_W_output_port(), comb.get_u_input_port(j))
+        builder.Connect(c.get_d_W_output_port(), comb.get_d_input_port(j))
+    return comb.get_u_W_output_port()
 
 
 def add_pose_command(builder, scenario: Scenario, x_WE, u_W, X_WE_desired) -> PoseCommand:
@@ -192,9 +193,9 @@ def add_pose_command(builder, scenario: Scenario, x_WE, u_W, X_WE_desired) -> Po
     cmd = builder.AddNamedSystem(
         "pose_command", PoseCommand(scenario.control_rate_hz, scenario.compute_delay_s, scenario.arm.hold)
     )
-    builder.Connect(x_WE, cmd.GetInputPort("x_WE"))
-    builder.Connect(u_W, cmd.GetInputPort("u_W"))
-    builder.Connect(cmd.GetOutputPort("X_WE_desired"), X_WE_desired)
+    builder.Connect(x_WE, cmd.get_x_WE_input_port())
+    builder.Connect(u_W, cmd.get_u_W_input_port())
+    builder.Connect(cmd.get_X_WE_desired_output_port(), X_WE_desired)
     return cmd
 
 
@@ -225,9 +226,9 @@ def add_reference(builder, scenario: Scenario, model: TPGMM, n_control: int, tas
             time_index=c.time_index_rule,
         ),
     )
-    for _, port, name in task_frames:
-        builder.Connect(port, ref.GetInputPort(f"x_W{name}"))
-    return {f"mu_W_{name}": ref.GetOutputPort(f"mu_W_{name}") for name in ("S", "T")}
+    for j, port, _ in task_frames:
+        builder.Connect(port, ref.get_x_WF_input_port(j))
+    return {f"mu_W_{name}": ref.get_mu_W_F_output_port(j) for j, name in enumerate(("S", "T"))}
 
 
 # ------------------------------------------------------------------------- station
@@ -338,8 +339,8 @@ class Station:
             "x_WE": x_WE,
             "x_WT": x_WT,
             "x_WT_measured": x_WT_meas,
-            "x_WE_desired": self._cmd.GetOutputPort("x_WE_desired"),
-            "u_W": self._cmd.GetOutputPort("u_W_sampled"),
+            "x_WE_desired": self._cmd.get_x_WE_desired_output_port(),
+            "u_W": self._cmd.get_u_W_sampled_output_port(),
             **{name: station.GetOutputPort(name) for name in scene.logged},
         }
         if s.log_reference:

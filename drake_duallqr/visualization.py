@@ -49,8 +49,8 @@ def add_scene_visualizer(builder, meshcat: Meshcat, q_port, x_WT_port, publish_p
     plant.Finalize()
     X_TApple = M.target_frame(plant, apple).GetFixedPoseInBodyFrame().inverse()
     positions = builder.AddNamedSystem("scene_positions", ScenePositions(X_TApple))
-    builder.Connect(q_port, positions.GetInputPort("q"))
-    builder.Connect(x_WT_port, positions.GetInputPort("x_WT"))
+    builder.Connect(q_port, positions.get_q_input_port())
+    builder.Connect(x_WT_port, positions.get_x_WT_input_port())
     to_pose = builder.AddNamedSystem(
         "scene_to_pose", MultibodyPositionToGeometryPose(plant, input_multibody_state=False)
     )

@@ -84,17 +84,17 @@ class HardwareScene(Scene):
             Ur5eRtdeDriver(robot, h, settings, clock=clock if clock is not None else getattr(apple, "clock", None)),
         )
         self.apple = builder.AddNamedSystem("apple_pose", ApplePoseSource(apple, h, h - self.driver.lead))
-        builder.Connect(self.ik.get_output_port(), self.driver.GetInputPort("q_desired"))
-        builder.Connect(self.apple.GetOutputPort("age"), self.driver.GetInputPort("apple_age"))
+        builder.Connect(self.ik.get_output_port(), self.driver.get_q_desired_input_port())
+        builder.Connect(self.apple.get_age_output_port(), self.driver.get_apple_age_input_port())
         self.clock, self.hold_s = clock, float(hold_s)
         self.X_WE_desired = self.ik.GetInputPort("X_AE_desired")
-        self.q = self.driver.GetOutputPort("q")
-        self.x_WE = self.driver.GetOutputPort("x_WE")
-        self.x_WT = self.apple.GetOutputPort("x_WT")
-        self.pressure = self.driver.GetOutputPort("pressure")
-        self.grasped = self.driver.GetOutputPort("grasped")
-        self.apple_age = self.apple.GetOutputPort("age")
-        self.q_commanded = self.driver.GetOutputPort("q_commanded")
+        self.q = self.driver.get_q_output_port()
+        self.x_WE = self.driver.get_x_WE_output_port()
+        self.x_WT = self.apple.get_x_WT_output_port()
+        self.pressure = self.driver.get_pressure_output_port()
+        self.grasped = self.driver.get_grasped_output_port()
+        self.apple_age = self.apple.get_age_output_port()
+        self.q_commanded = self.driver.get_q_commanded_output_port()
         self._export(
             builder,
             "station",

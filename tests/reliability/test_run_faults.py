@@ -155,13 +155,13 @@ def test_pose_command_holds_on_a_non_finite_command():
         b = DiagramBuilder()
         cmd = b.AddSystem(PoseCommand(6.0, 0.0, hold=hold))
         x0 = np.array([0.3, -0.2, 0.6, 0.0, 0.1, 0.2])
-        b.Connect(b.AddSystem(ConstantVectorSource(x0)).get_output_port(), cmd.GetInputPort("x_WE"))
+        b.Connect(b.AddSystem(ConstantVectorSource(x0)).get_output_port(), cmd.get_x_WE_input_port())
         u = b.AddSystem(ConstantVectorSource(np.full(6, np.nan)))
-        b.Connect(u.get_output_port(), cmd.GetInputPort("u_W"))
+        b.Connect(u.get_output_port(), cmd.get_u_W_input_port())
         sim = Simulator(b.Build())
         ctx = cmd.GetMyMutableContextFromRoot(sim.get_mutable_context())
         cmd.set_initial_pose(ctx, x0)
         sim.AdvanceTo(0.45)  # three control instants (0, 1/6, 1/3), all with a NaN command
-        np.testing.assert_array_equal(cmd.GetOutputPort("x_WE_desired").Eval(ctx), x0)
-        np.testing.assert_array_equal(cmd.GetOutputPort("u_W_sampled").Eval(ctx), np.zeros(6))
+        np.testing.assert_array_equal(cmd.get_x_WE_desired_output_port().Eval(ctx), x0)
+        np.testing.assert_array_equal(cmd.get_u_W_sampled_output_port().Eval(ctx), np.zeros(6))
         assert cmd.held_steps(ctx) == 3

@@ -37,12 +37,12 @@ def test_a_replayed_log_is_sampled_with_its_age(tmp_path):
     source = ReplayApple(path, clock=clock)
     system = ApplePoseSource(source, H, offset=0.0)
     context = system.CreateDefaultContext()
-    assert np.all(np.isnan(system.GetOutputPort("x_WT").Eval(context)))
-    assert system.GetOutputPort("age").Eval(context)[0] == math.inf
+    assert np.all(np.isnan(system.get_x_WT_output_port().Eval(context)))
+    assert system.get_age_output_port().Eval(context)[0] == math.inf
     source.start()
     t_sample = _advance(system, context, clock, 0.35, 0.0)
-    np.testing.assert_allclose(system.GetOutputPort("x_WT").Eval(context), x[3])  # the log's row at t = 0.3
-    assert system.GetOutputPort("age").Eval(context)[0] == pytest.approx(t_sample - 0.3, abs=1e-9)
+    np.testing.assert_allclose(system.get_x_WT_output_port().Eval(context), x[3])  # the log's row at t = 0.3
+    assert system.get_age_output_port().Eval(context)[0] == pytest.approx(t_sample - 0.3, abs=1e-9)
 
 
 def test_the_pendulum_is_sampled_at_its_stream_rate_and_latency():
@@ -56,8 +56,8 @@ def test_the_pendulum_is_sampled_at_its_stream_rate_and_latency():
     t_sample = _advance(system, context, clock, 1.0, H - 1e-4)
     pose = source.latest()
     stamp = math.floor((t_sample - 0.011) * 120.0 + 1e-9) / 120.0
-    np.testing.assert_allclose(system.GetOutputPort("x_WT").Eval(context), source.pose_at(stamp), atol=1e-12)
-    assert system.GetOutputPort("age").Eval(context)[0] == pytest.approx(t_sample - stamp, abs=1e-9)
+    np.testing.assert_allclose(system.get_x_WT_output_port().Eval(context), source.pose_at(stamp), atol=1e-12)
+    assert system.get_age_output_port().Eval(context)[0] == pytest.approx(t_sample - stamp, abs=1e-9)
     assert 0.011 <= pose.age < 0.011 + 1.0 / 120.0 + 1e-9
 
 

@@ -8,9 +8,9 @@ def combine(us, ds):
     sys = PrecisionWeightedCombiner(len(us))
     ctx = sys.CreateDefaultContext()
     for j, (u, d) in enumerate(zip(us, ds)):
-        sys.u_input(j).FixValue(ctx, u)
-        sys.d_input(j).FixValue(ctx, d)
-    return sys.get_output_port().Eval(ctx)
+        sys.get_u_input_port(j).FixValue(ctx, u)
+        sys.get_d_input_port(j).FixValue(ctx, d)
+    return sys.get_u_W_output_port().Eval(ctx)
 
 
 def test_equal_precisions_give_the_mean():

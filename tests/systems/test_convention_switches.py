@@ -37,12 +37,21 @@ def _lqr(n=30, seed=0):
     return finite_horizon_lqr(mu, L @ np.swapaxes(L, 1, 2) + 1e-3 * np.eye(6), dt=1 / 6, rho=0.0)
 
 
-def _eval(sys, t, **inputs):
+def _eval(sys, t, *inputs):
+    """A Context of ``sys`` at ``t`` with ``inputs``, ``(port, value)`` pairs, fixed."""
     ctx = sys.CreateDefaultContext()
     ctx.SetTime(t)
-    for name, value in inputs.items():
-        sys.GetInputPort(name).FixValue(ctx, value)
+    for port, value in inputs:
+        port.FixValue(ctx, value)
     return ctx
+
+
+def _frame_lqr_inputs(sys, x_WE, x_WF):
+    return (sys.get_x_WE_input_port(), x_WE), (sys.get_x_WF_input_port(), x_WF)
+
+
+def _inf_lqr_inputs(sys, x_WE, x_WS, x_WT):
+    return (sys.get_x_WE_input_port(), x_WE), (sys.get_x_WF_input_port(0), x_WS), (sys.get_x_WF_input_port(1), x_WT)
 
 
 def _R(x):
@@ -54,13 +63,13 @@ def test_frame_lqr_mirrored_turns_positions_by_the_transposed_rotation():
     lqr = _lqr()
     sys = FrameLqrController(lqr, 6.0, transform="mirrored")
     for k in (0, 7, 29):
-        ctx = _eval(sys, k / 6.0, x_WE=X_WE, x_WF=X_WT)
+        ctx = _eval(sys, k / 6.0, *_frame_lqr_inputs(sys, X_WE, X_WT))
         R = _R(X_WT)
         x_F = np.r_[R @ (X_WE[:3] - X_WT[:3]), X_WE[3:] - X_WT[3:]]  # the authors' transform_matrix_3D
         u_F = lqr.control(k, x_F, wrap_angles=True)
-        np.testing.assert_allclose(sys.GetOutputPort("u_W").Eval(ctx), np.r_[R.T @ u_F[:3], u_F[3:]], atol=1e-12)
+        np.testing.assert_allclose(sys.get_u_W_output_port().Eval(ctx), np.r_[R.T @ u_F[:3], u_F[3:]], atol=1e-12)
         A = scipy.linalg.block_diag(R.T, np.eye(3))  # inv_for_lintrans: blockdiag(R^-1, I3)
-        np.testing.assert_allclose(sys.GetOutputPort("d_W").Eval(ctx), np.diag(A @ lqr.Q[k] @ A.T), rtol=1e-12)
+        np.testing.assert_allclose(sys.get_d_W_output_port().Eval(ctx), np.diag(A @ lqr.Q[k] @ A.T), rtol=1e-12)
 
 
 def test_frame_lqr_mirrored_is_proper_for_a_frame_without_rotation():
@@ -68,8 +77,8 @@ def test_frame_lqr_mirrored_is_proper_for_a_frame_without_rotation():
     outs = []
     for transform in ("proper", "mirrored"):
         sys = FrameLqrController(lqr, 6.0, transform=transform)
-        ctx = _eval(sys, 5 / 6.0, x_WE=X_WE, x_WF=x_WF)
-        outs.append((sys.GetOutputPort("u_W").Eval(ctx).copy(), sys.GetOutputPort("d_W").Eval(ctx).copy()))
+        ctx = _eval(sys, 5 / 6.0, *_frame_lqr_inputs(sys, X_WE, x_WF))
+        outs.append((sys.get_u_W_output_port().Eval(ctx).copy(), sys.get_d_W_output_port().Eval(ctx).copy()))
     np.testing.assert_array_equal(outs[0][0], outs[1][0])
     np.testing.assert_array_equal(outs[0][1], outs[1][1])
 
@@ -105,7 +114,7 @@ def _product_gmr_by_hand(model, x_frames, t, transform, covariance):
 def test_inf_lqr_reference_and_command_under_the_conventions(model, transform, covariance):
     rate, n, rho, k = 6.0, 30, -0.5, 12
     sys = InfLqrController(model, rate, n, rho, transform=transform, covariance=covariance)
-    ctx = _eval(sys, k / rate, x_WE=X_WE, x_WS=X_WS, x_WT=X_WT)
+    ctx = _eval(sys, k / rate, *_inf_lqr_inputs(sys, X_WE, X_WS, X_WT))
     mu, sigma = _product_gmr_by_hand(model, (X_WS, X_WT), np.linspace(0, 100, n)[k], transform, covariance)
     got_mu, got_sigma = sys.reference(ctx)
     np.testing.assert_allclose(got_mu, mu, atol=1e-9)
@@ -113,13 +122,13 @@ def test_inf_lqr_reference_and_command_under_the_conventions(model, transform, c
     dt, R = 1 / rate, 10**rho * np.eye(6)
     P = scipy.linalg.solve_discrete_are(np.eye(6), dt * np.eye(6), np.linalg.inv(sigma), R)
     K = np.linalg.solve(R + dt**2 * P, dt * P)
-    np.testing.assert_allclose(sys.GetOutputPort("u_W").Eval(ctx), K @ pose_difference(mu, X_WE), rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(sys.get_u_W_output_port().Eval(ctx), K @ pose_difference(mu, X_WE), rtol=1e-6, atol=1e-8)
     paper = InfLqrController(model, rate, n, rho)
     assert (
         np.max(
             np.abs(
-                paper.GetOutputPort("u_W").Eval(_eval(paper, k / rate, x_WE=X_WE, x_WS=X_WS, x_WT=X_WT))
-                - sys.GetOutputPort("u_W").Eval(ctx)
+                paper.get_u_W_output_port().Eval(_eval(paper, k / rate, *_inf_lqr_inputs(paper, X_WE, X_WS, X_WT)))
+                - sys.get_u_W_output_port().Eval(ctx)
             )
         )
         > 1e-4
@@ -129,19 +138,19 @@ def test_inf_lqr_reference_and_command_under_the_conventions(model, transform, c
 def test_gmr_source_under_the_conventions(model):
     n, k = 30, 17
     sys = GmrTrajectorySource(model, 6.0, n, transform="mirrored", covariance="moment_matched")
-    ctx = _eval(sys, k / 6.0, x_WS=X_WS, x_WT=X_WT)
-    for j, (name, x_F) in enumerate((("S", X_WS), ("T", X_WT))):
+    ctx = _eval(sys, k / 6.0, (sys.get_x_WF_input_port(0), X_WS), (sys.get_x_WF_input_port(1), X_WT))
+    for j, x_F in enumerate((X_WS, X_WT)):
         mu, sigma = gmr(model.priors, *model.marginal(j), np.linspace(0, 100, n)[k], covariance="moment_matched")
-        np.testing.assert_allclose(sys.GetOutputPort(f"sigma_{name}").Eval(ctx), sigma[0].ravel())
+        np.testing.assert_allclose(sys.get_sigma_F_output_port(j).Eval(ctx), sigma[0].ravel())
         R = _R(x_F)
         np.testing.assert_allclose(
-            sys.GetOutputPort(f"mu_W_{name}").Eval(ctx),
+            sys.get_mu_W_F_output_port(j).Eval(ctx),
             np.r_[R.T @ mu[0, :3] + x_F[:3], mu[0, 3:] + x_F[3:]],
             atol=1e-12,
         )
         A = scipy.linalg.block_diag(R.T, np.eye(3))
         np.testing.assert_allclose(
-            sys.GetOutputPort(f"sd_W_{name}").Eval(ctx), np.sqrt(np.diag(A @ sigma[0] @ A.T)), rtol=1e-10
+            sys.get_sd_W_F_output_port(j).Eval(ctx), np.sqrt(np.diag(A @ sigma[0] @ A.T)), rtol=1e-10
         )
 
 
@@ -151,12 +160,14 @@ def test_the_authors_time_index_differs_exactly_where_its_rule_does():
     lqr = _lqr(n)
     paper, authors = FrameLqrController(lqr, 6.0), FrameLqrController(lqr, 6.0, time_index="authors")
     for j in range(n + 3):
-        ctx_p, ctx_a = (_eval(s, j / 6.0, x_WE=X_WE, x_WF=X_WT) for s in (paper, authors))
+        ctx_p, ctx_a = (_eval(s, j / 6.0, *_frame_lqr_inputs(s, X_WE, X_WT)) for s in (paper, authors))
         k = authors_step_index(j / 6.0, 6.0, n)
         assert authors.step(ctx_a) == k == min(j * (n - 2) // n, n - 2) and paper.step(ctx_p) == min(j, n - 1)
-        u_p, u_a = paper.GetOutputPort("u_W").Eval(ctx_p), authors.GetOutputPort("u_W").Eval(ctx_a)
-        ref = _eval(paper, k / 6.0, x_WE=X_WE, x_WF=X_WT)  # the paper's controller at the authors' step
-        np.testing.assert_array_equal(u_a, paper.GetOutputPort("u_W").Eval(ref))
+        u_p, u_a = paper.get_u_W_output_port().Eval(ctx_p), authors.get_u_W_output_port().Eval(ctx_a)
+        ref = _eval(
+            paper, k / 6.0, *_frame_lqr_inputs(paper, X_WE, X_WT)
+        )  # the paper's controller at the authors' step
+        np.testing.assert_array_equal(u_a, paper.get_u_W_output_port().Eval(ref))
         if j < n - 1:  # (the last two rows hold the same final mean)
             assert np.array_equal(u_p, u_a) == (k == j)
 
@@ -167,9 +178,15 @@ def test_moving_frame_dual_is_the_kernel_step(model):
     sys = MovingFrameDualLqrController(
         model, rate, n, rho, transform="mirrored", covariance="moment_matched", time_index="authors"
     )
-    ctx = _eval(sys, 11 / rate, x_WE=X_WE, x_WS=X_WS, x_WT=X_WT)
+    ctx = _eval(
+        sys,
+        11 / rate,
+        (sys.get_x_WE_input_port(), X_WE),
+        (sys.get_x_WS_input_port(), X_WS),
+        (sys.get_x_WT_input_port(), X_WT),
+    )
     with pytest.raises(RuntimeError, match="set_initial_target"):
-        sys.GetOutputPort("u_W").Eval(ctx)
+        sys.get_u_W_output_port().Eval(ctx)
     x_WT0 = compose_pose(X_WT, np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0]))  # the target at t = 0, rolled
     kernel = sys.set_initial_target(ctx, x_WT0)
     # The end LQR's reference: the end frame moved by the target's pose in M = S at t = 0.
@@ -180,9 +197,9 @@ def test_moving_frame_dual_is_the_kernel_step(model):
     step = MovingFrameDualLqr(kernel.lqr_S, kernel.lqr_M, kernel.x_TM).step(
         authors_step_index(11 / rate, rate, n), X_WE, X_WS, X_WT
     )
-    u_W = sys.GetOutputPort("u_W").Eval(ctx)
+    u_W = sys.get_u_W_output_port().Eval(ctx)
     np.testing.assert_allclose(X_WE + u_W / rate, step.x_WE_goal, atol=1e-14)
-    np.testing.assert_array_equal(sys.GetOutputPort("u_M").Eval(ctx), step.u)
+    np.testing.assert_array_equal(sys.get_u_M_output_port().Eval(ctx), step.u)
     # M is S riding on the target: at t = 0 it is S.
     np.testing.assert_allclose(kernel.moving_frame(x_WT0), X_WS, atol=1e-12)
     with pytest.raises(ValueError, match="6 finite numbers"):

@@ -17,9 +17,9 @@ def make_lqr(n=12, seed=0):
 def eval_outputs(sys, t, x_WE, x_WF):
     ctx = sys.CreateDefaultContext()
     ctx.SetTime(t)
-    sys.GetInputPort("x_WE").FixValue(ctx, x_WE)
-    sys.GetInputPort("x_WF").FixValue(ctx, x_WF)
-    return sys.GetOutputPort("u_W").Eval(ctx), sys.GetOutputPort("d_W").Eval(ctx)
+    sys.get_x_WE_input_port().FixValue(ctx, x_WE)
+    sys.get_x_WF_input_port().FixValue(ctx, x_WF)
+    return sys.get_u_W_output_port().Eval(ctx), sys.get_d_W_output_port().Eval(ctx)
 
 
 def test_output_equals_the_control_maths_rotated_to_the_world():

@@ -26,7 +26,7 @@ def test_frame_pose_matches_the_plant_frame(frame_name):
     ctx = sys.CreateDefaultContext()
     sys.get_input_port().FixValue(ctx, plant.get_body_poses_output_port().Eval(pc))
     expected = from_rigid_transform(frame.CalcPoseInWorld(pc))
-    np.testing.assert_allclose(sys.GetOutputPort("x_WX").Eval(ctx), expected, atol=1e-12)
+    np.testing.assert_allclose(sys.get_x_WF_output_port().Eval(ctx), expected, atol=1e-12)
 
 
 def test_frame_pose_composes_the_fixed_offset():

@@ -18,10 +18,10 @@ def model():
 def evaluate(sys, t, x_WE, x_WS, x_WT):
     ctx = sys.CreateDefaultContext()
     ctx.SetTime(t)
-    sys.GetInputPort("x_WE").FixValue(ctx, x_WE)
-    sys.frame_input(0).FixValue(ctx, x_WS)
-    sys.frame_input(1).FixValue(ctx, x_WT)
-    return sys.GetOutputPort("u_W").Eval(ctx), sys.GetOutputPort("mu_W").Eval(ctx)
+    sys.get_x_WE_input_port().FixValue(ctx, x_WE)
+    sys.get_x_WF_input_port(0).FixValue(ctx, x_WS)
+    sys.get_x_WF_input_port(1).FixValue(ctx, x_WT)
+    return sys.get_u_W_output_port().Eval(ctx), sys.get_mu_W_output_port().Eval(ctx)
 
 
 def test_output_is_pog_gmr_and_the_dare_gain(model):

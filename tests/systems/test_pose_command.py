@@ -11,15 +11,15 @@ from drake_duallqr.systems.pose_command import PoseCommand
 def simulate(u, x0, t_end, delay=0.0):
     b = DiagramBuilder()
     cmd = b.AddSystem(PoseCommand(6.0, delay))
-    b.Connect(b.AddSystem(ConstantVectorSource(x0)).get_output_port(), cmd.GetInputPort("x_WE"))
-    b.Connect(b.AddSystem(ConstantVectorSource(u)).get_output_port(), cmd.GetInputPort("u_W"))
+    b.Connect(b.AddSystem(ConstantVectorSource(x0)).get_output_port(), cmd.get_x_WE_input_port())
+    b.Connect(b.AddSystem(ConstantVectorSource(u)).get_output_port(), cmd.get_u_W_input_port())
     d = b.Build()
     sim = Simulator(d)
     ctx = sim.get_mutable_context()
     cmd.set_initial_pose(cmd.GetMyMutableContextFromRoot(ctx), x0)
     sim.AdvanceTo(t_end)
     c = cmd.GetMyContextFromRoot(ctx)
-    return cmd.GetOutputPort("x_WE_desired").Eval(c), from_rigid_transform(cmd.GetOutputPort("X_WE_desired").Eval(c))
+    return cmd.get_x_WE_desired_output_port().Eval(c), from_rigid_transform(cmd.get_X_WE_desired_output_port().Eval(c))
 
 
 def test_integrates_x_plus_dt_u_with_a_first_order_hold():
@@ -58,21 +58,21 @@ def test_compute_delay_issues_a_zero_order_command_at_t_k_plus_d():
     ctx = cmd.CreateDefaultContext()
     x0, u = np.array([0.3, -0.2, 0.6, 0.0, 0.1, 0.2]), np.array([0.6, 0.0, -0.3, 0.0, 0.0, 0.6])
     cmd.set_initial_pose(ctx, x0)
-    cmd.GetInputPort("x_WE").FixValue(ctx, x0)
-    cmd.GetInputPort("u_W").FixValue(ctx, u)
-    np.testing.assert_array_equal(cmd.GetOutputPort("x_WE_desired").Eval(ctx), x0)  # no feedthrough with a delay
+    cmd.get_x_WE_input_port().FixValue(ctx, x0)
+    cmd.get_u_W_input_port().FixValue(ctx, u)
+    np.testing.assert_array_equal(cmd.get_x_WE_desired_output_port().Eval(ctx), x0)  # no feedthrough with a delay
     ctx.SetDiscreteState(cmd.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector().get_value())
     for t, expected in ((d - 1e-6, x0), (d, x0 + u / 6), (1 / 6, x0 + u / 6)):
         ctx.SetTime(t)
-        np.testing.assert_allclose(cmd.GetOutputPort("x_WE_desired").Eval(ctx), expected, atol=1e-15)
+        np.testing.assert_allclose(cmd.get_x_WE_desired_output_port().Eval(ctx), expected, atol=1e-15)
     # The next instant: the previous command holds until 1/6 + d.
-    cmd.GetInputPort("x_WE").FixValue(ctx, x0 + u / 6)
+    cmd.get_x_WE_input_port().FixValue(ctx, x0 + u / 6)
     ctx.SetTime(1 / 6)
     ctx.SetDiscreteState(cmd.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector().get_value())
     ctx.SetTime(1 / 6 + d / 2)
-    np.testing.assert_allclose(cmd.GetOutputPort("x_WE_desired").Eval(ctx), x0 + u / 6, atol=1e-15)
+    np.testing.assert_allclose(cmd.get_x_WE_desired_output_port().Eval(ctx), x0 + u / 6, atol=1e-15)
     ctx.SetTime(1 / 6 + d)
-    np.testing.assert_allclose(cmd.GetOutputPort("x_WE_desired").Eval(ctx), x0 + u / 3, atol=1e-15)
+    np.testing.assert_allclose(cmd.get_x_WE_desired_output_port().Eval(ctx), x0 + u / 3, atol=1e-15)
 
 
 def test_zero_order_hold_issues_a_due_command_at_once():
@@ -82,15 +82,15 @@ def test_zero_order_hold_issues_a_due_command_at_once():
     x0 = np.array([0.3, -0.2, 0.6, 0.0, 0.1, 0.2])
     u = np.array([0.6, 0.0, -0.3, 0.0, 0.0, 0.6])
     cmd.set_initial_pose(ctx, x0)
-    cmd.GetInputPort("x_WE").FixValue(ctx, x0)
-    cmd.GetInputPort("u_W").FixValue(ctx, u)
-    np.testing.assert_allclose(cmd.GetOutputPort("x_WE_desired").Eval(ctx), x0 + u / 6)
+    cmd.get_x_WE_input_port().FixValue(ctx, x0)
+    cmd.get_u_W_input_port().FixValue(ctx, u)
+    np.testing.assert_allclose(cmd.get_x_WE_desired_output_port().Eval(ctx), x0 + u / 6)
     # After the update the command is held from the state until the next instant.
     state = cmd.EvalUniquePeriodicDiscreteUpdate(ctx)
     ctx.SetDiscreteState(state.get_vector().get_value())
     ctx.SetTime(0.1)
-    cmd.GetInputPort("x_WE").FixValue(ctx, x0 + 1.0)  # the arm moved: the held command does not
-    np.testing.assert_allclose(cmd.GetOutputPort("x_WE_desired").Eval(ctx), x0 + u / 6)
-    np.testing.assert_allclose(cmd.GetOutputPort("u_W_sampled").Eval(ctx), u)
+    cmd.get_x_WE_input_port().FixValue(ctx, x0 + 1.0)  # the arm moved: the held command does not
+    np.testing.assert_allclose(cmd.get_x_WE_desired_output_port().Eval(ctx), x0 + u / 6)
+    np.testing.assert_allclose(cmd.get_u_W_sampled_output_port().Eval(ctx), u)
     with pytest.raises(ValueError, match="hold"):
         PoseCommand(6.0, hold="linear")

@@ -27,7 +27,7 @@ def drake_tool_pose(plant, q):
 def step(ik, q, x_goal):
     ctx = ik.CreateDefaultContext()
     ik.SetPositions(ctx, q)
-    ik.GetInputPort("X_AE_desired").FixValue(ctx, to_rigid_transform(x_goal))
+    ik.get_X_AE_desired_input_port().FixValue(ctx, to_rigid_transform(x_goal))
     ctx.SetDiscreteState(ik.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector().get_value())
     return ctx, ik.get_output_port().Eval(ctx).copy()
 

@@ -39,13 +39,13 @@ def _simulate(t_end=16.0, **oscillation):
     delay = add_pose_delay(b, LATENCY, DELAY_PERIOD)
     predictor = b.AddSystem(TargetPredictor(LATENCY, PERIOD))
     b.Connect(apple.get_x_WT_output_port(), delay.get_input_port())
-    b.Connect(delay.get_output_port(), predictor.get_input_port_measured())
+    b.Connect(delay.get_output_port(), predictor.get_x_WT_measured_input_port())
     logs = {}
     for name, port, size in (
         ("true", apple.get_x_WT_output_port(), 6),
         ("delayed", delay.get_output_port(), 6),
-        ("predicted", predictor.get_output_port_predicted(), 6),
-        ("frequency", predictor.get_output_port_frequency(), 1),
+        ("predicted", predictor.get_x_WT_predicted_output_port(), 6),
+        ("frequency", predictor.get_frequency_output_port(), 1),
     ):
         logs[name] = b.AddSystem(VectorLogSink(size, LOG_PERIOD))
         b.Connect(port, logs[name].get_input_port())
@@ -88,7 +88,7 @@ def _stepper(predictor, x0, t0=0.0):
 
     def step(y, t):
         context.SetTime(t)
-        predictor.get_input_port_measured().FixValue(context, np.asarray(y, dtype=float))
+        predictor.get_x_WT_measured_input_port().FixValue(context, np.asarray(y, dtype=float))
         context.SetDiscreteState(predictor.EvalUniquePeriodicDiscreteUpdate(context).get_vector().get_value())
 
     return context, step
@@ -112,9 +112,9 @@ def test_state_and_outputs_are_the_banks():
         np.testing.assert_array_equal(context.get_discrete_state(0).get_value(), z)
         context.SetTime(t + 0.5 * PERIOD)
         np.testing.assert_array_equal(
-            predictor.get_output_port_predicted().Eval(context), bank.predict(z, y, t + 0.5 * PERIOD, LATENCY)
+            predictor.get_x_WT_predicted_output_port().Eval(context), bank.predict(z, y, t + 0.5 * PERIOD, LATENCY)
         )
-        assert predictor.get_output_port_frequency().Eval(context)[0] == bank.frequency(z)
+        assert predictor.get_frequency_output_port().Eval(context)[0] == bank.frequency(z)
 
 
 def test_horizon_zero_is_an_exact_pass_through():
@@ -125,7 +125,7 @@ def test_horizon_zero_is_an_exact_pass_through():
         y = rng.normal(size=6)
         step(y, k * PERIOD)
         context.SetTime((k + 0.5) * PERIOD)
-        np.testing.assert_array_equal(predictor.get_output_port_predicted().Eval(context), y)
+        np.testing.assert_array_equal(predictor.get_x_WT_predicted_output_port().Eval(context), y)
     assert predictor.HasDirectFeedthrough(0, 0)
 
 
@@ -134,7 +134,7 @@ def test_static_target_is_predicted_exactly_where_it_is():
     b = DiagramBuilder()
     source = b.AddSystem(ConstantVectorSource(x))
     predictor = b.AddSystem(TargetPredictor(LATENCY, PERIOD))
-    b.Connect(source.get_output_port(), predictor.get_input_port_measured())
+    b.Connect(source.get_output_port(), predictor.get_x_WT_measured_input_port())
     diagram = b.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -142,7 +142,7 @@ def test_static_target_is_predicted_exactly_where_it_is():
     # Not initialised: the first measurement initialises the filters.
     for t in (0.0, 0.3 * PERIOD, 1.0, 2.5 + 0.5 * PERIOD, 4.0):
         simulator.AdvanceTo(t)
-        np.testing.assert_array_equal(predictor.get_output_port_predicted().Eval(pc), x)
+        np.testing.assert_array_equal(predictor.get_x_WT_predicted_output_port().Eval(pc), x)
     est = predictor.estimate(pc)
     assert est["initialized"]
     np.testing.assert_array_equal(est["s"], 0.0)
@@ -186,7 +186,7 @@ def test_no_oscillation_and_dropouts_hold_the_estimate():
     # A dropout of the whole pose: finite output, the swing continues from the model.
     for k in range(n, n + 12):
         step(np.full(6, np.nan), k * PERIOD)
-        y = predictor.get_output_port_predicted().Eval(context)
+        y = predictor.get_x_WT_predicted_output_port().Eval(context)
         assert np.all(np.isfinite(y))
         t = k * PERIOD
         assert np.max(np.abs(_pose_error(y, x_true(t)))) < 2e-3  # 0.1 s without data (measured 0.4 mm)
@@ -197,7 +197,7 @@ def test_no_oscillation_and_dropouts_hold_the_estimate():
     y = x_true(k * PERIOD - LATENCY)
     y[2] = np.nan
     step(y, k * PERIOD)
-    out = predictor.get_output_port_predicted().Eval(context)
+    out = predictor.get_x_WT_predicted_output_port().Eval(context)
     assert np.all(np.isfinite(out))
     assert abs(out[2] - X_DEFAULT[2]) < 1e-6  # z does not move
     assert np.max(np.abs(_pose_error(out, x_true(k * PERIOD)))) < 2e-3  # x and pitch predicted
@@ -206,7 +206,7 @@ def test_no_oscillation_and_dropouts_hold_the_estimate():
     sc, sstep = _stepper(static, X_DEFAULT)
     for k, y in enumerate([X_DEFAULT, X_DEFAULT, np.full(6, np.nan), X_DEFAULT]):
         sstep(y, k * PERIOD)
-        np.testing.assert_array_equal(static.get_output_port_predicted().Eval(sc), X_DEFAULT)
+        np.testing.assert_array_equal(static.get_x_WT_predicted_output_port().Eval(sc), X_DEFAULT)
 
 
 def test_angles_across_the_wrap():
@@ -223,7 +223,7 @@ def test_angles_across_the_wrap():
         t = k * PERIOD
         step(x_true(t - LATENCY), t)
         if t >= 3.0:
-            out = predictor.get_output_port_predicted().Eval(context)
+            out = predictor.get_x_WT_predicted_output_port().Eval(context)
             err_pred.append(_pose_error(out, x_true(t)))
             err_delay.append(_pose_error(x_true(t - LATENCY), x_true(t)))
             assert abs(out[5]) <= np.pi + 0.1  # stays by the measurement's range

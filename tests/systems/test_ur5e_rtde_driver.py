@@ -27,8 +27,8 @@ class Rig:
         self.driver = Ur5eRtdeDriver(simulated_interfaces(self.robot), H, settings, clock=self.clock)
         self.context = self.driver.CreateDefaultContext()
         self.q_desired = START_Q.copy()
-        self.driver.GetInputPort("q_desired").FixValue(self.context, self.q_desired)
-        self.driver.GetInputPort("apple_age").FixValue(self.context, [0.01])
+        self.driver.get_q_desired_input_port().FixValue(self.context, self.q_desired)
+        self.driver.get_apple_age_input_port().FixValue(self.context, [0.01])
         self.x_WT0 = tool_pose(START_Q) + np.r_[0.2, 0.2, -0.2, 0, 0, 0] if x_WT0 is None else x_WT0
         self.n_ticks = n_ticks
         self.simulator = Simulator(self.driver, self.context)
@@ -38,9 +38,9 @@ class Rig:
 
     def fix(self, q=None, age=None):
         if q is not None:
-            self.driver.GetInputPort("q_desired").FixValue(self.context, np.asarray(q, dtype=float))
+            self.driver.get_q_desired_input_port().FixValue(self.context, np.asarray(q, dtype=float))
         if age is not None:
-            self.driver.GetInputPort("apple_age").FixValue(self.context, [age])
+            self.driver.get_apple_age_input_port().FixValue(self.context, [age])
 
     def tick(self, k):
         """Advance through tick k (its send) with the robot's clock at the same time."""
@@ -49,7 +49,7 @@ class Rig:
         self.simulator.AdvanceTo(t)
 
     def out(self, name):
-        return self.driver.GetOutputPort(name).Eval(self.context)
+        return getattr(self.driver, f"get_{name}_output_port")().Eval(self.context)
 
 
 def test_outputs_are_the_measured_joints_and_the_tool_pose_from_the_project_kinematics():
