@@ -43,12 +43,6 @@ class PrecisionWeightedCombiner(LeafSystem):
     def get_u_W_output_port(self):
         return self._u_W
 
-    def u_input(self, j):
-        return self._u[j]
-
-    def d_input(self, j):
-        return self._d[j]
-
     def _calc(self, context, output: BasicVector):
         u = [p.Eval(context).tolist() for p in self._u]
         d = [p.Eval(context).tolist() for p in self._d]

@@ -108,9 +108,6 @@ class InfLqrController(LeafSystem):
     def get_mu_W_output_port(self):
         return self._mu_W
 
-    def frame_input(self, j):
-        return self._frames[j]
-
     @property
     def time_axis(self):
         """The GMR time of each control step (n_steps,), percent of the task."""

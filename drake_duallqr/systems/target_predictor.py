@@ -146,15 +146,6 @@ class TargetPredictor(LeafSystem):
     def get_frequency_output_port(self):
         return self._w_port
 
-    def get_input_port_measured(self):
-        return self._x_port
-
-    def get_output_port_predicted(self):
-        return self._pred_port
-
-    def get_output_port_frequency(self):
-        return self._w_port
-
     @property
     def horizon_s(self) -> float:
         return self._h

@@ -12,12 +12,14 @@ index (``get_x_WF_input_port()``, ``get_x_WF_output_port()``: their default name
 The systems are the ones the Diagrams really hold: the paper preset for each controller
 and the authors' conventions (the moving-frame DualLQR, the position IK), with the
 latency, the predictor, the logged reference and a compute delay (the offset-grid IK),
-the grasp preset with each cup, and the hardware station on the simulated robot.
+the grasp preset with each cup, and the hardware station on the simulated robot. Their
+port methods are these getters only (no second name such as ``u_input(j)``).
 """
 
 import importlib
 import inspect
 import pkgutil
+import re
 
 import pytest
 from pydrake.systems.framework import InputPort, LeafSystem, OutputPort
@@ -178,3 +180,27 @@ def test_the_diagrams_hold_every_leaf_system_of_the_package(leaf_systems):
     ours = {c for c in subclasses(LeafSystem) if c.__module__.startswith("drake_duallqr.")}
     seen = {type(s) for systems in leaf_systems.values() for s in systems}
     assert ours <= seen, sorted(c.__name__ for c in ours - seen)
+
+
+GETTER = re.compile(r"get_\w+_(input|output)_port")
+
+
+@pytest.mark.parametrize("station", [*STATIONS, "visualizer"])
+def test_port_methods_are_getters_that_give_one_of_the_systems_ports(leaf_systems, station):
+    """No other names for ports (such as ``get_input_port_measured`` or ``u_input(j)``),
+    and no getter left over from a port that is gone."""
+    wrong = []
+    for system in leaf_systems[station]:
+        own = {n for c in type(system).__mro__ if c.__module__.startswith("drake_duallqr.") for n in vars(c)}
+        for name in sorted(n for n in own if not n.startswith("_")):
+            if "port" not in name and not name.endswith(("_input", "_output")):
+                continue
+            match = GETTER.fullmatch(name)
+            if match is None:
+                wrong.append(f"{type(system).__name__}.{name}: not get_<name>_input_port / _output_port")
+                continue
+            getter = getattr(system, name)
+            port = getter(0) if inspect.signature(getter).parameters else getter()
+            if not (isinstance(port, KINDS[match.group(1)][0]) and port.get_system() is system):
+                wrong.append(f"{type(system).__name__}.{name}: gives no {match.group(1)} port of the system")
+    assert not wrong, wrong
