@@ -36,13 +36,20 @@ class ApplePoseSource(LeafSystem):
         self._stamp = self.DeclareDiscreteState(np.array([math.nan]))
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=offset, update=self._sample)
         xd = {self.xd_ticket()}
-        for name, group in (("x_WT", self._x_WT), ("age", self._age)):
-            self.DeclareVectorOutputPort(
-                name,
-                6 if name == "x_WT" else 1,
-                lambda c, o, group=group: o.set_value(c.get_discrete_state(group).get_value()),
-                prerequisites_of_calc=xd,
-            )
+        self._x_WT_port = self.DeclareVectorOutputPort(
+            "x_WT", 6, lambda c, o: o.set_value(c.get_discrete_state(self._x_WT).get_value()), prerequisites_of_calc=xd
+        )
+        self._age_port = self.DeclareVectorOutputPort(
+            "age", 1, lambda c, o: o.set_value(c.get_discrete_state(self._age).get_value()), prerequisites_of_calc=xd
+        )
+
+    # ------------------------------------------------------------------ ports
+
+    def get_x_WT_output_port(self):
+        return self._x_WT_port
+
+    def get_age_output_port(self):
+        return self._age_port
 
     def initialize(self, context, pose=None) -> None:
         """Start from ``pose`` (an ``ApplePose``), or from no pose at all."""

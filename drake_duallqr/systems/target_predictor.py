@@ -137,13 +137,13 @@ class TargetPredictor(LeafSystem):
 
     # ------------------------------------------------------------------ ports
 
-    def get_input_port_measured(self):
+    def get_x_WT_measured_input_port(self):
         return self._x_port
 
-    def get_output_port_predicted(self):
+    def get_x_WT_predicted_output_port(self):
         return self._pred_port
 
-    def get_output_port_frequency(self):
+    def get_frequency_output_port(self):
         return self._w_port
 
     @property
