@@ -75,10 +75,10 @@ def controller_diagram(station, controller):
     Returns (diagram, {input name: port}, u_W output port)."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from drake_duallqr.station import frame_lqr_gains
     from drake_duallqr.systems.combiner import PrecisionWeightedCombiner
     from drake_duallqr.systems.frame_lqr import FrameLqrController
     from drake_duallqr.systems.inf_lqr import InfLqrController
+    from drake_duallqr.wiring import frame_lqr_gains
 
     s = station.scenario
     b = DiagramBuilder()
@@ -159,7 +159,7 @@ def library_step(station, controller):
     from drake_duallqr.control.dare import infinite_horizon_control
     from drake_duallqr.control.task_frame import frame_control as frame
     from drake_duallqr.learning.product_gmr import product_gmr
-    from drake_duallqr.station import frame_lqr_gains
+    from drake_duallqr.wiring import frame_lqr_gains
 
     s = station.scenario
     if controller == "inf":

@@ -110,7 +110,7 @@ LAYERS = (
     ("models", "metrics", "suction"),
     ("learning", "control", "estimation", "kinematics"),
     ("systems", "reach", "plots", "scenario", "run_result", "drivers"),
-    ("scenes", "visualization"),
+    ("scenes", "visualization", "wiring"),
     ("station", "hardware_station"),
     ("experiments",),
     ("cli",),

@@ -311,3 +311,22 @@ def test_the_earlier_grasp_preset_is_one_set_of_flat_overrides():
     assert s.arm == ServoArm() and s.latency == Latency() and s.target == Pendulum(pivot="hinge", cup=CupParameters())
     with pytest.raises(ValueError, match="unknown cup 'soft'"):
         preset("grasp", cup="soft")
+
+
+def test_scenario_text_is_yaml_written_over_a_scenario():
+    base = preset("grasp")
+    s = base.with_yaml("{rho: 0.3, controller: inf, target: !Pendulum {pivot: hinge}}", "--scenario-text")
+    assert (s.rho, s.controller, s.target.pivot) == (0.3, "inf", "hinge")
+    # A variant's fields given are written over the preset's variant; the rest are kept.
+    assert s.target.cup == base.target.cup and s.target.release_angle_range_rad == base.target.release_angle_range_rad
+    assert s.arm == base.arm and s.latency == base.latency
+    # The same as the scenario file saying the same over its preset.
+    assert preset("paper").with_yaml("arm: !KinematicArm {ik_rate_hz: 30}").arm.ik_rate_hz == 30.0
+    for text, message in (
+        ("{rho: nan}", "--scenario-text: rho must be a finite number"),
+        ("{bogus: 1}", "--scenario-text: .*bogus"),
+        ("preset: grasp", "'preset' names the base"),
+        ("[1, 2]", "--scenario-text"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            base.with_yaml(text, "--scenario-text")

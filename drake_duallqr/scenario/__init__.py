@@ -311,6 +311,17 @@ class Scenario:
             raise FileNotFoundError(f"scenario file not found: {path}")
         return _load(path.read_text(), str(path))
 
+    def with_yaml(self, text: str, where: str = "scenario text") -> "Scenario":
+        """A validated copy with the YAML mapping ``text`` written over this scenario,
+        Drake's ``--scenario_text`` pattern (``examples/hardware_sim``): the one override
+        language, the same fields and variant tags as a scenario file, e.g.
+        ``{rho: 0.3, arm: !KinematicArm {ik_rate_hz: 30}}``. A ``preset`` key is refused
+        (the preset is the base this text is written over); errors are one ValueError
+        line naming ``where``."""
+        raw = read_mapping(text, where)
+        _check("preset" not in raw, f"{where}: 'preset' names the base of a scenario file; it cannot be overridden")
+        return _load(text, where, defaults=self)
+
     def to_yaml(self) -> str:
         """This scenario as YAML (every field, variants tagged); :meth:`from_yaml` reads it back."""
         from pydrake.common.yaml import yaml_dump_typed
