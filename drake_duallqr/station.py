@@ -161,7 +161,7 @@ class Station:
         self._frames = frames = add_task_frames(b, self.x_WS, x_WT_ctrl, s.extra_frames)
         u_W = add_controllers(b, s, self.model, self.n_control, frames, x_WE)
         self._adopt_controller(u_W)
-        self._cmd = add_pose_command(b, s, x_WE, u_W, station.GetInputPort("X_WE_desired"))
+        self._cmd = add_pose_command(b, s, x_WE, u_W, station.GetInputPort("X_WE_desired"), self.x_WS)
         logged = {
             "x_WE": x_WE,
             "x_WT": x_WT,
@@ -237,7 +237,6 @@ class Station:
         ctx = self.context
         ctx.SetTimeStateAndParametersFrom(self._default_context)
         self.scene.reset(ctx, run, osc)
-        self._cmd.set_initial_pose(self._cmd.GetMyMutableContextFromRoot(ctx), self.x_WS)
         if self._delay is not None:
             scene = self.scene.diagram
             x_WT0 = scene.GetOutputPort("x_WT").Eval(scene.GetMyContextFromRoot(ctx))

@@ -156,11 +156,13 @@ def add_controllers(builder, scenario: Scenario, model: TPGMM, n_control: int, t
     return comb.get_u_W_output_port()
 
 
-def add_pose_command(builder, scenario: Scenario, x_WE, u_W, X_WE_desired) -> PoseCommand:
+def add_pose_command(builder, scenario: Scenario, x_WE, u_W, X_WE_desired, initial_pose=(0.0,) * 6) -> PoseCommand:
     """PoseCommand (``x + dt u``, the arm's hold) from ``x_WE`` and ``u_W`` into the scene's
-    ``X_WE_desired`` input."""
+    ``X_WE_desired`` input, holding ``initial_pose`` (its default parameter) until the first
+    control instant."""
     cmd = builder.AddNamedSystem(
-        "pose_command", PoseCommand(scenario.control_rate_hz, scenario.compute_delay_s, scenario.arm.hold)
+        "pose_command",
+        PoseCommand(scenario.control_rate_hz, scenario.compute_delay_s, scenario.arm.hold, initial_pose),
     )
     builder.Connect(x_WE, cmd.get_x_WE_input_port())
     builder.Connect(u_W, cmd.get_u_W_input_port())

@@ -35,6 +35,9 @@ class PoseCommand(LeafSystem):
     step at ``t_k + d`` to see it (the scenes step it on a grid offset by ``d``): an IK
     stepping only at the control instants would get every command a whole period late.
 
+    Parameter: ``initial_pose`` (6), held until the first control instant; the
+    initialization event writes it into the state.
+
     Input ports:
         x_WE (6): measured tool pose in the world.
         u_W (6): combined command in the world.
@@ -50,7 +53,9 @@ class PoseCommand(LeafSystem):
     moves nothing: the last commanded pose is held, u is recorded as 0, n_held counts it.
     """
 
-    def __init__(self, rate_hz: float, compute_delay_s: float = 0.0, hold: str = "first_order"):
+    def __init__(
+        self, rate_hz: float, compute_delay_s: float = 0.0, hold: str = "first_order", initial_pose=(0.0,) * 6
+    ):
         super().__init__()
         if hold not in ("zero_order", "first_order"):
             raise ValueError(f"hold must be zero_order or first_order, got {hold!r}")
@@ -64,6 +69,13 @@ class PoseCommand(LeafSystem):
         self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
         self._u_W = self.DeclareVectorInputPort("u_W", 6)
         self._state = self.DeclareDiscreteState(STATE_SIZE)
+        # The pose held until the first control instant: a parameter, set into the state
+        # by the system's own initialization event (a run's reset writes only the parameter).
+        x0 = np.asarray(initial_pose, dtype=float)
+        if x0.shape != (6,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"initial_pose must be 6 finite numbers, got {initial_pose!r}")
+        self._initial_pose = self.DeclareNumericParameter(BasicVector(x0))
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0, update=self._update)
         # The zero-order hold issues a due command straight from its inputs (direct
         # feedthrough); the first-order hold reads its state only.
@@ -94,10 +106,20 @@ class PoseCommand(LeafSystem):
         return self._u_W_sampled
 
     def set_initial_pose(self, context, x_WE0):
-        """Hold ``x_WE0`` until the first control instant."""
+        """Hold ``x_WE0`` until the first control instant: the parameter, and the state as
+        the initialization event sets it (so it holds with or without ``Initialize()``)."""
         x = np.asarray(x_WE0, dtype=float)
+        context.get_mutable_numeric_parameter(self._initial_pose).set_value(x)
+        context.get_mutable_discrete_state(self._state).set_value(self._start_state(x))
+
+    def _start_state(self, x) -> np.ndarray:
         # t_k = -dt: the first control instant (t = 0) is due at once.
-        context.get_mutable_discrete_state(self._state).set_value(np.r_[x, x, -self._dt, np.zeros(6), 0.0, x, x])
+        return np.r_[x, x, -self._dt, np.zeros(6), 0.0, x, x]
+
+    def _initialize(self, context, discrete_state):
+        discrete_state.set_value(
+            self._state, self._start_state(context.get_numeric_parameter(self._initial_pose).get_value())
+        )
 
     def held_steps(self, context) -> int:
         """Control instants so far whose command was not finite (the last pose was held)."""
