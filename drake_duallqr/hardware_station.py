@@ -163,7 +163,6 @@ class ExecutionResult(RunResult):
     ``stop`` (the :class:`~drake_duallqr.drivers.stopping.StopReport` of the run's stop;
     None in a dry run) and ``interrupted`` (the signal's name, '' if none)."""
 
-    q: np.ndarray | None = None
     q_commanded: np.ndarray | None = None
     apple_age: np.ndarray | None = None
     commands: tuple = ()
@@ -315,10 +314,9 @@ class HardwareStation(Station):
             status = "late"
         else:
             status = base.status
-        fields.update(metrics=metrics, status=status)
+        fields.update(metrics=metrics, status=status, q=extra["q"])
         return ExecutionResult(
             **fields,
-            q=extra["q"],
             q_commanded=extra["q_commanded"],
             apple_age=age,
             commands=driver.commands(),

@@ -25,7 +25,7 @@ from drake_duallqr.learning.tpgmm import TPGMM, load_model
 from drake_duallqr.limits import MAX_CONTROL_STEPS
 from drake_duallqr.metrics import compute_metrics
 from drake_duallqr.poses import compose_pose, relative_pose
-from drake_duallqr.run_result import RunResult
+from drake_duallqr.run_result import STUCK_POSITION_M, RunResult
 from drake_duallqr.scenario import Run, Scenario, goal_pose, resolve_amplitude
 from drake_duallqr.scenes import Scene
 from drake_duallqr.systems.latency import initialize_delay
@@ -53,9 +53,6 @@ __all__ = [
     "run_key",
     "STUCK_POSITION_M",
 ]
-
-# IK tracking error above which a run is reported as stuck (the arm did not follow).
-STUCK_POSITION_M = 0.02
 
 
 # ------------------------------------------------------------------------- station
@@ -168,6 +165,7 @@ class Station:
             "x_WT_measured": x_WT_meas,
             "x_WE_desired": self._cmd.get_x_WE_desired_output_port(),
             "u_W": self._cmd.get_u_W_sampled_output_port(),
+            "q": station.GetOutputPort("q"),
             **{name: station.GetOutputPort(name) for name in scene.logged},
         }
         if s.log_reference:
@@ -306,6 +304,7 @@ class Station:
             reference,
             self.conventions.label,
             self.phase(run),
+            data["q"],
         )
 
     def _ik_error_max(self, t, x_WE_desired, x_WE) -> float:
