@@ -22,11 +22,11 @@ def assert_one_line_error(r):
 def test_demos_stats_json_meets_the_papers_fraction():
     r = run("demos", "--stats", "--json")
     assert r.returncode == 0, r.stderr
-    s = json.loads(r.stdout.strip().splitlines()[-1])
+    s = json.loads(r.stdout)  # one JSON document and nothing else: before, the table came first
     assert s["n_demos"] == 40 and s["n_samples"] > 40 * 96
     assert abs(s["fraction_within_limits"] - 0.88) <= 0.04
     assert set(s["mad"]) == {"x", "y", "z", "roll", "pitch", "yaw"}
-    assert "fraction within limits" in r.stdout
+    assert "fraction within limits" in run("demos", "--stats").stdout
 
 
 def test_generate_train_show(tmp_path):

@@ -65,8 +65,11 @@ def realtime_run(tmp_path_factory):
     # which is what this test holds it to, rather than to the host's speed.
     late = out["missed_fraction"] > 0.01
     assert (out["status"], r.returncode) == (("late", 3) if late else ("ok", 0)), r.stderr
+    said = r.stderr.splitlines()
     if late:
-        assert r.stderr.startswith("duallqr execute: warning: the 120 Hz loop missed ") and r.stderr.count("\n") == 1
+        assert said[0].startswith("duallqr execute: warning: the 120 Hz loop missed "), r.stderr
+        said = said[1:]
+    assert said == ["wrote run.parquet", "wrote commands.parquet", "wrote run.html"], r.stderr  # the notes
     return d, out, r
 
 

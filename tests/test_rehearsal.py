@@ -116,7 +116,7 @@ def test_duallqr_emulate_then_execute_grasps_as_the_docs_say(tmp_path):
         text=True,
     )
     try:
-        told = [emu.stdout.readline() for _ in range(4)]
+        told = [emu.stderr.readline() for _ in range(4)]  # what it serves: notes, on stderr
         assert told[3].strip() == f"duallqr execute --robot {host} --apple natnet:{host},apple", told
         r = subprocess.run(
             [sys.executable, "-m", "drake_duallqr.cli", *told[3].split()[1:], "--json"],
@@ -138,8 +138,8 @@ def test_duallqr_emulate_then_execute_grasps_as_the_docs_say(tmp_path):
         if emu.poll() is None:
             emu.kill()
             emu.wait()
-    assert emu.returncode == 0 and err == "", err
-    assert "controller: program running" in out and "emulators stopped by SIGTERM" in out
+    assert emu.returncode == 0 and out == "", out  # a server has no results
+    assert "controller: program running" in err and "emulators stopped by SIGTERM" in err
 
 
 @pytest.mark.parametrize(

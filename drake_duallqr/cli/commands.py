@@ -10,7 +10,16 @@ from __future__ import annotations
 import sys
 
 from drake_duallqr._paths import check_output_file
-from drake_duallqr.cli.common import Counted, Progress, UserError, conventions, print_json, switches, table
+from drake_duallqr.cli.common import (
+    Counted,
+    Progress,
+    UserError,
+    conventions,
+    print_json,
+    say,
+    switches,
+    table,
+)
 from drake_duallqr.conventions import PAPER
 from drake_duallqr.limits import MAX_EXTRA_FRAMES
 from drake_duallqr.protocol import REQUIRED_ACCURACY
@@ -66,31 +75,23 @@ def cmd_demos(args) -> int:
         except MissingExtraError as exc:
             raise UserError(str(exc)) from None
         D.write_demonstration_table(df, args.out)
-        if not args.quiet:
-            print(
-                f"wrote {df['demo'].nunique()} demonstrations from {len(args.from_bag)} bags to {args.out}",
-                file=sys.stderr,
-            )
+        say(args, f"wrote {df['demo'].nunique()} demonstrations from {len(args.from_bag)} bags to {args.out}")
     elif args.demos:
         df = D.read_demonstration_table(args.demos)
         if args.out:  # the set, validated, in another format or place
             D.write_demonstration_table(df, args.out)
-            if not args.quiet:
-                print(f"wrote the {df['demo'].nunique()} demonstrations of {args.demos} to {args.out}", file=sys.stderr)
+            say(args, f"wrote the {df['demo'].nunique()} demonstrations of {args.demos} to {args.out}")
     elif args.out:
         from drake_duallqr.learning.synthetic import generate_demonstrations
 
         df = generate_demonstrations(n_demos=args.n, seed=args.seed, rate_hz=args.rate)
         D.write_demonstration_table(df, args.out)
-        if not args.quiet:
-            print(f"wrote {args.n} demonstrations (seed {args.seed}) to {args.out}", file=sys.stderr)
+        say(args, f"wrote {args.n} demonstrations (seed {args.seed}) to {args.out}")
     else:
         df = D.read_demonstration_table(D.default_demonstrations_path())
     if args.stats or args.json or not args.out:
         stats = D.demonstration_statistics(df)
-        if args.json:
-            if args.stats:
-                print(_format_stats(stats))
+        if args.json:  # one JSON document and nothing else on stdout, --stats or not
             print_json(stats)
         else:
             print(_format_stats(stats))
@@ -139,12 +140,14 @@ def cmd_train(args) -> int:
             progress=lambda done, total, elapsed: bar(Counted(done, total, elapsed)),
             **fit,
         )
-        print(
-            table(
-                [[k, f"{bic:.1f}", f"{ll:.1f}", "*" if k == best else ""] for k, bic, ll, _ in rows],
-                ["K", "BIC", "log-likelihood", "best"],
+        selection = [{"n_components": k, "bic": bic, "log_likelihood": ll} for k, bic, ll, _ in rows]
+        if not args.json:  # with --json the table is in the one JSON document
+            print(
+                table(
+                    [[k, f"{bic:.1f}", f"{ll:.1f}", "*" if k == best else ""] for k, bic, ll, _ in rows],
+                    ["K", "BIC", "log-likelihood", "best"],
+                )
             )
-        )
         model = next(m for k, _, _, m in rows if k == best)
     else:
         model = fit_tpgmm(demos, **fit)
@@ -163,18 +166,21 @@ def cmd_train(args) -> int:
         "bic": model.bic(),
         **model.info,
     }
+    if args.select:
+        result["selection"] = selection
+    say(
+        args,
+        f"wrote {args.out}: K = {model.n_components}, {demos.n_demos} demonstrations x {model.n_steps} steps, "
+        f"log-likelihood {model.log_likelihood:.1f}, BIC {model.bic():.1f}, EM {'converged' if model.info.get('converged') else 'did not converge'} in {model.info.get('n_iter')} iterations; "
+        f"trained under the {trained.training_label} conventions ({switches(trained.training())})",
+    )
+    for pose in extra:
+        say(
+            args,
+            f"  extra frame (mean over demonstrations, in the start frame): simulate with --extra-frame={','.join(f'{v:g}' for v in pose)}",
+        )
     if args.json:
         print_json(result)
-    elif not args.quiet:
-        print(
-            f"wrote {args.out}: K = {model.n_components}, {demos.n_demos} demonstrations x {model.n_steps} steps, "
-            f"log-likelihood {model.log_likelihood:.1f}, BIC {model.bic():.1f}, EM {'converged' if model.info.get('converged') else 'did not converge'} in {model.info.get('n_iter')} iterations; "
-            f"trained under the {trained.training_label} conventions ({switches(trained.training())})"
-        )
-        for pose in extra:
-            print(
-                f"  extra frame (mean over demonstrations, in the start frame): simulate with --extra-frame={','.join(f'{v:g}' for v in pose)}"
-            )
     return 0
 
 
@@ -333,7 +339,7 @@ def cmd_simulate(args) -> int:
 
         meshcat = make_meshcat()
         if args.meshcat:
-            print(f"meshcat: {meshcat.web_url()}", file=sys.stderr)
+            say(args, f"meshcat: {meshcat.web_url()}")
     station = Station(scenario, model=model, meshcat=meshcat)
     if station.visualizer is not None:
         station.visualizer.StartRecording()
@@ -360,7 +366,7 @@ def cmd_simulate(args) -> int:
         print_json(summary)
     else:
         print(_format_run(summary))
-        for key in ("replay", "samples", "plot"):
-            if key in summary:
-                print(f"  wrote {summary[key]}")
+    for key in ("replay", "samples", "plot"):
+        if key in summary:
+            say(args, f"wrote {summary[key]}")
     return 0 if result.status == "ok" else 3

@@ -1,4 +1,9 @@
-"""What the commands share: the one-line error, printing, progress, the worker count."""
+"""What the commands share: the one-line error, printing, progress, the worker count.
+
+What goes where (docs/cli.md): results (tables, metrics, JSON) on stdout, through
+``print`` or :func:`print_json`; progress, notes (:func:`say`, :func:`note`) and
+warnings (:func:`warning`) on stderr. ``--quiet`` silences the progress and the notes.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +20,8 @@ __all__ = [
     "Counted",
     "workers",
     "note",
+    "say",
+    "warning",
     "conventions",
     "switches",
 ]
@@ -78,6 +85,17 @@ def note(args, text: str) -> None:
     """A note on stderr (not an error), unless ``--quiet``."""
     if not getattr(args, "quiet", False):
         print(f"duallqr {args.command}: note: {text}", file=sys.stderr)
+
+
+def say(args, text: str) -> None:
+    """A line of what the command did (``wrote ...``) or where to look, on stderr, unless ``--quiet``."""
+    if not getattr(args, "quiet", False):
+        print(text, file=sys.stderr, flush=True)
+
+
+def warning(args, text: str) -> None:
+    """A warning on stderr, ``--quiet`` or not: the command went on, but the user should know."""
+    print(f"duallqr {args.command}: warning: {text}", file=sys.stderr)
 
 
 def workers(args):

@@ -24,7 +24,7 @@ __all__ = ["add_core_parsers"]
 
 def add_core_parsers(sub, common) -> None:
     """demos, train, show and simulate on ``sub`` (the subparsers of :func:`.parser.build_parser`),
-    each with the options of ``common`` (--verbose)."""
+    each with the options of ``common`` (--verbose, --quiet)."""
     d = sub.add_parser("demos", parents=[common], help="generate synthetic demonstrations, or print a set's statistics")
     d.add_argument(
         "--out",
@@ -56,9 +56,10 @@ def add_core_parsers(sub, common) -> None:
         metavar="BASE",
         help="with --from-bag: the base frame (poses through /tf from BASE to --topic, or the frame_id a PoseStamped topic must have)",
     )
-    d.add_argument("--stats", action="store_true", help="print the set's statistics as a table")
-    d.add_argument("--json", action="store_true", help="print the statistics as one JSON object on the last line")
-    d.add_argument("--quiet", action="store_true", help="no progress or status messages")
+    d.add_argument(
+        "--stats", action="store_true", help="print the set's statistics as a table (the default without --out)"
+    )
+    d.add_argument("--json", action="store_true", help="print the statistics as one JSON document instead")
     d.set_defaults(func=cmd_demos)
 
     t = sub.add_parser("train", parents=[common], help="fit a TP-GMM to demonstrations and write a model file")
@@ -104,13 +105,16 @@ def add_core_parsers(sub, common) -> None:
         t,
         "train as the paper or as the authors' code did (frame transform, EM start, K, pairing); the model file records them",
     )
-    t.add_argument("--json", action="store_true")
-    t.add_argument("--quiet", action="store_true")
+    t.add_argument(
+        "--json",
+        action="store_true",
+        help="print the model's summary (and with --select, every K's BIC) as one JSON document",
+    )
     t.set_defaults(func=cmd_train)
 
     s = sub.add_parser("show", parents=[common], help="summarise a model file")
     s.add_argument("model", type=Path, nargs="?", help="model file (default the shipped model)")
-    s.add_argument("--json", action="store_true")
+    s.add_argument("--json", action="store_true", help="print the summary as one JSON document")
     s.set_defaults(func=cmd_show)
 
     m = sub.add_parser(
@@ -208,5 +212,5 @@ def add_core_parsers(sub, common) -> None:
     m.add_argument("--no-replay", action="store_true", help="do not write the replay (faster)")
     m.add_argument("--out", type=Path, help="write the 30 Hz samples to FILE.parquet")
     m.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
-    m.add_argument("--json", action="store_true", help="print the run's metrics as one JSON object on the last line")
+    m.add_argument("--json", action="store_true", help="print the run's metrics as one JSON document")
     m.set_defaults(func=cmd_simulate)

@@ -10,14 +10,18 @@ the apple (the same pendulum law and release time), so the emulated cup seals on
 
 Faults are injected at a time (``--fault NAME[:VALUE]@SECONDS``, seconds after start) or,
 on a terminal, by typing the fault's name and Enter while it runs.
+
+Everything it says (what it serves, the controller's events, why it stopped) is a note on
+stderr, silenced by ``--quiet``: a server has no results for stdout.
 """
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 
-from drake_duallqr.cli.common import UserError
+from drake_duallqr.cli.common import UserError, say
 
 __all__ = ["cmd_emulate"]
 
@@ -51,11 +55,10 @@ def cmd_emulate(args) -> int:
             cell.inject(spec)
         why, seconds = _serve(args, cell, faults)
         stats = cell.mocap.stats()
-    if not args.quiet:  # said once both have been stopped (leaving the block)
-        print(
-            f"emulators stopped {why}, {seconds:.1f} s after start ({stats['frames']} NatNet frames sent, {stats['connects']} NatNet connects)",
-            flush=True,
-        )
+    say(  # once both have been stopped (leaving the block)
+        args,
+        f"emulators stopped {why}, {seconds:.1f} s after start ({stats['frames']} NatNet frames sent, {stats['connects']} NatNet connects)",
+    )
     return 0
 
 
@@ -64,19 +67,19 @@ def _serve(args, cell, faults) -> tuple:
     from drake_duallqr.drivers.emulated_cell import MOCAP_FAULTS, ROBOT_FAULTS
 
     host = args.host
-    say = (lambda *a: None) if args.quiet else (lambda text: print(text, flush=True))
-    say(
+    tell = functools.partial(say, args)
+    tell(
         f"UR e-Series controller emulator on {host}: dashboard 29999, script 30001-30003, RTDE 30004 (no program runs until a client uploads its script)"
     )
-    say(
+    tell(
         f"OptiTrack Motive emulator (NatNet 3.1) on {host}: commands 1510, data 1511, rigid body 'apple' at 240 Hz (the pendulum, released at {args.release_angle:g} rad)"
     )
     for spec, at in faults:
-        say(f"fault {spec} scheduled" + ("" if at is None else f" at {at:g} s"))
-    say("rehearse in another terminal:")
-    say(f"  duallqr execute --robot {host} --apple natnet:{host},apple")
+        tell(f"fault {spec} scheduled" + ("" if at is None else f" at {at:g} s"))
+    tell("rehearse in another terminal:")
+    tell(f"  duallqr execute --robot {host} --apple natnet:{host},apple")
     tty = bool(sys.stdin) and sys.stdin.isatty()
-    say(
+    tell(
         (
             "type a fault's name and Enter to inject it now (" + ", ".join(ROBOT_FAULTS + MOCAP_FAULTS) + "); "
             if tty
@@ -93,12 +96,12 @@ def _serve(args, cell, faults) -> tuple:
             if line:
                 try:
                     cell.inject(line, now=True)
-                    say(f"injected {line}")
+                    tell(f"injected {line}")
                 except ValueError as exc:
-                    say(f"not injected: {exc}")
+                    tell(f"not injected: {exc}")
             for t, text in cell.ur.state().get("events", []):  # the controller's last few, each printed once
                 if t > seen:
-                    say(f"[{t:8.3f} s] controller: {text}")
+                    tell(f"[{t:8.3f} s] controller: {text}")
                     seen = t
     except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP: how a server is meant to end
         from drake_duallqr import _interrupt

@@ -30,7 +30,7 @@ __all__ = ["add_experiment_parsers"]
 
 def add_experiment_parsers(sub, common) -> None:
     """sweep, grasp, ablation, beyond, sensitivity, attribution and report on ``sub`` (the
-    subparsers of :func:`.parser.build_parser`), each with the options of ``common`` (--verbose)."""
+    subparsers of :func:`.parser.build_parser`), each with the options of ``common`` (--verbose, --quiet)."""
     w = sub.add_parser(
         "sweep", parents=[common], help="run the paper's simulation factorial (resumable Parquet dataset)"
     )
@@ -69,8 +69,9 @@ def add_experiment_parsers(sub, common) -> None:
         help="add a second oscillation axis to every run",
     )
     w.add_argument("--amplitude2", choices=["low", "medium", "high"], default=None, help="level of the second axis")
-    w.add_argument("--json", action="store_true")
-    w.add_argument("--quiet", action="store_true")
+    w.add_argument(
+        "--json", action="store_true", help="print the sweep's summary (runs, time, not ok) as one JSON document"
+    )
     w.set_defaults(func=cmd_sweep)
 
     g = sub.add_parser(
@@ -89,8 +90,7 @@ def add_experiment_parsers(sub, common) -> None:
         help="chain: motion capture (2 frames at 240 Hz) + UR's servoJ filter, the preset (default); lumped: one 45 ms delay + the 30 ms first-order servo",
     )
     _add_executor_args(g)
-    g.add_argument("--json", action="store_true")
-    g.add_argument("--quiet", action="store_true")
+    g.add_argument("--json", action="store_true", help="print the experiment's summary as one JSON document")
     g.set_defaults(func=cmd_grasp)
 
     from drake_duallqr.experiments.ablation import VARIANTS  # names only: no pydrake
@@ -116,7 +116,6 @@ def add_experiment_parsers(sub, common) -> None:
         help="run only this variant (repeatable; quote the name): " + "; ".join(VARIANTS),
     )
     _add_executor_args(a)
-    a.add_argument("--quiet", action="store_true")
     a.set_defaults(func=cmd_ablation)
 
     b = sub.add_parser(
@@ -132,7 +131,6 @@ def add_experiment_parsers(sub, common) -> None:
         help="output directory for latency_paper.parquet and latency_grasp.parquet (default results/beyond)",
     )
     _add_executor_args(b)
-    b.add_argument("--quiet", action="store_true")
     b.set_defaults(func=cmd_beyond)
 
     v = sub.add_parser(
@@ -148,7 +146,6 @@ def add_experiment_parsers(sub, common) -> None:
         help="output directory for models/, cells.parquet, runs.parquet and sensitivity.md (default results/sensitivity)",
     )
     _add_executor_args(v)
-    v.add_argument("--quiet", action="store_true")
     v.set_defaults(func=cmd_sensitivity)
 
     at = sub.add_parser(
@@ -189,7 +186,6 @@ def add_experiment_parsers(sub, common) -> None:
         "and write OUT/em_seeds.md: the spread of each gap over the seeds (instead of Table 1)",
     )
     _add_executor_args(at)
-    at.add_argument("--quiet", action="store_true")
     at.set_defaults(func=cmd_attribution)
 
     r = sub.add_parser(
@@ -223,5 +219,9 @@ def add_experiment_parsers(sub, common) -> None:
         action="store_true",
         help="report a sweep that has not finished (refused otherwise: its tables would lack runs)",
     )
-    r.add_argument("--json", action="store_true")
+    r.add_argument(
+        "--json",
+        action="store_true",
+        help="print the report's summary (chosen rho, claims, files) as one JSON document",
+    )
     r.set_defaults(func=cmd_report)

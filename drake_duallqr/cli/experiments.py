@@ -7,11 +7,10 @@ created with its parents), runs through the one runner, and prints.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from drake_duallqr._paths import check_output_dir
-from drake_duallqr.cli.common import Progress, UserError, conventions, note, print_json, table, workers
+from drake_duallqr.cli.common import Progress, UserError, conventions, note, print_json, say, table, workers
 
 __all__ = ["cmd_sweep", "cmd_grasp", "cmd_ablation", "cmd_beyond", "cmd_sensitivity", "cmd_attribution", "cmd_report"]
 
@@ -54,8 +53,7 @@ def cmd_sweep(args) -> int:
     out = _out_dir(args, Path("results") / (args.preset + (f"-{key}" if key else "")))
     check_sweep(spec, out)  # refused before the first line is printed
     n = workers(args)
-    if not args.quiet:
-        print(f"sweep '{args.preset}': {spec.n_runs} runs -> {out}", file=sys.stderr)
+    say(args, f"sweep '{args.preset}': {spec.n_runs} runs -> {out}")
     summary = run_sweep(
         spec,
         out,
@@ -68,16 +66,15 @@ def cmd_sweep(args) -> int:
         note(args, summary["note"].removeprefix("note: "))
     if args.json:
         print_json(summary)
-    elif not args.quiet:
-        print(
-            f"{summary['ran']} runs in {summary['wall_time_s']:.1f} s ({summary['skipped']} already done, {summary['not_ok']} not ok); results in {summary['out']}"
-        )
+    say(
+        args,
+        f"{summary['ran']} runs in {summary['wall_time_s']:.1f} s ({summary['skipped']} already done, {summary['not_ok']} not ok); results in {summary['out']}",
+    )
     return 0
 
 
 def cmd_grasp(args) -> int:
     from drake_duallqr.experiments.grasp import GRASP_RHOS, check_options, run_grasp
-    from drake_duallqr.experiments.paper_results import GRASP as PAPER
 
     rhos = check_options(args.rho or GRASP_RHOS, args.trials, args.controller, str(args.model or ""))
     out = _out_dir(args, Path("results/grasp"))
@@ -95,7 +92,15 @@ def cmd_grasp(args) -> int:
     )
     if args.json:
         print_json(summary)
-        return 0
+    else:
+        _print_grasp(summary)
+    say(args, f"wrote {summary['trials_file']} and {len(summary['figures'])} figures in {out}")
+    return 0
+
+
+def _print_grasp(summary: dict) -> None:
+    """The grasp experiment's table, success rate and failures beside the paper's."""
+    from drake_duallqr.experiments.paper_results import GRASP as PAPER
 
     def num(v, f):
         return "-" if v is None or v != v else format(v, f)
@@ -128,8 +133,6 @@ def cmd_grasp(args) -> int:
         print(
             f"failed: rho {f['rho']:g} trial {f['trial']}: {f['failure']} ({num(f['contacts'], '.0f')} contacts, {num(f['bounces'], '.0f')} bounces)"
         )
-    print(f"wrote {summary['trials_file']} and {len(summary['figures'])} figures in {out}")
-    return 0
 
 
 def cmd_ablation(args) -> int:
@@ -165,11 +168,7 @@ def cmd_sensitivity(args) -> int:
     from drake_duallqr.experiments.sensitivity_cells import grid
 
     out = _out_dir(args, Path("results/sensitivity"), "OUT")
-    if not args.quiet:
-        print(
-            f"sensitivity: training {len(grid())} models (K and seed as the shipped model's), then DualLQR runs",
-            file=sys.stderr,
-        )
+    say(args, f"sensitivity: training {len(grid())} models (K and seed as the shipped model's), then DualLQR runs")
     summary, _ = run_sensitivity(
         out, workers=workers(args), scheduler=args.scheduler, progress=Progress("sensitivity", args.quiet)
     )
@@ -198,8 +197,7 @@ def cmd_attribution(args) -> int:
             train_progress=Progress("attribution: training", args.quiet),
         )
         print(em_seed_markdown(summaries), end="")
-        if not args.quiet:
-            print(f"wrote {out / 'em_seeds.md'} and {out / 'em_seeds.parquet'}", file=sys.stderr)
+        say(args, f"wrote {out / 'em_seeds.md'} and {out / 'em_seeds.parquet'}")
         return 0
     summary, _ = run_attribution(
         out,
@@ -211,10 +209,7 @@ def cmd_attribution(args) -> int:
     )
     written = write_table1(out, args.paper, args.authors)
     print(attribution_markdown(summary), end="")
-    if not args.quiet:
-        print(
-            f"wrote {out / 'attribution.md'} and " + ", ".join(Path(f).name for f in written["files"]), file=sys.stderr
-        )
+    say(args, f"wrote {out / 'attribution.md'} and " + ", ".join(Path(f).name for f in written["files"]))
     return 0
 
 
@@ -229,7 +224,5 @@ def cmd_report(args) -> int:
         print_json(summary)
     else:
         print("chosen rho: " + ", ".join(f"{m} {r:g}" for m, r in summary["chosen_rho"].items()))
-        print(f"wrote the report to {out}:")
-        for name in sorted(summary["files"]):
-            print(f"  {name}")
+    say(args, f"wrote the report to {out}: " + ", ".join(sorted(summary["files"])))
     return 0

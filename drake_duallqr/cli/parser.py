@@ -13,6 +13,7 @@ import argparse
 
 from drake_duallqr.cli.core_parsers import add_core_parsers
 from drake_duallqr.cli.experiment_parsers import add_experiment_parsers
+from drake_duallqr.cli.help import OUTPUT, OUTPUT_RULES
 from drake_duallqr.cli.robot_parsers import add_robot_parsers
 
 __all__ = ["build_parser", "cli_reference"]
@@ -45,13 +46,16 @@ def build_parser() -> argparse.ArgumentParser:
         prog="duallqr",
         description="DualLQR: learning from demonstration for grasping oscillating apples, in Drake.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog=EXIT_STATUSES,
+        epilog=OUTPUT + "\n\n" + EXIT_STATUSES,
     )
     p.add_argument("--version", action="version", version="%(prog)s " + __import__("drake_duallqr").__version__)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--verbose", action="store_true", help="keep Drake's log lines and numpy's warnings on stderr")
+    common.add_argument(
+        "--quiet", action="store_true", help="no progress or notes on stderr (results, warnings and errors still show)"
+    )
 
     add_core_parsers(sub, common)
     add_robot_parsers(sub, common)
@@ -76,6 +80,8 @@ def cli_reference() -> str:
             "```",
             parser.format_help().rstrip(),
             "```",
+            "",
+            OUTPUT_RULES,
         ]
         for name, p in sub.choices.items():
             parts += ["", f"## duallqr {name}", "", "```", p.format_help().rstrip(), "```"]

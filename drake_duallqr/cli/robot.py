@@ -6,12 +6,10 @@ file that cannot be written.
 
 from __future__ import annotations
 
-import sys
-
 from drake_duallqr._atomic import write_parquet
 from drake_duallqr._paths import check_output_file, quote
 from drake_duallqr.cli.commands import PLOT_SUFFIXES
-from drake_duallqr.cli.common import EXIT_STOP_UNCONFIRMED, Interrupted, UserError, print_json
+from drake_duallqr.cli.common import EXIT_STOP_UNCONFIRMED, Interrupted, UserError, print_json, say, warning
 from drake_duallqr.protocol import REQUIRED_ACCURACY
 
 __all__ = ["cmd_execute"]
@@ -136,12 +134,13 @@ def cmd_execute(args) -> int:
         print_json(summary)
     else:
         print(_format_execution(summary))
-        for path in written.values():
-            print(f"  wrote {path}")
-    return _outcome(result, list(written.values()))
+    status = _outcome(args, result, list(written.values()))  # a fault's one line names the files itself
+    for path in written.values():
+        say(args, f"wrote {path}")
+    return status
 
 
-def _outcome(result, written: list) -> int:
+def _outcome(args, result, written: list) -> int:
     """The exit status, and the one stderr line of a run that did not end ``ok``. What
     the line says of the arm comes from the stop's readings, never from a command sent."""
     from drake_duallqr.hardware_station import MAX_MISSED_FRACTION
@@ -158,10 +157,10 @@ def _outcome(result, written: list) -> int:
         raise UserError(f"{result.fault} ({seen}){kept}")
     if result.status == "late":
         m = result.metrics
-        print(
-            f"duallqr execute: warning: the {result.scenario.control_rate_hz:g} Hz loop missed {m['missed_periods']} of {m['ticks']} periods "
+        warning(
+            args,
+            f"the {result.scenario.control_rate_hz:g} Hz loop missed {m['missed_periods']} of {m['ticks']} periods "
             f"({m['missed_fraction']:.1%} > {MAX_MISSED_FRACTION:.0%}; send jitter p99 {m['send_jitter_p99_ms']:.1f} ms): status late, "
             "this host did not hold real time (docs/performance.md)",
-            file=sys.stderr,
         )
     return 0 if result.status == "ok" else 3

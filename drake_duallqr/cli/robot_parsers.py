@@ -14,7 +14,7 @@ __all__ = ["add_robot_parsers"]
 
 def add_robot_parsers(sub, common) -> None:
     """execute and emulate on ``sub`` (the subparsers of :func:`.parser.build_parser`), each
-    with the options of ``common`` (--verbose)."""
+    with the options of ``common`` (--verbose, --quiet)."""
     x = sub.add_parser(
         "execute",
         parents=[common],
@@ -102,7 +102,7 @@ def add_robot_parsers(sub, common) -> None:
     x.add_argument("--commands", type=Path, help="write every tick's command (t, action, q0..q5) to FILE.parquet")
     x.add_argument("--record", type=Path, help="write a self-contained Meshcat replay of the run to FILE.html")
     x.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
-    x.add_argument("--json", action="store_true", help="print the run's metrics as one JSON object on the last line")
+    x.add_argument("--json", action="store_true", help="print the run's metrics as one JSON document")
     x.set_defaults(func=cmd_execute)
 
     e = sub.add_parser(
@@ -137,5 +137,4 @@ def add_robot_parsers(sub, common) -> None:
         "dashboard_refuse, servoj_delay:S, clear (the controller); stall[:S], lose_body[:S], missing_body[:S], late:S, out_of_order[:S], "
         "drop_command[:S], drop_modeldef[:S] (the motion capture)",
     )
-    e.add_argument("--quiet", action="store_true", help="print nothing while serving")
     e.set_defaults(func=cmd_emulate)

@@ -52,9 +52,13 @@ def test_a_bogus_mplbackend_is_refused_by_report_before_it_writes(tmp_path):
     assert not (tmp_path / "rep").exists()
 
 
+#: What ``simulate --plot p.png`` says on stderr: its notes (docs/cli.md), nothing else.
+WROTE = "wrote replay.html\nwrote p.png\n"
+
+
 def test_mplbackend_agg_or_unset_still_plots(tmp_path):
     r = _run(["simulate", "--plot", "p.png"], {"MPLBACKEND": "agg"}, cwd=tmp_path)
-    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert r.returncode == 0 and r.stderr == WROTE, r.stderr  # the notes only
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -133,7 +137,7 @@ def test_a_read_only_home_adds_no_matplotlib_warning(tmp_path, read_only_dir):
         {"HOME": str(read_only_dir), "MPLCONFIGDIR": None, "XDG_CONFIG_HOME": None, "XDG_CACHE_HOME": None},
         cwd=tmp_path,
     )
-    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert r.returncode == 0 and r.stderr == WROTE, r.stderr  # the notes only
     assert (tmp_path / "p.png").is_file()
     assert hashlib.sha256((read_only_dir / "kept.txt").read_bytes()).hexdigest() == before
     leftovers = [p for p in os.listdir("/tmp") if p.startswith("duallqr-matplotlib-")]
@@ -152,4 +156,4 @@ def test_a_read_only_cache_directory_alone_adds_no_warning_either(tmp_path, read
     r = _run(["report", "--help"], env, cwd=tmp_path)  # no figure: matplotlib is not even loaded
     assert r.returncode == 0 and r.stderr == ""
     r = _run(["simulate", "--plot", "p.png"], env, cwd=tmp_path)
-    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert r.returncode == 0 and r.stderr == WROTE, r.stderr

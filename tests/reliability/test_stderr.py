@@ -36,7 +36,7 @@ def test_a_refused_simulate_starts_no_meshcat_and_prints_one_line(tmp_path):
 def test_a_simulate_that_works_prints_no_drake_log_line(tmp_path):
     r = _run("simulate", "--axis", "none", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert r.stderr == "" and (tmp_path / "replay.html").is_file()
+    assert r.stderr == "wrote replay.html\n" and (tmp_path / "replay.html").is_file()  # the note only
 
 
 def test_drake_ik_warnings_stay_off_stderr_unless_verbose(tmp_path):

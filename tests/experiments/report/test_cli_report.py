@@ -17,17 +17,16 @@ def run(capsys, *args):
 def test_report_writes_beside_the_data_and_keeps_the_dataset(capsys, results_dir):
     rc, out, err = run(capsys, results_dir)
     assert rc == 0, err
-    lines = out.splitlines()
-    assert lines[0] == "chosen rho: dual 0, inf 0, single -0.3"
-    assert lines[1] == f"wrote the report to {results_dir / '_report'}:"
-    assert "  table1.tex" in lines and "  summary.json" in lines
+    assert out == "chosen rho: dual 0, inf 0, single -0.3\n"  # the result; what was written is a note on stderr
+    assert err.startswith(f"wrote the report to {results_dir / '_report'}: ") and err.count("\n") == 1
+    assert "table1.tex" in err and "summary.json" in err
     assert len(pd.read_parquet(results_dir)) == 570
 
 
 def test_rotation_metric_spelling_of_the_old_entry_point_and_json(capsys, results_dir, tmp_path):
     rc, out, err = run(capsys, results_dir, "--out", tmp_path / "rep", "--rotation-metric", "rotation_chord", "--json")
     assert rc == 0, err
-    summary = json.loads(out.strip().splitlines()[-1])
+    summary = json.loads(out)
     assert summary["rotation_metric"] == "rotation_chord" and summary["chosen_rho"]["single"] == -0.3
     assert (tmp_path / "rep" / "table1.md").is_file()
 
