@@ -94,3 +94,21 @@ def test_notes_go_to_stderr_and_quiet_silences_them(small):
     assert r.stderr == "wrote s.parquet\n"
     r = run("simulate", "--model", "m.npz", "--axis", "none", "--no-replay", "--out", "s.parquet", "--quiet", cwd=small)
     assert r.returncode == 0 and "final-approach accuracy" in r.stdout and r.stderr == ""
+
+
+def test_select_warns_when_k_is_at_an_end_of_the_range(small):
+    """4 demonstrations of 30 samples: the BIC falls from K = 2 to 3, so 3 of 2..3 is the
+    top end; the warning shows with --quiet too."""
+    args = ["train", "--demos", "d.csv", "--samples", "30", "--select", "--k-min", "2", "--k-max", "3", "--quiet"]
+    r = run(*args, "--out", "w.npz", cwd=small)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == (
+        "duallqr train: warning: --select chose K = 3, the largest K searched (2..3): "
+        "a larger K may have a lower BIC; raise --k-max\n"
+    )
+    assert "BIC" in r.stdout and r.stdout.count("*") == 1  # the table is still the result
+    r = run(*args[:-5], "--k-min", "3", "--k-max", "5", "--quiet", "--json", "--out", "w5.npz", cwd=small)
+    doc = json.loads(r.stdout)
+    best = min(doc["selection"], key=lambda row: row["bic"])["n_components"]
+    assert doc["n_components"] == best and [row["n_components"] for row in doc["selection"]] == [3, 4, 5]
+    assert ("warning" in r.stderr) == (best in (3, 5)), r.stderr

@@ -19,6 +19,7 @@ from drake_duallqr.cli.common import (
     say,
     switches,
     table,
+    warning,
 )
 from drake_duallqr.conventions import PAPER
 from drake_duallqr.limits import MAX_EXTRA_FRAMES
@@ -148,6 +149,7 @@ def cmd_train(args) -> int:
                     ["K", "BIC", "log-likelihood", "best"],
                 )
             )
+        _warn_at_an_end(args, best)
         model = next(m for k, _, _, m in rows if k == best)
     else:
         model = fit_tpgmm(demos, **fit)
@@ -182,6 +184,25 @@ def cmd_train(args) -> int:
     if args.json:
         print_json(result)
     return 0
+
+
+def _warn_at_an_end(args, best: int) -> None:
+    """The one warning of ``train --select`` whose K is at an end of the range searched: the
+    BIC may still fall beyond it (1 is no end: there is no smaller K)."""
+    if args.k_min == args.k_max:  # one K: nothing was chosen
+        return
+    if best == args.k_max:
+        warning(
+            args,
+            f"--select chose K = {best}, the largest K searched ({args.k_min}..{args.k_max}): a larger K may "
+            "have a lower BIC; raise --k-max",
+        )
+    elif best == args.k_min and best > 1:
+        warning(
+            args,
+            f"--select chose K = {best}, the smallest K searched ({args.k_min}..{args.k_max}): a smaller K may "
+            "have a lower BIC; lower --k-min",
+        )
 
 
 # --------------------------------------------------------------------------- show
