@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from drake_duallqr.cli.commands import cmd_demos, cmd_show, cmd_simulate, cmd_train
+from drake_duallqr.cli.help import add_command
 from drake_duallqr.cli.options import (
     _add_convention_args,
     _amplitude_arg,
@@ -25,13 +26,32 @@ __all__ = ["add_core_parsers"]
 def add_core_parsers(sub, common) -> None:
     """demos, train, show and simulate on ``sub`` (the subparsers of :func:`.parser.build_parser`),
     each with the options of ``common`` (--verbose, --quiet)."""
-    d = sub.add_parser("demos", parents=[common], help="generate synthetic demonstrations, or print a set's statistics")
+    d = add_command(
+        sub,
+        "demos",
+        common,
+        help="generate synthetic demonstrations, or print a set's statistics",
+        description="Print the statistics of a demonstration set (the shipped one, or --demos FILE): its "
+        "accuracy against the paper's limits, the spread of the final approach, durations and path lengths. "
+        "With --out, write a set instead: synthetic demonstrations, --demos FILE converted, or rosbag2 "
+        "recordings (--from-bag) turned into a demonstration table (docs/own_demonstrations.md).",
+        examples="""
+            # the shipped demonstrations' statistics, as a table, then as one JSON document
+            duallqr demos
+            duallqr demos --json | python -m json.tool
+            # generate 10 synthetic demonstrations
+            duallqr demos --n 10 --seed 1 --out demos.csv
+            # recorded rosbag2 files, one per demonstration (needs the ros extra)
+            duallqr demos --from-bag run01 run02 --topic /tool_pose --out mine.parquet
+        """,
+    )
     d.add_argument(
         "--out",
         type=Path,
+        metavar="FILE",
         help="write a generated set (or, with --demos, that set; with --from-bag, the bags' demonstrations) to FILE (.csv or .parquet); never one of the inputs",
     )
-    d.add_argument("--demos", type=Path, help="statistics of this file instead of the shipped set")
+    d.add_argument("--demos", type=Path, metavar="FILE", help="statistics of this file instead of the shipped set")
     d.add_argument("--n", type=_positive_int, default=40, help="number of demonstrations to generate (default 40)")
     d.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     d.add_argument(
@@ -62,18 +82,46 @@ def add_core_parsers(sub, common) -> None:
     d.add_argument("--json", action="store_true", help="print the statistics as one JSON document instead")
     d.set_defaults(func=cmd_demos)
 
-    t = sub.add_parser("train", parents=[common], help="fit a TP-GMM to demonstrations and write a model file")
-    t.add_argument("--demos", type=Path, help="demonstration file (.csv or .parquet; default the shipped set)")
+    t = add_command(
+        sub,
+        "train",
+        common,
+        help="fit a TP-GMM to demonstrations and write a model file",
+        description="Fit a task-parameterised Gaussian mixture (TP-GMM) to demonstrations (the shipped set, "
+        "or --demos FILE) and write it as a model file for simulate, execute and the studies. With --select, "
+        "the number of components K is chosen by BIC (the table on stdout; a warning when K is at an end of "
+        "the range searched). The model file records the conventions it was trained under.",
+        examples="""
+            # the paper's model (K = 6) from the shipped demonstrations
+            duallqr train --out model.npz
+            # your own demonstrations, K chosen by BIC over 2..8 (a warning if it is 2 or 8)
+            duallqr train --demos demos.csv --select --k-max 8 --out mine.npz
+            # as the authors' code trained it (their EM start, K = 5, pairing)
+            duallqr train --conventions authors --out authors.npz
+        """,
+    )
+    t.add_argument(
+        "--demos", type=Path, metavar="FILE", help="demonstration file (.csv or .parquet; default the shipped set)"
+    )
     t.add_argument(
         "--components",
         "-K",
         type=_positive_int,
+        metavar="K",
         default=None,
         help="number of Gaussian components (default: the conventions' n_components, 6 for paper, 5 for authors)",
     )
     t.add_argument("--select", action="store_true", help="choose K by BIC over --k-min..--k-max")
-    t.add_argument("--k-min", type=_positive_int, default=2)
-    t.add_argument("--k-max", type=_positive_int, default=12)
+    t.add_argument(
+        "--k-min", type=_positive_int, default=2, metavar="K", help="with --select: the smallest K tried (default 2)"
+    )
+    t.add_argument(
+        "--k-max",
+        type=_positive_int,
+        metavar="K",
+        default=12,
+        help="with --select: the largest K tried (default 12; at most half of --samples)",
+    )
     t.add_argument(
         "--via-frame",
         type=_finite_float,
@@ -84,6 +132,7 @@ def add_core_parsers(sub, common) -> None:
     t.add_argument(
         "--samples",
         type=_positive_int,
+        metavar="N",
         default=96,
         help="resampled length N of each demonstration (default 96: 16 s at 6 Hz)",
     )
@@ -94,10 +143,11 @@ def add_core_parsers(sub, common) -> None:
         help="model steps per second at execution (default 6); --samples / --rate is the task's duration, at most 600 s",
     )
     t.add_argument("--reg", type=_reg, default=1e-8, help="covariance regularisation (default 1e-8)")
-    t.add_argument("--seed", type=_seed, default=0)
+    t.add_argument("--seed", type=_seed, default=0, help="random seed of EM's start (default 0)")
     t.add_argument(
         "--out",
         type=Path,
+        metavar="FILE",
         default=Path("model.npz"),
         help="model file to write (.npz; default model.npz); never the --demos file",
     )
@@ -112,13 +162,45 @@ def add_core_parsers(sub, common) -> None:
     )
     t.set_defaults(func=cmd_train)
 
-    s = sub.add_parser("show", parents=[common], help="summarise a model file")
-    s.add_argument("model", type=Path, nargs="?", help="model file (default the shipped model)")
+    s = add_command(
+        sub,
+        "show",
+        common,
+        help="summarise a model file",
+        description="Summarise a model file: K, frames, steps and rate, log-likelihood and BIC, the "
+        "conventions it was trained under, the components' weights and times, and the spread of the "
+        "trajectory it reproduces (GMR) at the start and the end of the task.",
+        examples="""
+            # the shipped model
+            duallqr show
+            # a model you trained, as one JSON document
+            duallqr show model.npz --json
+        """,
+    )
+    s.add_argument("model", type=Path, nargs="?", metavar="MODEL", help="model file (default the shipped model)")
     s.add_argument("--json", action="store_true", help="print the summary as one JSON document")
     s.set_defaults(func=cmd_show)
 
-    m = sub.add_parser(
-        "simulate", parents=[common], help="run one scenario in Drake; print metrics, write a Meshcat replay"
+    m = add_command(
+        sub,
+        "simulate",
+        common,
+        help="run one scenario in Drake; print metrics, write a Meshcat replay",
+        description="Run one approach in Drake: a UR5e driven by DualLQR, InfLQR or Single LQR towards an "
+        "apple that oscillates (--axis, --amplitude, --frequency). Prints the final-approach accuracy, the "
+        "distance travelled and, with the grasp preset, whether the suction cup sealed; writes a "
+        "self-contained Meshcat replay (replay.html, open it in a browser) unless --no-replay. Exit status "
+        "3 when the run did not end ok.",
+        examples="""
+            # DualLQR against the apple swinging along x at high amplitude; writes replay.html
+            duallqr simulate
+            # InfLQR at rho = -1 against a pitch oscillation, a plot instead of the replay
+            duallqr simulate --controller inf --rho -1 --axis pitch --amplitude medium --no-replay --plot approach.png
+            # the grasp preset (dynamic arm, motion-capture delay, suction cup), as one JSON document
+            duallqr simulate --preset grasp --no-replay --json
+            # your own model
+            duallqr simulate --model model.npz
+        """,
     )
     m.add_argument(
         "--controller",
@@ -186,7 +268,7 @@ def add_core_parsers(sub, common) -> None:
     m.add_argument(
         "--latency", type=_nonnegative_float, default=None, help="target-measurement latency, s (preset default)"
     )
-    m.add_argument("--model", type=Path, help="model file (default the shipped model)")
+    m.add_argument("--model", type=Path, metavar="FILE", help="model file (default the shipped model)")
     m.add_argument(
         "--extra-frame",
         type=_goal_arg,
@@ -200,17 +282,19 @@ def add_core_parsers(sub, common) -> None:
     m.add_argument(
         "--config",
         type=Path,
+        metavar="FILE",
         help="scenario YAML (fields of drake_duallqr.scenario.Scenario); options given here override it",
     )
     m.add_argument("--meshcat", action="store_true", help="serve Meshcat live on localhost and run in real time")
     m.add_argument(
         "--record",
         type=Path,
+        metavar="FILE",
         default=Path("replay.html"),
         help="self-contained Meshcat replay to write (default replay.html)",
     )
     m.add_argument("--no-replay", action="store_true", help="do not write the replay (faster)")
-    m.add_argument("--out", type=Path, help="write the 30 Hz samples to FILE.parquet")
-    m.add_argument("--plot", type=Path, help="write the X/Y-against-time approach plot to FILE.png")
+    m.add_argument("--out", type=Path, metavar="FILE", help="write the 30 Hz samples to FILE.parquet")
+    m.add_argument("--plot", type=Path, metavar="FILE", help="write the X/Y-against-time approach plot to FILE.png")
     m.add_argument("--json", action="store_true", help="print the run's metrics as one JSON document")
     m.set_defaults(func=cmd_simulate)

@@ -220,8 +220,12 @@ def _add_executor_args(p) -> None:
         "--workers",
         type=_positive_int,
         default=None,
+        metavar="N",
         help="local worker processes (default and at most: the usable cores)",
     )
     p.add_argument(
-        "--scheduler", default=None, help="run on a Dask cluster: tcp://HOST:PORT, or 'local' for a local cluster"
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a Dask cluster: tcp://HOST:PORT, or 'local' for a local cluster",
     )

@@ -4,7 +4,9 @@ Each group of commands adds its own parsers: :mod:`drake_duallqr.cli.core_parser
 (demos, train, show, simulate), :mod:`drake_duallqr.cli.robot_parsers` (execute,
 emulate) and :mod:`drake_duallqr.cli.experiment_parsers` (sweep, grasp, ablation,
 beyond, sensitivity, attribution, report); their option value types, and the options
-several commands share, are in :mod:`drake_duallqr.cli.options`.
+several commands share, are in :mod:`drake_duallqr.cli.options`; the help's layout (the
+two groups of commands, each command's description and examples) is
+:mod:`drake_duallqr.cli.help`'s.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import argparse
 
 from drake_duallqr.cli.core_parsers import add_core_parsers
 from drake_duallqr.cli.experiment_parsers import add_experiment_parsers
-from drake_duallqr.cli.help import OUTPUT, OUTPUT_RULES
+from drake_duallqr.cli.help import OUTPUT, OUTPUT_RULES, HelpFormatter, group_commands
 from drake_duallqr.cli.robot_parsers import add_robot_parsers
 
 __all__ = ["build_parser", "cli_reference"]
@@ -41,12 +43,24 @@ EXIT_STATUSES = """exit status:
   141  the reader of stdout went away (| head)"""
 
 
+#: What ``duallqr --help`` shows first, after the commands: a first session.
+FIRST_SESSION = """a first session:
+  # the shipped demonstrations, in numbers
+  duallqr demos --stats
+  # fit a model to them (a minute), then look at it
+  duallqr train --out model.npz && duallqr show model.npz
+  # one DualLQR run in Drake against an oscillating apple; open replay.html in a browser
+  duallqr simulate --model model.npz
+
+Each command's --help has its options and examples: duallqr simulate --help."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="duallqr",
         description="DualLQR: learning from demonstration for grasping oscillating apples, in Drake.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog=OUTPUT + "\n\n" + EXIT_STATUSES,
+        formatter_class=HelpFormatter,
+        epilog="\n\n".join([FIRST_SESSION, OUTPUT, EXIT_STATUSES]),
     )
     p.add_argument("--version", action="version", version="%(prog)s " + __import__("drake_duallqr").__version__)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
@@ -59,7 +73,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_core_parsers(sub, common)
     add_robot_parsers(sub, common)
+    core = list(sub.choices)
     add_experiment_parsers(sub, common)
+    study = [name for name in sub.choices if name not in core]
+    group_commands(
+        p,
+        sub,
+        [
+            ("core commands", core),
+            ("study commands (the paper's experiments and beyond, many runs each)", study),
+        ],
+    )
     return p
 
 
