@@ -1,5 +1,6 @@
 """``duallqr``'s help as a new user meets it: every command described, with examples that
-parse; every option explained; the overview in two groups."""
+parse; every option explained; the overview in two groups; no command, a mistyped
+command or option, each a usage error that says what to do."""
 
 import argparse
 import re
@@ -75,6 +76,35 @@ def test_the_overview_lists_the_commands_in_two_groups():
     assert "positional arguments" not in text and "a first session:" in text and "exit status:" in text
 
 
+def test_no_command_prints_the_overview_on_stdout_and_exits_2():
+    r = run()
+    assert r.returncode == 2
+    assert r.stdout == run("--help").stdout  # the overview, as --help prints it
+    assert r.stderr == "duallqr: error: a command is needed (duallqr --help lists them)\n"
+
+
+def test_a_mistyped_command_gets_a_suggestion():
+    r = run("simulte")
+    assert (r.returncode, r.stdout) == (2, "")
+    assert r.stderr == "duallqr: error: unknown command 'simulte' (did you mean 'simulate'?)\n"
+    r = run("frobnicate")
+    assert r.returncode == 2 and r.stderr.startswith(
+        "duallqr: error: unknown command 'frobnicate' (the commands: demos,"
+    )
+    assert r.stderr.count("\n") == 1
+
+
+def test_a_mistyped_option_gets_a_suggestion(cli_main):
+    r = cli_main("simulate", "--contoller", "inf")
+    assert r.rc == 2
+    assert r.err == "duallqr simulate: error: unrecognized arguments: --contoller inf (did you mean --controller?)\n"
+    r = cli_main("train", "--kmax=3")
+    assert r.rc == 2 and r.err.endswith("(did you mean --k-max?)\n")
+    r = cli_main("demos", "--frobnicate")  # nothing close: where to look
+    assert r.rc == 2
+    assert r.err == "duallqr demos: error: unrecognized arguments: --frobnicate (see duallqr demos --help)\n"
+
+
 def test_help_and_version_still_win():
     r = run("--help")
     assert r.returncode == 0 and "core commands:" in r.stdout and r.stderr == ""
@@ -82,3 +112,22 @@ def test_help_and_version_still_win():
     assert r.returncode == 0 and r.stdout.startswith("duallqr ")
     r = run("simulate", "--help")
     assert r.returncode == 0 and "examples:" in r.stdout and "\n  duallqr simulate\n" in r.stdout
+
+
+@pytest.fixture
+def cli_main(capfd):
+    """``duallqr ARGS`` in this process: (exit status, stdout, stderr)."""
+    from types import SimpleNamespace
+
+    from drake_duallqr.cli import main
+
+    def call(*args):
+        capfd.readouterr()
+        try:
+            rc = main([str(a) for a in args])
+        except SystemExit as exc:
+            rc = exc.code
+        out, err = capfd.readouterr()
+        return SimpleNamespace(rc=rc, out=out, err=err)
+
+    return call

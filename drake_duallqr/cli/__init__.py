@@ -1,7 +1,7 @@
 """The ``duallqr`` command line: argument parsing, checks, progress and printing only.
 
 Modules: :mod:`.parser` (``duallqr`` and its exit statuses), :mod:`.help` (the help's
-layout, the two groups of commands, the examples), :mod:`.core_parsers`,
+layout, the two groups of commands, the examples, did-you-mean), :mod:`.core_parsers`,
 :mod:`.robot_parsers` and :mod:`.experiment_parsers` (every command's options, by group),
 :mod:`.options` (their value types), :mod:`.commands` (demos, train, show, simulate),
 :mod:`.experiments` (sweep, grasp, ablation, beyond, report), :mod:`.common` (what they

@@ -1,5 +1,6 @@
 """How ``duallqr`` explains itself: the help's layout, each command's description and
-examples, and the two groups of commands in ``duallqr --help``.
+examples, the two groups of commands in ``duallqr --help``, and the suggestion for a
+mistyped command or option.
 
 Everything listed is generated from the parsers (the commands' one-line helps, the
 options of each command), so the overview cannot drift from what the parser accepts;
@@ -9,6 +10,7 @@ tests/test_cli_help.py parses every example shown.
 from __future__ import annotations
 
 import argparse
+import difflib
 import re
 import textwrap
 
@@ -17,6 +19,8 @@ __all__ = [
     "add_command",
     "example_commands",
     "group_commands",
+    "unknown_command",
+    "unrecognized",
     "OUTPUT",
     "OUTPUT_RULES",
 ]
@@ -44,7 +48,18 @@ One rule for every command:
 - **`--quiet`** (every command) silences the progress and the notes. It never changes
   stdout, and warnings and errors still show.
 - **`--verbose`** (every command) keeps Drake's log lines and numpy's warnings on stderr,
-  which are otherwise dropped."""
+  which are otherwise dropped.
+
+`duallqr` with no command prints the overview above (what `duallqr --help` prints) on
+stdout, one line on stderr (`duallqr: error: a command is needed (duallqr --help lists
+them)`) and exits with status 2, a usage error: `duallqr | less` shows the overview, and
+a script that lost its command fails.
+
+A mistyped command or option is a usage error (status 2) with the closest name, when one
+is close: `duallqr simulte` says `duallqr: error: unknown command 'simulte' (did you mean
+'simulate'?)`, and `duallqr simulate --contoller inf` says `duallqr simulate: error:
+unrecognized arguments: --contoller inf (did you mean --controller?)`. An unambiguous
+prefix of an option is that option (`--contr inf`)."""
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -115,3 +130,35 @@ def group_commands(parser: argparse.ArgumentParser, sub, groups) -> None:
         made.append(group)
     parser._positionals._group_actions.remove(sub)  # its block would list them all again
     parser._action_groups = made + [g for g in parser._action_groups if g not in made]
+
+
+def _did_you_mean(word: str, choices) -> str | None:
+    """The choice closest to ``word``, if close enough; options compared without their
+    leading dashes, which every one shares."""
+    names = {c.lstrip("-"): c for c in choices}
+    match = difflib.get_close_matches(word.lstrip("-"), list(names), n=1, cutoff=0.6)
+    return names[match[0]] if match else None
+
+
+def unknown_command(word: str, choices) -> str:
+    """The one line for a command that is not one, with the closest command if any."""
+    close = _did_you_mean(word, choices)
+    if close:
+        return f"unknown command {word!r} (did you mean {close!r}?)"
+    return f"unknown command {word!r} (the commands: {', '.join(choices)}; see duallqr --help)"
+
+
+def unrecognized(extras: list[str], parser: argparse.ArgumentParser) -> str:
+    """argparse's 'unrecognized arguments' line for ``parser`` (a command), with the
+    closest option of that command for each mistyped one."""
+    options = [s for a in parser._actions for s in a.option_strings if s.startswith("--")]
+    close = []
+    for word in extras:
+        if word.startswith("--"):
+            match = _did_you_mean(word.split("=", 1)[0], options)
+            if match and match not in close:
+                close.append(match)
+    line = f"unrecognized arguments: {' '.join(extras)}"
+    if close:
+        return line + f" (did you mean {' or '.join(close)}?)"
+    return line + f" (see {parser.prog} --help)"

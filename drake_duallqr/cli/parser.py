@@ -5,17 +5,18 @@ Each group of commands adds its own parsers: :mod:`drake_duallqr.cli.core_parser
 emulate) and :mod:`drake_duallqr.cli.experiment_parsers` (sweep, grasp, ablation,
 beyond, sensitivity, attribution, report); their option value types, and the options
 several commands share, are in :mod:`drake_duallqr.cli.options`; the help's layout (the
-two groups of commands, each command's description and examples) is
-:mod:`drake_duallqr.cli.help`'s.
+two groups of commands, each command's description and examples) and the suggestion for
+a mistyped command or option are :mod:`drake_duallqr.cli.help`'s.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 
 from drake_duallqr.cli.core_parsers import add_core_parsers
 from drake_duallqr.cli.experiment_parsers import add_experiment_parsers
-from drake_duallqr.cli.help import OUTPUT, OUTPUT_RULES, HelpFormatter, group_commands
+from drake_duallqr.cli.help import OUTPUT, OUTPUT_RULES, HelpFormatter, group_commands, unknown_command, unrecognized
 from drake_duallqr.cli.robot_parsers import add_robot_parsers
 
 __all__ = ["build_parser", "cli_reference"]
@@ -28,12 +29,34 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+class _Duallqr(_Parser):
+    """``duallqr`` itself: no command prints the overview; a mistyped command or option
+    gets the closest one as a suggestion. Each is a usage error: exit status 2."""
+
+    def parse_args(self, args=None, namespace=None):
+        args = list(sys.argv[1:] if args is None else args)
+        commands = self._commands.choices
+        word = next((a for a in args if not a.startswith("-")), None)
+        asked = {"-h", "--help", "--version"} & set(args[: args.index(word) if word else len(args)])
+        if word is None and not asked:  # `duallqr`, or `duallqr --verbose`: what --help prints, on stdout
+            self.print_help(sys.stdout)
+            sys.stdout.flush()
+            self.exit(2, f"{self.prog}: error: a command is needed ({self.prog} --help lists them)\n")
+        if word is not None and word not in commands and not asked:
+            self.exit(2, f"{self.prog}: error: {unknown_command(word, commands)}\n")
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:  # said by the command whose options these are not
+            command = commands[parsed.command]
+            command.exit(2, f"{command.prog}: error: {unrecognized(extras, command)}\n")
+        return parsed
+
+
 #: The exit statuses of every command (cli/entry.py), shown by ``duallqr --help``.
 EXIT_STATUSES = """exit status:
   0    done
   1    refused (a bad input, a failed check, the environment), or a robot run's fault
        whose stop was seen (one line on stderr says which)
-  2    a usage error (argparse)
+  2    a usage error (argparse), or no command (the overview on stdout)
   3    a run that ran but did not end ok: ik_stuck, target_nan, nan; late (a robot
        loop that missed over 1 % of its periods)
   4    a robot run whose stop was NOT confirmed: the arm was not seen at rest
@@ -56,15 +79,16 @@ Each command's --help has its options and examples: duallqr simulate --help."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = _Duallqr(
         prog="duallqr",
         description="DualLQR: learning from demonstration for grasping oscillating apples, in Drake.",
         formatter_class=HelpFormatter,
         epilog="\n\n".join([FIRST_SESSION, OUTPUT, EXIT_STATUSES]),
     )
     p.add_argument("--version", action="version", version="%(prog)s " + __import__("drake_duallqr").__version__)
-    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
+    p._commands = sub
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--verbose", action="store_true", help="keep Drake's log lines and numpy's warnings on stderr")
     common.add_argument(

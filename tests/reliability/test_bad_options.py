@@ -10,9 +10,16 @@ CASES = [
         "unknown_option",
         ["demos", "--frobnicate"],
         2,
-        r"^duallqr: error: unrecognized arguments: --frobnicate \(see duallqr --help\)$",
+        r"^duallqr demos: error: unrecognized arguments: --frobnicate \(see duallqr demos --help\)$",
     ),
-    ("unknown_command", ["frobnicate"], 2, r"argument COMMAND: invalid choice: 'frobnicate'"),
+    (
+        "mistyped_option",
+        ["simulate", "--contoller", "inf"],
+        2,
+        r"^duallqr simulate: error: unrecognized arguments: --contoller inf \(did you mean --controller\?\)$",
+    ),
+    ("unknown_command", ["frobnicate"], 2, r"^duallqr: error: unknown command 'frobnicate' \(the commands: demos, "),
+    ("mistyped_command", ["simulte"], 2, r"^duallqr: error: unknown command 'simulte' \(did you mean 'simulate'\?\)$"),
     (
         "rho_out_of_range",
         ["simulate", "--rho", "11", "--no-replay"],
