@@ -13,7 +13,7 @@ import numpy as np
 from drake_duallqr import models as M
 from drake_duallqr.scenario import Run, Scenario
 
-__all__ = ["RunResult", "explain_status", "STUCK_POSITION_M"]
+__all__ = ["RunResult", "explain_status", "settled_samples", "STUCK_POSITION_M"]
 
 
 @dataclass
@@ -100,6 +100,16 @@ NEAR_SINGULAR = 0.1
 NEAR_SPEED_LIMIT = 0.95
 
 
+def settled_samples(t, control_rate_hz: float, log_rate_hz: float) -> np.ndarray:
+    """The samples in the second half of each control period, where the IK has had time
+    to converge on the command (every sample when commands stream faster than the log):
+    where "did the arm follow?" is asked."""
+    t = np.asarray(t, dtype=float)
+    if control_rate_hz >= log_rate_hz:
+        return np.ones(t.shape, dtype=bool)
+    return np.mod(t * control_rate_hz + 1e-6, 1.0) >= 0.5 - 1e-6
+
+
 def explain_status(result: RunResult) -> str:
     """One line saying why a run did not end ``ok``, from its log: for ``ik_stuck`` when
     and by how much the tool fell behind its command and what the arm was doing then (a
@@ -117,7 +127,9 @@ def explain_status(result: RunResult) -> str:
         )
     if status != "ik_stuck":
         return status
-    err = np.linalg.norm(result.x_WE_desired[:, :3] - result.x_WE[:, :3], axis=1)
+    s = result.scenario
+    settled = settled_samples(result.t, s.control_rate_hz, s.log_rate_hz)
+    err = np.where(settled, np.linalg.norm(result.x_WE_desired[:, :3] - result.x_WE[:, :3], axis=1), 0.0)
     behind = np.flatnonzero(err > STUCK_POSITION_M)
     i = int(behind[0]) if behind.size else int(np.nanargmax(err))
     worst = result.metrics.get("ik_error_max_m", float(np.nanmax(err)))

@@ -25,7 +25,7 @@ from drake_duallqr.learning.tpgmm import TPGMM, load_model
 from drake_duallqr.limits import MAX_CONTROL_STEPS
 from drake_duallqr.metrics import compute_metrics
 from drake_duallqr.poses import compose_pose, relative_pose
-from drake_duallqr.run_result import STUCK_POSITION_M, RunResult
+from drake_duallqr.run_result import STUCK_POSITION_M, RunResult, settled_samples
 from drake_duallqr.scenario import Run, Scenario, goal_pose, resolve_amplitude
 from drake_duallqr.scenes import Scene
 from drake_duallqr.systems.latency import initialize_delay
@@ -309,12 +309,8 @@ class Station:
 
     def _ik_error_max(self, t, x_WE_desired, x_WE) -> float:
         """Did the arm follow? The largest distance between desired and achieved tool
-        position in the second half of each control period, after differential IK has
-        had time to converge (every sample when commands stream faster than the log)."""
+        position in the settled half of each control period (:func:`settled_samples`)."""
         s = self.scenario
-        phase = np.mod(t * s.control_rate_hz + 1e-6, 1.0)
-        settled = phase >= 0.5 - 1e-6
-        if s.control_rate_hz >= s.log_rate_hz:
-            settled[:] = True
+        settled = settled_samples(t, s.control_rate_hz, s.log_rate_hz)
         err = np.linalg.norm(x_WE_desired[settled, :3] - x_WE[settled, :3], axis=1)
         return float(err.max()) if err.size else 0.0

@@ -92,3 +92,23 @@ def test_bad_options_give_one_line(tmp_path):
         lines = [l for l in r.stderr.splitlines() if l.strip() and not l.startswith("INFO")]
         assert len(lines) == 1 and msg in lines[0], r.stderr
         assert "Traceback" not in r.stderr
+
+
+def test_a_run_that_does_not_end_ok_says_why_in_one_line(tmp_path):
+    r = run("--controller", "single", "--rho", "-0.3", "--goal", "y+", "--no-replay", cwd=tmp_path)
+    assert r.returncode == 3, r.stderr
+    why = [line for line in r.stdout.splitlines() if line.startswith("  why ")]
+    assert len(why) == 1 and "behind its command at t =" in why[0] and "try a larger rho" in why[0]
+    j = run("--controller", "single", "--rho", "-0.3", "--goal", "y+", "--no-replay", "--json", cwd=tmp_path)
+    out = json.loads(j.stdout)
+    assert j.returncode == 3 and out["status"] == "ik_stuck" and out["explanation"].startswith("ik_stuck: the tool")
+
+
+def test_scenario_text_is_written_over_the_preset_and_the_flags_over_it(tmp_path):
+    text = "{rho: 0.3, control_rate_hz: 12, arm: !KinematicArm {ik_rate_hz: 12}}"
+    r = run("--scenario-text", text, "--rho", "-0.6", "--no-replay", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["rho"] == -0.6  # the flag wins over the text
+    bad = run("--scenario-text", "{bogus: 1}", "--no-replay", cwd=tmp_path)
+    assert bad.returncode != 0 and bad.stderr.strip().startswith("duallqr simulate: error: --scenario-text:")
+    assert len(bad.stderr.strip().splitlines()) == 1

@@ -21,6 +21,7 @@ from drake_duallqr.cli.common import (
     table,
     warning,
 )
+from drake_duallqr.cli.run_format import format_run
 from drake_duallqr.conventions import PAPER
 from drake_duallqr.limits import MAX_EXTRA_FRAMES
 from drake_duallqr.protocol import REQUIRED_ACCURACY
@@ -256,38 +257,6 @@ def cmd_show(args) -> int:
 
 
 # --------------------------------------------------------------------------- simulate
-def _format_run(summary: dict) -> str:
-    acc = summary["accuracy"]
-    lines = [
-        f"{summary['controller']} LQR, rho {summary['rho']:g}, {summary['preset']} preset"
-        + ("" if summary["conventions"] == "paper" else f", {summary['conventions']} conventions")
-        + f", goal {summary['goal']}, "
-        f"oscillation {summary['axis']} {summary['amplitude']}"
-        + (f" + {summary['axis2']} {summary['amplitude2']}" if summary.get("axis2", "none") != "none" else "")
-        + (
-            f", decaying (tau {summary['decay_tau']:g} s)"
-            if summary.get("decay_tau", float("inf")) != float("inf")
-            else ""
-        ),
-        f"  final-approach accuracy {acc:.3f} ({'meets' if acc >= REQUIRED_ACCURACY else 'below'} the required {REQUIRED_ACCURACY:g}; {summary['n_final']} samples)",
-        f"  distance travelled      {summary['translation_m']:.3f} m, {summary['rotation_rad']:.3f} rad "
-        f"(chord variant {summary['rotation_chord']:.3f})",
-    ]
-    if summary.get("success") is not None:
-        contacts = (
-            f"; {summary['contacts']} contacts before, {summary['bounces']} bounces"
-            if summary.get("contacts") is not None
-            else ""
-        )
-        lines.append(
-            f"  grasp                   {'success' if summary['success'] else 'failed'}, time {summary['time_to_grasp_s']:.2f} s{contacts}"
-        )
-    lines.append(
-        f"  status                  {summary['status']}; simulated {summary['duration_s']:.1f} s in {summary['wall_time_s']:.2f} s wall"
-    )
-    return "\n".join(lines)
-
-
 def _simulate_outputs(args, scenario) -> None:
     """Every output of simulate checked before anything runs or Meshcat starts."""
     inputs = {"--model": args.model, "--config": args.config, "model (of the scenario)": scenario.model}
@@ -307,7 +276,8 @@ def cmd_simulate(args) -> int:
     from drake_duallqr._interrupt import deferred
     from drake_duallqr.conventions import shipped_model_path
     from drake_duallqr.learning.tpgmm import load_model
-    from drake_duallqr.scenario import Run, Scenario, preset
+    from drake_duallqr.run_result import explain_status
+    from drake_duallqr.scenario import Pendulum, Run, Scenario, preset
 
     with deferred():  # Ctrl-C is raised after pydrake's import, not inside it
         from drake_duallqr.station import Station, check_reachable, check_station
@@ -327,10 +297,10 @@ def cmd_simulate(args) -> int:
         if bad:
             raise UserError(f"--extra-frame takes six numbers x,y,z,roll,pitch,yaw, got {bad[0]!r}")
         overrides["extra_frames"] = [list(map(float, f)) for f in args.extra_frame]
-    if args.config:
-        scenario = Scenario.from_yaml(args.config).override(**overrides)
-    else:
-        scenario = preset(args.preset, **overrides)
+    scenario = Scenario.from_yaml(args.config) if args.config else preset(args.preset)
+    if args.scenario_text:
+        scenario = scenario.with_yaml(args.scenario_text, "--scenario-text")
+    scenario = scenario.override(**overrides)
     if args.conventions or args.convention:
         scenario = scenario.override(conventions=conventions(args, scenario.conventions))
     run = Run(
@@ -366,6 +336,10 @@ def cmd_simulate(args) -> int:
         station.visualizer.StartRecording()
     result = station.run(run, realtime_rate=1.0 if args.meshcat else 0.0)
     summary = {**result.summary(), "duration_s": station.duration}
+    if isinstance(scenario.target, Pendulum):  # the pendulum is the oscillation: no axis, no amplitude
+        summary["release_angle"] = float(run.release_angle)
+    if result.status != "ok":
+        summary["explanation"] = explain_status(result)
     if station.visualizer is not None:
         station.visualizer.StopRecording()
         station.visualizer.PublishRecording()
@@ -386,7 +360,7 @@ def cmd_simulate(args) -> int:
     if args.json:
         print_json(summary)
     else:
-        print(_format_run(summary))
+        print(format_run(summary))
     for key in ("replay", "samples", "plot"):
         if key in summary:
             say(args, f"wrote {summary[key]}")

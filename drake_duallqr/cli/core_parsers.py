@@ -198,6 +198,8 @@ def add_core_parsers(sub, common) -> None:
             duallqr simulate --controller inf --rho -1 --axis pitch --amplitude medium --no-replay --plot approach.png
             # the grasp preset (dynamic arm, motion-capture delay, suction cup), as one JSON document
             duallqr simulate --preset grasp --no-replay --json
+            # any scenario field, as YAML over the preset
+            duallqr simulate --scenario-text '{control_rate_hz: 12, arm: !KinematicArm {ik_rate_hz: 12}}' --no-replay
             # your own model
             duallqr simulate --model model.npz
         """,
@@ -284,6 +286,13 @@ def add_core_parsers(sub, common) -> None:
         type=Path,
         metavar="FILE",
         help="scenario YAML (fields of drake_duallqr.scenario.Scenario); options given here override it",
+    )
+    m.add_argument(
+        "--scenario-text",
+        metavar="YAML",
+        help="YAML written over the preset or --config, as Drake's --scenario_text: the same fields and "
+        "variant tags as a scenario file, e.g. '{control_rate_hz: 12, arm: !KinematicArm {ik_rate_hz: 30}}'; "
+        "the options above are applied after it",
     )
     m.add_argument("--meshcat", action="store_true", help="serve Meshcat live on localhost and run in real time")
     m.add_argument(

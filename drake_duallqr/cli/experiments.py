@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from drake_duallqr._paths import check_output_dir
-from drake_duallqr.cli.common import Progress, UserError, conventions, note, print_json, say, table, workers
+from drake_duallqr.cli.common import Progress, UserError, conventions, note, print_json, say, table, warning, workers
 
 __all__ = ["cmd_sweep", "cmd_grasp", "cmd_ablation", "cmd_beyond", "cmd_sensitivity", "cmd_attribution", "cmd_report"]
 
@@ -224,5 +224,7 @@ def cmd_report(args) -> int:
         print_json(summary)
     else:
         print("chosen rho: " + ", ".join(f"{m} {r:g}" for m, r in summary["chosen_rho"].items()))
+    if summary.get("caveat"):  # a quick sweep's groups are far smaller than the paper's protocol
+        warning(args, summary["caveat"].removeprefix("caveat: "))
     say(args, f"wrote the report to {out}: " + ", ".join(sorted(summary["files"])))
     return 0

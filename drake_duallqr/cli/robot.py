@@ -10,20 +10,20 @@ from drake_duallqr._atomic import write_parquet
 from drake_duallqr._paths import check_output_file, quote
 from drake_duallqr.cli.commands import PLOT_SUFFIXES
 from drake_duallqr.cli.common import EXIT_STOP_UNCONFIRMED, Interrupted, UserError, print_json, say, warning
-from drake_duallqr.protocol import REQUIRED_ACCURACY
+from drake_duallqr.cli.run_format import accuracy_line
 
 __all__ = ["cmd_execute"]
 
 
 def _format_execution(summary: dict) -> str:
-    acc, late = summary["accuracy"], summary["missed_periods"]
+    late = summary["missed_periods"]
     ttg = summary["time_to_grasp_s"]
     stop = summary["stop"]
     stopped = "nothing sent (dry run)" if stop is None else stop["line"]
     mode = "DRY RUN (nothing sent), " if summary["dry_run"] else ""
     lines = [
         f"{summary['controller']} LQR, rho {summary['rho']:g}, {mode}robot {summary['robot']}, apple {summary['apple']}",
-        f"  final-approach accuracy {acc:.3f} ({'meets' if acc >= REQUIRED_ACCURACY else 'below'} the required {REQUIRED_ACCURACY:g}; {summary['n_final']} samples)",
+        accuracy_line(summary),
         "  grasp                   "
         + (f"sealed, time {ttg:.2f} s" if summary["success"] else "none")
         + f" (min pressure {summary['min_pressure_bar']:.3f} bar)",
