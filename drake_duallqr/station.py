@@ -26,7 +26,7 @@ from drake_duallqr.limits import MAX_CONTROL_STEPS
 from drake_duallqr.metrics import compute_metrics
 from drake_duallqr.poses import compose_pose, relative_pose
 from drake_duallqr.run_result import RunResult
-from drake_duallqr.scenario import Run, Scenario, goal_pose, resolve_amplitude
+from drake_duallqr.scenario import Pendulum, Run, Scenario, goal_pose, resolve_amplitude
 from drake_duallqr.scenes import Scene
 from drake_duallqr.systems.latency import initialize_delay
 from drake_duallqr.systems.moving_frame_dual import MovingFrameDualLqrController
@@ -175,7 +175,15 @@ class Station:
         self._logs = add_loggers(b, 1.0 / s.log_rate_hz, logged)
         self.visualizer = None
         if meshcat is not None:  # (the scene plant is held: the Diagram refers to it)
-            self.visualizer, self._visual_plant = add_scene_visualizer(b, meshcat, station.GetOutputPort("q"), x_WT)
+            pendulum = s.target if isinstance(s.target, Pendulum) else None  # its rod is drawn
+            self.visualizer, self._visual_plant = add_scene_visualizer(
+                b,
+                meshcat,
+                station.GetOutputPort("q"),
+                x_WT,
+                rod=pendulum is not None,
+                target_depth_m=pendulum.target_depth_m if pendulum is not None else 0.0,
+            )
         self.diagram = b.Build()
         self.diagram.set_name(f"{self.NAME}_{s.preset}_{s.controller}")
         self.simulator = Simulator(self.diagram)

@@ -1,11 +1,29 @@
-"""Meshcat: the arm and the apple in a browser, live or as a self-contained replay."""
+"""Meshcat: the arm and the apple in a browser, live or as a self-contained replay.
+
+The scene (:func:`add_scene_visualizer`) is the arm, the apple with its target frame's
+triad, a floor at the arm's base and, for the pendulum apple, its rod; after a run
+:func:`draw_tool_path` adds the tool's path. Each has a colour of its own (the
+``*_RGBA`` constants), which the screenshot tests look for.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams, Role, SceneGraph
+from pydrake.geometry import (
+    Box,
+    Cylinder,
+    Meshcat,
+    MeshcatParams,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Rgba,
+    Role,
+    SceneGraph,
+    Sphere,
+)
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
@@ -14,7 +32,20 @@ from drake_duallqr._atomic import atomic_path
 from drake_duallqr.protocol import CENTRAL_GOAL
 from drake_duallqr.systems.scene_positions import ScenePositions
 
-__all__ = ["make_meshcat", "add_scene_visualizer", "frame_camera", "write_replay", "write_log_replay"]
+__all__ = [
+    "make_meshcat",
+    "add_scene_visualizer",
+    "draw_tool_path",
+    "show_run",
+    "pivot_positions",
+    "frame_camera",
+    "write_replay",
+    "write_log_replay",
+    "FLOOR_RGBA",
+    "ROD_RGBA",
+    "TOOL_PATH_RGBA",
+    "TOOL_PATH",
+]
 
 #: The camera looks at the scene from the front-left, above the table (a direction in W).
 VIEW_DIRECTION = np.array([1.05, -1.2, 0.65]) / np.linalg.norm([1.05, -1.2, 0.65])
@@ -22,6 +53,21 @@ VIEW_DIRECTION = np.array([1.05, -1.2, 0.65]) / np.linalg.norm([1.05, -1.2, 0.65
 #: ratio of the view a replay is framed for (a 4:3 window; wider ones show more).
 CAMERA_FOV_DEG = 75.0
 ASPECT = 4.0 / 3.0
+
+#: The floor: a thin grass-green box whose top is the UR5e base's plane (z = 0 in W;
+#: 5 mm below it, so Meshcat's grid at z = 0 stays visible), 2 m square.
+FLOOR_RGBA = (0.30, 0.55, 0.20, 1.0)
+FLOOR_SIZE = (2.0, 2.0, 0.02)
+FLOOR_TOP_Z = -0.005
+#: The pendulum apple's rod, from the apple's top to the pivot (yellow, thicker than
+#: the grasp scene's 1.5 mm one so that it shows at a replay's distance), and its pivot.
+ROD_RGBA = (0.95, 0.80, 0.10, 1.0)
+ROD_RADIUS = 0.004
+#: The tool's path after a run (Meshcat.SetLine at :data:`TOOL_PATH`), magenta.
+TOOL_PATH_RGBA = (1.0, 0.0, 1.0, 1.0)
+TOOL_PATH = "/duallqr/tool_path"
+#: The target frame T's triad (x red, y green, z blue), on the apple.
+TRIAD_LENGTH_M, TRIAD_RADIUS_M = 0.08, 0.003
 
 
 def make_meshcat(port: int | None = None) -> Meshcat:
@@ -33,11 +79,24 @@ def make_meshcat(port: int | None = None) -> Meshcat:
     return Meshcat(params)
 
 
-def add_scene_visualizer(builder, meshcat: Meshcat, q_port, x_WT_port, publish_period: float = 1.0 / 30.0):
-    """Add a geometry-only scene (arm + free apple) driven by ``q`` and ``x_WT``.
+def add_scene_visualizer(
+    builder,
+    meshcat: Meshcat,
+    q_port,
+    x_WT_port,
+    publish_period: float = 1.0 / 30.0,
+    rod: bool = False,
+    target_depth_m: float = 0.0,
+):
+    """Add a geometry-only scene (arm + free apple + floor) driven by ``q`` and ``x_WT``.
 
     The scene plant is never simulated: its positions come from the arm's joint
-    positions and the target pose, through ``MultibodyPositionToGeometryPose``.
+    positions and the target pose, through ``MultibodyPositionToGeometryPose``. It has
+    the floor (:data:`FLOOR_RGBA`) and the triad of the target frame T. ``rod``: the
+    apple hangs on the pendulum (the grasp preset): its rod (:data:`ROD_RGBA`) runs from
+    the apple's top to the pivot along the apple's +Z, rigid with the apple as on the
+    pendulum, so it swings with it; ``target_depth_m``: the pendulum's
+    ``target_depth_m`` (``x_WT`` is then that far inside the apple along -Y_T).
     Returns (visualizer, scene plant); keep the plant alive as long as the Diagram.
     """
     # (named apart from the grasp scene's own SceneGraph, "scene_graph")
@@ -46,8 +105,25 @@ def add_scene_visualizer(builder, meshcat: Meshcat, q_port, x_WT_port, publish_p
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     M.add_ur5e(plant)
     apple = M.add_free_apple(plant)
+    _add_floor(plant)
+    if rod:
+        _add_rod(plant, plant.GetBodyByName("apple", apple))
     plant.Finalize()
-    X_TApple = M.target_frame(plant, apple).GetFixedPoseInBodyFrame().inverse()
+    target = M.target_frame(plant, apple)
+    X_AT = target.GetFixedPoseInBodyFrame() @ RigidTransform([0.0, -float(target_depth_m), 0.0])
+    X_TApple = X_AT.inverse()
+    from pydrake.visualization import AddFrameTriadIllustration
+
+    AddFrameTriadIllustration(
+        scene_graph=scene_graph,
+        plant=plant,
+        frame=target,
+        name="target_triad",
+        length=TRIAD_LENGTH_M,
+        radius=TRIAD_RADIUS_M,
+        opacity=1.0,
+        X_FT=RigidTransform([0.0, -float(target_depth_m), 0.0]),
+    )
     positions = builder.AddNamedSystem("scene_positions", ScenePositions(X_TApple))
     builder.Connect(q_port, positions.get_q_input_port())
     builder.Connect(x_WT_port, positions.get_x_WT_input_port())
@@ -64,11 +140,64 @@ def add_scene_visualizer(builder, meshcat: Meshcat, q_port, x_WT_port, publish_p
     return MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params), plant
 
 
-def frame_camera(meshcat: Meshcat, plant=None, q=None, x_WE=None, x_WT=None, margin: float = 1.15) -> tuple:
+def _add_floor(plant) -> None:
+    """The floor under the arm: :data:`FLOOR_SIZE`, its top at :data:`FLOOR_TOP_Z`."""
+    X_WF = RigidTransform([0.0, 0.0, FLOOR_TOP_Z - FLOOR_SIZE[2] / 2.0])
+    plant.RegisterVisualGeometry(plant.world_body(), X_WF, Box(*FLOOR_SIZE), "floor", np.array(FLOOR_RGBA))
+
+
+def _add_rod(plant, apple_body) -> None:
+    """The pendulum's rod on the free apple (origin at its centre): from the apple's top
+    (z = r) to the pivot (z = L) along +Z, as ``apple_pendulum.sdf``'s, and a ball at
+    the pivot (a ball: it looks the same however the apple turns)."""
+    r, L = M.APPLE_RADIUS, M.APPLE_ROD_LENGTH
+    rgba = np.array(ROD_RGBA)
+    plant.RegisterVisualGeometry(
+        apple_body, RigidTransform([0.0, 0.0, (L + r) / 2.0]), Cylinder(ROD_RADIUS, L - r), "rod", rgba
+    )
+    plant.RegisterVisualGeometry(apple_body, RigidTransform([0.0, 0.0, L]), Sphere(0.012), "pivot", rgba)
+
+
+def draw_tool_path(meshcat: Meshcat, x_WE, path: str = TOOL_PATH) -> None:
+    """The tool's path (``x_WE`` (n, 6), NaN rows skipped) as a :data:`TOOL_PATH_RGBA`
+    line at ``path`` (fewer than 2 points: the path is removed). WebGL draws lines one
+    pixel wide whatever width is asked for."""
+    p = np.atleast_2d(np.asarray(x_WE, dtype=float))[:, :3]
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if len(p) < 2:
+        meshcat.Delete(path)
+        return
+    meshcat.SetLine(path, np.asfortranarray(p.T), 3.0, Rgba(*TOOL_PATH_RGBA))
+
+
+def pivot_positions(x_WT, target_depth_m: float = 0.0) -> np.ndarray:
+    """The pendulum's pivot in W (n, 3) for target poses ``x_WT`` (n, 6): the top of the
+    rod :func:`add_scene_visualizer` draws, ``(0, -r + depth, L)`` in the target frame."""
+    from drake_duallqr.poses import compose_pose
+
+    x_WT = np.atleast_2d(np.asarray(x_WT, dtype=float))
+    x_TP = np.array([0.0, -M.APPLE_RADIUS + float(target_depth_m), M.APPLE_ROD_LENGTH, 0.0, 0.0, 0.0])
+    return compose_pose(x_WT, np.broadcast_to(x_TP, x_WT.shape))[:, :3]
+
+
+def show_run(meshcat: Meshcat, result, frame: bool = True) -> None:
+    """After a run (a :class:`~drake_duallqr.run_result.RunResult`): its tool path drawn
+    and, with ``frame``, the camera on the arm, both paths and (the pendulum apple) its
+    pivot."""
+    draw_tool_path(meshcat, result.x_WE)
+    if frame:
+        target = result.scenario.target
+        depth = getattr(target, "target_depth_m", None)  # a Pendulum's
+        known = result.x_WT[np.all(np.isfinite(result.x_WT), axis=1)]
+        pivot = pivot_positions(known, depth) if depth is not None and len(known) else None
+        frame_camera(meshcat, x_WE=result.x_WE, x_WT=result.x_WT, p_W=pivot)
+
+
+def frame_camera(meshcat: Meshcat, plant=None, q=None, x_WE=None, x_WT=None, margin: float = 1.15, p_W=None) -> tuple:
     """Point the camera (from :data:`VIEW_DIRECTION`) at the arm and the apple, close
     enough that they fill the view: the bounding sphere of the arm's link origins at the
     joints ``q`` ((n, 6); default START_Q), the tool path ``x_WE`` and the apple path
-    ``x_WT`` ((n, 6) each, NaN rows ignored), padded by the apple's radius, fit both
+    ``x_WT`` ((n, 6) each, NaN rows ignored) and any other points ``p_W`` ((n, 3)), padded by the apple's radius, fit both
     fields of view of a :data:`ASPECT` window with ``margin``. ``plant``: a finalised plant with the ``ur5e`` model
     (the scene plant of :func:`add_scene_visualizer`; None: one is made). Returns
     ``(camera, target)`` in the world, (3,) each."""
@@ -85,6 +214,8 @@ def frame_camera(meshcat: Meshcat, plant=None, q=None, x_WE=None, x_WT=None, mar
         if np.all(np.isfinite(qi)):
             plant.SetPositions(context, arm, qi)
             points.append(np.array([plant.EvalBodyPoseInWorld(context, b).translation() for b in bodies]))
+    if p_W is not None:
+        points.append(np.atleast_2d(np.asarray(p_W, dtype=float)))
     for x in (x_WE, x_WT):
         if x is not None:
             p = np.atleast_2d(np.asarray(x, dtype=float))[:, :3]
@@ -118,7 +249,8 @@ def write_replay(meshcat: Meshcat, path) -> Path:
 def write_log_replay(path, t, q, x_WT, meshcat: Meshcat | None = None) -> Path:
     """The self-contained Meshcat replay of a logged run (a robot's, or any 30 Hz log):
     joints ``q`` (n, 6) and the apple ``x_WT`` (n, 6) at times ``t`` (n,), interpolated
-    linearly (angles unwrapped first); samples with a non-finite value are skipped."""
+    linearly (angles unwrapped first); samples with a non-finite value are skipped. The
+    tool's path is drawn from ``q`` (the scene plant's forward kinematics)."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import TrajectorySource
@@ -141,5 +273,12 @@ def write_log_replay(path, t, q, x_WT, meshcat: Meshcat | None = None) -> Path:
     simulator.AdvanceTo(t[-1] - t[0])
     visualizer.StopRecording()
     visualizer.PublishRecording()
+    context = plant.CreateDefaultContext()
+    arm, tool = plant.GetModelInstanceByName("ur5e"), M.tool_frame(plant)
+    x_WE = []
+    for qi in q:
+        plant.SetPositions(context, arm, qi)
+        x_WE.append(np.r_[tool.CalcPoseInWorld(context).translation(), np.zeros(3)])
+    draw_tool_path(meshcat, x_WE)
     frame_camera(meshcat, plant, q, None, x_WT)
     return write_replay(meshcat, path)

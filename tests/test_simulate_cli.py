@@ -76,6 +76,13 @@ def test_replay_renders_the_arm_in_headless_chromium(default_run, replay_view):
     # The default camera frames the arm and the apple (before: 0.19 of the width, 0.5 %
     # of the pixels on the arm).
     assert v["width"] > 0.35 and v["height"] > 0.25 and v["arm"] > 0.015, {k: v[k] for k in ("width", "height", "arm")}
+    # The arm stands on the floor (green, visualization.FLOOR_RGBA), and the tool's path is
+    # drawn (magenta, TOOL_PATH_RGBA): the floor fills the lower part of the view.
+    r, g, b = (v["image"][..., i] for i in range(3))
+    green = (g > r + 0.1) & (g > b + 0.1)
+    h = green.shape[0]
+    assert green[: h // 3].mean() < green[2 * h // 3 :].mean() and green[2 * h // 3 :].mean() > 0.5
+    assert ((r > 0.6) & (b > 0.6) & (g < 0.4)).sum() > 30, "the tool path is not visible"
 
 
 def test_bad_options_give_one_line(tmp_path):

@@ -1,11 +1,23 @@
-"""The replay camera frames the arm and the apple: every framed point inside the view."""
+"""The replay camera frames the arm and the apple: every framed point inside the view;
+the scene's floor, target triad and pendulum rod, and the tool path drawn after a run."""
 
 import numpy as np
 import pytest
 
 from drake_duallqr import models as M
 from drake_duallqr.protocol import CENTRAL_GOAL, START_Q
-from drake_duallqr.visualization import ASPECT, CAMERA_FOV_DEG, VIEW_DIRECTION, frame_camera, write_log_replay
+from drake_duallqr.visualization import (
+    ASPECT,
+    CAMERA_FOV_DEG,
+    TOOL_PATH,
+    TOOL_PATH_RGBA,
+    VIEW_DIRECTION,
+    draw_tool_path,
+    frame_camera,
+    pivot_positions,
+    show_run,
+    write_log_replay,
+)
 
 
 class Camera:
@@ -56,3 +68,74 @@ def test_the_default_frames_the_start_pose_and_the_central_goal():
 def test_a_replay_needs_two_samples(tmp_path):
     with pytest.raises(ValueError, match="at least 2 samples"):
         write_log_replay(tmp_path / "r.html", [0.0], START_Q[None], np.zeros((1, 6)), meshcat=Camera())
+
+
+class Scene(Camera):
+    """A Meshcat stand-in that also records the lines drawn."""
+
+    def __init__(self):
+        self.lines, self.deleted = {}, []
+
+    def SetLine(self, path, vertices, line_width, rgba):
+        self.lines[path] = (np.asarray(vertices), rgba)
+
+    def Delete(self, path):
+        self.deleted.append(path)
+
+
+def test_the_tool_path_is_a_magenta_line_of_the_finite_positions():
+    x_WE = np.c_[np.linspace([0.3, -0.3, 0.4], [0.55, 0.0, 0.35], 10), np.zeros((10, 3))]
+    x_WE[4] = np.nan
+    scene = Scene()
+    draw_tool_path(scene, x_WE)
+    vertices, rgba = scene.lines[TOOL_PATH]
+    np.testing.assert_array_equal(vertices, x_WE[np.isfinite(x_WE[:, 0]), :3].T)
+    assert (rgba.r(), rgba.g(), rgba.b()) == TOOL_PATH_RGBA[:3]
+    draw_tool_path(scene, x_WE[:1])  # one point is no path
+    assert scene.deleted == [TOOL_PATH]
+
+
+def test_after_a_pendulum_run_the_camera_keeps_the_pivot_in_view():
+    from types import SimpleNamespace
+
+    from drake_duallqr.scenario import Pendulum
+
+    x_WT = np.tile(M.goal_world_pose(CENTRAL_GOAL), (20, 1))
+    x_WT[:, 0] += 0.1 * np.sin(np.linspace(0.0, 6.0, 20))
+    x_WE = np.c_[np.linspace(M.start_tool_pose()[:3], x_WT[-1, :3], 20), np.zeros((20, 3))]
+    result = SimpleNamespace(x_WE=x_WE, x_WT=x_WT, scenario=SimpleNamespace(target=Pendulum()))
+    scene = Scene()
+    show_run(scene, result)
+    assert TOOL_PATH in scene.lines
+    pivot = pivot_positions(x_WT)
+    # The rod's top: the rod's length above the apple's centre, at rest.
+    np.testing.assert_allclose(pivot[0, 2] - x_WT[0, 2], M.APPLE_ROD_LENGTH, atol=1e-3)
+    h, v, depth = _project(scene.camera, scene.target, pivot)
+    tan_v = np.tan(np.radians(CAMERA_FOV_DEG) / 2)
+    assert np.all(depth > 0) and np.all(np.abs(h) <= tan_v * ASPECT) and np.all(np.abs(v) <= tan_v)
+
+
+@pytest.mark.parametrize("preset_name", ["paper", "grasp"])
+def test_the_scene_has_a_floor_the_target_triad_and_the_pendulum_its_rod(preset_name):
+    from drake_duallqr.scenario import Run, preset
+    from drake_duallqr.station import Station
+    from drake_duallqr.visualization import make_meshcat
+
+    meshcat = make_meshcat()
+    station = Station(preset(preset_name), meshcat=meshcat)
+    station.reset(Run())  # the visualizer's initialisation sends the geometry
+    root = "/drake/visualizer"
+    assert meshcat.HasPath(f"{root}/floor")
+    assert meshcat.HasPath(f"{root}/apple/apple/_frames/target_triad/z-axis")
+    assert meshcat.HasPath(f"{root}/apple/apple/apple/rod") == (preset_name == "grasp")
+
+
+def test_a_log_replay_draws_the_tool_path_from_the_joints(tmp_path):
+    from drake_duallqr.visualization import make_meshcat
+
+    meshcat = make_meshcat()
+    t = np.linspace(0.0, 1.0, 31)
+    q = START_Q + np.outer(t, [0.2, 0.1, 0.0, 0.0, 0.0, 0.0])
+    x_WT = np.tile(M.goal_world_pose(CENTRAL_GOAL), (31, 1))
+    path = write_log_replay(tmp_path / "r.html", t, q, x_WT, meshcat=meshcat)
+    assert path.stat().st_size > 100_000 and meshcat.HasPath(TOOL_PATH)

@@ -343,9 +343,9 @@ def cmd_simulate(args) -> int:
         station.visualizer.StopRecording()
         station.visualizer.PublishRecording()
     if want_replay:
-        from drake_duallqr.visualization import frame_camera, write_replay
+        from drake_duallqr.visualization import show_run, write_replay
 
-        frame_camera(meshcat, x_WE=result.x_WE, x_WT=result.x_WT)  # the arm and this run's paths fill the view
+        show_run(meshcat, result)  # its tool path; the arm, this run's paths and a pendulum's pivot fill the view
         write_replay(meshcat, args.record)
         summary["replay"] = str(args.record)
     if args.out:
