@@ -258,6 +258,12 @@ class Station:
         self.simulator.Initialize()
         return ctx
 
+    def result(self, run: Run, wall_time_s: float) -> RunResult:
+        """The :class:`RunResult` of ``run`` from the Context as it stands: after
+        :meth:`reset` and advancing :attr:`simulator`, to :attr:`duration` or short of it
+        (a run advanced in steps and stopped early, as ``duallqr app``'s Stop button does)."""
+        return self._result(run, wall_time_s)
+
     def _result(self, run: Run, wall: float) -> RunResult:
         ctx = self.context
         logs = {k: s.FindLog(ctx) for k, s in self._logs.items()}

@@ -1,6 +1,7 @@
 """Shared fixtures: a headless-Chromium screenshot of a Meshcat replay, measured."""
 
 import os
+import re
 import shutil
 import subprocess
 
@@ -14,18 +15,19 @@ def _chromium():
 
 @pytest.fixture
 def replay_view(tmp_path):
-    """``view(html) -> dict``: render a replay in headless Chromium (800 x 600, software
-    GL) and measure the picture: ``image`` (h, w, 3), ``red`` (apple pixels), ``dark``
-    pixels, and the share of the width and height spanned by the arm (its light-blue
-    links) and the apple together (``width``, ``height``), and the arm's share of the
-    pixels (``arm``). Skips without Chromium, except in CI (.ci/run installs it)."""
+    """``view(html) -> dict``: render a replay (a file, or a live page's URL) in headless
+    Chromium (800 x 600, software GL) and measure the picture: ``image`` (h, w, 3),
+    ``red`` (apple pixels), ``dark`` pixels, and the share of the width and height
+    spanned by the arm (its light-blue links) and the apple together (``width``,
+    ``height``), and the arm's share of the pixels (``arm``); with ``controls``, the
+    labels of the page's controls panel (``controls``: a second run, ``--dump-dom``). Skips without Chromium, except in CI (.ci/run installs it)."""
     exe = _chromium()
     if exe is None:
         if os.environ.get("CI"):
             pytest.fail("chromium is not installed (.ci/run installs Debian's chromium)")
         pytest.skip("chromium not installed")
 
-    def view(html):
+    def view(html, controls=False):  # a replay file, or the URL of a live Meshcat page
         shot = tmp_path / "shot.png"
         cmd = [
             exe,
@@ -44,10 +46,14 @@ def replay_view(tmp_path):
             "--window-size=800,600",
             "--virtual-time-budget=8000",
             f"--screenshot={shot}",
-            html.as_uri(),
+            html.as_uri() if hasattr(html, "as_uri") else str(html),
         ]
         subprocess.run(cmd, capture_output=True, timeout=120)
         assert shot.is_file()
+        labels = None
+        if controls:  # the page's DOM once its scripts ran: the labels of its controls panel
+            dom = subprocess.run(cmd[:-2] + ["--dump-dom", cmd[-1]], capture_output=True, text=True, timeout=120)
+            labels = re.findall(r'class="property-name"[^>]*>([^<]*)<', dom.stdout)
         import matplotlib.image
 
         img = matplotlib.image.imread(shot)[..., :3]
@@ -62,6 +68,7 @@ def replay_view(tmp_path):
             "arm": float(arm.mean()),
             "width": span(xs, img.shape[1]),
             "height": span(ys, img.shape[0]),
+            "controls": labels,
         }
 
     return view

@@ -112,7 +112,7 @@ LAYERS = (
     ("systems", "reach", "plots", "scenario", "run_result", "drivers"),
     ("scenes", "visualization", "wiring"),
     ("station", "hardware_station"),
-    ("experiments",),
+    ("experiments", "app"),
     ("cli",),
 )
 _LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}

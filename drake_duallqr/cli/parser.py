@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 
+from drake_duallqr.cli.app import add_app_parser
 from drake_duallqr.cli.core_parsers import add_core_parsers
 from drake_duallqr.cli.experiment_parsers import add_experiment_parsers
 from drake_duallqr.cli.robot_parsers import add_robot_parsers
@@ -56,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_core_parsers(sub, common)
     add_robot_parsers(sub, common)
     add_experiment_parsers(sub, common)
+    add_app_parser(sub, common)
     return p
 
 
