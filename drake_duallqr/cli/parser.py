@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from drake_duallqr.cli.app import add_app_parser
 from drake_duallqr.cli.core_parsers import add_core_parsers
 from drake_duallqr.cli.experiment_parsers import add_experiment_parsers
 from drake_duallqr.cli.help import OUTPUT, OUTPUT_RULES, HelpFormatter, group_commands, unknown_command, unrecognized
@@ -97,6 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_core_parsers(sub, common)
     add_robot_parsers(sub, common)
+    add_app_parser(sub, common)
     core = list(sub.choices)
     add_experiment_parsers(sub, common)
     study = [name for name in sub.choices if name not in core]
