@@ -14,7 +14,7 @@ from drake_duallqr.cli.entry import _join_negative_values
 from drake_duallqr.cli.help import example_commands
 from drake_duallqr.cli.parser import build_parser
 
-CORE = ["demos", "train", "show", "simulate", "execute", "emulate"]
+CORE = ["demos", "train", "show", "simulate", "execute", "emulate", "app"]
 STUDY = ["sweep", "grasp", "ablation", "beyond", "sensitivity", "attribution", "report"]
 
 

@@ -25,9 +25,9 @@ def test_an_ok_run_needs_no_explanation():
 
 
 def test_ik_stuck_says_when_by_how_much_and_what_to_try():
-    line = explain_status(_result("ik_stuck", lag_m=0.034))
+    line = explain_status(_result("ik_stuck", lag_m=0.034))  # from t = 1 s; 1.10 s is the first settled sample (6 Hz)
     assert line.startswith(
-        "ik_stuck: the tool first fell more than 2 cm behind its command at t = 1.00 s (at most 3.4 cm)"
+        "ik_stuck: the tool first fell more than 2 cm behind its command at t = 1.10 s (at most 3.4 cm)"
     )
     assert "no joint at a limit" in line and "try a larger rho" in line and "\n" not in line
     assert STUCK_POSITION_M == 0.02

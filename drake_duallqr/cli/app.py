@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-import textwrap
 from pathlib import Path
 
 from drake_duallqr.cli.common import Interrupted, UserError
+from drake_duallqr.cli.help import add_command
 from drake_duallqr.protocol import AMPLITUDE_LEVELS, AXES, CONTROLLERS, GOAL_NAMES, GRASP_RHOS, RHOS
 
 __all__ = ["add_app_parser", "cmd_app"]
@@ -22,7 +22,7 @@ def _numbered(values) -> str:
     return ", ".join(f"{i} {v}" for i, v in enumerate(values))
 
 
-HELP = textwrap.fill(
+HELP = (
     "Open the printed URL in a browser and click Open Controls (top right). Sliders choose "
     f"the next run: controller ({_numbered(CONTROLLERS)}), rho (R = 10^rho I; the paper's "
     f"grid, {RHOS[0]:g} to {RHOS[-1]:g} in steps of 0.3; grasp: {GRASP_RHOS[0]:g} to {GRASP_RHOS[-1]:g}), "
@@ -38,8 +38,7 @@ HELP = textwrap.fill(
     "(s)' and 'last accuracy' are sliders the app sets, the button labelled 'last: ...' "
     "gives the last run's status and accuracy, and each run's metrics are printed on "
     "stderr. Changing the controller or rho rebuilds the Diagram (a second with the grasp "
-    "preset); the goal and the oscillation do not. Ctrl-C ends the server.",
-    width=88,
+    "preset); the goal and the oscillation do not. Ctrl-C ends the server."
 )
 
 
@@ -55,14 +54,19 @@ def _port(s: str) -> int:
 
 def add_app_parser(sub, common) -> None:
     """``app`` on ``sub`` (the subparsers of :func:`.parser.build_parser`), with ``common``'s options."""
-    a = sub.add_parser(
+    a = add_command(
+        sub,
         "app",
-        parents=[common],
+        common,
         help="a live Meshcat page: choose a controller, rho, oscillation and goal, press Run, watch",
-        description="Serve a live Meshcat page that runs one run at a time, in real time, with\n"
-        "the settings chosen in its controls.",
-        epilog=HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Serve a live Meshcat page that runs one run at a time, in real time, with the "
+        "settings chosen in its controls.\n\n" + HELP,
+        examples="""
+            # the paper's world: the kinematic arm and the sinusoidal apple
+            duallqr app
+            # the dynamic arm, the suction cup and the pendulum apple, on a chosen port
+            duallqr app --preset grasp --port 7001
+        """,
     )
     a.add_argument(
         "--preset",
@@ -78,9 +82,9 @@ def add_app_parser(sub, common) -> None:
 
 
 def _format_result(result) -> str:
-    from drake_duallqr.cli.commands import _format_run
+    from drake_duallqr.cli.run_format import format_run
 
-    return _format_run({**result.summary(), "duration_s": float(result.t[-1]) if len(result.t) else 0.0})
+    return format_run({**result.summary(), "duration_s": float(result.t[-1]) if len(result.t) else 0.0})
 
 
 def cmd_app(args) -> int:
