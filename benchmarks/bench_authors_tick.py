@@ -20,7 +20,7 @@ DualLQR  two tool poses from quaternions, ``u = -K[t] x + Kv[t] v[t+1]`` for bot
          ``inv(D_S + D_M) (D_S u_S + D_M u_M)``, the same goal matrix.
 IK       roboticstoolbox's ``ik_LM`` (30 iterations, 100 searches, tol 1e-6, k 0.1, Chan,
          no joint limits) on the goal, seeded with the last joints; and this project's
-         numpy ``kinematics.solve_ik`` (the same algorithm) for comparison.
+         numpy ``ur5e.ik.solve_ik`` (the same algorithm) for comparison.
 
 Not included: TF look-ups, ROS messaging and executors, pickling of the logs.
 
@@ -30,7 +30,7 @@ per tick, and the paired per-tick difference InfLQR - DualLQR. Everything is tim
 twice: with BLAS held to one thread, and with numpy's default thread count (on a
 loaded machine the threaded small-matrix LAPACK calls of scipy's DARE wait for cores).
 Before timing, the replicas are checked against the library (``gaussians``,
-``control``, ``kinematics``) so the right maths is timed.
+``control``, ``ur5e``) so the right maths is timed.
 
 Run:  python benchmarks/bench_authors_tick.py [--rounds 40] [--json benchmarks/results.json]
 """
@@ -66,7 +66,6 @@ from _bench import add_common_args, load_average, write_json  # noqa: E402
 
 from drake_duallqr.control import infinite_horizon_control  # noqa: E402
 from drake_duallqr.control.authors_dual import MovingFrameDualLqr, initial_poses_in_moving_frame, moving_frame_offset  # noqa: E402
-from drake_duallqr.kinematics import X_TOOL0_TOOL, X_W_BASE, solve_ik, tool_pose  # noqa: E402
 from drake_duallqr.learning.gaussians import gmr, lintrans, product_of_gaussians  # noqa: E402
 from drake_duallqr.learning.tpgmm import load_model  # noqa: E402
 from drake_duallqr.poses import (  # noqa: E402
@@ -77,6 +76,9 @@ from drake_duallqr.poses import (  # noqa: E402
     rotation_to_quaternion,
 )
 from drake_duallqr.protocol import AMPLITUDES, CENTRAL_GOAL, START_Q  # noqa: E402
+from drake_duallqr.ur5e.constants import UR5E_DH, X_TOOL0_TOOL, X_W_BASE  # noqa: E402
+from drake_duallqr.ur5e.ik import solve_ik  # noqa: E402
+from drake_duallqr.ur5e.kinematics import tool_pose  # noqa: E402
 
 # ------------------------------------------------------------------ one closed-loop run each
 
@@ -178,13 +180,12 @@ def rtb_ik_solver():
         from spatialmath import SE3
     except ImportError:
         return None
-    from drake_duallqr import models as M
 
     tool = np.eye(4)
     tool[:3, :3] = quat2mat(TOOL_QUAT)
     links = [
         rtb.RevoluteDH(d=d, a=a, alpha=al, qlim=[-2 * np.pi, 2 * np.pi])
-        for a, d, al in zip(M.UR5E_DH.a, M.UR5E_DH.d, M.UR5E_DH.alpha)
+        for a, d, al in zip(UR5E_DH.a, UR5E_DH.d, UR5E_DH.alpha)
     ]
     ets = rtb.DHRobot(
         links, base=SE3(X_W_BASE, check=False), tool=SE3(X_TOOL0_TOOL @ np.linalg.inv(tool), check=False)
@@ -316,7 +317,7 @@ def _print(title, f) -> None:
         ("DualLQR tick", "dual"),
         ("InfLQR - DualLQR (paired)", "diff"),
         ("IK: rtb ik_LM", "ik_rtb"),
-        ("IK: kinematics.solve_ik", "ik_numpy"),
+        ("IK: ur5e.ik.solve_ik", "ik_numpy"),
     ]
     print(f"\n{title}\n{'per tick':34s} {'median us':>10s} {'p95 us':>10s} {'n':>7s}")
     for label, key in rows:

@@ -9,9 +9,9 @@ three times, one after the other so the three share the machine's load:
 
 ``paper``            the paper preset;
 ``authors``          the authors' preset (position IK with its restarts batched,
-                     ``kinematics.solve_ik``);
+                     ``ur5e.ik.solve_ik``);
 ``authors, one by one``  the same with the restarts one after another
-                     (``kinematics._solve_ik_sequential``, the solver as it was before the
+                     (``ur5e.ik._solve_ik_sequential``, the solver as it was before the
                      batching; ``--no-sequential`` skips it).
 
 Every figure is CPU time of this process (``time.process_time``, one worker, BLAS held to
@@ -62,14 +62,14 @@ def _sequential_ik(enabled: bool):
     """A context manager that makes PositionIk call the one-by-one solver."""
     import contextlib
 
-    from drake_duallqr import kinematics
     from drake_duallqr.systems import position_ik
+    from drake_duallqr.ur5e import ik
 
     @contextlib.contextmanager
     def cm():
         original = position_ik.solve_ik
         if enabled:
-            position_ik.solve_ik = kinematics._solve_ik_sequential
+            position_ik.solve_ik = ik._solve_ik_sequential
         try:
             yield
         finally:

@@ -1,4 +1,5 @@
-"""Model files and loaders: the UR5e with its suction cup, and the apple pendulum.
+"""Model files and loaders: the apple pendulum and the free apple, and the model package
+the UR5e's ``ur5e.urdf`` comes from too (the arm is :mod:`drake_duallqr.ur5e.plant`).
 
 The model files live in the project's ``models/`` directory, installed as the data package
 ``drake_duallqr_models`` (see ``pyproject.toml``). Files refer to each other with
@@ -8,13 +9,6 @@ package into a parser's package map so those resolve locally (no network, no
 
 Frames (see :mod:`drake_duallqr` for the notation)
 --------------------------------------------------
-* ``base``: the UR5e DH base frame (root link of ``ur5e.urdf``), welded to the world at
-  ``X_W_base = Rz(pi)``: the world is ROS's ``base_link``.
-* ``tool0``: the flange, DH frame 6.
-* ``tool`` (the end-effector frame ``E``): at the suction-cup mouth, 0.11 m along
-  ``+z_tool0``, with ``R_tool0_tool = [-x_tool0, -z_tool0, -y_tool0]`` (columns); the cup
-  points along ``-Y_tool``. The suction cup is part of ``ur5e.urdf`` (links ``suction_cup``
-  and ``tool`` after ``tool0``), so the arm and cup are one model instance.
 * ``target`` (frame ``T``, on the apple body of ``apple_pendulum.sdf``): the apple's
   surface point facing the robot; at zero pendulum angle it has Z up and Y pointing
   towards the robot; the pendulum joint ``apple_pivot`` turns about ``+Y_T``.
@@ -22,31 +16,14 @@ Frames (see :mod:`drake_duallqr` for the notation)
 
 from __future__ import annotations
 
-import functools
 import importlib.resources
 import os
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
-from drake_duallqr.poses import compose_pose
-from drake_duallqr.protocol import START_Q
-
 __all__ = [
     "MODELS_PACKAGE",
-    "UR5eDH",
-    "UR5E_DH",
-    "UR5E_JOINT_NAMES",
-    "UR5E_LINK_NAMES",
-    "UR5E_LINK_MASSES",
-    "UR5E_EFFORT_LIMITS",
-    "UR5E_POSITION_LIMIT",
-    "UR5E_VELOCITY_LIMIT",
-    "START_Q",
-    "CUP_LENGTH",
-    "CUP_MOUTH_RADIUS",
-    "R_TOOL0_TOOL",
     "APPLE_RADIUS",
     "APPLE_MASS",
     "APPLE_ROD_LENGTH",
@@ -54,61 +31,14 @@ __all__ = [
     "P_BASE_TARGET",
     "model_path",
     "register_models_package",
-    "dh_forward_kinematics",
-    "add_ur5e",
+    "parser_for",
     "add_apple_pendulum",
-    "tool_frame",
+    "add_free_apple",
     "target_frame",
-    "start_tool_pose",
-    "goal_world_pose",
 ]
 
 MODELS_PACKAGE = "drake_duallqr_models"
 
-
-class UR5eDH(NamedTuple):
-    """Standard DH parameters, ``T = prod_i Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``."""
-
-    a: tuple
-    d: tuple
-    alpha: tuple
-
-
-#: Universal Robots' published UR5e DH parameters (metres, radians).
-UR5E_DH = UR5eDH(
-    a=(0.0, -0.425, -0.3922, 0.0, 0.0, 0.0),
-    d=(0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996),
-    alpha=(np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0),
-)
-
-UR5E_JOINT_NAMES = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
-UR5E_LINK_NAMES = (
-    "shoulder_link",
-    "upper_arm_link",
-    "forearm_link",
-    "wrist_1_link",
-    "wrist_2_link",
-    "wrist_3_link",
-)
-UR5E_LINK_MASSES = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)  # kg
-UR5E_EFFORT_LIMITS = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)  # N m
-UR5E_POSITION_LIMIT = 2.0 * np.pi  # rad, symmetric
-UR5E_VELOCITY_LIMIT = np.pi  # rad/s
-
-#: The paper's start joint configuration (rad).
-
-CUP_LENGTH = 0.11  # m, tool0 -> cup mouth along +z_tool0
-CUP_MOUTH_RADIUS = 0.0175  # m
-#: Rotation of the tool frame in tool0; columns: x = -x_tool0, y = -z_tool0, z = -y_tool0.
-R_TOOL0_TOOL = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]])
-R_TOOL0_TOOL.setflags(write=False)
 
 APPLE_RADIUS = 0.04  # m
 APPLE_MASS = 0.2  # kg
@@ -178,58 +108,18 @@ def register_models_package(parser) -> None:
         package_map.AddPackageXml(model_path("package.xml"))
 
 
-# --------------------------------------------------------------------- kinematics
-
-
-def dh_forward_kinematics(q) -> np.ndarray:
-    """``X_base_tool0`` (4x4) of the UR5e at joint angles ``q`` (6,), pure numpy."""
-    q = np.asarray(q, dtype=float)
-    if q.shape != (6,):
-        raise ValueError(f"q must have shape (6,), got {q.shape}")
-    T = np.eye(4)
-    for qi, a, d, alpha in zip(q, UR5E_DH.a, UR5E_DH.d, UR5E_DH.alpha):
-        ct, st = np.cos(qi), np.sin(qi)
-        ca, sa = np.cos(alpha), np.sin(alpha)
-        # Rz(q) Tz(d) Tx(a) Rx(alpha)
-        A = np.array(
-            [
-                [ct, -st * ca, st * sa, a * ct],
-                [st, ct * ca, -ct * sa, a * st],
-                [0.0, sa, ca, d],
-                [0.0, 0.0, 0.0, 1.0],
-            ]
-        )
-        T = T @ A
-    return T
-
-
 # ------------------------------------------------------------------------ loaders
 
 
-def _parser_for(plant, parser):
+def parser_for(plant, parser=None):
+    """``parser`` (default: a new Parser of ``plant``) with :data:`MODELS_PACKAGE` in its
+    package map."""
     from pydrake.multibody.parsing import Parser
 
     if parser is None:
         parser = Parser(plant)
     register_models_package(parser)
     return parser
-
-
-def add_ur5e(plant, parser=None):
-    """Add the UR5e + suction cup (``ur5e.urdf``) to ``plant``; weld ``base`` at Rz(pi).
-
-    Returns the ModelInstanceIndex (model name ``ur5e``). The plant is not finalised.
-    """
-    from pydrake.math import RigidTransform, RotationMatrix
-
-    parser = _parser_for(plant, parser)
-    (instance,) = parser.AddModels(url=f"package://{MODELS_PACKAGE}/ur5e.urdf")
-    plant.WeldFrames(
-        plant.world_frame(),
-        plant.GetFrameByName("base", instance),
-        RigidTransform(RotationMatrix.MakeZRotation(np.pi)),
-    )
-    return instance
 
 
 def add_apple_pendulum(plant, X_WT_rest, parser=None):
@@ -244,7 +134,7 @@ def add_apple_pendulum(plant, X_WT_rest, parser=None):
 
     if not isinstance(X_WT_rest, RigidTransform):
         X_WT_rest = to_rigid_transform(X_WT_rest)
-    parser = _parser_for(plant, parser)
+    parser = parser_for(plant, parser)
     (instance,) = parser.AddModels(url=f"package://{MODELS_PACKAGE}/apple_pendulum.sdf")
     X_target_base = RigidTransform(-P_BASE_TARGET)
     plant.WeldFrames(
@@ -255,44 +145,11 @@ def add_apple_pendulum(plant, X_WT_rest, parser=None):
     return instance
 
 
-def tool_frame(plant, model_instance=None):
-    """The end-effector frame ``tool`` (cup mouth) of the UR5e in ``plant``."""
-    if model_instance is None:
-        return plant.GetFrameByName("tool")
-    return plant.GetFrameByName("tool", model_instance)
-
-
 def target_frame(plant, model_instance=None):
     """The apple's ``target`` frame in ``plant``."""
     if model_instance is None:
         return plant.GetFrameByName("target")
     return plant.GetFrameByName("target", model_instance)
-
-
-@functools.lru_cache(maxsize=1)
-def _start_tool_pose_cached() -> tuple:
-    from pydrake.multibody.plant import MultibodyPlant
-
-    from drake_duallqr.poses import from_rigid_transform
-
-    plant = MultibodyPlant(0.0)
-    instance = add_ur5e(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, instance, START_Q)
-    X_WE = tool_frame(plant, instance).CalcPoseInWorld(context)
-    return tuple(from_rigid_transform(X_WE))
-
-
-def start_tool_pose() -> np.ndarray:
-    """Pose vector ``x_WS`` (6,) of the tool frame at :data:`START_Q` (cached)."""
-    return np.array(_start_tool_pose_cached())
-
-
-def goal_world_pose(goal_in_start) -> np.ndarray:
-    """``x_WT = x_WS * x_ST``: a goal given in the start frame S, in the world (exact)."""
-    goal_in_start = np.asarray(goal_in_start, dtype=float)
-    return compose_pose(start_tool_pose(), goal_in_start)
 
 
 def add_free_apple(plant, parser=None):
@@ -304,9 +161,6 @@ def add_free_apple(plant, parser=None):
     ``X_WT * X_TA``, ``p_TA = (0, -APPLE_RADIUS, 0)``. Returns the ModelInstanceIndex
     (model name ``apple``). The plant is not finalised.
     """
-    parser = _parser_for(plant, parser)
+    parser = parser_for(plant, parser)
     (instance,) = parser.AddModels(url=f"package://{MODELS_PACKAGE}/apple.sdf")
     return instance
-
-
-__all__.append("add_free_apple")

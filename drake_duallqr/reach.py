@@ -10,20 +10,22 @@ from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 
-from drake_duallqr import models as M
 from drake_duallqr.poses import to_rigid_transform
+from drake_duallqr.protocol import START_Q
+from drake_duallqr.ur5e.constants import CUP_LENGTH, UR5E_DH
+from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
 
 __all__ = ["solve_tool_ik", "check_reachable"]
 
 # The UR5e's reach is 0.85 m from the shoulder; with the 0.11 m cup, a tool pose further
 # than this from the shoulder axis origin is refused without solving.
-_MAX_REACH_M = 0.85 + M.CUP_LENGTH + 0.05
+_MAX_REACH_M = 0.85 + CUP_LENGTH + 0.05
 
 
 @functools.lru_cache(maxsize=1)
 def _arm():
     plant = MultibodyPlant(0.0)
-    instance = M.add_ur5e(plant)
+    instance = add_ur5e(plant)
     plant.Finalize()
     return plant, instance
 
@@ -34,13 +36,13 @@ def _arm():
 def _solve(key: tuple):
     plant, instance = _arm()
     X = to_rigid_transform(np.array(key))
-    E = M.tool_frame(plant, instance)
+    E = tool_frame(plant, instance)
     ik = InverseKinematics(plant)
     ik.AddPositionConstraint(E, np.zeros(3), plant.world_frame(), X.translation() - 1e-4, X.translation() + 1e-4)
     ik.AddOrientationConstraint(plant.world_frame(), X.rotation(), E, RotationMatrix(), 1e-3)
     prog = ik.get_mutable_prog()
-    prog.AddQuadraticErrorCost(np.eye(6), M.START_Q, ik.q())
-    prog.SetInitialGuess(ik.q(), M.START_Q)
+    prog.AddQuadraticErrorCost(np.eye(6), START_Q, ik.q())
+    prog.SetInitialGuess(ik.q(), START_Q)
     result = Solve(prog)
     return result.is_success(), tuple(result.GetSolution(ik.q()))
 
@@ -56,7 +58,7 @@ def solve_tool_ik(x_WE):
 
 def check_reachable(poses, labels) -> None:
     """Raise ValueError naming the first tool pose the UR5e cannot reach."""
-    shoulder = np.array([0.0, 0.0, M.UR5E_DH.d[0]])
+    shoulder = np.array([0.0, 0.0, UR5E_DH.d[0]])
     for x, label in zip(poses, labels):
         x = np.asarray(x, dtype=float)
         dist = float(np.linalg.norm(x[:3] - shoulder))

@@ -18,7 +18,6 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_duallqr import models as M
 from drake_duallqr import reach
 from drake_duallqr.control.lqr import finite_horizon_lqr
 from drake_duallqr.control.timing import oscillation_phase
@@ -41,6 +40,7 @@ from drake_duallqr.systems.moving_frame_dual import MovingFrameDualLqrController
 from drake_duallqr.systems.oscillating_apple import oscillating_pose
 from drake_duallqr.systems.pose_command import PoseCommand
 from drake_duallqr.systems.target_predictor import TargetPredictor
+from drake_duallqr.ur5e.plant import start_tool_pose
 from drake_duallqr.visualization import add_scene_visualizer
 
 __all__ = [
@@ -286,7 +286,7 @@ def check_reachable(scenario: Scenario, run: Run, x_WS=None) -> None:
     """Refuse, with the reason, a run whose target leaves the UR5e's reach, before any
     Station is built: the rest pose and eight poses over the first (largest) oscillation
     period. ``x_WS``: the start tool pose (default the paper's start configuration's)."""
-    osc = run_oscillation(scenario, run, M.start_tool_pose() if x_WS is None else x_WS)
+    osc = run_oscillation(scenario, run, start_tool_pose() if x_WS is None else x_WS)
     period = 2.0 * math.pi / osc["frequency"] if osc["frequency"] > 0 else 0.0
     t = np.linspace(0.0, period, 8, endpoint=False)
     poses = np.vstack([osc["x_WT_default"], oscillating_pose(t, **osc)])
@@ -310,7 +310,7 @@ class Station:
         # What the runs really use: the run-time conventions, the model's training ones.
         self.conventions = s.conventions.effective(m)
         self.duration, self.n_control = check_station(s, m)
-        self.x_WS = M.start_tool_pose() if x_WS is None else np.array(x_WS, dtype=float)
+        self.x_WS = start_tool_pose() if x_WS is None else np.array(x_WS, dtype=float)
         if self.x_WS.shape != (6,) or not np.all(np.isfinite(self.x_WS)):
             raise ValueError(f"x_WS must be 6 finite numbers x,y,z,roll,pitch,yaw, got {x_WS!r}")
         self._build(meshcat)

@@ -75,10 +75,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from drake_duallqr.models import APPLE_RADIUS, CUP_MOUTH_RADIUS
+from drake_duallqr.models import APPLE_RADIUS
 from drake_duallqr.protocol import GRASP_PRESSURE_BAR
 
 __all__ = [
+    "CUP_MOUTH_RADIUS",
     "PASCAL_PER_BAR",
     "SPB1_30",
     "HOSE_VOLUME_M3",
@@ -92,6 +93,8 @@ __all__ = [
 ]
 
 PASCAL_PER_BAR = 1e5
+#: The rigid cup's mouth radius (m), as in ``ur5e.urdf``.
+CUP_MOUTH_RADIUS = 0.0175
 #: Schmalz SPB1 30 datasheet figures (SI units): suction force at -0.6 bar (N), pull-off
 #: force (N), lateral force (N), volume (m^3), stroke (m), min. convex radius (m), d2, Ds (m).
 SPB1_30 = {

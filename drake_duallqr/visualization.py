@@ -11,8 +11,9 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_duallqr import models as M
 from drake_duallqr._atomic import atomic_path
-from drake_duallqr.protocol import CENTRAL_GOAL
+from drake_duallqr.protocol import CENTRAL_GOAL, START_Q
 from drake_duallqr.systems.scene_positions import ScenePositions
+from drake_duallqr.ur5e.plant import add_ur5e, goal_world_pose
 
 __all__ = ["make_meshcat", "add_scene_visualizer", "frame_camera", "write_replay", "write_log_replay"]
 
@@ -44,7 +45,7 @@ def add_scene_visualizer(builder, meshcat: Meshcat, q_port, x_WT_port, publish_p
     scene_graph = builder.AddNamedSystem("visual_scene_graph", SceneGraph())
     plant = MultibodyPlant(0.0)
     plant.RegisterAsSourceForSceneGraph(scene_graph)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     apple = M.add_free_apple(plant)
     plant.Finalize()
     X_TApple = M.target_frame(plant, apple).GetFixedPoseInBodyFrame().inverse()
@@ -57,7 +58,7 @@ def add_scene_visualizer(builder, meshcat: Meshcat, q_port, x_WT_port, publish_p
     builder.Connect(positions.get_output_port(), to_pose.get_input_port())
     builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
     # Frame the arm at the start and the apple on the central goal (a run can refine it).
-    frame_camera(meshcat, plant, x_WT=M.goal_world_pose(CENTRAL_GOAL)[None])
+    frame_camera(meshcat, plant, x_WT=goal_world_pose(CENTRAL_GOAL)[None])
     params = MeshcatVisualizerParams()
     params.publish_period = publish_period
     params.role = Role.kIllustration
@@ -74,13 +75,13 @@ def frame_camera(meshcat: Meshcat, plant=None, q=None, x_WE=None, x_WT=None, mar
     ``(camera, target)`` in the world, (3,) each."""
     if plant is None:
         plant = MultibodyPlant(0.0)
-        M.add_ur5e(plant)
+        add_ur5e(plant)
         plant.Finalize()
     points = [np.zeros((1, 3))]
     context = plant.CreateDefaultContext()
     arm = plant.GetModelInstanceByName("ur5e")
     bodies = [plant.get_body(i) for i in plant.GetBodyIndices(arm)]
-    q = np.atleast_2d(M.START_Q if q is None else np.asarray(q, dtype=float))
+    q = np.atleast_2d(START_Q if q is None else np.asarray(q, dtype=float))
     for qi in q[:: max(1, len(q) // 20)]:  # 20 configurations are plenty for a bound
         if np.all(np.isfinite(qi)):
             plant.SetPositions(context, arm, qi)

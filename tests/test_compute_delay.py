@@ -5,7 +5,7 @@ its own period and every command reached the arm a whole period late)."""
 import numpy as np
 import pytest
 
-from drake_duallqr.models import START_Q
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import Run, preset
 from drake_duallqr.station import Station
 

@@ -9,7 +9,6 @@ import pandas as pd
 import pytest
 
 from drake_duallqr.drivers.clocks import SimulatedClock
-from drake_duallqr.drivers.kinematics import tool_pose
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import SafetyFault
@@ -26,6 +25,7 @@ from drake_duallqr.systems.combiner import PrecisionWeightedCombiner
 from drake_duallqr.systems.frame_lqr import FrameLqrController
 from drake_duallqr.systems.pose_command import PoseCommand
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
+from drake_duallqr.ur5e.kinematics import tool_pose
 
 
 def rig(settings=DriverSettings(), clock=None, apple="sim", rho=-1.2, **robot):

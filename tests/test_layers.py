@@ -108,7 +108,7 @@ LAYERS = (
         "_limits_os",
     ),
     ("models", "metrics", "suction"),
-    ("learning", "control", "estimation", "kinematics"),
+    ("learning", "control", "estimation", "ur5e"),
     ("systems", "reach", "plots", "scenario", "run_result", "drivers"),
     ("scenes", "visualization"),
     ("station", "hardware_station"),

@@ -1,41 +1,23 @@
-"""Tests of the hand-written models and their loader (drake_duallqr.models)."""
+"""Tests of the hand-written models and their loader (drake_duallqr.models): the files,
+the apple pendulum, the free apple, and the cup against the apple (the arm itself:
+tests/ur5e/test_plant.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.multibody.parsing import (
-    LoadModelDirectives,
-    Parser,
-    ProcessModelDirectives,
-)
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr import models as M
 from drake_duallqr.poses import (
-    from_rigid_transform,
-    relative_pose,
     to_rigid_transform,
 )
-from drake_duallqr.protocol import CENTRAL_GOAL, GOALS
-
-
-def _rotation_angle(R_a, R_b):
-    return AngleAxis((R_a.inverse() @ R_b).matrix()).angle()
-
-
-@pytest.fixture(scope="module")
-def arm():
-    plant = MultibodyPlant(0.0)
-    instance = M.add_ur5e(plant)
-    plant.Finalize()
-    return plant, instance, plant.CreateDefaultContext()
+from drake_duallqr.protocol import START_Q
+from drake_duallqr.ur5e.plant import add_ur5e, start_tool_pose
 
 
 def _apple_plant(X_WT_rest):
@@ -56,117 +38,6 @@ def test_model_path_resolves_files():
 def test_model_path_missing_raises():
     with pytest.raises(FileNotFoundError, match="no_such_model.urdf"):
         M.model_path("no_such_model.urdf")
-
-
-# ------------------------------------------------------------------- kinematics
-
-
-def test_fk_matches_dh(arm):
-    plant, instance, context = arm
-    base = plant.GetFrameByName("base", instance)
-    tool0 = plant.GetFrameByName("tool0", instance)
-    rng = np.random.default_rng(0)
-    for _ in range(50):
-        q = rng.uniform(-np.pi, np.pi, 6)
-        plant.SetPositions(context, instance, q)
-        X = plant.CalcRelativeTransform(context, base, tool0).GetAsMatrix4()
-        T = M.dh_forward_kinematics(q)
-        np.testing.assert_allclose(X[:3, 3], T[:3, 3], atol=1e-6)
-        np.testing.assert_allclose(X[:3, :3], T[:3, :3], atol=1e-6)
-
-
-def test_base_welded_at_rz_pi(arm):
-    plant, instance, context = arm
-    X_WB = plant.GetFrameByName("base", instance).CalcPoseInWorld(context)
-    np.testing.assert_allclose(
-        X_WB.GetAsMatrix4(),
-        RigidTransform(RotationMatrix.MakeZRotation(np.pi)).GetAsMatrix4(),
-        atol=1e-12,
-    )
-
-
-# ------------------------------------------------------------------- dynamics
-
-
-def test_masses_limits_actuators(arm):
-    plant, instance, context = arm
-    for name, mass in zip(M.UR5E_LINK_NAMES, M.UR5E_LINK_MASSES):
-        assert plant.GetBodyByName(name, instance).default_mass() == pytest.approx(mass)
-    assert plant.GetBodyByName("suction_cup", instance).default_mass() == pytest.approx(0.1)
-    assert plant.num_positions(instance) == 6
-    for name in M.UR5E_JOINT_NAMES:
-        j = plant.GetJointByName(name, instance)
-        np.testing.assert_allclose(j.position_lower_limits(), [-2 * np.pi])
-        np.testing.assert_allclose(j.position_upper_limits(), [2 * np.pi])
-        np.testing.assert_allclose(j.velocity_lower_limits(), [-np.pi])
-        np.testing.assert_allclose(j.velocity_upper_limits(), [np.pi])
-    assert plant.num_actuators(instance) == 6
-    actuated = {}
-    for idx in plant.GetJointActuatorIndices(instance):
-        act = plant.get_joint_actuator(idx)
-        actuated[act.joint().name()] = act.effort_limit()
-    assert actuated == dict(zip(M.UR5E_JOINT_NAMES, M.UR5E_EFFORT_LIMITS))
-
-
-def test_inertias_physically_valid(arm):
-    plant, instance, context = arm
-    for idx in plant.GetBodyIndices(instance):
-        body = plant.get_body(idx)
-        M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
-        assert M_BBo_B.IsPhysicallyValid(), body.name()
-        if body.default_mass() > 0:
-            # com within 0.5 m of the link frame origin (plausibility)
-            assert np.linalg.norm(M_BBo_B.get_com()) < 0.5, body.name()
-
-
-# --------------------------------------------------------------- end effector
-
-
-def test_tool_frame_at_cup_mouth(arm):
-    plant, instance, context = arm
-    tool0 = plant.GetFrameByName("tool0", instance)
-    tool = M.tool_frame(plant, instance)
-    assert tool.name() == "tool"
-    X_tool0_tool = plant.CalcRelativeTransform(context, tool0, tool)
-    np.testing.assert_allclose(X_tool0_tool.translation(), [0, 0, M.CUP_LENGTH], atol=1e-12)
-    np.testing.assert_allclose(X_tool0_tool.rotation().matrix(), M.R_TOOL0_TOOL, atol=1e-12)
-    # the cup (tool0's +z) points along -Y_tool
-    z_tool0_in_tool = X_tool0_tool.rotation().inverse() @ np.array([0.0, 0.0, 1.0])
-    np.testing.assert_allclose(z_tool0_in_tool, [0, -1, 0], atol=1e-12)
-
-
-def test_start_tool_pose_conventions():
-    x_WS = M.start_tool_pose()
-    assert x_WS.shape == (6,)
-    assert np.all(np.abs(x_WS[3:]) < 0.05), x_WS
-    # agrees with the numpy DH chain: X_W_tool = Rz(pi) X_base_tool0 X_tool0_tool
-    X_tool0_tool = np.eye(4)
-    X_tool0_tool[:3, :3] = M.R_TOOL0_TOOL
-    X_tool0_tool[2, 3] = M.CUP_LENGTH
-    X_W_base = RigidTransform(RotationMatrix.MakeZRotation(np.pi)).GetAsMatrix4()
-    X = X_W_base @ M.dh_forward_kinematics(M.START_Q) @ X_tool0_tool
-    np.testing.assert_allclose(x_WS[:3], X[:3, 3], atol=1e-9)
-    np.testing.assert_allclose(RollPitchYaw(RotationMatrix(X[:3, :3])).vector(), x_WS[3:], atol=1e-9)
-    # the cached value cannot be mutated through the returned array
-    x_WS[0] += 1.0
-    assert M.start_tool_pose()[0] == pytest.approx(x_WS[0] - 1.0)
-
-
-def test_goal_world_pose_is_exact_composition():
-    x_WT = M.goal_world_pose(CENTRAL_GOAL)
-    np.testing.assert_allclose(relative_pose(M.start_tool_pose(), x_WT), CENTRAL_GOAL, atol=1e-12)
-
-
-def test_scene_directives_match_loader():
-    plant = MultibodyPlant(0.0)
-    parser = Parser(plant)
-    M.register_models_package(parser)
-    ProcessModelDirectives(LoadModelDirectives(M.model_path("scene.dmd.yaml")), plant, parser)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, M.START_Q)
-    x = from_rigid_transform(M.tool_frame(plant).CalcPoseInWorld(context))
-    np.testing.assert_allclose(x, M.start_tool_pose(), atol=1e-12)
 
 
 # ------------------------------------------------------------------------ apple
@@ -232,15 +103,15 @@ def test_apple_damping_time_constant():
 def test_cup_collides_with_apple_but_not_with_arm():
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    arm = M.add_ur5e(plant)
+    arm = add_ur5e(plant)
     # apple target 1 cm into the cup's mouth: X_WT = X_W_tool * Y-shift of +0.01
-    X_WE = to_rigid_transform(M.start_tool_pose())
+    X_WE = to_rigid_transform(start_tool_pose())
     M.add_apple_pendulum(plant, X_WE @ RigidTransform([0.0, 0.01, 0.0]))
     plant.Finalize()
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyContextFromRoot(context)
-    plant.SetPositions(plant_context, arm, M.START_Q)
+    plant.SetPositions(plant_context, arm, START_Q)
     query = plant.get_geometry_query_input_port().Eval(plant_context)
     inspector = query.inspector()
     pairs = query.ComputePointPairPenetration()
@@ -250,37 +121,6 @@ def test_cup_collides_with_apple_but_not_with_arm():
     assert bodies == {frozenset({"suction_cup", "apple"})}
     depth = max(p.depth for p in pairs)
     assert depth == pytest.approx(0.01, abs=2e-3)
-
-
-# -------------------------------------------------------------- reachability
-
-
-def _solve_ik(plant, instance, x_WT):
-    E = M.tool_frame(plant, instance)
-    X = to_rigid_transform(x_WT)
-    ik = InverseKinematics(plant)
-    ik.AddPositionConstraint(E, np.zeros(3), plant.world_frame(), X.translation(), X.translation())
-    ik.AddOrientationConstraint(plant.world_frame(), X.rotation(), E, RotationMatrix(), 0.0)
-    prog = ik.get_mutable_prog()
-    q = ik.q()
-    prog.AddQuadraticErrorCost(np.eye(6), M.START_Q, q)  # stay near the start posture
-    prog.SetInitialGuess(q, M.START_Q)
-    result = Solve(prog)
-    return result, result.GetSolution(q)
-
-
-@pytest.mark.parametrize("name", list(GOALS))
-def test_goals_reachable(arm, name):
-    plant, instance, context = arm
-    x_WT = M.goal_world_pose(GOALS[name])
-    result, q = _solve_ik(plant, instance, x_WT)
-    assert result.is_success(), (name, result.get_solution_result())
-    plant.SetPositions(context, instance, q)
-    X_WE = M.tool_frame(plant, instance).CalcPoseInWorld(context)
-    X_WT = to_rigid_transform(x_WT)
-    assert np.linalg.norm(X_WE.translation() - X_WT.translation()) < 1e-3
-    assert _rotation_angle(X_WE.rotation(), X_WT.rotation()) < 0.01
-    assert np.all(np.abs(q) <= 2 * np.pi)
 
 
 # ---------------------------------------------------------------- free apple

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from drake_duallqr.models import start_tool_pose
 from drake_duallqr.poses import relative_pose
 from drake_duallqr.scenario import KinematicArm, Run, preset
 from drake_duallqr.station import Station
+from drake_duallqr.ur5e.plant import start_tool_pose
 
 
 @pytest.fixture(scope="module")

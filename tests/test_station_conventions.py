@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from drake_duallqr.conventions import AUTHORS, shipped_model_path
-from drake_duallqr.kinematics import pose_error
 from drake_duallqr.learning.demos import Demonstrations, demonstrations_from_table
 from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import fit_tpgmm
-from drake_duallqr.models import start_tool_pose
 from drake_duallqr.poses import compose_pose, pose_to_matrix
 from drake_duallqr.scenario import Run, preset
 from drake_duallqr.station import Station
 from drake_duallqr.systems.moving_frame_dual import MovingFrameDualLqrController
+from drake_duallqr.ur5e.ik import pose_error
+from drake_duallqr.ur5e.plant import start_tool_pose
 
 GOAL = np.array([0.2171, 0.2657, -0.2621, 0.0047, 0.0069, 1.4632])  # the central goal
 
@@ -192,7 +192,6 @@ def test_the_authors_conventions_run_on_the_simulated_robot_too():
     """The hardware station wires the same controllers: the moving-frame DualLQR gets its
     gains from the measured apple and start pose, the IK is the position-level one."""
     from drake_duallqr.drivers.clocks import SimulatedClock
-    from drake_duallqr.drivers.kinematics import tool_pose
     from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
     from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
     from drake_duallqr.hardware_station import (
@@ -203,6 +202,7 @@ def test_the_authors_conventions_run_on_the_simulated_robot_too():
     )
     from drake_duallqr.protocol import START_Q
     from drake_duallqr.systems.position_ik import PositionIk
+    from drake_duallqr.ur5e.kinematics import tool_pose
 
     clock = SimulatedClock()
     robot = SimulatedUr5e(clock=clock)

@@ -43,8 +43,8 @@ def test_a_third_frame_pulls_the_path_through_the_via_point(via_setup, controlle
     if controller == "dual":
         assert r3.metrics["accuracy"] >= 0.88
     # (InfLQR with the third frame lags in yaw in the final approach: 0.67 here; see docs/beyond.md.)
-    from drake_duallqr.models import start_tool_pose
     from drake_duallqr.poses import compose_pose
+    from drake_duallqr.ur5e.plant import start_tool_pose
 
     p_via = compose_pose(start_tool_pose(), x_SV)[:3]
     i = np.argmin(np.abs(r3.t - 8.0))  # halfway through the 16 s task

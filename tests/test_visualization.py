@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from drake_duallqr import models as M
 from drake_duallqr.protocol import CENTRAL_GOAL, START_Q
+from drake_duallqr.ur5e.plant import goal_world_pose, start_tool_pose
 from drake_duallqr.visualization import ASPECT, CAMERA_FOV_DEG, VIEW_DIRECTION, frame_camera, write_log_replay
 
 
@@ -48,8 +48,8 @@ def test_the_arm_the_tool_path_and_the_apple_fill_the_view_without_leaving_it():
 
 def test_the_default_frames_the_start_pose_and_the_central_goal():
     cam = Camera()
-    camera, target = frame_camera(cam, x_WT=M.goal_world_pose(CENTRAL_GOAL)[None])
-    _, _, depth = _project(camera, target, M.start_tool_pose()[None, :3])
+    camera, target = frame_camera(cam, x_WT=goal_world_pose(CENTRAL_GOAL)[None])
+    _, _, depth = _project(camera, target, start_tool_pose()[None, :3])
     assert 0.5 < np.linalg.norm(camera - target) < 1.4 and depth[0] > 0
 
 

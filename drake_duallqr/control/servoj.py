@@ -52,7 +52,7 @@ import math
 
 import numpy as np
 
-from drake_duallqr.models import UR5E_VELOCITY_LIMIT
+from drake_duallqr.ur5e.constants import UR5E_JOINT_VELOCITY_LIMITS
 
 __all__ = [
     "UR_CONTROL_PERIOD",
@@ -76,9 +76,6 @@ GAIN_RANGE = (100.0, 2000.0)
 #: Servo rate k per unit of gain (1/s): k = 250 /s at gain 600, so that the delay at
 #: (look-ahead 0.03 s, gain 600) is 0.030 + 0.004 = 0.034 s.
 SERVO_RATE_PER_GAIN = 1.0 / (600.0 * 0.004)
-#: UR5e joint speed limits (datasheet: 180 deg/s on every joint), rad/s.
-UR5E_JOINT_VELOCITY_LIMITS = np.full(6, UR5E_VELOCITY_LIMIT)
-UR5E_JOINT_VELOCITY_LIMITS.setflags(write=False)
 
 
 def check_servoj_arguments(lookahead_time, gain, dt=None) -> tuple:

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import time
 
-from drake_duallqr.drivers.kinematics import tool_pose
 from drake_duallqr.poses import compose_pose
 from drake_duallqr.protocol import CENTRAL_GOAL, START_Q
+from drake_duallqr.ur5e.kinematics import tool_pose
 
 __all__ = ["ROBOT_FAULTS", "MOCAP_FAULTS", "parse_fault_spec", "EmulatedCell"]
 

@@ -172,7 +172,7 @@ def flatten(names, known: dict, types=None) -> list:
 
 def _known(robot) -> dict:
     robot.update()
-    from drake_duallqr.drivers.kinematics import ur_tcp_pose
+    from drake_duallqr.ur5e.kinematics import ur_tcp_pose
 
     known = {
         "timestamp": lambda: robot._t,

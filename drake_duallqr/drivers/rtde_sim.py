@@ -24,10 +24,10 @@ import numpy as np
 
 from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS, UR_CONTROL_PERIOD, ServoJModel
 from drake_duallqr.drivers.clocks import SimulatedClock
-from drake_duallqr.drivers.kinematics import tool_transform
 from drake_duallqr.drivers.safety import ROBOT_MODE_RUNNING, SAFETY_MODE_NORMAL
 from drake_duallqr.poses import pose_to_matrix
 from drake_duallqr.protocol import START_Q
+from drake_duallqr.ur5e.kinematics import forward_kinematics
 
 __all__ = ["VacuumParameters", "SimulatedUr5e", "SAFETY_MODE_PROTECTIVE_STOP"]
 
@@ -140,7 +140,7 @@ class SimulatedUr5e:
         """Suction on and the cup mouth on the apple (distance and axis within limits)."""
         if self.apple is None or not self.suction_on():
             return False
-        X_WE = tool_transform(self.model.q)
+        X_WE = forward_kinematics(self.model.q)
         X_WT = pose_to_matrix(np.asarray(self.apple(self._t), dtype=float))
         if np.linalg.norm(X_WE[:3, 3] - X_WT[:3, 3]) > self.vacuum.seal_distance:
             return False

@@ -45,11 +45,11 @@ def arm_step_response(servoj: bool = True, duration: float = 0.25):
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LogVectorOutput
 
-    from drake_duallqr import models as M
     from drake_duallqr.poses import compose_pose, to_rigid_transform
-    from drake_duallqr.protocol import GOALS
+    from drake_duallqr.protocol import GOALS, START_Q
     from drake_duallqr.scenario import CupParameters, Pendulum, Run, preset
     from drake_duallqr.scenes.grasp import GraspScene
+    from drake_duallqr.ur5e.plant import start_tool_pose
 
     builder = DiagramBuilder()
     scene = GraspScene(preset("grasp", servoj=servoj, target=Pendulum(cup=CupParameters(), pivot="hinge")))
@@ -59,7 +59,7 @@ def arm_step_response(servoj: bool = True, duration: float = 0.25):
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    x_WS = M.start_tool_pose()
+    x_WS = start_tool_pose()
     scene.reset(context, Run(release_angle=0.0), {"x_WT_default": compose_pose(x_WS, GOALS["central"])})
     diagram.get_input_port().FixValue(context, AbstractValue.Make(to_rigid_transform(x_WS)))
     simulator.Initialize()
@@ -72,9 +72,9 @@ def arm_step_response(servoj: bool = True, duration: float = 0.25):
     q_target = scene.ik.get_output_port().Eval(scene.ik.GetMyContextFromRoot(context))
     data = log.FindLog(context)
     t, q = data.sample_times(), data.data().T
-    joint = int(np.argmax(np.abs(q_target - M.START_Q)))
+    joint = int(np.argmax(np.abs(q_target - START_Q)))
     keep = t >= t_step - 1e-9
-    return t[keep] - t_step, (q[keep, joint] - M.START_Q[joint]) / (q_target[joint] - M.START_Q[joint])
+    return t[keep] - t_step, (q[keep, joint] - START_Q[joint]) / (q_target[joint] - START_Q[joint])
 
 
 def step_response_figure(path) -> dict:

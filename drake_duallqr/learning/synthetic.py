@@ -18,7 +18,7 @@ from drake_duallqr.protocol import CENTRAL_GOAL
 
 __all__ = ["NOMINAL_START_POSE", "APPROACH_SPREAD", "GOAL_SPREAD", "START_SPREAD", "generate_demonstrations"]
 
-# Tool pose at the paper's start joint configuration (drake_duallqr.models.START_Q) in
+# Tool pose at the paper's start joint configuration (drake_duallqr.protocol.START_Q) in
 # the world; tests/test_models.py checks it against the UR5e model.
 NOMINAL_START_POSE = np.array([0.3164029, -0.27635444, 0.63992271, 0.00271091, -0.00289276, -0.00102021])
 

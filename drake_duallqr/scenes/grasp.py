@@ -9,7 +9,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
 * **One discrete MultibodyPlant** with time step ``1 / (10 * control_rate_hz)``
   (1/1200 s at 120 Hz), so the plant, the suction cup, the grasp clock and the 1/1200 s
   latency line all share one base period and every control instant is a plant step. Holds the arm + cup
-  (:func:`~drake_duallqr.models.add_ur5e`) and the apple pendulum (``apple_pendulum.sdf``).
+  (:func:`~drake_duallqr.ur5e.plant.add_ur5e`) and the apple pendulum (``apple_pendulum.sdf``).
 * **Contact**: point contact with the SAP-based ``lagged`` approximation (Drake's default
   discrete solver; TAMSI is deprecated in 1.51). Point contact because the cup's
   compliance is a mechanism (the bellows' joints, see :mod:`drake_duallqr.scenes.bellows`)
@@ -22,7 +22,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
   tests: the target lands exactly on the goal, twice on one Context).
 * **Arm**: gravity disabled for the arm's model instance (the real UR5e compensates it
   internally), kept for the apple. Each joint gets a reflected rotor inertia
-  (:data:`~drake_duallqr.scenes.ur5e.REFLECTED_INERTIA`, 0.4 kg m^2 for the three big joints, 0.1 for the wrists: an
+  (:data:`~drake_duallqr.ur5e.constants.REFLECTED_INERTIA`, 0.4 kg m^2 for the three big joints, 0.1 for the wrists: an
   order-of-magnitude assumption for harmonic drives of ratio ~100 and rotor inertias of
   ~4e-5 / 1e-5 kg m^2; UR publishes none). Without it the bare wrist links have 2e-4..2e-2
   kg m^2 about their axes and a servo designed on them would yield to the apple's contact
@@ -89,15 +89,18 @@ from pydrake.systems.primitives import AffineSystem, LinearSystem, MatrixGain, M
 from drake_duallqr import models as M
 from drake_duallqr.control.servoj import servoj_state_space
 from drake_duallqr.poses import to_rigid_transform
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import BellowsCupParameters, Pendulum, Run, Scenario, ServoArm
 from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.bellows import add_bellows, filter_bellows_collisions
-from drake_duallqr.scenes.ur5e import add_ur5e_ik, arm_pd_gains, set_reflected_inertia
+from drake_duallqr.scenes.ur5e import add_ur5e_ik, arm_pd_gains
 from drake_duallqr.suction import BellowsCupParams, SuctionCupParams
 from drake_duallqr.systems.bellows_cup import BellowsCup
 from drake_duallqr.systems.frame_pose import FramePose
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
 from drake_duallqr.systems.suction_cup import add_suction_cup
+from drake_duallqr.ur5e.constants import CUP_LENGTH, UR5E_EFFORT_LIMITS, UR5E_JOINT_NAMES
+from drake_duallqr.ur5e.plant import add_ur5e, set_reflected_inertia, tool_frame
 
 __all__ = ["GRASP_HOLD_S", "GraspScene"]
 
@@ -134,7 +137,7 @@ class GraspScene(Scene):
         builder = DiagramBuilder()
         # Arm-only kinematic plant: differential IK and the PD design.
         ik_plant = MultibodyPlant(0.0)
-        set_reflected_inertia(ik_plant, M.add_ur5e(ik_plant))
+        set_reflected_inertia(ik_plant, add_ur5e(ik_plant))
         ik_plant.Finalize()
         self.ik_plant = ik_plant
         self.kp, self.kd = arm_pd_gains(
@@ -145,7 +148,7 @@ class GraspScene(Scene):
         plant, scene_graph = AddMultibodyPlant(config, builder)
         plant.set_name("plant")
         self.plant, self.scene_graph = plant, scene_graph
-        arm = M.add_ur5e(plant)
+        arm = add_ur5e(plant)
         set_reflected_inertia(plant, arm)
         parser = Parser(plant)
         M.register_models_package(parser)
@@ -165,7 +168,7 @@ class GraspScene(Scene):
         )
         mount = plant.GetBodyByName("suction_cup", arm)
         self.bellows = (
-            add_bellows(plant, mount, RigidTransform([0.0, 0.0, M.CUP_LENGTH - cup_params.bellows_length]), cup_params)
+            add_bellows(plant, mount, RigidTransform([0.0, 0.0, CUP_LENGTH - cup_params.bellows_length]), cup_params)
             if bellows
             else None
         )
@@ -173,17 +176,17 @@ class GraspScene(Scene):
             for index in plant.GetJointActuatorIndices():
                 actuator = plant.get_mutable_joint_actuator(index)
                 if actuator.model_instance() == arm:
-                    i = M.UR5E_JOINT_NAMES.index(actuator.joint().name())
+                    i = UR5E_JOINT_NAMES.index(actuator.joint().name())
                     actuator.set_controller_gains(PdControllerGains(p=self.kp[i], d=self.kd[i]))
         plant.Finalize()
         self._arm, self._apple, self._universal = arm, apple, universal
         self._pivot = plant.GetJointByName("apple_pivot", apple)
-        tool, target_frame = M.tool_frame(plant, arm), M.target_frame(plant, apple)
+        tool, target_frame = tool_frame(plant, arm), M.target_frame(plant, apple)
 
         self.ik = add_ur5e_ik(
             builder,
             ik_plant,
-            M.tool_frame(ik_plant),
+            tool_frame(ik_plant),
             servo_arm.ik_rate_hz,
             scenario.conventions.ik,
             scenario.compute_delay_s,
@@ -267,7 +270,7 @@ class GraspScene(Scene):
             gain = np.hstack([Kp, Kd, -Kp, -Kd])
             builder.Connect(desired, stack.get_input_port(0))
         pd = builder.AddNamedSystem("joint_pd", MatrixGain(gain))
-        effort = np.array(M.UR5E_EFFORT_LIMITS)
+        effort = np.array(UR5E_EFFORT_LIMITS)
         limit = builder.AddNamedSystem("effort_limit", Saturation(-effort, effort))
         builder.Connect(plant.get_state_output_port(arm), stack.get_input_port(1))
         builder.Connect(stack.get_output_port(), pd.get_input_port())
@@ -301,7 +304,7 @@ class GraspScene(Scene):
                 root_context, to_rigid_transform(oscillation["x_WT_default"]) @ RigidTransform([0.0, self._depth, 0.0])
             )
         pc = self.plant.GetMyMutableContextFromRoot(root_context)
-        self.plant.SetPositions(pc, self._arm, M.START_Q)
+        self.plant.SetPositions(pc, self._arm, START_Q)
         self.plant.SetVelocities(pc, self._arm, np.zeros(6))
         # A swing of amplitude `angle` caught at `release_phase`: theta = A cos(phase),
         # theta_dot = -A w sin(phase) with the small-angle pendulum frequency w.
@@ -324,11 +327,9 @@ class GraspScene(Scene):
         if self.bellows is not None:
             self.plant.SetPositions(pc, self.bellows.instance, np.zeros(3))
             self.plant.SetVelocities(pc, self.bellows.instance, np.zeros(3))
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), M.START_Q)
+        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), START_Q)
         if self.servoj is not None:  # the look-ahead starts from where the arm is
-            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
-                np.concatenate([M.START_Q, M.START_Q])
-            )
+            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.concatenate([START_Q, START_Q]))
         cup_context = self.cup.GetMyMutableContextFromRoot(root_context)
         if self.bellows is None:
             self.cup.set_state(cup_context, pressure=self.cup.params.ambient_bar, grasped=False, X_EH=RigidTransform())

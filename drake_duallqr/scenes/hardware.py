@@ -27,13 +27,13 @@ import math
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
-from drake_duallqr import models as M
 from drake_duallqr.scenario import Run, Scenario
 from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.grasp import GRASP_HOLD_S
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
 from drake_duallqr.systems.apple_pose_source import ApplePoseSource
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings, Ur5eRtdeDriver
+from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
 
 __all__ = ["HardwareScene"]
 
@@ -69,13 +69,13 @@ class HardwareScene(Scene):
         h = 1.0 / scenario.control_rate_hz
         builder = DiagramBuilder()
         ik_plant = MultibodyPlant(0.0)
-        M.add_ur5e(ik_plant)
+        add_ur5e(ik_plant)
         ik_plant.Finalize()
         self.ik_plant = ik_plant
         self.ik = add_ur5e_ik(
             builder,
             ik_plant,
-            M.tool_frame(ik_plant),
+            tool_frame(ik_plant),
             scenario.arm.ik_rate_hz,
             scenario.conventions.ik,
             scenario.compute_delay_s,

@@ -4,12 +4,13 @@ sinusoidal :class:`~drake_duallqr.systems.oscillating_apple.OscillatingApple`.""
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_duallqr import models as M
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import KinematicArm, Run, Scenario, Sinusoid
 from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
 from drake_duallqr.systems.tool_pose import ToolPose
+from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
 
 __all__ = ["KinematicScene"]
 
@@ -30,10 +31,10 @@ class KinematicScene(Scene):
             )
         builder = DiagramBuilder()
         plant = MultibodyPlant(0.0)
-        M.add_ur5e(plant)
+        add_ur5e(plant)
         plant.Finalize()
         self.plant = plant
-        tool = M.tool_frame(plant)
+        tool = tool_frame(plant)
         # The IK steps when the commands arrive: a compute delay later than the control instants.
         self.ik = add_ur5e_ik(
             builder, plant, tool, scenario.arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s
@@ -50,4 +51,4 @@ class KinematicScene(Scene):
     def reset(self, root_context, run: Run, oscillation: dict) -> None:
         """Arm at START_Q, target oscillation from the run."""
         self.apple.set_oscillation(self.apple.GetMyMutableContextFromRoot(root_context), **oscillation)
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), M.START_Q)
+        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), START_Q)

@@ -1,5 +1,6 @@
-"""Builder helpers for the UR5e, shared by the scenes (each returns what it adds), and the
-dynamic arm's joint design: the reflected rotor inertia and the servo's PD gains."""
+"""The scenes' UR5e helpers: the arm's IK added to a builder (each returns what it adds),
+and the dynamic arm's servo PD gains. The arm itself (its model, its reflected rotor
+inertia, the numpy kinematics) is :mod:`drake_duallqr.ur5e`."""
 
 import numpy as np
 from pydrake.multibody.inverse_kinematics import (
@@ -7,15 +8,13 @@ from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsParameters,
 )
 
-from drake_duallqr import models as M
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import ServoArm
 from drake_duallqr.systems.diff_ik import DifferentialIk
 from drake_duallqr.systems.position_ik import PositionIk
 
-__all__ = ["add_ur5e_diff_ik", "add_ur5e_ik", "IK_MODES", "REFLECTED_INERTIA", "arm_pd_gains", "set_reflected_inertia"]
+__all__ = ["add_ur5e_diff_ik", "add_ur5e_ik", "IK_MODES", "arm_pd_gains"]
 
-#: Reflected rotor inertia of the joints (kg m^2), see the grasp scene's module doc.
-REFLECTED_INERTIA = (0.4, 0.4, 0.4, 0.1, 0.1, 0.1)
 #: The IK conventions (drake_duallqr.conventions, switch ``ik``).
 IK_MODES = ("differential", "position")
 
@@ -30,7 +29,7 @@ def add_ur5e_diff_ik(builder, plant, frame, rate_hz: float, name: str = "diff_ik
 
     Input ``X_AE_desired`` (RigidTransform); output the joint positions (6)."""
     params = DifferentialInverseKinematicsParameters(plant.num_positions(), plant.num_velocities())
-    params.set_nominal_joint_position(M.START_Q)
+    params.set_nominal_joint_position(START_Q)
     params.set_joint_position_limits((plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()))
     vmax = plant.GetVelocityUpperLimits()
     params.set_joint_velocity_limits((-vmax, vmax))
@@ -53,30 +52,18 @@ def add_ur5e_ik(builder, plant, frame, rate_hz: float, ik: str = "differential",
     raise ValueError(f"unknown IK convention {ik!r} (expected {' or '.join(IK_MODES)})")
 
 
-def set_reflected_inertia(plant, instance, inertia=REFLECTED_INERTIA) -> None:
-    """Give the arm's actuators the reflected rotor inertia ``inertia`` (6,) (kg m^2,
-    gear ratio 1). Call before ``plant.Finalize()``."""
-    by_joint = dict(zip(M.UR5E_JOINT_NAMES, inertia))
-    # (GetJointActuatorIndices(instance) is empty before Finalize in Drake 1.51.)
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_mutable_joint_actuator(index)
-        if actuator.model_instance() == instance:
-            actuator.set_default_gear_ratio(1.0)
-            actuator.set_default_rotor_inertia(by_joint[actuator.joint().name()])
-
-
 def arm_pd_gains(ik_plant, lag_s: float = ServoArm.lag_s):
     """Per-joint PD gains ``(Kp (6,), Kd (6,))`` of the arm servo.
 
     Critically damped on the mass-matrix diagonal ``I_i = M_ii(START_Q)`` (reflected rotor
     inertia included) with ``wn = 2 / lag_s``: ``Kp = I wn^2`` (N m/rad),
     ``Kd = 2 I wn`` (N m s/rad), so ``Kd / Kp = lag_s``. ``ik_plant`` is the finalised
-    arm-only plant (with :func:`set_reflected_inertia`).
+    arm-only plant (with :func:`~drake_duallqr.ur5e.plant.set_reflected_inertia`).
     """
     if not (np.isfinite(lag_s) and lag_s > 0.0):
         raise ValueError(f"lag_s must be finite and > 0, got {lag_s}")
     context = ik_plant.CreateDefaultContext()
-    ik_plant.SetPositions(context, M.START_Q)
+    ik_plant.SetPositions(context, START_Q)
     inertia = np.diag(ik_plant.CalcMassMatrix(context))
     wn = 2.0 / lag_s
     return inertia * wn**2, 2.0 * inertia * wn

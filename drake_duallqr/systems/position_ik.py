@@ -7,7 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from drake_duallqr.kinematics import solve_ik
+from drake_duallqr.ur5e.ik import solve_ik
 
 __all__ = ["PositionIk"]
 
@@ -15,7 +15,7 @@ __all__ = ["PositionIk"]
 class PositionIk(LeafSystem):
     """UR5e joint positions solved for the desired tool pose every ``period_s`` (at
     ``offset_s + m period_s``) and applied at once, as the authors' mock hardware applied
-    roboticstoolbox's ``ik_LM`` solution: :func:`drake_duallqr.kinematics.solve_ik` seeded
+    roboticstoolbox's ``ik_LM`` solution: :func:`drake_duallqr.ur5e.ik.solve_ik` seeded
     with the current joints, 30 iterations, 100 searches, tolerance 1e-6 on
     ``E = e'e / 2``, no joint limits, no velocity limit. Like their code, the last
     iterate is applied even when the solve fails (the count is kept in the state).

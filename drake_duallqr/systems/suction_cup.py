@@ -1,7 +1,7 @@
 """A vacuum suction cup: seal detection, chamber pressure, grasp latch and holding wrench.
 
 Used in the ``grasp`` preset with a DISCRETE MultibodyPlant holding the arm + cup
-(:func:`drake_duallqr.models.add_ur5e`) and the apple pendulum
+(:func:`drake_duallqr.ur5e.plant.add_ur5e`) and the apple pendulum
 (:func:`drake_duallqr.models.add_apple_pendulum`). Frames: ``E`` the cup mouth (the
 ``tool`` frame; the cup points along ``-Y_E``), ``T`` the apple's ``target`` frame (its
 surface point, ``+Y_T`` the outward normal there), ``C`` the apple centre
@@ -92,7 +92,7 @@ class SuctionCup(LeafSystem):
     Parameters
     ----------
     plant : the finalised MultibodyPlant the poses come from and the forces go to.
-    tool_frame : the cup-mouth frame E (``models.tool_frame(plant)``); the cup axis is
+    tool_frame : the cup-mouth frame E (``ur5e.plant.tool_frame(plant)``); the cup axis is
         ``-Y_E``. Must be fixed to its body.
     target_frame : the apple's ``target`` frame T (``models.target_frame(plant)``); the
         apple centre is at ``-apple_radius`` along ``Y_T``. Must be fixed to its body.

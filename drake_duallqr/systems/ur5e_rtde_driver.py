@@ -5,7 +5,7 @@ Each control period ``h`` (1/120 s) has two events, ``lead`` apart around the co
 instant ``k h`` at which the controllers, PoseCommand and differential IK update:
 
 * **read** at ``k h - lead``: ``getActualQ`` and ``getStandardAnalogInput0`` into the
-  state, the tool pose from the project's UR5e kinematics (``drivers/kinematics.py``),
+  state, the tool pose from the project's UR5e kinematics (``ur5e/kinematics.py``),
   the seal (the vacuum below ``seal_below`` for ``seal_ticks`` reads), and the robot's
   own safety state (a protective stop or an e-stop is a fault), that both RTDE
   connections are up (ur_rtde's servoJ returns True on a dropped link: a fault), and
@@ -53,7 +53,6 @@ from pydrake.systems.framework import LeafSystem
 from drake_duallqr._interrupt import held
 from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS, check_servoj_arguments, servoj_delay
 from drake_duallqr.drivers.clocks import WallClock
-from drake_duallqr.drivers.kinematics import tool_pose
 from drake_duallqr.drivers.rtde_sim_interfaces import RobotInterfaces
 from drake_duallqr.drivers.safety import (
     ROBOT_MODE_RUNNING,
@@ -68,6 +67,7 @@ from drake_duallqr.drivers.safety import (
     check_ready,
 )
 from drake_duallqr.drivers.stopping import StopReport, StopSettings, stop_and_confirm
+from drake_duallqr.ur5e.kinematics import tool_pose
 
 __all__ = ["DriverSettings", "Ur5eRtdeDriver", "ACTIONS"]
 

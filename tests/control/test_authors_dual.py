@@ -152,6 +152,6 @@ def test_the_convention_kernels_do_not_import_pydrake():
     import subprocess
     import sys
 
-    code = "import sys, drake_duallqr.control.authors_dual, drake_duallqr.control.timing, drake_duallqr.kinematics; print('pydrake' in sys.modules)"
+    code = "import sys, drake_duallqr.control.authors_dual, drake_duallqr.control.timing, drake_duallqr.ur5e.ik; print('pydrake' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

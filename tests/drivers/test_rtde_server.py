@@ -99,11 +99,11 @@ def test_a_dry_run_of_the_hardware_station_reads_the_real_receive_interface(serv
     rtde_receive = pytest.importorskip("rtde_receive", reason="the robot extra (ur-rtde)")
     rtde_io = pytest.importorskip("rtde_io", reason="the robot extra (ur-rtde)")
     from drake_duallqr.drivers.clocks import SimulatedClock
-    from drake_duallqr.drivers.kinematics import tool_pose
     from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
     from drake_duallqr.drivers.rtde_sim_interfaces import RobotInterfaces, simulated_interfaces
     from drake_duallqr.hardware_station import HardwareStation, hardware_scenario, make_apple_source
     from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
+    from drake_duallqr.ur5e.kinematics import tool_pose
 
     receive = rtde_receive.RTDEReceiveInterface(server_host, 125.0, list(RECEIVE_VARIABLES))
     io = rtde_io.RTDEIOInterface(server_host)

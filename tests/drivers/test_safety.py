@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS
-from drake_duallqr.drivers.kinematics import tool_pose
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import (
@@ -16,6 +15,7 @@ from drake_duallqr.drivers.safety import (
     check_ready,
 )
 from drake_duallqr.protocol import START_Q
+from drake_duallqr.ur5e.kinematics import tool_pose
 
 DT = 1.0 / 120.0
 

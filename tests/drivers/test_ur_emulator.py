@@ -330,7 +330,7 @@ def test_upper_range_registers(emulator):
 
 
 def test_vacuum_seals_with_the_cup_at_the_apple(emulator):
-    from drake_duallqr.drivers.kinematics import tool_pose
+    from drake_duallqr.ur5e.kinematics import tool_pose
 
     # The apple hangs at rest (release angle 0) where the cup mouth is at TARGET; the arm
     # starts at START_Q, 0.1 m and more away. Suction on, servo there: the cup seals.
@@ -352,7 +352,7 @@ def test_vacuum_seals_with_the_cup_at_the_apple(emulator):
 def test_the_apple_is_the_shared_pendulum_at_wall_time(emulator):
     """A second emulator (NatNet) given the same (x_WT_rest, release angle, epoch) agrees."""
     from drake_duallqr.drivers.apple_sources import PendulumApple
-    from drake_duallqr.drivers.kinematics import tool_pose
+    from drake_duallqr.ur5e.kinematics import tool_pose
 
     x_rest, angle, epoch = tool_pose(START_Q) + np.array([0.0, -0.2, 0.0, 0.0, 0.0, 0.0]), 0.25, time.time() - 3.0
     emu = emulator(apple=(x_rest, angle, epoch))

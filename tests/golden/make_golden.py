@@ -90,7 +90,6 @@ def sample_rows() -> list:
 def execute_digest() -> dict:
     """``execute --robot sim --apple sim`` on a simulated clock: every command's digest."""
     from drake_duallqr.drivers.clocks import SimulatedClock
-    from drake_duallqr.drivers.kinematics import tool_pose
     from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
     from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
     from drake_duallqr.hardware_station import (
@@ -100,6 +99,7 @@ def execute_digest() -> dict:
         make_apple_source,
     )
     from drake_duallqr.protocol import START_Q
+    from drake_duallqr.ur5e.kinematics import tool_pose
 
     clock = SimulatedClock()
     robot = SimulatedUr5e(clock=clock)

@@ -9,10 +9,12 @@ import textwrap
 import numpy as np
 import pytest
 
-from drake_duallqr import models as M
 from drake_duallqr.poses import relative_pose
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import Run, preset
 from drake_duallqr.station import Station
+from drake_duallqr.ur5e.constants import UR5E_DH
+from drake_duallqr.ur5e.plant import tool_frame
 
 # Reachable at rest (0.92 m from the shoulder) but not while oscillating along its y axis.
 EDGE_GOAL = "0.5382,0.2603,-0.133,0.0047,0.0069,1.4632"
@@ -66,7 +68,7 @@ def _sigma_min(plant, q):
 
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q)
-    E = M.tool_frame(plant)
+    E = tool_frame(plant)
     J = plant.CalcJacobianSpatialVelocity(
         ctx, JacobianWrtVariable.kQDot, E, np.zeros(3), plant.world_frame(), plant.world_frame()
     )
@@ -77,7 +79,7 @@ def test_differential_ik_stuck_at_a_singularity_finishes_with_a_status(dual):
     """A caller that skips check_reachable: the target 2.3 m out along the central goal's
     direction pulls the arm straight, through the elbow singularity. The run finishes,
     says ik_stuck, and every logged signal is finite."""
-    shoulder = np.array([0.0, 0.0, M.UR5E_DH.d[0]])
+    shoulder = np.array([0.0, 0.0, UR5E_DH.d[0]])
     x = dual.target_default_pose("central")
     x[:3] = shoulder + 4.0 * (x[:3] - shoulder)
     r = dual.run(Run(goal=list(relative_pose(dual.x_WS, x)), axis="none", amplitude="none"))
@@ -87,7 +89,7 @@ def test_differential_ik_stuck_at_a_singularity_finishes_with_a_status(dual):
         assert np.all(np.isfinite(getattr(r, name))), name
     q = dual.scene.ik.get_output_port().Eval(dual.scene.ik.GetMyContextFromRoot(dual.context))
     assert np.all(np.isfinite(q))
-    assert _sigma_min(dual.scene.plant, q) < 0.2 * _sigma_min(dual.scene.plant, M.START_Q)  # near singular
+    assert _sigma_min(dual.scene.plant, q) < 0.2 * _sigma_min(dual.scene.plant, START_Q)  # near singular
     # The Station is not damaged: the next run is normal.
     assert dual.run(Run(axis="none", amplitude="none")).status == "ok"
 

@@ -15,6 +15,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from drake_duallqr import models as M
 from drake_duallqr.control.servoj import servoj_delay
 from drake_duallqr.poses import compose_pose, relative_pose, to_rigid_transform
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import (
     BellowsCupParameters,
     CupParameters,
@@ -28,8 +29,9 @@ from drake_duallqr.scenario import (
 )
 from drake_duallqr.scenes.grasp import GRASP_HOLD_S, GraspScene
 from drake_duallqr.station import Station
+from drake_duallqr.ur5e.plant import start_tool_pose
 
-X_WS = M.start_tool_pose()
+X_WS = start_tool_pose()
 # Small-angle period of the pendulum (apple_pendulum.sdf): 2 pi sqrt(I_p / (m g L)).
 _I_P = M.APPLE_MASS * M.APPLE_ROD_LENGTH**2 + 0.4 * M.APPLE_MASS * M.APPLE_RADIUS**2
 PERIOD = 2.0 * np.pi * np.sqrt(_I_P / (M.APPLE_MASS * 9.81 * M.APPLE_ROD_LENGTH))
@@ -105,7 +107,7 @@ def test_servo_gains_are_stable_at_the_plant_step_and_give_the_designed_lag(whic
     lag = arm.servoj.tracking_lag_s if which == "world" else arm.lag_s
     np.testing.assert_allclose(scene.kd / scene.kp, lag, rtol=1e-12)
     pc = scene.plant.CreateDefaultContext()
-    scene.plant.SetPositions(pc, scene.plant.GetModelInstanceByName("ur5e"), M.START_Q)
+    scene.plant.SetPositions(pc, scene.plant.GetModelInstanceByName("ur5e"), START_Q)
     arm = slice(0, 6)  # the arm's velocities come first (added first)
     mass = scene.plant.CalcMassMatrix(pc)[arm, arm]
     h = scene.time_step
@@ -120,7 +122,7 @@ def test_arm_holds_start_q_while_the_apple_swings(world):
     world.reset(_goal(), release_angle=0.3)
     world.simulator.AdvanceTo(1.0)
     _, q = world.log("q")
-    assert np.abs(q - M.START_Q).max() < 1e-4  # rad: well under 1 mm at the tool
+    assert np.abs(q - START_Q).max() < 1e-4  # rad: well under 1 mm at the tool
     t, x_WE = world.log("x_WE")
     assert np.linalg.norm(x_WE[:, :3] - X_WS[:3], axis=1).max() < 1e-3
     _, x_WT = world.log("x_WT")
@@ -132,7 +134,7 @@ def test_reset_twice_puts_the_target_exactly_at_each_goal(world):
         goal = _goal(name)
         world.reset(goal, release_angle=0.0)
         np.testing.assert_allclose(relative_pose(goal, world.eval(world.scene.x_WT)), np.zeros(6), atol=1e-12)
-        np.testing.assert_allclose(world.eval(world.scene.q), M.START_Q, atol=0)
+        np.testing.assert_allclose(world.eval(world.scene.q), START_Q, atol=0)
         assert world.eval(world.scene.pressure)[0] == 1.0
         assert world.eval(world.scene.grasped)[0] == 0.0
         world.simulator.AdvanceTo(0.05)
@@ -197,8 +199,8 @@ def test_servoj_arm_lags_the_ik_targets_by_the_filters_34_ms(world):
     # The IK steps to its target at the first 120 Hz tick after t_step (within one step
     # for 5 mm, under its velocity limit): that tick is where the target steps.
     t_target = np.ceil(t_step * 120.0 - 1e-9) / 120.0
-    joint = int(np.argmax(np.abs(q_target - M.START_Q)))
-    y = (q[:, joint] - M.START_Q[joint]) / (q_target[joint] - M.START_Q[joint])
+    joint = int(np.argmax(np.abs(q_target - START_Q)))
+    y = (q[:, joint] - START_Q[joint]) / (q_target[joint] - START_Q[joint])
     after = t >= t_target
     h = t[1] - t[0]
     delay = float(np.sum(1.0 - y[after]) * h)
@@ -269,7 +271,7 @@ def test_implicit_servo_grasps_too(servoj):
     w.simulator.AdvanceTo(0.1)
     assert w.scene.grasp_time(w.context) == pytest.approx(0.0154, abs=0.002)
     _, q = w.log("q")
-    assert np.abs(q - M.START_Q).max() < 1e-3
+    assert np.abs(q - START_Q).max() < 1e-3
     assert w.scene.run_metrics(w.context) == {}  # the rigid cup keeps no contact book
 
 

@@ -8,14 +8,15 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_duallqr import models as M
 from drake_duallqr.poses import compose_pose, relative_pose, to_rigid_transform
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import KinematicArm, Run, ServoArm, goal_pose, preset
 from drake_duallqr.scenes.kinematic import KinematicScene
 from drake_duallqr.scenes.ur5e import add_ur5e_diff_ik
 from drake_duallqr.systems.diff_ik import DifferentialIk
+from drake_duallqr.ur5e.plant import add_ur5e, start_tool_pose, tool_frame
 
-X_WS = M.start_tool_pose()
+X_WS = start_tool_pose()
 
 
 def _world(ik_rate_hz=6.0):
@@ -34,7 +35,7 @@ def test_reset_puts_the_arm_at_the_start_and_the_target_at_the_goal():
     x_rest = compose_pose(X_WS, goal_pose("x+"))
     osc = dict(x_WT_default=x_rest, axis="y", amplitude=0.1, frequency=1.0)
     scene.reset(ctx, Run(goal="x+"), osc)
-    np.testing.assert_array_equal(_eval(scene.q, ctx), M.START_Q)
+    np.testing.assert_array_equal(_eval(scene.q, ctx), START_Q)
     np.testing.assert_allclose(_eval(scene.x_WE, ctx), X_WS, atol=1e-12)
     np.testing.assert_allclose(_eval(scene.x_WT, ctx), x_rest, atol=1e-12)
     ctx.SetTime(np.pi / 2)  # a quarter period: +0.1 m along the target's own y
@@ -43,7 +44,7 @@ def test_reset_puts_the_arm_at_the_start_and_the_target_at_the_goal():
     # The exported ports, by name: what every scene gives the station.
     names = [diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())]
     assert names == ["q", "x_WE", "x_WT"] and diagram.get_input_port().get_name() == "X_WE_desired"
-    np.testing.assert_array_equal(diagram.GetOutputPort("q").Eval(ctx), M.START_Q)
+    np.testing.assert_array_equal(diagram.GetOutputPort("q").Eval(ctx), START_Q)
 
 
 def test_the_arm_follows_a_commanded_pose():
@@ -65,17 +66,17 @@ def test_the_scene_refuses_a_servo_arm():
 
 def test_add_ur5e_diff_ik_returns_the_system_it_added():
     plant = MultibodyPlant(0.0)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     plant.Finalize()
     builder = DiagramBuilder()
-    ik = add_ur5e_diff_ik(builder, plant, M.tool_frame(plant), 30.0, name="my_ik", offset_s=0.01)
+    ik = add_ur5e_diff_ik(builder, plant, tool_frame(plant), 30.0, name="my_ik", offset_s=0.01)
     assert isinstance(ik, DifferentialIk)
     assert builder.GetSubsystemByName("my_ik") is ik
     event = ik.GetUniquePeriodicDiscreteUpdateAttribute()
     assert event.period_sec() == pytest.approx(1.0 / 30.0) and event.offset_sec() == 0.01
-    np.testing.assert_array_equal(ik.get_parameters().get_nominal_joint_position(), M.START_Q)
+    np.testing.assert_array_equal(ik.get_parameters().get_nominal_joint_position(), START_Q)
     # On the control instants themselves: Drake's own integrator (the same steps, in C++).
-    plain = add_ur5e_diff_ik(builder, plant, M.tool_frame(plant), 30.0, name="plain_ik")
+    plain = add_ur5e_diff_ik(builder, plant, tool_frame(plant), 30.0, name="plain_ik")
     assert (
         isinstance(plain, DifferentialInverseKinematicsIntegrator)
         and plain.GetUniquePeriodicDiscreteUpdateAttribute().offset_sec() == 0.0

@@ -13,21 +13,22 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 
-from drake_duallqr import models as M
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.diff_ik import DifferentialIk
+from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
 
 
 @pytest.fixture(scope="module")
 def arm():
     plant = MultibodyPlant(0.0)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     plant.Finalize()
     return plant
 
 
 def _params(plant, limits=True):
     p = DifferentialInverseKinematicsParameters(plant.num_positions(), plant.num_velocities())
-    p.set_nominal_joint_position(M.START_Q)
+    p.set_nominal_joint_position(START_Q)
     if limits:
         vmax = plant.GetVelocityUpperLimits()
         p.set_joint_velocity_limits((-0.2 * vmax, 0.2 * vmax))  # tight: the limits bind
@@ -36,8 +37,8 @@ def _params(plant, limits=True):
 
 def _goal(plant, dx):
     ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, M.START_Q)
-    X = M.tool_frame(plant).CalcPoseInWorld(ctx)
+    plant.SetPositions(ctx, START_Q)
+    X = tool_frame(plant).CalcPoseInWorld(ctx)
     return RigidTransform(RollPitchYaw(0.1, -0.05, 0.2).ToRotationMatrix() @ X.rotation(), X.translation() + dx)
 
 
@@ -48,7 +49,7 @@ def _trajectory(plant, ik, X_goal, times):
     b.Connect(src.get_output_port(), ik.GetInputPort("X_AE_desired"))
     sim = Simulator(b.Build())
     ctx = sim.get_mutable_context()
-    ik.SetPositions(ik.GetMyMutableContextFromRoot(ctx), M.START_Q)
+    ik.SetPositions(ik.GetMyMutableContextFromRoot(ctx), START_Q)
     out = []
     for t in times:
         sim.AdvanceTo(t)
@@ -62,11 +63,11 @@ def test_each_step_is_drakes_integrator_bit_for_bit(arm, limits):
     times = np.arange(1, 25) / 6.0 + 1e-6
     drake = _trajectory(
         arm,
-        DifferentialInverseKinematicsIntegrator(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm, limits)),
+        DifferentialInverseKinematicsIntegrator(arm, tool_frame(arm), 1.0 / 6.0, _params(arm, limits)),
         X_goal,
         times,
     )
-    ours = _trajectory(arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm, limits)), X_goal, times)
+    ours = _trajectory(arm, DifferentialIk(arm, tool_frame(arm), 1.0 / 6.0, _params(arm, limits)), X_goal, times)
     assert np.max(np.abs(np.diff(drake, axis=0))) > 1e-3  # it moves
     np.testing.assert_array_equal(ours, drake)
 
@@ -74,14 +75,14 @@ def test_each_step_is_drakes_integrator_bit_for_bit(arm, limits):
 def test_an_offset_grid_takes_the_same_steps_offset_later(arm):
     X_goal, d = _goal(arm, np.array([0.04, 0.02, -0.03])), 0.0123
     times = np.arange(0, 12) / 6.0 + 0.5e-3
-    plain = _trajectory(arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm)), X_goal, times)
+    plain = _trajectory(arm, DifferentialIk(arm, tool_frame(arm), 1.0 / 6.0, _params(arm)), X_goal, times)
     offset = _trajectory(
-        arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=d), X_goal, times + d
+        arm, DifferentialIk(arm, tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=d), X_goal, times + d
     )
     np.testing.assert_array_equal(offset, plain)
     early = _trajectory(
-        arm, DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=d), X_goal, [d - 1e-4]
+        arm, DifferentialIk(arm, tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=d), X_goal, [d - 1e-4]
     )
-    np.testing.assert_array_equal(early[0], M.START_Q)  # nothing before the first arrival
+    np.testing.assert_array_equal(early[0], START_Q)  # nothing before the first arrival
     with pytest.raises(ValueError, match="offset_s >= 0"):
-        DifferentialIk(arm, M.tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=-1.0)
+        DifferentialIk(arm, tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=-1.0)

@@ -5,12 +5,14 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from drake_duallqr import models as M
 from drake_duallqr.poses import from_rigid_transform
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.frame_pose import FramePose
+from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
 
 
 def _plant():
     plant = MultibodyPlant(1.0 / 1200.0)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     M.add_apple_pendulum(plant, np.array([0.3, 0.4, 0.2, 0.1, -0.2, 1.4]))
     plant.Finalize()
     return plant
@@ -22,7 +24,7 @@ def test_frame_pose_matches_the_plant_frame(frame_name):
     frame = plant.GetFrameByName(frame_name)
     sys = FramePose(plant, frame, output_name="x_WX")
     pc = plant.CreateDefaultContext()
-    plant.SetPositions(pc, np.r_[M.START_Q + 0.2, 0.3])
+    plant.SetPositions(pc, np.r_[START_Q + 0.2, 0.3])
     ctx = sys.CreateDefaultContext()
     sys.get_input_port().FixValue(ctx, plant.get_body_poses_output_port().Eval(pc))
     expected = from_rigid_transform(frame.CalcPoseInWorld(pc))
@@ -46,6 +48,6 @@ def test_frame_pose_composes_the_fixed_offset():
 
 def test_frame_pose_needs_a_finalised_plant():
     plant = MultibodyPlant(0.0)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     with pytest.raises(ValueError, match="finalised"):
-        FramePose(plant, M.tool_frame(plant))
+        FramePose(plant, tool_frame(plant))

@@ -44,7 +44,6 @@ def _grasp(**overrides):
 
 def _hardware(conventions="paper"):
     def build():
-        from drake_duallqr.drivers.kinematics import tool_pose
         from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, simulated_interfaces
         from drake_duallqr.hardware_station import (
             HardwareStation,
@@ -53,6 +52,7 @@ def _hardware(conventions="paper"):
             make_apple_source,
         )
         from drake_duallqr.protocol import START_Q
+        from drake_duallqr.ur5e.kinematics import tool_pose
 
         clock = SimulatedClock()
         robot = SimulatedUr5e(clock=clock)
@@ -97,10 +97,11 @@ def leaf_systems():
 
     from drake_duallqr import models as M
     from drake_duallqr.systems.scene_positions import ScenePositions
+    from drake_duallqr.ur5e.plant import add_ur5e
 
     out = {name: [s for s in build().systems() if _ours(s)] for name, build in STATIONS.items()}
     plant = MultibodyPlant(0.0)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     apple = M.add_free_apple(plant)
     plant.Finalize()
     out["visualizer"] = [ScenePositions(M.target_frame(plant, apple).GetFixedPoseInBodyFrame().inverse())]

@@ -4,16 +4,17 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_duallqr import models as M
-from drake_duallqr.kinematics import pose_error, solve_ik
 from drake_duallqr.poses import compose_pose, to_rigid_transform
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.position_ik import PositionIk
+from drake_duallqr.ur5e.ik import pose_error, solve_ik
+from drake_duallqr.ur5e.plant import add_ur5e, start_tool_pose, tool_frame
 
 
 @pytest.fixture(scope="module")
 def plant():
     p = MultibodyPlant(0.0)
-    M.add_ur5e(p)
+    add_ur5e(p)
     p.Finalize()
     return p
 
@@ -21,7 +22,7 @@ def plant():
 def drake_tool_pose(plant, q):
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q)
-    return M.tool_frame(plant).CalcPoseInWorld(ctx).GetAsMatrix4()
+    return tool_frame(plant).CalcPoseInWorld(ctx).GetAsMatrix4()
 
 
 def step(ik, q, x_goal):
@@ -36,12 +37,12 @@ def test_one_step_puts_the_tool_on_the_goal_within_the_solvers_tolerance(plant):
     """E = e'e / 2 < 1e-6 (the authors' ik_LM tolerance) on Drake's own forward
     kinematics, in one step, however far the goal: no velocity limit."""
     ik = PositionIk(1.0 / 6.0)
-    x_goal = compose_pose(M.start_tool_pose(), np.array([0.15, 0.2, -0.2, 0.1, -0.1, 0.8]))
-    ctx, q = step(ik, M.START_Q, x_goal)
+    x_goal = compose_pose(start_tool_pose(), np.array([0.15, 0.2, -0.2, 0.1, -0.1, 0.8]))
+    ctx, q = step(ik, START_Q, x_goal)
     e = pose_error(drake_tool_pose(plant, q), to_rigid_transform(x_goal).GetAsMatrix4())
-    assert 0.5 * float(e @ e) < 1e-6 and np.max(np.abs(q - M.START_Q)) > 0.3
+    assert 0.5 * float(e @ e) < 1e-6 and np.max(np.abs(q - START_Q)) > 0.3
     np.testing.assert_array_equal(
-        q, solve_ik(to_rigid_transform(x_goal).GetAsMatrix4(), M.START_Q).q
+        q, solve_ik(to_rigid_transform(x_goal).GetAsMatrix4(), START_Q).q
     )  # the kernel's answer, seeded with the joints
     assert ik.failures(ctx) == 0
     event = ik.GetUniquePeriodicDiscreteUpdateAttribute()
@@ -51,8 +52,8 @@ def test_one_step_puts_the_tool_on_the_goal_within_the_solvers_tolerance(plant):
 def test_a_failed_solve_is_applied_and_counted_as_the_authors_code_did():
     ik = PositionIk(0.1, offset_s=0.02, max_searches=2)
     far = np.array([3.0, 0.0, 0.5, 0.0, 0.0, 0.0])  # out of reach
-    ctx, q = step(ik, M.START_Q, far)
-    np.testing.assert_array_equal(q, solve_ik(to_rigid_transform(far).GetAsMatrix4(), M.START_Q, max_searches=2).q)
+    ctx, q = step(ik, START_Q, far)
+    np.testing.assert_array_equal(q, solve_ik(to_rigid_transform(far).GetAsMatrix4(), START_Q, max_searches=2).q)
     assert ik.failures(ctx) == 1 and ik.GetUniquePeriodicDiscreteUpdateAttribute().offset_sec() == 0.02
     with pytest.raises(ValueError, match="period_s > 0"):
         PositionIk(0.0)

@@ -12,20 +12,24 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr import models as M
 from drake_duallqr.poses import to_rigid_transform
+from drake_duallqr.protocol import START_Q
+from drake_duallqr.suction import CUP_MOUTH_RADIUS
 from drake_duallqr.systems.suction_cup import (
     SuctionCup,
     SuctionCupParams,
     add_suction_cup,
     seal_geometry,
 )
+from drake_duallqr.ur5e.constants import UR5E_JOINT_NAMES
+from drake_duallqr.ur5e.plant import add_ur5e, start_tool_pose, tool_frame
 
 TIME_STEP = 1.0 / 1200.0
-X_WE_START = to_rigid_transform(M.start_tool_pose())
+X_WE_START = to_rigid_transform(start_tool_pose())
 
 
 def _make_plant():
     plant = MultibodyPlant(TIME_STEP)
-    arm = M.add_ur5e(plant)
+    arm = add_ur5e(plant)
     apple = M.add_apple_pendulum(plant, X_WE_START)  # the mouth touches the apple
     plant.Finalize()
     return plant, arm, apple
@@ -35,7 +39,7 @@ def _make_plant():
 def world():
     plant, arm, apple = _make_plant()
     context = plant.CreateDefaultContext()
-    plant.SetPositions(context, arm, M.START_Q)
+    plant.SetPositions(context, arm, START_Q)
     poses = list(plant.get_body_poses_output_port().Eval(context))
     velocities = list(plant.get_body_spatial_velocities_output_port().Eval(context))
     return plant, poses, velocities
@@ -43,7 +47,7 @@ def world():
 
 def _cup(world, params=None):
     plant = world[0]
-    cup = SuctionCup(plant, M.tool_frame(plant), M.target_frame(plant), TIME_STEP, params)
+    cup = SuctionCup(plant, tool_frame(plant), M.target_frame(plant), TIME_STEP, params)
     return cup, cup.CreateDefaultContext()
 
 
@@ -224,11 +228,11 @@ def test_suction_pulls_apple_to_mouth_when_sealed(world):
     apple_f, tool_f = _forces(cup, context)
     apple = plant.GetBodyByName("apple")
     assert apple_f.body_index == apple.index()
-    assert tool_f.body_index == M.tool_frame(plant).body().index()
+    assert tool_f.body_index == tool_frame(plant).body().index()
     p_WC = poses[int(apple.index())] @ apple_f.p_BoBq_B
     p_WE = X_WE_START.translation()
     f = apple_f.F_Bq_W.translational()
-    expected = 0.1 * 0.5 * 1e5 * np.pi * M.CUP_MOUTH_RADIUS**2  # 2.4 N
+    expected = 0.1 * 0.5 * 1e5 * np.pi * CUP_MOUTH_RADIUS**2  # 2.4 N
     assert np.linalg.norm(f) == pytest.approx(expected)
     np.testing.assert_allclose(f / np.linalg.norm(f), (p_WE - p_WC) / np.linalg.norm(p_WE - p_WC), atol=1e-12)
     np.testing.assert_allclose(apple_f.F_Bq_W.rotational(), np.zeros(3), atol=1e-15)
@@ -296,12 +300,12 @@ def test_in_diagram_grasps_and_holds_apple():
     builder = DiagramBuilder()
     plant, arm, _ = _make_plant()
     builder.AddSystem(plant)
-    cup = add_suction_cup(builder, plant, M.tool_frame(plant), M.target_frame(plant), TIME_STEP)
+    cup = add_suction_cup(builder, plant, tool_frame(plant), M.target_frame(plant), TIME_STEP)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(plant_context, arm, M.START_Q)
-    for name in M.UR5E_JOINT_NAMES:  # hold the arm still
+    plant.SetPositions(plant_context, arm, START_Q)
+    for name in UR5E_JOINT_NAMES:  # hold the arm still
         plant.GetJointByName(name, arm).Lock(plant_context)
     # the apple swings a little across the mouth (0.02 rad ~ 7 mm)
     pivot = plant.GetJointByName("apple_pivot")
@@ -312,6 +316,6 @@ def test_in_diagram_grasps_and_holds_apple():
     assert cup.get_grasped_output_port().Eval(cup_context)[0] == 1.0
     assert cup.get_pressure_output_port().Eval(cup_context)[0] < 0.5
     X_WT = M.target_frame(plant).CalcPoseInWorld(plant_context)
-    X_WE = M.tool_frame(plant).CalcPoseInWorld(plant_context)
+    X_WE = tool_frame(plant).CalcPoseInWorld(plant_context)
     assert np.linalg.norm(X_WT.translation() - X_WE.translation()) < 0.01
     assert abs(pivot.get_angular_rate(plant_context)) < 0.05

@@ -1,22 +1,20 @@
-"""ToolPose against an independent forward kinematics: UR's DH table in numpy, the world's
-Rz(pi) base, the cup's fixed tool0 -> mouth offset, and scipy's sxyz Euler angles."""
+"""ToolPose against the numpy forward kinematics (drake_duallqr/ur5e/kinematics.py: UR's
+DH table, the world's Rz(pi) base, the cup's fixed tool0 -> mouth offset) and scipy's
+sxyz Euler angles."""
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from scipy.spatial.transform import Rotation
 
-from drake_duallqr import models as M
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.tool_pose import ToolPose
-
-X_W_BASE = np.diag([-1.0, -1.0, 1.0, 1.0])  # Rz(pi)
-X_TOOL0_TOOL = np.eye(4)
-X_TOOL0_TOOL[:3, :3] = M.R_TOOL0_TOOL
-X_TOOL0_TOOL[2, 3] = M.CUP_LENGTH
+from drake_duallqr.ur5e.kinematics import forward_kinematics
+from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
 
 
 def dh_tool_pose(q) -> np.ndarray:
     """x_WE (6,) from the DH chain, no Drake involved."""
-    X = X_W_BASE @ M.dh_forward_kinematics(q) @ X_TOOL0_TOOL
+    X = forward_kinematics(q)
     return np.concatenate([X[:3, 3], Rotation.from_matrix(X[:3, :3]).as_euler("xyz")])  # extrinsic x-y-z = sxyz
 
 
@@ -27,13 +25,13 @@ def _angles_close(a, b, atol):
 
 def test_tool_pose_is_the_dh_forward_kinematics_of_the_input():
     plant = MultibodyPlant(0.0)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     plant.Finalize()
-    sys = ToolPose(plant, M.tool_frame(plant))
+    sys = ToolPose(plant, tool_frame(plant))
     ctx = sys.CreateDefaultContext()
     rng = np.random.default_rng(0)
     # The start configuration, and random ones away from the Euler singularity (|pitch| = pi/2).
-    configs = [M.START_Q, M.START_Q + 0.3] + [
+    configs = [START_Q, START_Q + 0.3] + [
         q for q in rng.uniform(-np.pi, np.pi, (40, 6)) if abs(dh_tool_pose(q)[4]) < 1.4
     ][:20]
     assert len(configs) == 22
@@ -45,14 +43,14 @@ def test_tool_pose_is_the_dh_forward_kinematics_of_the_input():
 
 def test_the_output_follows_the_input_not_a_stale_scratch_context():
     plant = MultibodyPlant(0.0)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     plant.Finalize()
-    sys = ToolPose(plant, M.tool_frame(plant))
+    sys = ToolPose(plant, tool_frame(plant))
     ctx, other = sys.CreateDefaultContext(), sys.CreateDefaultContext()
-    sys.get_input_port().FixValue(ctx, M.START_Q)
-    sys.get_input_port().FixValue(other, M.START_Q + 0.5)
+    sys.get_input_port().FixValue(ctx, START_Q)
+    sys.get_input_port().FixValue(other, START_Q + 0.5)
     a = sys.get_output_port().Eval(ctx).copy()
     sys.get_output_port().Eval(other)
-    sys.get_input_port().FixValue(ctx, M.START_Q)  # invalidates the cache: recomputed
+    sys.get_input_port().FixValue(ctx, START_Q)  # invalidates the cache: recomputed
     np.testing.assert_array_equal(sys.get_output_port().Eval(ctx), a)
-    _angles_close(a, dh_tool_pose(M.START_Q), atol=1e-9)
+    _angles_close(a, dh_tool_pose(START_Q), atol=1e-9)

@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_duallqr import models as M
 from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS
 from drake_duallqr.drivers.clocks import SimulatedClock
-from drake_duallqr.drivers.kinematics import tool_pose
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import SafetyFault
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings, Ur5eRtdeDriver
+from drake_duallqr.ur5e.kinematics import tool_pose
+from drake_duallqr.ur5e.plant import start_tool_pose
 
 H = 1.0 / 120.0
 
@@ -60,7 +60,7 @@ def test_outputs_are_the_measured_joints_and_the_tool_pose_from_the_project_kine
     np.testing.assert_array_equal(q0, START_Q)
     np.testing.assert_array_equal(rig.out("q"), START_Q)
     # The project's numpy UR5e kinematics agree with the Drake plant of ur5e.urdf.
-    np.testing.assert_allclose(rig.out("x_WE"), M.start_tool_pose(), atol=1e-9)
+    np.testing.assert_allclose(rig.out("x_WE"), start_tool_pose(), atol=1e-9)
     assert rig.out("pressure")[0] == pytest.approx(rig.robot.vacuum.ambient_bar)
     assert rig.out("grasped")[0] == 0.0
     assert rig.robot.suction_on() and rig.robot.io_commands == 1

@@ -12,7 +12,6 @@ import time
 import numpy as np
 
 from drake_duallqr.drivers.clocks import WallClock
-from drake_duallqr.drivers.kinematics import ur_tcp_pose
 from drake_duallqr.drivers.rtde_server import OUTPUT_TYPES, flatten
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 from drake_duallqr.drivers.ur_emulator.script import (
@@ -21,6 +20,7 @@ from drake_duallqr.drivers.ur_emulator.script import (
     register_offset,
 )
 from drake_duallqr.protocol import START_Q
+from drake_duallqr.ur5e.kinematics import ur_tcp_pose
 
 __all__ = ["Controller", "FAULTS", "POLYSCOPE_VERSION", "SERIAL_NUMBER", "safety_status_bits"]
 

@@ -1,11 +1,5 @@
-"""UR5e kinematics in numpy: forward kinematics to the tool frame, the Jacobian, and a
-position-level Levenberg-Marquardt inverse kinematics.
-
-The arm is the one :mod:`drake_duallqr.models` builds (its constants, no Drake types):
-Universal Robots' DH parameters, the DH base welded at ``X_W_base = Rz(pi)`` (the world
-is ROS's ``base_link``), and the tool frame ``E`` at the suction-cup mouth,
-``X_tool0_E = (R_TOOL0_TOOL, [0, 0, CUP_LENGTH])``. tests/test_kinematics.py checks the
-forward kinematics against the Drake plant.
+"""The UR5e's position-level inverse kinematics: Levenberg-Marquardt on the numpy
+kinematics of :mod:`drake_duallqr.ur5e.kinematics` (the authors' solver, below).
 
 IK convention (the authors' code)
 ---------------------------------
@@ -31,93 +25,20 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from drake_duallqr.models import CUP_LENGTH, R_TOOL0_TOOL, UR5E_DH, UR5E_POSITION_LIMIT
-from drake_duallqr.poses import matrix_to_pose, pose_to_matrix
-
-__all__ = [
-    "X_W_BASE",
-    "X_TOOL0_TOOL",
-    "joint_frames",
-    "forward_kinematics",
-    "tool_pose",
-    "jacobian",
-    "pose_error",
-    "IkResult",
-    "solve_ik",
-]
-
-#: The DH base in the world: Rz(pi), with Drake's cos/sin of pi.
-X_W_BASE = np.array(
-    [
-        [math.cos(math.pi), -math.sin(math.pi), 0.0, 0.0],
-        [math.sin(math.pi), math.cos(math.pi), 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0],
-    ]
+from drake_duallqr.poses import pose_to_matrix
+from drake_duallqr.ur5e.constants import UR5E_POSITION_LIMIT, X_TOOL0_TOOL
+from drake_duallqr.ur5e.kinematics import (
+    as_joints,
+    frames_jacobian,
+    frames_jacobian_batch,
+    joint_frames,
+    joint_frames_batch,
 )
-#: The tool frame E (cup mouth) in tool0.
-X_TOOL0_TOOL = np.eye(4)
-X_TOOL0_TOOL[:3, :3] = R_TOOL0_TOOL
-X_TOOL0_TOOL[2, 3] = CUP_LENGTH
-for _a in (X_W_BASE, X_TOOL0_TOOL):
-    _a.setflags(write=False)
 
-_CA = [math.cos(a) for a in UR5E_DH.alpha]
-_SA = [math.sin(a) for a in UR5E_DH.alpha]
-_DH = list(zip(UR5E_DH.a, UR5E_DH.d, _CA, _SA))
+__all__ = ["pose_error", "IkResult", "solve_ik"]
+
 _EYE6 = np.eye(6)
 _EYE6.setflags(write=False)
-
-
-def _joints(q) -> np.ndarray:
-    q = np.asarray(q, dtype=float)
-    if q.shape != (6,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"q must be 6 finite joint angles, got {q!r}")
-    return q
-
-
-def joint_frames(q) -> np.ndarray:
-    """``X_W_i`` (7, 4, 4): the DH base (i = 0) and the frame after each joint (i = 1..6,
-    frame 6 is tool0). Joint i turns about the z axis of frame i - 1."""
-    out = np.empty((7, 4, 4))
-    out[0] = X_W_BASE
-    A = np.zeros((4, 4))
-    A[3, 3] = 1.0
-    for i, v in enumerate(_joints(q).tolist()):
-        ct, st = math.cos(v), math.sin(v)
-        a, d, ca, sa = _DH[i]
-        A[0] = (ct, -st * ca, st * sa, a * ct)
-        A[1] = (st, ct * ca, -ct * sa, a * st)
-        A[2, 1:] = (sa, ca, d)
-        np.matmul(out[i], A, out=out[i + 1])
-    return out
-
-
-def forward_kinematics(q) -> np.ndarray:
-    """``X_WE`` (4, 4): the tool frame in the world at joints ``q`` (6,)."""
-    return joint_frames(q)[6] @ X_TOOL0_TOOL
-
-
-def tool_pose(q) -> np.ndarray:
-    """``x_WE`` (6,): the tool pose vector at joints ``q`` (6,)."""
-    return matrix_to_pose(forward_kinematics(q))
-
-
-def _jacobian(frames, p_E) -> np.ndarray:
-    z = frames[:6, :3, 2].T  # (3, 6) joint axes
-    r = p_E[:, None] - frames[:6, :3, 3].T  # (3, 6) from a point on each axis to the tool
-    J = np.empty((6, 6))
-    J[0] = z[1] * r[2] - z[2] * r[1]  # z x r, one row per component
-    J[1] = z[2] * r[0] - z[0] * r[2]
-    J[2] = z[0] * r[1] - z[1] * r[0]
-    J[3:] = z
-    return J
-
-
-def jacobian(q) -> np.ndarray:
-    """World-frame geometric Jacobian (6, 6) of the tool: ``[v_WE; w_WE] = J qdot``."""
-    frames = joint_frames(q)
-    return _jacobian(frames, (frames[6] @ X_TOOL0_TOOL)[:3, 3])
 
 
 def pose_error(X, X_goal) -> np.ndarray:
@@ -196,7 +117,7 @@ def _check_ik_args(x_WE_goal, q_seed, max_iterations, max_searches, tol, damping
         raise ValueError(
             f"x_WE_goal must be a finite pose vector (6,) or transform (4, 4), got shape {np.shape(x_WE_goal)}"
         )
-    q = _joints(q_seed).copy()
+    q = as_joints(q_seed).copy()
     if max_iterations < 1 or max_searches < 1 or not tol > 0 or not damping >= 0:
         raise ValueError(
             f"need max_iterations >= 1, max_searches >= 1, tol > 0 and damping >= 0, got {max_iterations}, {max_searches}, {tol}, {damping}"
@@ -217,7 +138,7 @@ def _search(q, X_goal, max_iterations, tol, damping):
             return q, True, i, E
         if i == max_iterations:
             break
-        J = _jacobian(frames, X[:3, 3])
+        J = frames_jacobian(frames, X[:3, 3])
         try:
             q = q + np.linalg.solve(J.T @ J + damping * E * _EYE6, J.T @ e)
         except np.linalg.LinAlgError:  # a singular step: abandon this search, as rtb does
@@ -237,7 +158,7 @@ def _solve_ik_sequential(
     rng=None,
 ) -> IkResult:
     """:func:`solve_ik` one search after another (the reference the batched restarts
-    are tested against, tests/test_kinematics.py)."""
+    are tested against, tests/ur5e/test_ik.py)."""
     X_goal, q = _check_ik_args(x_WE_goal, q_seed, max_iterations, max_searches, tol, damping)
     rng = np.random.default_rng(0 if rng is None else rng)
     total, E = 0, math.inf
@@ -253,44 +174,9 @@ def _solve_ik_sequential(
 
 # ------------------------------------------------------------------ batched restarts
 # Each function below evaluates, for a stack of n searches, exactly the floating-point
-# operations its one-search counterpart does (math's cos, sin and atan2 element by
-# element; numpy's matmul, which calls the same BLAS routine per matrix as for one
-# matrix; elementwise arithmetic in the same order), so that every search's iterates
-# are the sequential ones bit for bit. tests/test_kinematics.py checks this.
-
-_TRIG = (math.cos, math.sin)
-
-
-def _joint_frames_batched(q) -> np.ndarray:
-    """:func:`joint_frames` of ``q`` (n, 6): ``X_W_i`` (n, 7, 4, 4)."""
-    n = q.shape[0]
-    out = np.empty((n, 7, 4, 4))
-    out[:, 0] = X_W_BASE
-    flat = q.T.ravel().tolist()  # joint by joint
-    cos = np.fromiter(map(math.cos, flat), float, 6 * n).reshape(6, n)
-    sin = np.fromiter(map(math.sin, flat), float, 6 * n).reshape(6, n)
-    A = np.zeros((n, 4, 4))
-    A[:, 3, 3] = 1.0
-    for i in range(6):
-        ct, st = cos[i], sin[i]
-        a, d, ca, sa = UR5E_DH.a[i], UR5E_DH.d[i], _CA[i], _SA[i]
-        A[:, 0, 0], A[:, 0, 1], A[:, 0, 2], A[:, 0, 3] = ct, -st * ca, st * sa, a * ct
-        A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = st, ct * ca, -ct * sa, a * st
-        A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = sa, ca, d
-        np.matmul(out[:, i], A, out=out[:, i + 1])
-    return out
-
-
-def _jacobian_batched(frames, p_E) -> np.ndarray:
-    """:func:`_jacobian` of frames (n, 7, 4, 4) and tool positions (n, 3): (n, 6, 6)."""
-    z = np.swapaxes(frames[:, :6, :3, 2], 1, 2)  # (n, 3, 6)
-    r = p_E[:, :, None] - np.swapaxes(frames[:, :6, :3, 3], 1, 2)
-    J = np.empty((frames.shape[0], 6, 6))
-    J[:, 0] = z[:, 1] * r[:, 2] - z[:, 2] * r[:, 1]
-    J[:, 1] = z[:, 2] * r[:, 0] - z[:, 0] * r[:, 2]
-    J[:, 2] = z[:, 0] * r[:, 1] - z[:, 1] * r[:, 0]
-    J[:, 3:] = z
-    return J
+# operations its one-search counterpart does (as the kinematics' *_batch functions do),
+# so that every search's iterates are the sequential ones bit for bit.
+# tests/ur5e/test_ik.py checks this.
 
 
 def _dot_rows(a) -> np.ndarray:
@@ -332,7 +218,7 @@ def _restarts_batched(starts, X_goal, max_iterations, tol, damping):
         if idx.size == 0:
             break
         every = idx.size == m  # (the usual case on a goal out of reach: no gathers)
-        frames = _joint_frames_batched(q if every else q[idx])
+        frames = joint_frames_batch(q if every else q[idx])
         X = frames[:, 6] @ X_TOOL0_TOOL
         e = _pose_error_batched(X, X_goal)
         Ea = 0.5 * _dot_rows(e)
@@ -349,7 +235,7 @@ def _restarts_batched(starts, X_goal, max_iterations, tol, damping):
             idx, e, Ea, frames, X, every = idx[keep], e[keep], Ea[keep], frames[keep], X[keep], False
         if i == max_iterations:
             break
-        J = _jacobian_batched(frames, X[:, :3, 3])
+        J = frames_jacobian_batch(frames, X[:, :3, 3])
         Jt = np.swapaxes(J, 1, 2)
         lhs = Jt @ J + (damping * Ea)[:, None, None] * eye
         rhs = Jt @ e[:, :, None]  # (n, 6, 1): numpy 2 solves (..., M, K) right-hand sides

@@ -1,29 +1,22 @@
-"""numpy UR5e kinematics and the position-level LM IK (drake_duallqr/kinematics.py)."""
+"""The UR5e's position-level LM IK (drake_duallqr/ur5e/ik.py): the authors' solver, its
+batched restarts against the searches one by one, and its answers on the Drake plant."""
 
 import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
 from scipy.spatial.transform import Rotation
 
-from drake_duallqr import models as M
-from drake_duallqr.kinematics import (
-    X_W_BASE,
-    forward_kinematics,
-    jacobian,
-    joint_frames,
-    pose_error,
-    solve_ik,
-    tool_pose,
-)
-from drake_duallqr.poses import from_rigid_transform, pose_to_matrix
+from drake_duallqr.poses import pose_to_matrix
 from drake_duallqr.protocol import GOALS, START_Q
+from drake_duallqr.ur5e.ik import pose_error, solve_ik
+from drake_duallqr.ur5e.kinematics import forward_kinematics, jacobian, tool_pose
+from drake_duallqr.ur5e.plant import add_ur5e, goal_world_pose, tool_frame
 
 
 @pytest.fixture(scope="module")
 def arm():
     plant = MultibodyPlant(0.0)
-    instance = M.add_ur5e(plant)
+    instance = add_ur5e(plant)
     plant.Finalize()
     return plant, instance, plant.CreateDefaultContext()
 
@@ -31,44 +24,7 @@ def arm():
 def _drake_tool(arm, q):
     plant, instance, context = arm
     plant.SetPositions(context, instance, q)
-    return M.tool_frame(plant, instance).CalcPoseInWorld(context)
-
-
-def random_q(rng, n):
-    return rng.uniform(-np.pi, np.pi, (n, 6))
-
-
-def test_forward_kinematics_matches_the_drake_plant(arm):
-    for q in np.vstack([START_Q, random_q(np.random.default_rng(0), 50)]):
-        X = _drake_tool(arm, q)
-        np.testing.assert_allclose(forward_kinematics(q), X.GetAsMatrix4(), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(tool_pose(START_Q), from_rigid_transform(_drake_tool(arm, START_Q)), atol=1e-9)
-
-
-def test_joint_frames_are_the_models_dh_chain():
-    for q in random_q(np.random.default_rng(1), 20):
-        np.testing.assert_allclose(joint_frames(q)[6], X_W_BASE @ M.dh_forward_kinematics(q), atol=1e-12)
-
-
-def test_jacobian_matches_drake_and_finite_differences(arm):
-    plant, instance, context = arm
-    E = M.tool_frame(plant, instance)
-    for q in random_q(np.random.default_rng(2), 10):
-        plant.SetPositions(context, instance, q)
-        Jd = plant.CalcJacobianSpatialVelocity(
-            context, JacobianWrtVariable.kQDot, E, np.zeros(3), plant.world_frame(), plant.world_frame()
-        )
-        J = jacobian(q)
-        np.testing.assert_allclose(J[:3], Jd[3:], atol=1e-9)  # Drake: [w; v]
-        np.testing.assert_allclose(J[3:], Jd[:3], atol=1e-9)
-        h = 1e-6
-        for i in range(6):
-            dq = np.zeros(6)
-            dq[i] = h
-            Xp, Xm = forward_kinematics(q + dq), forward_kinematics(q - dq)
-            np.testing.assert_allclose((Xp[:3, 3] - Xm[:3, 3]) / (2 * h), J[:3, i], atol=1e-7)
-            w = Rotation.from_matrix(Xp[:3, :3] @ Xm[:3, :3].T).as_rotvec() / (2 * h)
-            np.testing.assert_allclose(w, J[3:, i], atol=1e-7)
+    return tool_frame(plant, instance).CalcPoseInWorld(context)
 
 
 def test_pose_error_is_position_difference_and_rotation_vector():
@@ -98,7 +54,7 @@ def test_ik_converges_on_the_protocols_goals_from_the_start_joints(arm, name):
     """The authors' settings (30 iterations, 100 searches, tol 1e-6, k 0.1): converged in
     the first search, and the Drake plant at the solution is at the goal within
     sqrt(2 tol) per component of the error."""
-    x_goal = M.goal_world_pose(GOALS[name])
+    x_goal = goal_world_pose(GOALS[name])
     res = solve_ik(x_goal, START_Q)
     assert res.success and res.searches == 1 and res.residual < 1e-6
     e = pose_error(_drake_tool(arm, res.q).GetAsMatrix4(), pose_to_matrix(x_goal))
@@ -155,7 +111,7 @@ def test_the_batched_restarts_are_the_searches_one_by_one_bit_for_bit():
     """solve_ik runs its restarts side by side; the answer (joints, success, steps,
     searches, residual) is the one-search-after-another loop's exactly, on first-search
     successes, restart successes and goals out of reach."""
-    from drake_duallqr.kinematics import _solve_ik_sequential
+    from drake_duallqr.ur5e.ik import _solve_ik_sequential
 
     kinds = set()
     for goal, q in _ik_cases():
@@ -176,7 +132,7 @@ def test_the_batched_restarts_are_the_searches_one_by_one_bit_for_bit():
 
 
 def test_a_generator_is_left_where_the_searches_one_by_one_leave_it():
-    from drake_duallqr.kinematics import _solve_ik_sequential
+    from drake_duallqr.ur5e.ik import _solve_ik_sequential
 
     for goal, q in _ik_cases()[:6]:
         g1, g2 = np.random.default_rng(3), np.random.default_rng(3)
@@ -188,7 +144,7 @@ def test_a_generator_is_left_where_the_searches_one_by_one_leave_it():
 def test_a_singular_step_abandons_that_restart_only(monkeypatch):
     """Where np.linalg.solve refuses a step, the one-by-one loop abandons that search and
     counts the step; the batched restarts do the same for the one restart."""
-    from drake_duallqr import kinematics as K
+    from drake_duallqr.ur5e import ik as K
 
     goal, q = _ik_cases()[2]
     real = np.linalg.solve

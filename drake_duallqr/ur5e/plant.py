@@ -1,0 +1,89 @@
+"""The UR5e in Drake: the arm and its suction cup (``ur5e.urdf``) added to a
+MultibodyPlant, welded at the base pose, and the frames and poses read from it.
+
+Frames (see :mod:`drake_duallqr` for the notation)
+--------------------------------------------------
+* ``base``: the UR5e DH base frame (root link of ``ur5e.urdf``), welded to the world at
+  :data:`~drake_duallqr.ur5e.constants.X_W_BASE` ``= Rz(pi)``: the world is ROS's
+  ``base_link``.
+* ``tool0``: the flange, DH frame 6.
+* ``tool`` (the end-effector frame ``E``): at the suction-cup mouth, 0.11 m along
+  ``+z_tool0``, with ``R_tool0_tool = [-x_tool0, -z_tool0, -y_tool0]`` (columns); the cup
+  points along ``-Y_tool``. The suction cup is part of ``ur5e.urdf`` (links ``suction_cup``
+  and ``tool`` after ``tool0``), so the arm and cup are one model instance.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+from drake_duallqr.models import MODELS_PACKAGE, parser_for
+from drake_duallqr.poses import compose_pose, from_rigid_transform
+from drake_duallqr.protocol import START_Q
+from drake_duallqr.ur5e.constants import REFLECTED_INERTIA, UR5E_JOINT_NAMES, X_W_BASE
+
+__all__ = [
+    "add_ur5e",
+    "set_reflected_inertia",
+    "tool_frame",
+    "start_tool_pose",
+    "goal_world_pose",
+]
+
+
+def add_ur5e(plant, parser=None):
+    """Add the UR5e + suction cup (``ur5e.urdf``) to ``plant``; weld ``base`` at
+    :data:`~drake_duallqr.ur5e.constants.X_W_BASE`.
+
+    Returns the ModelInstanceIndex (model name ``ur5e``). The plant is not finalised.
+    """
+    parser = parser_for(plant, parser)
+    (instance,) = parser.AddModels(url=f"package://{MODELS_PACKAGE}/ur5e.urdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance), RigidTransform(X_W_BASE))
+    return instance
+
+
+def set_reflected_inertia(plant, instance, inertia=REFLECTED_INERTIA) -> None:
+    """Give the arm's actuators the reflected rotor inertia ``inertia`` (6,) (kg m^2,
+    gear ratio 1). Call before ``plant.Finalize()``."""
+    by_joint = dict(zip(UR5E_JOINT_NAMES, inertia))
+    # (GetJointActuatorIndices(instance) is empty before Finalize in Drake 1.51.)
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_mutable_joint_actuator(index)
+        if actuator.model_instance() == instance:
+            actuator.set_default_gear_ratio(1.0)
+            actuator.set_default_rotor_inertia(by_joint[actuator.joint().name()])
+
+
+def tool_frame(plant, model_instance=None):
+    """The end-effector frame ``tool`` (cup mouth) of the UR5e in ``plant``."""
+    if model_instance is None:
+        return plant.GetFrameByName("tool")
+    return plant.GetFrameByName("tool", model_instance)
+
+
+@functools.lru_cache(maxsize=1)
+def _start_tool_pose_cached() -> tuple:
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    instance = add_ur5e(plant)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, instance, START_Q)
+    X_WE = tool_frame(plant, instance).CalcPoseInWorld(context)
+    return tuple(from_rigid_transform(X_WE))
+
+
+def start_tool_pose() -> np.ndarray:
+    """Pose vector ``x_WS`` (6,) of the tool frame at :data:`START_Q` (cached)."""
+    return np.array(_start_tool_pose_cached())
+
+
+def goal_world_pose(goal_in_start) -> np.ndarray:
+    """``x_WT = x_WS * x_ST``: a goal given in the start frame S, in the world (exact)."""
+    goal_in_start = np.asarray(goal_in_start, dtype=float)
+    return compose_pose(start_tool_pose(), goal_in_start)

@@ -1,0 +1,162 @@
+"""The UR5e in Drake (drake_duallqr/ur5e/plant.py): ur5e.urdf welded at the base pose, its
+masses, limits and tool frame, the start pose and the goals it reaches."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.parsing import LoadModelDirectives, Parser, ProcessModelDirectives
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.solvers import Solve
+
+from drake_duallqr import models as M
+from drake_duallqr.poses import from_rigid_transform, relative_pose, to_rigid_transform
+from drake_duallqr.protocol import CENTRAL_GOAL, GOALS, START_Q
+from drake_duallqr.ur5e.constants import (
+    CUP_LENGTH,
+    R_TOOL0_TOOL,
+    UR5E_EFFORT_LIMITS,
+    UR5E_JOINT_NAMES,
+    UR5E_LINK_MASSES,
+    UR5E_LINK_NAMES,
+    X_W_BASE,
+)
+from drake_duallqr.ur5e.kinematics import forward_kinematics
+from drake_duallqr.ur5e.plant import add_ur5e, goal_world_pose, start_tool_pose, tool_frame
+
+
+def _rotation_angle(R_a, R_b):
+    return AngleAxis((R_a.inverse() @ R_b).matrix()).angle()
+
+
+@pytest.fixture(scope="module")
+def arm():
+    plant = MultibodyPlant(0.0)
+    instance = add_ur5e(plant)
+    plant.Finalize()
+    return plant, instance, plant.CreateDefaultContext()
+
+
+# ------------------------------------------------------------------- the base
+
+
+def test_base_welded_at_rz_pi(arm):
+    """The weld is X_W_BASE, which is Drake's own Rz(pi) to the bit."""
+    plant, instance, context = arm
+    X_WB = plant.GetFrameByName("base", instance).CalcPoseInWorld(context)
+    np.testing.assert_array_equal(X_WB.GetAsMatrix4(), X_W_BASE)
+    np.testing.assert_array_equal(RigidTransform(RotationMatrix.MakeZRotation(np.pi)).GetAsMatrix4(), X_W_BASE)
+
+
+# ------------------------------------------------------------------- dynamics
+
+
+def test_masses_limits_actuators(arm):
+    plant, instance, context = arm
+    for name, mass in zip(UR5E_LINK_NAMES, UR5E_LINK_MASSES):
+        assert plant.GetBodyByName(name, instance).default_mass() == pytest.approx(mass)
+    assert plant.GetBodyByName("suction_cup", instance).default_mass() == pytest.approx(0.1)
+    assert plant.num_positions(instance) == 6
+    for name in UR5E_JOINT_NAMES:
+        j = plant.GetJointByName(name, instance)
+        np.testing.assert_allclose(j.position_lower_limits(), [-2 * np.pi])
+        np.testing.assert_allclose(j.position_upper_limits(), [2 * np.pi])
+        np.testing.assert_allclose(j.velocity_lower_limits(), [-np.pi])
+        np.testing.assert_allclose(j.velocity_upper_limits(), [np.pi])
+    assert plant.num_actuators(instance) == 6
+    actuated = {}
+    for idx in plant.GetJointActuatorIndices(instance):
+        act = plant.get_joint_actuator(idx)
+        actuated[act.joint().name()] = act.effort_limit()
+    assert actuated == dict(zip(UR5E_JOINT_NAMES, UR5E_EFFORT_LIMITS))
+
+
+def test_inertias_physically_valid(arm):
+    plant, instance, context = arm
+    for idx in plant.GetBodyIndices(instance):
+        body = plant.get_body(idx)
+        M_BBo_B = body.CalcSpatialInertiaInBodyFrame(context)
+        assert M_BBo_B.IsPhysicallyValid(), body.name()
+        if body.default_mass() > 0:
+            # com within 0.5 m of the link frame origin (plausibility)
+            assert np.linalg.norm(M_BBo_B.get_com()) < 0.5, body.name()
+
+
+# --------------------------------------------------------------- end effector
+
+
+def test_tool_frame_at_cup_mouth(arm):
+    plant, instance, context = arm
+    tool0 = plant.GetFrameByName("tool0", instance)
+    tool = tool_frame(plant, instance)
+    assert tool.name() == "tool"
+    X_tool0_tool = plant.CalcRelativeTransform(context, tool0, tool)
+    np.testing.assert_allclose(X_tool0_tool.translation(), [0, 0, CUP_LENGTH], atol=1e-12)
+    np.testing.assert_allclose(X_tool0_tool.rotation().matrix(), R_TOOL0_TOOL, atol=1e-12)
+    # the cup (tool0's +z) points along -Y_tool
+    z_tool0_in_tool = X_tool0_tool.rotation().inverse() @ np.array([0.0, 0.0, 1.0])
+    np.testing.assert_allclose(z_tool0_in_tool, [0, -1, 0], atol=1e-12)
+
+
+def test_start_tool_pose_conventions():
+    x_WS = start_tool_pose()
+    assert x_WS.shape == (6,)
+    assert np.all(np.abs(x_WS[3:]) < 0.05), x_WS
+    # agrees with the numpy DH chain: X_W_tool = Rz(pi) X_base_tool0 X_tool0_tool
+    X = forward_kinematics(START_Q)
+    np.testing.assert_allclose(x_WS[:3], X[:3, 3], atol=1e-9)
+    np.testing.assert_allclose(RollPitchYaw(RotationMatrix(X[:3, :3])).vector(), x_WS[3:], atol=1e-9)
+    # the cached value cannot be mutated through the returned array
+    x_WS[0] += 1.0
+    assert start_tool_pose()[0] == pytest.approx(x_WS[0] - 1.0)
+
+
+def test_goal_world_pose_is_exact_composition():
+    x_WT = goal_world_pose(CENTRAL_GOAL)
+    np.testing.assert_allclose(relative_pose(start_tool_pose(), x_WT), CENTRAL_GOAL, atol=1e-12)
+
+
+def test_scene_directives_match_loader():
+    plant = MultibodyPlant(0.0)
+    parser = Parser(plant)
+    M.register_models_package(parser)
+    ProcessModelDirectives(LoadModelDirectives(M.model_path("scene.dmd.yaml")), plant, parser)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, START_Q)
+    x = from_rigid_transform(tool_frame(plant).CalcPoseInWorld(context))
+    np.testing.assert_allclose(x, start_tool_pose(), atol=1e-12)
+
+
+# -------------------------------------------------------------- reachability
+
+
+def _solve_ik(plant, instance, x_WT):
+    E = tool_frame(plant, instance)
+    X = to_rigid_transform(x_WT)
+    ik = InverseKinematics(plant)
+    ik.AddPositionConstraint(E, np.zeros(3), plant.world_frame(), X.translation(), X.translation())
+    ik.AddOrientationConstraint(plant.world_frame(), X.rotation(), E, RotationMatrix(), 0.0)
+    prog = ik.get_mutable_prog()
+    q = ik.q()
+    prog.AddQuadraticErrorCost(np.eye(6), START_Q, q)  # stay near the start posture
+    prog.SetInitialGuess(q, START_Q)
+    result = Solve(prog)
+    return result, result.GetSolution(q)
+
+
+@pytest.mark.parametrize("name", list(GOALS))
+def test_goals_reachable(arm, name):
+    plant, instance, context = arm
+    x_WT = goal_world_pose(GOALS[name])
+    result, q = _solve_ik(plant, instance, x_WT)
+    assert result.is_success(), (name, result.get_solution_result())
+    plant.SetPositions(context, instance, q)
+    X_WE = tool_frame(plant, instance).CalcPoseInWorld(context)
+    X_WT = to_rigid_transform(x_WT)
+    assert np.linalg.norm(X_WE.translation() - X_WT.translation()) < 1e-3
+    assert _rotation_angle(X_WE.rotation(), X_WT.rotation()) < 0.01
+    assert np.all(np.abs(q) <= 2 * np.pi)
