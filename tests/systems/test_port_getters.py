@@ -44,7 +44,9 @@ def _grasp(**overrides):
 
 def _hardware(conventions="paper"):
     def build():
-        from drake_duallqr.drivers.rtde_sim import SimulatedClock, SimulatedUr5e, simulated_interfaces
+        from drake_duallqr.drivers.clocks import SimulatedClock
+        from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
+        from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
         from drake_duallqr.hardware_station import (
             HardwareStation,
             attach_simulated_apple,
