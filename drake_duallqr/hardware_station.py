@@ -31,7 +31,6 @@ import numpy as np
 from pydrake.systems.analysis import SimulatorStatus
 
 from drake_duallqr import _interrupt
-from drake_duallqr.control.servoj import servoj_delay
 from drake_duallqr.drivers.apple_sources import PendulumApple, ReplayApple, parse_apple_spec
 from drake_duallqr.drivers.natnet_apple import NatNetApple
 from drake_duallqr.drivers.safety import SafetyFault
@@ -42,6 +41,7 @@ from drake_duallqr.scenes.hardware import HardwareScene
 from drake_duallqr.station import RunResult, Station
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 from drake_duallqr.ur5e.kinematics import tool_pose
+from drake_duallqr.ur5e.servoj import servoj_delay
 
 __all__ = [
     "MAX_MISSED_FRACTION",

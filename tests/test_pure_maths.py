@@ -21,6 +21,7 @@ PURE_MODULES = (
     "drake_duallqr.ur5e.constants",
     "drake_duallqr.ur5e.kinematics",
     "drake_duallqr.ur5e.ik",
+    "drake_duallqr.ur5e.servoj",
 )
 
 

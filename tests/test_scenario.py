@@ -76,7 +76,7 @@ def test_grasp_preset_has_the_grasp_protocol_numbers():
 
 
 def test_the_real_chain_adds_up_to_the_papers_45_ms():
-    from drake_duallqr.control.servoj import servoj_delay
+    from drake_duallqr.ur5e.servoj import servoj_delay
 
     s = preset("grasp")
     mocap = s.latency.delay_s + 0.5 * s.latency.period_s  # the frame hold adds half a frame on average

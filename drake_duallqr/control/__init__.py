@@ -1,8 +1,8 @@
 """Control maths (pure numpy/scipy, no pydrake): finite- and infinite-horizon LQR for
 the pose-space integrator ``x[k+1] = x[k] + dt u[k]``, one task frame's step and
 DualLQR's precision-weighted combination (:mod:`drake_duallqr.control.lqr`, which
-defines the notation); a model of the UR controller's servoJ look-ahead filter
-(:mod:`drake_duallqr.control.servoj`).
+defines the notation). (The model of the UR controller's servoJ filter is the arm's:
+:mod:`drake_duallqr.ur5e.servoj`.)
 
 Every per-step fast path sits beside its reference and is tested against it:
 ``TaskFrameLqr`` (``frame_control``), ``PoseInfiniteHorizonLqr``
@@ -17,7 +17,6 @@ from drake_duallqr.control.dare import (
     infinite_horizon_control,
 )
 from drake_duallqr.control.lqr import FiniteHorizonLqr, finite_horizon_lqr
-from drake_duallqr.control.servoj import ServoJModel, servoj_delay
 from drake_duallqr.control.task_frame import TaskFrameLqr, diagonal_precision_in_world, frame_control
 
 __all__ = [
@@ -32,6 +31,4 @@ __all__ = [
     "PoseInfiniteHorizonLqr",
     "precision_weighted_combination",
     "combine_commands",
-    "ServoJModel",
-    "servoj_delay",
 ]

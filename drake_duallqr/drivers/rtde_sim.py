@@ -1,7 +1,7 @@
 """A simulated UR5e behind ur_rtde's Python API (``--robot sim`` and the driver's tests).
 
 :class:`SimulatedUr5e` is one robot: joints under the servoJ model
-(:class:`drake_duallqr.control.servoj.ServoJModel`, UR5e speed limits), the tool pose from
+(:class:`drake_duallqr.ur5e.servoj.ServoJModel`, UR5e speed limits), the tool pose from
 the project's UR5e kinematics, digital outputs, and a vacuum sensor on analog input 0
 whose reading drops while the suction output is on and the cup mouth is at the apple.
 Thin classes mirror the ur_rtde interfaces a driver uses, with the same method names,
@@ -22,12 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS, UR_CONTROL_PERIOD, ServoJModel
 from drake_duallqr.drivers.clocks import SimulatedClock
 from drake_duallqr.drivers.safety import ROBOT_MODE_RUNNING, SAFETY_MODE_NORMAL
 from drake_duallqr.poses import pose_to_matrix
 from drake_duallqr.protocol import START_Q
+from drake_duallqr.ur5e.constants import UR5E_JOINT_VELOCITY_LIMITS
 from drake_duallqr.ur5e.kinematics import forward_kinematics
+from drake_duallqr.ur5e.servoj import UR_CONTROL_PERIOD, ServoJModel
 
 __all__ = ["VacuumParameters", "SimulatedUr5e", "SAFETY_MODE_PROTECTIVE_STOP"]
 

@@ -28,9 +28,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_duallqr.control.servoj import UR_CONTROL_PERIOD, check_servoj_arguments
 from drake_duallqr.drivers.rtde_sim import SAFETY_MODE_PROTECTIVE_STOP, SimulatedUr5e
 from drake_duallqr.ur5e.kinematics import ur_tcp_pose
+from drake_duallqr.ur5e.servoj import UR_CONTROL_PERIOD, check_servoj_arguments
 
 __all__ = [
     "SimRTDEControlInterface",

@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS
+from drake_duallqr.ur5e.constants import UR5E_JOINT_VELOCITY_LIMITS
 
 __all__ = [
     "ROBOT_MODE_RUNNING",

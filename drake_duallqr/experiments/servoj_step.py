@@ -1,5 +1,5 @@
 """The joint step response of the grasp preset's arm: UR's servoJ filter (the numpy
-model of :mod:`drake_duallqr.control.servoj`, and the simulated arm behind it) against
+model of :mod:`drake_duallqr.ur5e.servoj`, and the simulated arm behind it) against
 the earlier 30 ms first-order servo. For docs/reproduction.md (``step_response_figure``).
 """
 
@@ -23,7 +23,7 @@ def centroid_delay(t, y) -> float:
 def model_step_response(duration: float = 0.25, lookahead_time: float = 0.03, gain: float = 600.0):
     """The numpy ServoJModel's response to a 0.01 rad target step streamed at 120 Hz,
     sampled every 1/1200 s: ``(t (n,), y (n,))``, y the joint over the step."""
-    from drake_duallqr.control.servoj import ServoJModel
+    from drake_duallqr.ur5e.servoj import ServoJModel
 
     model = ServoJModel(np.zeros(6))
     h, target = 1.0 / 1200.0, np.full(6, 0.01)
@@ -84,8 +84,8 @@ def step_response_figure(path) -> dict:
 
     plt = _pyplot()  # Agg, and a configuration directory under a read-only HOME
 
-    from drake_duallqr.control.servoj import servoj_delay
     from drake_duallqr.plots import save_figure
+    from drake_duallqr.ur5e.servoj import servoj_delay
 
     curves = {
         "servoJ model (numpy, 120 Hz targets)": model_step_response(),

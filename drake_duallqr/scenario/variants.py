@@ -66,7 +66,7 @@ class KinematicArm:
 
 @dataclass
 class ServoJ:
-    """UR's ``servoJ`` filter on the joint targets (:mod:`drake_duallqr.control.servoj`):
+    """UR's ``servoJ`` filter on the joint targets (:mod:`drake_duallqr.ur5e.servoj`):
     ``lookahead_s`` and ``gain`` as passed to ``servoJ`` (the authors': 0.03 s, 600, a
     34 ms delay), in front of a stiff joint PD that tracks the filter's positions and
     velocities with a critically damped bandwidth ``2 / tracking_lag_s``."""

@@ -30,7 +30,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
 * **Joint command** (``ServoArm.servoj``). With the servoJ filter (the grasp preset):
   differential IK at ``ik_rate_hz`` gives joint targets, held between IK steps like
   streamed ``servoJ`` calls; UR's look-ahead/gain filter
-  (:func:`~drake_duallqr.control.servoj.servoj_state_space`, a C++ discrete LinearSystem
+  (:func:`~drake_duallqr.ur5e.servoj.servoj_state_space`, a C++ discrete LinearSystem
   at the plant step: the look-ahead stage then the gain stage, 34 ms of delay at 0.03 s
   and 600) turns them into joint positions and velocities, and a stiff PD tracks both
   (``wn = 2 / ServoJ.tracking_lag_s``, 250 rad/s: with the velocity feed-forward it adds
@@ -87,7 +87,6 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import AffineSystem, LinearSystem, MatrixGain, Multiplexer, Saturation
 
 from drake_duallqr import models as M
-from drake_duallqr.control.servoj import servoj_state_space
 from drake_duallqr.poses import to_rigid_transform
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import BellowsCupParameters, Pendulum, Run, Scenario, ServoArm
@@ -101,6 +100,7 @@ from drake_duallqr.systems.oscillating_apple import OscillatingApple
 from drake_duallqr.systems.suction_cup import add_suction_cup
 from drake_duallqr.ur5e.constants import CUP_LENGTH, UR5E_EFFORT_LIMITS, UR5E_JOINT_NAMES
 from drake_duallqr.ur5e.plant import add_ur5e, set_reflected_inertia, tool_frame
+from drake_duallqr.ur5e.servoj import servoj_state_space
 
 __all__ = ["GRASP_HOLD_S", "GraspScene"]
 

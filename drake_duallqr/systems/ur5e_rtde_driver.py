@@ -51,7 +51,6 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_duallqr._interrupt import held
-from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS, check_servoj_arguments, servoj_delay
 from drake_duallqr.drivers.clocks import WallClock
 from drake_duallqr.drivers.rtde_sim_interfaces import RobotInterfaces
 from drake_duallqr.drivers.safety import (
@@ -67,7 +66,9 @@ from drake_duallqr.drivers.safety import (
     check_ready,
 )
 from drake_duallqr.drivers.stopping import StopReport, StopSettings, stop_and_confirm
+from drake_duallqr.ur5e.constants import UR5E_JOINT_VELOCITY_LIMITS
 from drake_duallqr.ur5e.kinematics import tool_pose
+from drake_duallqr.ur5e.servoj import check_servoj_arguments, servoj_delay
 
 __all__ = ["DriverSettings", "Ur5eRtdeDriver", "ACTIONS"]
 

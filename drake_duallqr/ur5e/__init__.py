@@ -6,7 +6,11 @@ Pure numpy (no pydrake; the drivers and the real-robot path use these):
   limits, the base pose ``X_W_BASE`` and the tool frame ``X_TOOL0_TOOL``;
 * :mod:`~drake_duallqr.ur5e.kinematics`: the forward kinematics (tool in the world,
   flange in the DH base, UR's TCP pose) and the geometric Jacobian;
-* :mod:`~drake_duallqr.ur5e.ik`: the authors' position-level Levenberg-Marquardt IK.
+* :mod:`~drake_duallqr.ur5e.ik`: the authors' position-level Levenberg-Marquardt IK;
+* :mod:`~drake_duallqr.ur5e.servoj`: a model of UR's ``servoJ`` filter on streamed joint
+  targets (the simulated robot, the emulator and the grasp scene's arm run it). It is
+  the robot's behaviour, not a control law of the project, so it sits here and not in
+  ``control/``.
 
 With pydrake:
 

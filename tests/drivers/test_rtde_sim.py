@@ -6,13 +6,13 @@ import datetime
 import numpy as np
 import pytest
 
-from drake_duallqr.control.servoj import ServoJModel
 from drake_duallqr.drivers.clocks import SimulatedClock, WallClock
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e, VacuumParameters
 from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.poses import compose_pose
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.ur5e.kinematics import tool_pose, ur_tcp_pose
+from drake_duallqr.ur5e.servoj import ServoJModel
 
 DT = 1.0 / 120.0
 

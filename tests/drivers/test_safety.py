@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import (
@@ -15,6 +14,7 @@ from drake_duallqr.drivers.safety import (
     check_ready,
 )
 from drake_duallqr.protocol import START_Q
+from drake_duallqr.ur5e.constants import UR5E_JOINT_VELOCITY_LIMITS
 from drake_duallqr.ur5e.kinematics import tool_pose
 
 DT = 1.0 / 120.0

@@ -4,8 +4,8 @@ order lag), the model's 34 ms, the simulated arm within a plant step of it."""
 import numpy as np
 import pytest
 
-from drake_duallqr.control.servoj import servoj_delay
 from drake_duallqr.experiments.servoj_step import arm_step_response, centroid_delay, model_step_response
+from drake_duallqr.ur5e.servoj import servoj_delay
 
 
 def test_centroid_delay_of_a_first_order_lag_is_its_time_constant():

@@ -183,7 +183,7 @@ def test_learning_and_bags_do_not_import_pydrake():
     import subprocess
     import sys
 
-    code = "import sys, drake_duallqr.learning.bags, drake_duallqr.control.servoj; print('pydrake' in sys.modules)"
+    code = "import sys, drake_duallqr.learning.bags, drake_duallqr.ur5e.servoj; print('pydrake' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "False"
 

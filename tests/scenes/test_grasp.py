@@ -13,7 +13,6 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_duallqr import models as M
-from drake_duallqr.control.servoj import servoj_delay
 from drake_duallqr.poses import compose_pose, relative_pose, to_rigid_transform
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import (
@@ -30,6 +29,7 @@ from drake_duallqr.scenario import (
 from drake_duallqr.scenes.grasp import GRASP_HOLD_S, GraspScene
 from drake_duallqr.station import Station
 from drake_duallqr.ur5e.plant import start_tool_pose
+from drake_duallqr.ur5e.servoj import servoj_delay
 
 X_WS = start_tool_pose()
 # Small-angle period of the pendulum (apple_pendulum.sdf): 2 pi sqrt(I_p / (m g L)).

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_duallqr.control.servoj import UR5E_JOINT_VELOCITY_LIMITS
 from drake_duallqr.drivers.clocks import SimulatedClock
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import SafetyFault
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings, Ur5eRtdeDriver
+from drake_duallqr.ur5e.constants import UR5E_JOINT_VELOCITY_LIMITS
 from drake_duallqr.ur5e.kinematics import tool_pose
 from drake_duallqr.ur5e.plant import start_tool_pose
 

@@ -35,7 +35,7 @@ from collections import deque
 
 import numpy as np
 
-from drake_duallqr.control.servoj import ServoJModel, check_servoj_arguments
+from drake_duallqr.ur5e.servoj import ServoJModel, check_servoj_arguments
 
 __all__ = [
     "NO_CMD",

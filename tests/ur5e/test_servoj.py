@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from drake_duallqr.control.servoj import (
+from drake_duallqr.ur5e.constants import UR5E_JOINT_VELOCITY_LIMITS
+from drake_duallqr.ur5e.servoj import (
     SERVO_RATE_PER_GAIN,
-    UR5E_JOINT_VELOCITY_LIMITS,
     UR_CONTROL_PERIOD,
     ServoJModel,
     servoj_delay,
@@ -161,7 +161,7 @@ def test_bad_model_settings_raise():
 def test_state_space_is_the_model_while_no_joint_is_velocity_limited():
     # The linear system steps at the plant's 1/1200 s with the target held over each
     # 1/120 s command; ServoJModel advances the same sub-steps.
-    from drake_duallqr.control.servoj import servoj_state_space
+    from drake_duallqr.ur5e.servoj import servoj_state_space
 
     h, la, gain = 1.0 / 1200.0, 0.03, 600.0
     A, B, C, D = servoj_state_space(h, la, gain)
@@ -184,7 +184,7 @@ def test_state_space_is_the_model_while_no_joint_is_velocity_limited():
 
 
 def test_state_space_refuses_bad_settings():
-    from drake_duallqr.control.servoj import servoj_state_space
+    from drake_duallqr.ur5e.servoj import servoj_state_space
 
     with pytest.raises(ValueError, match="lookahead_time"):
         servoj_state_space(1e-3, 0.01, 600.0)

@@ -59,7 +59,6 @@ __all__ = [
     "LOOKAHEAD_RANGE",
     "GAIN_RANGE",
     "SERVO_RATE_PER_GAIN",
-    "UR5E_JOINT_VELOCITY_LIMITS",
     "servoj_delay",
     "servoj_coefficients",
     "servoj_state_space",
