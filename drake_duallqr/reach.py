@@ -7,13 +7,12 @@ import functools
 import numpy as np
 from pydrake.math import RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 
 from drake_duallqr.poses import to_rigid_transform
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.ur5e.constants import CUP_LENGTH, UR5E_DH
-from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, tool_frame
 
 __all__ = ["solve_tool_ik", "check_reachable"]
 
@@ -22,21 +21,13 @@ __all__ = ["solve_tool_ik", "check_reachable"]
 _MAX_REACH_M = 0.85 + CUP_LENGTH + 0.05
 
 
-@functools.lru_cache(maxsize=1)
-def _arm():
-    plant = MultibodyPlant(0.0)
-    instance = add_ur5e(plant)
-    plant.Finalize()
-    return plant, instance
-
-
 # The paper factorial checks ~800 distinct target poses; a smaller cache thrashes and
 # re-solves every run (a third of the sweep's time).
 @functools.lru_cache(maxsize=4096)
 def _solve(key: tuple):
-    plant, instance = _arm()
+    plant = arm_plant()
     X = to_rigid_transform(np.array(key))
-    E = tool_frame(plant, instance)
+    E = tool_frame(plant)
     ik = InverseKinematics(plant)
     ik.AddPositionConstraint(E, np.zeros(3), plant.world_frame(), X.translation() - 1e-4, X.translation() + 1e-4)
     ik.AddOrientationConstraint(plant.world_frame(), X.rotation(), E, RotationMatrix(), 1e-3)

@@ -13,7 +13,7 @@ from drake_duallqr import models as M
 from drake_duallqr._atomic import atomic_path
 from drake_duallqr.protocol import CENTRAL_GOAL, START_Q
 from drake_duallqr.systems.scene_positions import ScenePositions
-from drake_duallqr.ur5e.plant import add_ur5e, goal_world_pose
+from drake_duallqr.ur5e.plant import add_ur5e, arm_plant, goal_world_pose
 
 __all__ = ["make_meshcat", "add_scene_visualizer", "frame_camera", "write_replay", "write_log_replay"]
 
@@ -74,9 +74,7 @@ def frame_camera(meshcat: Meshcat, plant=None, q=None, x_WE=None, x_WT=None, mar
     (the scene plant of :func:`add_scene_visualizer`; None: one is made). Returns
     ``(camera, target)`` in the world, (3,) each."""
     if plant is None:
-        plant = MultibodyPlant(0.0)
-        add_ur5e(plant)
-        plant.Finalize()
+        plant = arm_plant()
     points = [np.zeros((1, 3))]
     context = plant.CreateDefaultContext()
     arm = plant.GetModelInstanceByName("ur5e")

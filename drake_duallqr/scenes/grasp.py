@@ -81,7 +81,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import FixedOffsetFrame, PdControllerGains
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import AffineSystem, LinearSystem, MatrixGain, Multiplexer, Saturation
@@ -99,7 +99,7 @@ from drake_duallqr.systems.frame_pose import FramePose
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
 from drake_duallqr.systems.suction_cup import add_suction_cup
 from drake_duallqr.ur5e.constants import CUP_LENGTH, UR5E_EFFORT_LIMITS, UR5E_JOINT_NAMES
-from drake_duallqr.ur5e.plant import add_ur5e, set_reflected_inertia, tool_frame
+from drake_duallqr.ur5e.plant import add_ur5e, arm_plant, set_reflected_inertia, tool_frame
 from drake_duallqr.ur5e.servoj import servoj_state_space
 
 __all__ = ["GRASP_HOLD_S", "GraspScene"]
@@ -135,11 +135,8 @@ class GraspScene(Scene):
         universal = target is not None and target.pivot == "universal"
 
         builder = DiagramBuilder()
-        # Arm-only kinematic plant: differential IK and the PD design.
-        ik_plant = MultibodyPlant(0.0)
-        set_reflected_inertia(ik_plant, add_ur5e(ik_plant))
-        ik_plant.Finalize()
-        self.ik_plant = ik_plant
+        # The shared arm-only plant (with the rotor inertia): differential IK and the PD design.
+        self.ik_plant = ik_plant = arm_plant(reflected_inertia=True)
         self.kp, self.kd = arm_pd_gains(
             ik_plant, servo_arm.servoj.tracking_lag_s if servo_arm.servoj else servo_arm.lag_s
         )

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from drake_duallqr.scenario import Run, Scenario
@@ -33,7 +32,7 @@ from drake_duallqr.scenes.grasp import GRASP_HOLD_S
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
 from drake_duallqr.systems.apple_pose_source import ApplePoseSource
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings, Ur5eRtdeDriver
-from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, tool_frame
 
 __all__ = ["HardwareScene"]
 
@@ -68,10 +67,7 @@ class HardwareScene(Scene):
             )
         h = 1.0 / scenario.control_rate_hz
         builder = DiagramBuilder()
-        ik_plant = MultibodyPlant(0.0)
-        add_ur5e(ik_plant)
-        ik_plant.Finalize()
-        self.ik_plant = ik_plant
+        self.ik_plant = ik_plant = arm_plant()
         self.ik = add_ur5e_ik(
             builder,
             ik_plant,

@@ -1,7 +1,6 @@
 """The paper preset's world: the joints follow differential IK exactly; the target is the
 sinusoidal :class:`~drake_duallqr.systems.oscillating_apple.OscillatingApple`."""
 
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr.protocol import START_Q
@@ -10,7 +9,7 @@ from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
 from drake_duallqr.systems.tool_pose import ToolPose
-from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, tool_frame
 
 __all__ = ["KinematicScene"]
 
@@ -20,8 +19,9 @@ class KinematicScene(Scene):
 
     ``diagram`` exports ``X_WE_desired`` (input, RigidTransform), ``q`` (6), ``x_WE`` (6),
     ``x_WT`` (6, the true target pose); no suction cup (``pressure``, ``grasped`` None) and
-    no monitor. Also ``plant`` (the arm-only kinematic plant), ``ik`` (differential IK, or the
-    authors' position-level IK: ``Scenario.conventions.ik``), ``apple``.
+    no monitor. Also ``plant`` (the shared arm-only plant, ``ur5e.plant.arm_plant()``),
+    ``ik`` (differential IK, or the authors' position-level IK: ``Scenario.conventions.ik``),
+    ``apple``.
     """
 
     def __init__(self, scenario: Scenario):
@@ -30,10 +30,7 @@ class KinematicScene(Scene):
                 f"KinematicScene takes arm: !KinematicArm and target: !Sinusoid, got {type(scenario.arm).__name__} and {type(scenario.target).__name__}"
             )
         builder = DiagramBuilder()
-        plant = MultibodyPlant(0.0)
-        add_ur5e(plant)
-        plant.Finalize()
-        self.plant = plant
+        self.plant = plant = arm_plant()
         tool = tool_frame(plant)
         # The IK steps when the commands arrive: a compute delay later than the control instants.
         self.ik = add_ur5e_ik(

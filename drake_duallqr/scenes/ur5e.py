@@ -58,7 +58,7 @@ def arm_pd_gains(ik_plant, lag_s: float = ServoArm.lag_s):
     Critically damped on the mass-matrix diagonal ``I_i = M_ii(START_Q)`` (reflected rotor
     inertia included) with ``wn = 2 / lag_s``: ``Kp = I wn^2`` (N m/rad),
     ``Kd = 2 I wn`` (N m s/rad), so ``Kd / Kp = lag_s``. ``ik_plant`` is the finalised
-    arm-only plant (with :func:`~drake_duallqr.ur5e.plant.set_reflected_inertia`).
+    arm-only plant with the reflected rotor inertia (``ur5e.plant.arm_plant(reflected_inertia=True)``).
     """
     if not (np.isfinite(lag_s) and lag_s > 0.0):
         raise ValueError(f"lag_s must be finite and > 0, got {lag_s}")

@@ -11,6 +11,19 @@ Frames (see :mod:`drake_duallqr` for the notation)
   ``+z_tool0``, with ``R_tool0_tool = [-x_tool0, -z_tool0, -y_tool0]`` (columns); the cup
   points along ``-Y_tool``. The suction cup is part of ``ur5e.urdf`` (links ``suction_cup``
   and ``tool`` after ``tool0``), so the arm and cup are one model instance.
+
+The arm-only plant
+------------------
+:func:`arm_plant` is the finalised plant of the arm alone (continuous, no SceneGraph),
+built once per process: the differential IK, the tool-pose system, the PD design, the
+reachability check and the camera framing all read it. Sharing it is Drake's rule for a
+plant that is not a Diagram's subsystem: DifferentialInverseKinematicsIntegrator, our
+DifferentialIk and ToolPose and InverseKinematics keep a ``const`` reference to the
+plant they are given (it must outlive them: a module-level cache does) and make their
+own Contexts from it, so any number of Diagrams can use one such plant. What must not
+be shared is a plant that is a Diagram's subsystem (a DiagramBuilder takes ownership of
+it); never add :func:`arm_plant`'s to a builder and never change it. The simulated
+worlds' own plants (with the apple, a SceneGraph, a time step) are built per scene.
 """
 
 from __future__ import annotations
@@ -19,6 +32,7 @@ import functools
 
 import numpy as np
 from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
 
 from drake_duallqr.models import MODELS_PACKAGE, parser_for
 from drake_duallqr.poses import compose_pose, from_rigid_transform
@@ -28,6 +42,7 @@ from drake_duallqr.ur5e.constants import REFLECTED_INERTIA, UR5E_JOINT_NAMES, X_
 __all__ = [
     "add_ur5e",
     "set_reflected_inertia",
+    "arm_plant",
     "tool_frame",
     "start_tool_pose",
     "goal_world_pose",
@@ -65,16 +80,32 @@ def tool_frame(plant, model_instance=None):
     return plant.GetFrameByName("tool", model_instance)
 
 
-@functools.lru_cache(maxsize=1)
-def _start_tool_pose_cached() -> tuple:
-    from pydrake.multibody.plant import MultibodyPlant
+def arm_plant(reflected_inertia: bool = False):
+    """The finalised arm-only MultibodyPlant (time step 0, no SceneGraph): ``ur5e.urdf``
+    welded at :data:`~drake_duallqr.ur5e.constants.X_W_BASE`, with
+    :data:`~drake_duallqr.ur5e.constants.REFLECTED_INERTIA` on the actuators if
+    ``reflected_inertia`` (the grasp scene's servo design). Built once per process for
+    each value and shared (module docstring): give it to systems and solvers, never to a
+    DiagramBuilder, and never change it."""
+    return _arm_plant(bool(reflected_inertia))  # one cache key however it is called
 
+
+@functools.lru_cache(maxsize=2)
+def _arm_plant(reflected_inertia: bool):
     plant = MultibodyPlant(0.0)
     instance = add_ur5e(plant)
+    if reflected_inertia:
+        set_reflected_inertia(plant, instance)
     plant.Finalize()
+    return plant
+
+
+@functools.lru_cache(maxsize=1)
+def _start_tool_pose_cached() -> tuple:
+    plant = arm_plant()
     context = plant.CreateDefaultContext()
-    plant.SetPositions(context, instance, START_Q)
-    X_WE = tool_frame(plant, instance).CalcPoseInWorld(context)
+    plant.SetPositions(context, START_Q)
+    X_WE = tool_frame(plant).CalcPoseInWorld(context)
     return tuple(from_rigid_transform(X_WE))
 
 

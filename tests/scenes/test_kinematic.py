@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.inverse_kinematics import DifferentialInverseKinematicsIntegrator
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -14,7 +13,7 @@ from drake_duallqr.scenario import KinematicArm, Run, ServoArm, goal_pose, prese
 from drake_duallqr.scenes.kinematic import KinematicScene
 from drake_duallqr.scenes.ur5e import add_ur5e_diff_ik
 from drake_duallqr.systems.diff_ik import DifferentialIk
-from drake_duallqr.ur5e.plant import add_ur5e, start_tool_pose, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, start_tool_pose, tool_frame
 
 X_WS = start_tool_pose()
 
@@ -65,9 +64,7 @@ def test_the_scene_refuses_a_servo_arm():
 
 
 def test_add_ur5e_diff_ik_returns_the_system_it_added():
-    plant = MultibodyPlant(0.0)
-    add_ur5e(plant)
-    plant.Finalize()
+    plant = arm_plant()
     builder = DiagramBuilder()
     ik = add_ur5e_diff_ik(builder, plant, tool_frame(plant), 30.0, name="my_ik", offset_s=0.01)
     assert isinstance(ik, DifferentialIk)

@@ -2,21 +2,17 @@
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import MultibodyPlant
 
 from drake_duallqr.poses import compose_pose, to_rigid_transform
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.position_ik import PositionIk
 from drake_duallqr.ur5e.ik import pose_error, solve_ik
-from drake_duallqr.ur5e.plant import add_ur5e, start_tool_pose, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, start_tool_pose, tool_frame
 
 
 @pytest.fixture(scope="module")
 def plant():
-    p = MultibodyPlant(0.0)
-    add_ur5e(p)
-    p.Finalize()
-    return p
+    return arm_plant()
 
 
 def drake_tool_pose(plant, q):

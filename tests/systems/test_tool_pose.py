@@ -3,13 +3,12 @@ DH table, the world's Rz(pi) base, the cup's fixed tool0 -> mouth offset) and sc
 sxyz Euler angles."""
 
 import numpy as np
-from pydrake.multibody.plant import MultibodyPlant
 from scipy.spatial.transform import Rotation
 
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.systems.tool_pose import ToolPose
 from drake_duallqr.ur5e.kinematics import forward_kinematics
-from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, tool_frame
 
 
 def dh_tool_pose(q) -> np.ndarray:
@@ -24,9 +23,7 @@ def _angles_close(a, b, atol):
 
 
 def test_tool_pose_is_the_dh_forward_kinematics_of_the_input():
-    plant = MultibodyPlant(0.0)
-    add_ur5e(plant)
-    plant.Finalize()
+    plant = arm_plant()
     sys = ToolPose(plant, tool_frame(plant))
     ctx = sys.CreateDefaultContext()
     rng = np.random.default_rng(0)
@@ -42,9 +39,7 @@ def test_tool_pose_is_the_dh_forward_kinematics_of_the_input():
 
 
 def test_the_output_follows_the_input_not_a_stale_scratch_context():
-    plant = MultibodyPlant(0.0)
-    add_ur5e(plant)
-    plant.Finalize()
+    plant = arm_plant()
     sys = ToolPose(plant, tool_frame(plant))
     ctx, other = sys.CreateDefaultContext(), sys.CreateDefaultContext()
     sys.get_input_port().FixValue(ctx, START_Q)

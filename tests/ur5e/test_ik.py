@@ -3,22 +3,19 @@ batched restarts against the searches one by one, and its answers on the Drake p
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import MultibodyPlant
 from scipy.spatial.transform import Rotation
 
 from drake_duallqr.poses import pose_to_matrix
 from drake_duallqr.protocol import GOALS, START_Q
 from drake_duallqr.ur5e.ik import pose_error, solve_ik
 from drake_duallqr.ur5e.kinematics import forward_kinematics, jacobian, tool_pose
-from drake_duallqr.ur5e.plant import add_ur5e, goal_world_pose, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, goal_world_pose, tool_frame
 
 
 @pytest.fixture(scope="module")
 def arm():
-    plant = MultibodyPlant(0.0)
-    instance = add_ur5e(plant)
-    plant.Finalize()
-    return plant, instance, plant.CreateDefaultContext()
+    plant = arm_plant()
+    return plant, plant.GetModelInstanceByName("ur5e"), plant.CreateDefaultContext()
 
 
 def _drake_tool(arm, q):

@@ -3,7 +3,6 @@ ur5e.urdf, finite differences and UR's TCP convention."""
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from scipy.spatial.transform import Rotation
 
@@ -19,15 +18,13 @@ from drake_duallqr.ur5e.kinematics import (
     tool_pose,
     ur_tcp_pose,
 )
-from drake_duallqr.ur5e.plant import add_ur5e, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, tool_frame
 
 
 @pytest.fixture(scope="module")
 def arm():
-    plant = MultibodyPlant(0.0)
-    instance = add_ur5e(plant)
-    plant.Finalize()
-    return plant, instance, plant.CreateDefaultContext()
+    plant = arm_plant()
+    return plant, plant.GetModelInstanceByName("ur5e"), plant.CreateDefaultContext()
 
 
 def random_q(rng, n):

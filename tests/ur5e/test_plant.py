@@ -18,6 +18,7 @@ from drake_duallqr.protocol import CENTRAL_GOAL, GOALS, START_Q
 from drake_duallqr.ur5e.constants import (
     CUP_LENGTH,
     R_TOOL0_TOOL,
+    REFLECTED_INERTIA,
     UR5E_EFFORT_LIMITS,
     UR5E_JOINT_NAMES,
     UR5E_LINK_MASSES,
@@ -25,7 +26,7 @@ from drake_duallqr.ur5e.constants import (
     X_W_BASE,
 )
 from drake_duallqr.ur5e.kinematics import forward_kinematics
-from drake_duallqr.ur5e.plant import add_ur5e, goal_world_pose, start_tool_pose, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, goal_world_pose, start_tool_pose, tool_frame
 
 
 def _rotation_angle(R_a, R_b):
@@ -34,10 +35,8 @@ def _rotation_angle(R_a, R_b):
 
 @pytest.fixture(scope="module")
 def arm():
-    plant = MultibodyPlant(0.0)
-    instance = add_ur5e(plant)
-    plant.Finalize()
-    return plant, instance, plant.CreateDefaultContext()
+    plant = arm_plant()
+    return plant, plant.GetModelInstanceByName("ur5e"), plant.CreateDefaultContext()
 
 
 # ------------------------------------------------------------------- the base
@@ -160,3 +159,69 @@ def test_goals_reachable(arm, name):
     assert np.linalg.norm(X_WE.translation() - X_WT.translation()) < 1e-3
     assert _rotation_angle(X_WE.rotation(), X_WT.rotation()) < 0.01
     assert np.all(np.abs(q) <= 2 * np.pi)
+
+
+# ------------------------------------------------------------- the shared plant
+
+
+def test_the_arm_plant_is_built_once_finalised_and_arm_only():
+    plant = arm_plant()
+    assert arm_plant() is plant and plant.is_finalized() and plant.time_step() == 0.0
+    assert plant.num_model_instances() == 3 and plant.num_positions() == 6  # world, default, ur5e
+    assert not plant.geometry_source_is_registered()
+
+
+def test_the_reflected_inertia_plant_differs_only_in_its_rotor_inertia():
+    plain, reflected = arm_plant(), arm_plant(reflected_inertia=True)
+    assert reflected is not plain and arm_plant(True) is reflected
+    cp, cr = plain.CreateDefaultContext(), reflected.CreateDefaultContext()
+    by_joint = dict(zip(UR5E_JOINT_NAMES, REFLECTED_INERTIA))
+    for index in reflected.GetJointActuatorIndices():
+        actuator = reflected.get_joint_actuator(index)
+        assert actuator.rotor_inertia(cr) == by_joint[actuator.joint().name()]
+        assert plain.get_joint_actuator(index).rotor_inertia(cp) == 0.0
+    for plant, context in ((plain, cp), (reflected, cr)):
+        plant.SetPositions(context, START_Q)
+    np.testing.assert_array_equal(
+        tool_frame(plain).CalcPoseInWorld(cp).GetAsMatrix4(), tool_frame(reflected).CalcPoseInWorld(cr).GetAsMatrix4()
+    )
+    M_plain, M_reflected = plain.CalcMassMatrix(cp), reflected.CalcMassMatrix(cr)
+    np.testing.assert_allclose(np.diag(M_reflected - M_plain), REFLECTED_INERTIA, atol=1e-12)
+
+
+def test_two_diagrams_step_the_differential_ik_of_one_shared_plant():
+    """Drake's integrator keeps a reference to the plant and its own Context per Diagram
+    Context: two Diagrams on the one arm_plant() step as one Diagram does alone."""
+    from pydrake.common.value import AbstractValue
+    from pydrake.multibody.inverse_kinematics import (
+        DifferentialInverseKinematicsIntegrator,
+        DifferentialInverseKinematicsParameters,
+    )
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantValueSource
+
+    plant = arm_plant()
+    goal = to_rigid_transform(goal_world_pose(GOALS[next(iter(GOALS))]))
+
+    def run():
+        builder = DiagramBuilder()
+        params = DifferentialInverseKinematicsParameters(6, 6)
+        params.set_nominal_joint_position(START_Q)
+        ik = builder.AddSystem(DifferentialInverseKinematicsIntegrator(plant, tool_frame(plant), 0.1, params))
+        source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(goal)))
+        builder.Connect(source.get_output_port(), ik.GetInputPort("X_AE_desired"))
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+        ik.SetPositions(ik.GetMyMutableContextFromRoot(simulator.get_mutable_context()), START_Q)
+        return simulator, ik
+
+    (s1, ik1), (s2, ik2) = run(), run()
+    s1.AdvanceTo(0.5)
+    s2.AdvanceTo(0.25)
+    s1.AdvanceTo(1.0)
+    s2.AdvanceTo(1.0)
+    q1 = ik1.get_output_port().Eval(ik1.GetMyContextFromRoot(s1.get_context()))
+    q2 = ik2.get_output_port().Eval(ik2.GetMyContextFromRoot(s2.get_context()))
+    np.testing.assert_array_equal(q1, q2)
+    assert np.max(np.abs(q1 - START_Q)) > 1e-3
