@@ -1,6 +1,7 @@
 """House rule: the maths packages (control/, learning/, estimation/) are pure
 numpy/scipy (scikit-learn for EM) and never import pydrake; nor do the UR5e's numbers,
-kinematics and IK (ur5e/, all but plant.py), which the drivers use."""
+kinematics, IK and servoJ model (ur5e/, all but plant.py), which the drivers use, and
+the cups' parameters and geometry (cup/params.py, cup/geometry.py)."""
 
 import os
 import subprocess
@@ -22,6 +23,8 @@ PURE_MODULES = (
     "drake_duallqr.ur5e.kinematics",
     "drake_duallqr.ur5e.ik",
     "drake_duallqr.ur5e.servoj",
+    "drake_duallqr.cup.params",
+    "drake_duallqr.cup.geometry",
 )
 
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from drake_duallqr import protocol
+from drake_duallqr.cup.params import BellowsCupParams, SuctionCupParams
 from drake_duallqr.scenario import (
     BellowsCupParameters,
     CupParameters,
@@ -23,8 +24,6 @@ from drake_duallqr.scenario import (
     preset,
     resolve_amplitude,
 )
-from drake_duallqr.suction import BellowsCupParams
-from drake_duallqr.systems.suction_cup import SuctionCupParams
 
 
 def _load(tmp_path, text):

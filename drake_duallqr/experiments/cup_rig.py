@@ -6,7 +6,7 @@ The carrier (10 kg, on a prismatic joint along the cup axis, an implicit PD with
 rest from the grasp preset's pendulum. :func:`approach` drives the lip from 2 cm in
 front of the apple to ``press_m`` past its surface point at ``speed_mps`` and holds it
 there, and reports what the cup saw. The tests of
-:mod:`drake_duallqr.systems.bellows_cup` use it for the three behaviours (an aligned
+:mod:`drake_duallqr.cup.bellows_cup` use it for the three behaviours (an aligned
 slow approach seals; 2 cm of misalignment does not; a fast approach rebounds) and
 docs/reproduction.md for the tolerance and its sensitivity to the cup's assumed figures.
 """
@@ -26,9 +26,9 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_duallqr import models as M
-from drake_duallqr.scenes.bellows import add_bellows, filter_bellows_collisions
-from drake_duallqr.suction import BellowsCupParams
-from drake_duallqr.systems.bellows_cup import BellowsCup
+from drake_duallqr.cup.bellows import add_bellows, filter_bellows_collisions
+from drake_duallqr.cup.bellows_cup import BellowsCup
+from drake_duallqr.cup.params import BellowsCupParams
 
 __all__ = ["CupRig", "approach", "misalignment_tolerance"]
 

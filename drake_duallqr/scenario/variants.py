@@ -110,7 +110,7 @@ def _overrides(params) -> dict:
 
 @dataclass
 class CupParameters:
-    """The rigid cup: overrides of :class:`~drake_duallqr.suction.SuctionCupParams`; a
+    """The rigid cup: overrides of :class:`~drake_duallqr.cup.params.SuctionCupParams`; a
     field left ``None`` keeps that class's default (units and meaning documented there)."""
 
     apple_radius: float | None = None
@@ -139,7 +139,7 @@ class CupParameters:
 @dataclass
 class BellowsCupParameters:
     """The compliant bellows cup: overrides of
-    :class:`~drake_duallqr.suction.BellowsCupParams` (the Schmalz SPB1 30 and the
+    :class:`~drake_duallqr.cup.params.BellowsCupParams` (the Schmalz SPB1 30 and the
     assumptions listed there); ``None`` keeps the default."""
 
     apple_radius: float | None = None

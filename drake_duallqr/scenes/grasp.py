@@ -12,7 +12,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
   (:func:`~drake_duallqr.ur5e.plant.add_ur5e`) and the apple pendulum (``apple_pendulum.sdf``).
 * **Contact**: point contact with the SAP-based ``lagged`` approximation (Drake's default
   discrete solver; TAMSI is deprecated in 1.51). Point contact because the cup's
-  compliance is a mechanism (the bellows' joints, see :mod:`drake_duallqr.scenes.bellows`)
+  compliance is a mechanism (the bellows' joints, see :mod:`drake_duallqr.cup.bellows`)
   and the seal is decided from the lip's pose; plant contact pushes the apple (sphere)
   against the lip's spheres and cylinders robustly and cheaply.
 * **Rest pose per run without rebuilding**: the pendulum's root body is welded to a
@@ -54,11 +54,11 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
   - ``"implicit"``: the same gains as the plant's actuator PD (``PdControllerGains``,
     desired-state input port), solved implicitly by SAP. Same behaviour, slower.
 * **Cup** (``Pendulum.cup``): the bellows cup (default,
-  :func:`~drake_duallqr.scenes.bellows.add_bellows` and
-  :class:`~drake_duallqr.systems.bellows_cup.BellowsCup`: the lip on a bending,
+  :func:`~drake_duallqr.cup.bellows.add_bellows` and
+  :class:`~drake_duallqr.cup.bellows_cup.BellowsCup`: the lip on a bending,
   compressing bellows; the seal needs the lip ring on the apple for the evacuation
   time) or the rigid cup (``!CupParameters``,
-  :class:`~drake_duallqr.systems.suction_cup.SuctionCup`, a geometric seal test on the
+  :class:`~drake_duallqr.cup.suction_cup.SuctionCup`, a geometric seal test on the
   mouth). The pendulum's pivot is a universal joint (``Pendulum.pivot``), so a cup that
   pushes the apple away from the robot sets it swinging along Y_T too.
 * **Outputs** from the plant: ``q`` the arm positions, ``x_WE`` and ``x_WT`` from the body
@@ -87,17 +87,17 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import AffineSystem, LinearSystem, MatrixGain, Multiplexer, Saturation
 
 from drake_duallqr import models as M
+from drake_duallqr.cup.bellows import add_bellows, filter_bellows_collisions
+from drake_duallqr.cup.bellows_cup import BellowsCup
+from drake_duallqr.cup.params import BellowsCupParams, SuctionCupParams
+from drake_duallqr.cup.suction_cup import add_suction_cup
 from drake_duallqr.poses import to_rigid_transform
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import BellowsCupParameters, Pendulum, Run, Scenario, ServoArm
 from drake_duallqr.scenes import Scene
-from drake_duallqr.scenes.bellows import add_bellows, filter_bellows_collisions
 from drake_duallqr.scenes.ur5e import add_ur5e_ik, arm_pd_gains
-from drake_duallqr.suction import BellowsCupParams, SuctionCupParams
-from drake_duallqr.systems.bellows_cup import BellowsCup
 from drake_duallqr.systems.frame_pose import FramePose
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
-from drake_duallqr.systems.suction_cup import add_suction_cup
 from drake_duallqr.ur5e.constants import CUP_LENGTH, UR5E_EFFORT_LIMITS, UR5E_JOINT_NAMES
 from drake_duallqr.ur5e.plant import add_ur5e, arm_plant, set_reflected_inertia, tool_frame
 from drake_duallqr.ur5e.servoj import servoj_state_space
@@ -335,7 +335,7 @@ class GraspScene(Scene):
         self.grasp_clock.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.zeros(1))
 
     def run_metrics(self, root_context) -> dict:
-        """The bellows cup's contact book (:data:`~drake_duallqr.systems.bellows_cup.BOOK`
+        """The bellows cup's contact book (:data:`~drake_duallqr.cup.bellows_cup.BOOK`
         without its first four, working entries): ``contacts``, ``bounces``,
         ``longest_contact_s``, ``contact_time_s``; empty for the rigid cup."""
         if self.bellows is None:

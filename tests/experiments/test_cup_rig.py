@@ -6,8 +6,8 @@ evacuation)."""
 
 import pytest
 
+from drake_duallqr.cup.params import BellowsCupParams
 from drake_duallqr.experiments.cup_rig import CupRig, approach, misalignment_tolerance
-from drake_duallqr.suction import BellowsCupParams
 
 
 @pytest.fixture(scope="module")

@@ -24,6 +24,7 @@ import re
 import pytest
 from pydrake.systems.framework import InputPort, LeafSystem, OutputPort
 
+import drake_duallqr.cup
 import drake_duallqr.systems
 from drake_duallqr.scenario import preset
 from drake_duallqr.station import Station
@@ -172,8 +173,9 @@ def test_every_port_has_its_getter(leaf_systems, station):
 
 def test_the_diagrams_hold_every_leaf_system_of_the_package(leaf_systems):
     """So that the test above sees each class (a new system needs a Diagram here)."""
-    for info in pkgutil.iter_modules(drake_duallqr.systems.__path__):
-        importlib.import_module(f"drake_duallqr.systems.{info.name}")
+    for package in (drake_duallqr.systems, drake_duallqr.cup):  # the cups' systems live with the cups
+        for info in pkgutil.iter_modules(package.__path__):
+            importlib.import_module(f"{package.__name__}.{info.name}")
 
     def subclasses(cls):
         for sub in cls.__subclasses__():

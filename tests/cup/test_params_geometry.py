@@ -1,5 +1,6 @@
-"""drake_duallqr.suction: the cups' parameters (datasheet figures, derived rates,
-validation) and the lip ring's geometry, closed-form and against a sampled ring."""
+"""drake_duallqr.cup.params and cup.geometry: the cups' parameters (datasheet figures,
+derived rates, validation) and the lip ring's geometry, closed-form and against a sampled
+ring."""
 
 import math
 
@@ -8,16 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from drake_duallqr.cup.geometry import lip_ring_gaps, lip_seal, segment_distance
+from drake_duallqr.cup.params import SPB1_30, BellowsCupParams, SuctionCupParams, pressure_decays
 from drake_duallqr.protocol import GRASP_PRESSURE_BAR
-from drake_duallqr.suction import (
-    SPB1_30,
-    BellowsCupParams,
-    SuctionCupParams,
-    lip_ring_gaps,
-    lip_seal,
-    pressure_decays,
-    segment_distance,
-)
 
 R, RHO = 0.04, 0.0015
 

@@ -1,12 +1,12 @@
 """BellowsCup: the chamber, the seal, the suction force and the contact count of the
-compliant bellows cup built by :func:`~drake_duallqr.scenes.bellows.add_bellows`.
+compliant bellows cup built by :func:`~drake_duallqr.cup.bellows.add_bellows`.
 
 The plant does the mechanics: the lip body on its bending and compressing bellows
 touches the apple through point contact, tilts and springs back. This system reads the
 lip's pose and decides what the air does (every number is a field of
-:class:`~drake_duallqr.suction.BellowsCupParams`):
+:class:`~drake_duallqr.cup.params.BellowsCupParams`):
 
-* **Seal**: the lip ring sits on the apple (:func:`~drake_duallqr.suction.lip_ring_gaps`:
+* **Seal**: the lip ring sits on the apple (:func:`~drake_duallqr.cup.geometry.lip_ring_gaps`:
   its nearest point within ``lip_reach`` of the surface, every point within
   ``lip_tolerance``). A misaligned lip touches on one side only and does not seal; a
   lip that has tilted until its axis points at the apple centre does.
@@ -56,14 +56,8 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ContactResults, ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
-from drake_duallqr.suction import (
-    PASCAL_PER_BAR,
-    BellowsCupParams,
-    lip_ring_gaps,
-    lip_seal,
-    pressure_decays,
-    segment_distance,
-)
+from drake_duallqr.cup.geometry import lip_ring_gaps, lip_seal, segment_distance
+from drake_duallqr.cup.params import PASCAL_PER_BAR, BellowsCupParams, pressure_decays
 
 __all__ = ["BOOK", "BellowsCup"]
 
@@ -88,7 +82,7 @@ class BellowsCup(LeafSystem):
     Parameters
     ----------
     plant : the finalised MultibodyPlant.
-    bellows : :class:`~drake_duallqr.scenes.bellows.Bellows` (its lip body, mount and params).
+    bellows : :class:`~drake_duallqr.cup.bellows.Bellows` (its lip body, mount and params).
     target_frame : the apple's ``target`` frame T (apple centre at ``-apple_radius Y_T``).
     robot_bodies : BodyIndex values whose contact with the apple counts.
     period_s : update period (the plant's time step).

@@ -1,15 +1,15 @@
-"""The suction cups' parameters and geometry (pure numpy, no pydrake).
+"""The suction cups' parameters and the chamber's step (pure numpy, no pydrake).
 
 Two cups share the chamber model (a first-order pressure step towards the vacuum while
 sealed and towards ambient while open; a grasp when the pressure first drops below
 :data:`~drake_duallqr.protocol.GRASP_PRESSURE_BAR`):
 
 * :class:`SuctionCupParams`, the rigid cup of
-  :class:`~drake_duallqr.systems.suction_cup.SuctionCup`: a geometric seal test on the
+  :class:`~drake_duallqr.cup.suction_cup.SuctionCup`: a geometric seal test on the
   mouth and a holding spring once grasped;
 * :class:`BellowsCupParams`, the compliant bellows cup of
-  :class:`~drake_duallqr.systems.bellows_cup.BellowsCup` and
-  :func:`~drake_duallqr.scenes.bellows.add_bellows`: a lip body on a bending and
+  :class:`~drake_duallqr.cup.bellows_cup.BellowsCup` and
+  :func:`~drake_duallqr.cup.bellows.add_bellows`: a lip body on a bending and
   compressing bellows, which seals when its ring sits on the apple.
 
 Bellows parameters and their source
@@ -54,18 +54,6 @@ silicone bellows cup) is not published; SPB1 30 is the catalogue cup of its size
   pushes the air out faster than the ejector draws it (6 bar/s of evacuation at ambient
   against 5.0 bar/s for a compression at 0.3 m/s) and does not seal until it
   springs back, which is how a fast contact can rebound.
-
-Geometry
---------
-Rigid cup: :func:`seal_geometry` (apple centre against the mouth and the cup axis).
-Bellows: :func:`lip_ring_gaps` measures the lip ring of radius ``seal_radius`` (the
-centres of the lip's contact spheres, radius ``lip_sphere_radius``) against the apple
-sphere: with ``d = p_WC - p_WL``, ``h = d . a`` (the lip axis ``a`` out of the mouth)
-and ``e = |d - h a|``, the ring's nearest and farthest points from the centre are at
-``sqrt(h^2 + (r -+ e)^2)``; their gaps to the apple surface (less the sphere radius)
-are both within ``lip_tolerance`` exactly when the whole ring touches. A ring whose axis
-passes through the centre (``e = 0``) sits evenly: this is how the bending bellows
-absorbs a lateral misalignment, by tilting the lip until its axis points at the apple.
 """
 
 from __future__ import annotations
@@ -85,10 +73,6 @@ __all__ = [
     "HOSE_VOLUME_M3",
     "SuctionCupParams",
     "BellowsCupParams",
-    "seal_geometry",
-    "lip_ring_gaps",
-    "lip_seal",
-    "segment_distance",
     "pressure_decays",
 ]
 
@@ -134,7 +118,7 @@ def _require(params, positive=(), non_negative=()) -> None:
 
 @dataclass(frozen=True)
 class SuctionCupParams:
-    """Physical parameters of the rigid :class:`~drake_duallqr.systems.suction_cup.SuctionCup`
+    """Physical parameters of the rigid :class:`~drake_duallqr.cup.suction_cup.SuctionCup`
     (units in the names or below; the model is described in that module)."""
 
     apple_radius: float = APPLE_RADIUS  # m
@@ -250,70 +234,6 @@ class BellowsCupParams:
     @classmethod
     def field_names(cls) -> list:
         return [f.name for f in fields(cls)]
-
-
-def seal_geometry(p_WE, a_W, p_WC, apple_radius=APPLE_RADIUS):
-    """Alignment of the rigid cup's mouth with the apple.
-
-    Parameters
-    ----------
-    p_WE : (3,) mouth position. a_W : (3,) unit cup axis (out of the mouth, ``-Y_E``).
-    p_WC : (3,) apple centre. apple_radius : m.
-
-    Returns
-    -------
-    (along, lateral, gap, tilt): distance of C along the axis (m, > 0 in front), from the
-    axis line (m), ``|p_WC - p_WE| - r`` (m, < 0 when the mouth is inside the sphere),
-    and the angle between the axis and ``p_WC - p_WE`` (rad).
-    """
-    v = np.asarray(p_WC, dtype=float) - np.asarray(p_WE, dtype=float)
-    a = np.asarray(a_W, dtype=float)
-    along = float(v @ a)
-    distance = float(np.sqrt(v @ v))
-    lateral = float(np.sqrt(max(distance * distance - along * along, 0.0)))
-    tilt = float(np.arctan2(lateral, along))
-    return along, lateral, distance - apple_radius, tilt
-
-
-def lip_ring_gaps(p_WL, a_W, p_WC, seal_radius, apple_radius, sphere_radius=0.0):
-    """The lip ring against the apple sphere (see the module docstring).
-
-    Parameters
-    ----------
-    p_WL : (3,) centre of the lip ring. a_W : (3,) unit lip axis, out of the mouth.
-    p_WC : (3,) apple centre. seal_radius, apple_radius, sphere_radius : m (the ring's
-    points are the centres of contact spheres of ``sphere_radius``).
-
-    Returns
-    -------
-    (along, lateral, near, far): ``h`` and ``e`` of the apple centre in the lip's frame
-    (m), and the gaps (m, < 0 inside) of the ring's nearest and farthest points.
-    """
-    d = np.asarray(p_WC, dtype=float) - np.asarray(p_WL, dtype=float)
-    h = float(d @ np.asarray(a_W, dtype=float))
-    e = math.sqrt(max(float(d @ d) - h * h, 0.0))
-    reach = apple_radius + sphere_radius
-    near = math.hypot(h, seal_radius - e) - reach
-    far = math.hypot(h, seal_radius + e) - reach
-    return h, e, near, far
-
-
-def lip_seal(h: float, near: float, far: float, reach: float, tolerance: float) -> bool:
-    """The lip closes on the apple: the apple in front, the ring's nearest point within
-    ``reach`` of its surface (at most ``tolerance`` deep) and its farthest within
-    ``tolerance`` (``near <= far`` always)."""
-    return h > 0.0 and -tolerance <= near <= reach and far <= tolerance
-
-
-def segment_distance(p_A, p_B, p_Q) -> float:
-    """Distance (m) of the point ``p_Q`` from the segment ``p_A p_B`` (all (3,))."""
-    a = np.asarray(p_A, dtype=float)
-    ab = np.asarray(p_B, dtype=float) - a
-    aq = np.asarray(p_Q, dtype=float) - a
-    denominator = float(ab @ ab)
-    s = 0.0 if denominator == 0.0 else min(max(float(aq @ ab) / denominator, 0.0), 1.0)
-    r = aq - s * ab
-    return math.sqrt(float(r @ r))
 
 
 def pressure_decays(period_s: float, params) -> tuple:

@@ -52,7 +52,7 @@ from pydrake.multibody.tree import (
     UnitInertia,
 )
 
-from drake_duallqr.suction import BellowsCupParams
+from drake_duallqr.cup.params import BellowsCupParams
 
 __all__ = ["LIP_SPHERES", "Bellows", "add_bellows", "filter_bellows_collisions"]
 

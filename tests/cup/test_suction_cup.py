@@ -1,4 +1,4 @@
-"""Tests of drake_duallqr.systems.suction_cup."""
+"""Tests of drake_duallqr.cup.suction_cup."""
 
 from __future__ import annotations
 
@@ -11,15 +11,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr import models as M
+from drake_duallqr.cup.geometry import seal_geometry
+from drake_duallqr.cup.params import CUP_MOUTH_RADIUS, SuctionCupParams
+from drake_duallqr.cup.suction_cup import SuctionCup, add_suction_cup
 from drake_duallqr.poses import to_rigid_transform
 from drake_duallqr.protocol import START_Q
-from drake_duallqr.suction import CUP_MOUTH_RADIUS
-from drake_duallqr.systems.suction_cup import (
-    SuctionCup,
-    SuctionCupParams,
-    add_suction_cup,
-    seal_geometry,
-)
 from drake_duallqr.ur5e.constants import UR5E_JOINT_NAMES
 from drake_duallqr.ur5e.plant import add_ur5e, start_tool_pose, tool_frame
 

@@ -7,7 +7,7 @@ Used in the ``grasp`` preset with a DISCRETE MultibodyPlant holding the arm + cu
 surface point, ``+Y_T`` the outward normal there), ``C`` the apple centre
 (``p_TC = -r Y_T``).
 
-Physics (every number is a field of :class:`~drake_duallqr.suction.SuctionCupParams`)
+Physics (every number is a field of :class:`~drake_duallqr.cup.params.SuctionCupParams`)
 ----------------------------------------------------------------
 * **Seal** (geometric, evaluated from the body poses). With ``v = p_WC - p_WE`` and the
   cup axis ``a = -Y_E`` (unit, pointing out of the mouth), a seal exists when all of
@@ -50,7 +50,7 @@ Physics (every number is a field of :class:`~drake_duallqr.suction.SuctionCupPar
 * **Misaligned contact** is not modelled here: the plant's own contact between the cup
   and apple collision geometries pushes the apple away. The cup is rigid, so in the
   grasp experiment every grasp sealed at the first contact; the compliant cup is
-  :class:`~drake_duallqr.systems.bellows_cup.BellowsCup`.
+  :class:`~drake_duallqr.cup.bellows_cup.BellowsCup`.
 
 Ports
 -----
@@ -79,11 +79,10 @@ from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
-# The parameters and the seal geometry live in drake_duallqr.suction (pure numpy), shared
-# with the bellows cup; they are re-exported here for the callers of this module.
-from drake_duallqr.suction import PASCAL_PER_BAR, SuctionCupParams, seal_geometry
+from drake_duallqr.cup.geometry import seal_geometry
+from drake_duallqr.cup.params import PASCAL_PER_BAR, SuctionCupParams
 
-__all__ = ["SuctionCupParams", "seal_geometry", "SuctionCup", "add_suction_cup"]
+__all__ = ["SuctionCup", "add_suction_cup"]
 
 
 class SuctionCup(LeafSystem):

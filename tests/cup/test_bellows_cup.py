@@ -15,9 +15,9 @@ from pydrake.multibody.tree import ForceElementIndex, SpatialInertia, UnitInerti
 from pydrake.systems.analysis import Simulator
 
 from drake_duallqr import models as M
-from drake_duallqr.scenes.bellows import LIP_SPHERES, add_bellows
-from drake_duallqr.suction import PASCAL_PER_BAR, BellowsCupParams
-from drake_duallqr.systems.bellows_cup import BOOK, BellowsCup
+from drake_duallqr.cup.bellows import LIP_SPHERES, add_bellows
+from drake_duallqr.cup.bellows_cup import BOOK, BellowsCup
+from drake_duallqr.cup.params import PASCAL_PER_BAR, BellowsCupParams
 
 H = 1.0 / 1200.0
 P = BellowsCupParams()
