@@ -9,13 +9,7 @@ from drake_duallqr.poses import pose_to_matrix
 from drake_duallqr.protocol import GOALS, START_Q
 from drake_duallqr.ur5e.ik import pose_error, solve_ik
 from drake_duallqr.ur5e.kinematics import forward_kinematics, jacobian, tool_pose
-from drake_duallqr.ur5e.plant import arm_plant, goal_world_pose, tool_frame
-
-
-@pytest.fixture(scope="module")
-def arm():
-    plant = arm_plant()
-    return plant, plant.GetModelInstanceByName("ur5e"), plant.CreateDefaultContext()
+from drake_duallqr.ur5e.plant import goal_world_pose, tool_frame
 
 
 def _drake_tool(arm, q):

@@ -18,13 +18,7 @@ from drake_duallqr.ur5e.kinematics import (
     tool_pose,
     ur_tcp_pose,
 )
-from drake_duallqr.ur5e.plant import arm_plant, tool_frame
-
-
-@pytest.fixture(scope="module")
-def arm():
-    plant = arm_plant()
-    return plant, plant.GetModelInstanceByName("ur5e"), plant.CreateDefaultContext()
+from drake_duallqr.ur5e.plant import tool_frame
 
 
 def random_q(rng, n):

@@ -33,12 +33,6 @@ def _rotation_angle(R_a, R_b):
     return AngleAxis((R_a.inverse() @ R_b).matrix()).angle()
 
 
-@pytest.fixture(scope="module")
-def arm():
-    plant = arm_plant()
-    return plant, plant.GetModelInstanceByName("ur5e"), plant.CreateDefaultContext()
-
-
 # ------------------------------------------------------------------- the base
 
 
