@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_duallqr import models as M
 from drake_duallqr.scenario import Run, Scenario
+from drake_duallqr.ur5e import constants as U
 
 __all__ = ["RunResult", "explain_status", "settled_samples", "STUCK_POSITION_M"]
 
@@ -147,16 +147,16 @@ def explain_status(result: RunResult) -> str:
 
 def _joint_reason(t, q, i) -> str:
     qi = q[i]
-    names = [n.replace("_joint", "").replace("_", " ") for n in M.UR5E_JOINT_NAMES]
-    near = [names[j] for j in range(6) if M.UR5E_POSITION_LIMIT - abs(qi[j]) < NEAR_LIMIT_RAD]
+    names = [n.replace("_joint", "").replace("_", " ") for n in U.UR5E_JOINT_NAMES]
+    near = [names[j] for j in range(6) if U.UR5E_POSITION_LIMIT - abs(qi[j]) < NEAR_LIMIT_RAD]
     if near:
         return f"{_listed(near)} at {'its' if len(near) == 1 else 'their'} position limit{'s' * (len(near) > 1)}"
     if 0 < i < len(t) - 1:
         speed = np.abs(q[i + 1] - q[i - 1]) / (t[i + 1] - t[i - 1])
-        fast = [names[j] for j in range(6) if speed[j] >= NEAR_SPEED_LIMIT * M.UR5E_VELOCITY_LIMIT]
+        fast = [names[j] for j in range(6) if speed[j] >= NEAR_SPEED_LIMIT * U.UR5E_VELOCITY_LIMIT]
         if fast:
             limit = f"{'its' if len(fast) == 1 else 'their'} speed limit{'s' * (len(fast) > 1)}"
-            return f"{_listed(fast)} at {limit} ({M.UR5E_VELOCITY_LIMIT:.2f} rad/s)"
+            return f"{_listed(fast)} at {limit} ({U.UR5E_VELOCITY_LIMIT:.2f} rad/s)"
     if abs(np.sin(qi[4])) < NEAR_SINGULAR:
         return f"the wrist near a singular configuration: wrist 2 at {qi[4]:.2f} rad"
     if abs(np.sin(qi[2])) < NEAR_SINGULAR:

@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from drake_duallqr import models as M
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.run_result import STUCK_POSITION_M, RunResult, explain_status
 from drake_duallqr.scenario import Run, preset
+from drake_duallqr.ur5e import constants as U
 
 
 def _result(status, lag_m=0.0, q=None, metrics=None):
@@ -36,11 +36,11 @@ def test_ik_stuck_says_when_by_how_much_and_what_to_try():
 def test_ik_stuck_names_the_joint_at_its_limit_or_near_a_singular_configuration():
     t = np.arange(0.0, 2.0, 1.0 / 30.0)
     q = np.tile(START_Q, (len(t), 1))
-    q[:, 3] = -(M.UR5E_POSITION_LIMIT - 0.01)  # wrist 1 at its position limit
+    q[:, 3] = -(U.UR5E_POSITION_LIMIT - 0.01)  # wrist 1 at its position limit
     assert "wrist 1 at its position limit" in explain_status(_result("ik_stuck", 0.05, q))
     q = np.tile(START_Q, (len(t), 1))
-    q[:, 0] = 0.99 * M.UR5E_VELOCITY_LIMIT * t  # the shoulder turning at its speed limit
-    q[:, 1] = 0.99 * M.UR5E_VELOCITY_LIMIT * t
+    q[:, 0] = 0.99 * U.UR5E_VELOCITY_LIMIT * t  # the shoulder turning at its speed limit
+    q[:, 1] = 0.99 * U.UR5E_VELOCITY_LIMIT * t
     assert "shoulder pan and shoulder lift at their speed limits" in explain_status(_result("ik_stuck", 0.05, q))
     q = np.tile(START_Q, (len(t), 1))
     q[:, 4] = 0.02  # wrist 2 near 0: the wrist singularity

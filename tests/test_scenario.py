@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from drake_duallqr import protocol
+from drake_duallqr.cup.params import BellowsCupParams, SuctionCupParams
 from drake_duallqr.scenario import (
     BellowsCupParameters,
     CupParameters,
@@ -23,8 +24,6 @@ from drake_duallqr.scenario import (
     preset,
     resolve_amplitude,
 )
-from drake_duallqr.suction import BellowsCupParams
-from drake_duallqr.systems.suction_cup import SuctionCupParams
 
 
 def _load(tmp_path, text):
@@ -76,7 +75,7 @@ def test_grasp_preset_has_the_grasp_protocol_numbers():
 
 
 def test_the_real_chain_adds_up_to_the_papers_45_ms():
-    from drake_duallqr.control.servoj import servoj_delay
+    from drake_duallqr.ur5e.servoj import servoj_delay
 
     s = preset("grasp")
     mocap = s.latency.delay_s + 0.5 * s.latency.period_s  # the frame hold adds half a frame on average

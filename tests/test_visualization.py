@@ -6,6 +6,7 @@ import pytest
 
 from drake_duallqr import models as M
 from drake_duallqr.protocol import CENTRAL_GOAL, START_Q
+from drake_duallqr.ur5e.plant import goal_world_pose, start_tool_pose
 from drake_duallqr.visualization import (
     ASPECT,
     CAMERA_FOV_DEG,
@@ -60,8 +61,8 @@ def test_the_arm_the_tool_path_and_the_apple_fill_the_view_without_leaving_it():
 
 def test_the_default_frames_the_start_pose_and_the_central_goal():
     cam = Camera()
-    camera, target = frame_camera(cam, x_WT=M.goal_world_pose(CENTRAL_GOAL)[None])
-    _, _, depth = _project(camera, target, M.start_tool_pose()[None, :3])
+    camera, target = frame_camera(cam, x_WT=goal_world_pose(CENTRAL_GOAL)[None])
+    _, _, depth = _project(camera, target, start_tool_pose()[None, :3])
     assert 0.5 < np.linalg.norm(camera - target) < 1.4 and depth[0] > 0
 
 
@@ -100,9 +101,9 @@ def test_after_a_pendulum_run_the_camera_keeps_the_pivot_in_view():
 
     from drake_duallqr.scenario import Pendulum
 
-    x_WT = np.tile(M.goal_world_pose(CENTRAL_GOAL), (20, 1))
+    x_WT = np.tile(goal_world_pose(CENTRAL_GOAL), (20, 1))
     x_WT[:, 0] += 0.1 * np.sin(np.linspace(0.0, 6.0, 20))
-    x_WE = np.c_[np.linspace(M.start_tool_pose()[:3], x_WT[-1, :3], 20), np.zeros((20, 3))]
+    x_WE = np.c_[np.linspace(start_tool_pose()[:3], x_WT[-1, :3], 20), np.zeros((20, 3))]
     result = SimpleNamespace(x_WE=x_WE, x_WT=x_WT, scenario=SimpleNamespace(target=Pendulum()))
     scene = Scene()
     show_run(scene, result)
@@ -136,6 +137,6 @@ def test_a_log_replay_draws_the_tool_path_from_the_joints(tmp_path):
     meshcat = make_meshcat()
     t = np.linspace(0.0, 1.0, 31)
     q = START_Q + np.outer(t, [0.2, 0.1, 0.0, 0.0, 0.0, 0.0])
-    x_WT = np.tile(M.goal_world_pose(CENTRAL_GOAL), (31, 1))
+    x_WT = np.tile(goal_world_pose(CENTRAL_GOAL), (31, 1))
     path = write_log_replay(tmp_path / "r.html", t, q, x_WT, meshcat=meshcat)
     assert path.stat().st_size > 100_000 and meshcat.HasPath(TOOL_PATH)

@@ -66,7 +66,7 @@ class KinematicArm:
 
 @dataclass
 class ServoJ:
-    """UR's ``servoJ`` filter on the joint targets (:mod:`drake_duallqr.control.servoj`):
+    """UR's ``servoJ`` filter on the joint targets (:mod:`drake_duallqr.ur5e.servoj`):
     ``lookahead_s`` and ``gain`` as passed to ``servoJ`` (the authors': 0.03 s, 600, a
     34 ms delay), in front of a stiff joint PD that tracks the filter's positions and
     velocities with a critically damped bandwidth ``2 / tracking_lag_s``."""
@@ -110,7 +110,7 @@ def _overrides(params) -> dict:
 
 @dataclass
 class CupParameters:
-    """The rigid cup: overrides of :class:`~drake_duallqr.suction.SuctionCupParams`; a
+    """The rigid cup: overrides of :class:`~drake_duallqr.cup.params.SuctionCupParams`; a
     field left ``None`` keeps that class's default (units and meaning documented there)."""
 
     apple_radius: float | None = None
@@ -139,7 +139,7 @@ class CupParameters:
 @dataclass
 class BellowsCupParameters:
     """The compliant bellows cup: overrides of
-    :class:`~drake_duallqr.suction.BellowsCupParams` (the Schmalz SPB1 30 and the
+    :class:`~drake_duallqr.cup.params.BellowsCupParams` (the Schmalz SPB1 30 and the
     assumptions listed there); ``None`` keeps the default."""
 
     apple_radius: float | None = None

@@ -9,10 +9,10 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
 * **One discrete MultibodyPlant** with time step ``1 / (10 * control_rate_hz)``
   (1/1200 s at 120 Hz), so the plant, the suction cup, the grasp clock and the 1/1200 s
   latency line all share one base period and every control instant is a plant step. Holds the arm + cup
-  (:func:`~drake_duallqr.models.add_ur5e`) and the apple pendulum (``apple_pendulum.sdf``).
+  (:func:`~drake_duallqr.ur5e.plant.add_ur5e`) and the apple pendulum (``apple_pendulum.sdf``).
 * **Contact**: point contact with the SAP-based ``lagged`` approximation (Drake's default
   discrete solver; TAMSI is deprecated in 1.51). Point contact because the cup's
-  compliance is a mechanism (the bellows' joints, see :mod:`drake_duallqr.scenes.bellows`)
+  compliance is a mechanism (the bellows' joints, see :mod:`drake_duallqr.cup.bellows`)
   and the seal is decided from the lip's pose; plant contact pushes the apple (sphere)
   against the lip's spheres and cylinders robustly and cheaply.
 * **Rest pose per run without rebuilding**: the pendulum's root body is welded to a
@@ -22,7 +22,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
   tests: the target lands exactly on the goal, twice on one Context).
 * **Arm**: gravity disabled for the arm's model instance (the real UR5e compensates it
   internally), kept for the apple. Each joint gets a reflected rotor inertia
-  (:data:`~drake_duallqr.scenes.ur5e.REFLECTED_INERTIA`, 0.4 kg m^2 for the three big joints, 0.1 for the wrists: an
+  (:data:`~drake_duallqr.ur5e.constants.REFLECTED_INERTIA`, 0.4 kg m^2 for the three big joints, 0.1 for the wrists: an
   order-of-magnitude assumption for harmonic drives of ratio ~100 and rotor inertias of
   ~4e-5 / 1e-5 kg m^2; UR publishes none). Without it the bare wrist links have 2e-4..2e-2
   kg m^2 about their axes and a servo designed on them would yield to the apple's contact
@@ -30,7 +30,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
 * **Joint command** (``ServoArm.servoj``). With the servoJ filter (the grasp preset):
   differential IK at ``ik_rate_hz`` gives joint targets, held between IK steps like
   streamed ``servoJ`` calls; UR's look-ahead/gain filter
-  (:func:`~drake_duallqr.control.servoj.servoj_state_space`, a C++ discrete LinearSystem
+  (:func:`~drake_duallqr.ur5e.servoj.servoj_state_space`, a C++ discrete LinearSystem
   at the plant step: the look-ahead stage then the gain stage, 34 ms of delay at 0.03 s
   and 600) turns them into joint positions and velocities, and a stiff PD tracks both
   (``wn = 2 / ServoJ.tracking_lag_s``, 250 rad/s: with the velocity feed-forward it adds
@@ -54,11 +54,11 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
   - ``"implicit"``: the same gains as the plant's actuator PD (``PdControllerGains``,
     desired-state input port), solved implicitly by SAP. Same behaviour, slower.
 * **Cup** (``Pendulum.cup``): the bellows cup (default,
-  :func:`~drake_duallqr.scenes.bellows.add_bellows` and
-  :class:`~drake_duallqr.systems.bellows_cup.BellowsCup`: the lip on a bending,
+  :func:`~drake_duallqr.cup.bellows.add_bellows` and
+  :class:`~drake_duallqr.cup.bellows_cup.BellowsCup`: the lip on a bending,
   compressing bellows; the seal needs the lip ring on the apple for the evacuation
   time) or the rigid cup (``!CupParameters``,
-  :class:`~drake_duallqr.systems.suction_cup.SuctionCup`, a geometric seal test on the
+  :class:`~drake_duallqr.cup.suction_cup.SuctionCup`, a geometric seal test on the
   mouth). The pendulum's pivot is a universal joint (``Pendulum.pivot``), so a cup that
   pushes the apple away from the robot sets it swinging along Y_T too.
 * **Outputs** from the plant: ``q`` the arm positions, ``x_WE`` and ``x_WT`` from the body
@@ -81,23 +81,26 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import FixedOffsetFrame, PdControllerGains
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import AffineSystem, LinearSystem, MatrixGain, Multiplexer, Saturation
 
 from drake_duallqr import models as M
-from drake_duallqr.control.servoj import servoj_state_space
+from drake_duallqr.cup.bellows import add_bellows, filter_bellows_collisions
+from drake_duallqr.cup.bellows_cup import BellowsCup
+from drake_duallqr.cup.params import BellowsCupParams, SuctionCupParams
+from drake_duallqr.cup.suction_cup import add_suction_cup
 from drake_duallqr.poses import to_rigid_transform
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import BellowsCupParameters, Pendulum, Run, Scenario, ServoArm
 from drake_duallqr.scenes import Scene
-from drake_duallqr.scenes.bellows import add_bellows, filter_bellows_collisions
-from drake_duallqr.scenes.ur5e import add_ur5e_ik, arm_pd_gains, set_reflected_inertia
-from drake_duallqr.suction import BellowsCupParams, SuctionCupParams
-from drake_duallqr.systems.bellows_cup import BellowsCup
+from drake_duallqr.scenes.ur5e import add_ur5e_ik, arm_pd_gains
 from drake_duallqr.systems.frame_pose import FramePose
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
-from drake_duallqr.systems.suction_cup import add_suction_cup
+from drake_duallqr.ur5e.constants import CUP_LENGTH, UR5E_EFFORT_LIMITS, UR5E_JOINT_NAMES
+from drake_duallqr.ur5e.plant import add_ur5e, arm_plant, set_reflected_inertia, tool_frame
+from drake_duallqr.ur5e.servoj import servoj_state_space
 
 __all__ = ["GRASP_HOLD_S", "GraspScene"]
 
@@ -132,11 +135,8 @@ class GraspScene(Scene):
         universal = target is not None and target.pivot == "universal"
 
         builder = DiagramBuilder()
-        # Arm-only kinematic plant: differential IK and the PD design.
-        ik_plant = MultibodyPlant(0.0)
-        set_reflected_inertia(ik_plant, M.add_ur5e(ik_plant))
-        ik_plant.Finalize()
-        self.ik_plant = ik_plant
+        # The shared arm-only plant (with the rotor inertia): differential IK and the PD design.
+        self.ik_plant = ik_plant = arm_plant(reflected_inertia=True)
         self.kp, self.kd = arm_pd_gains(
             ik_plant, servo_arm.servoj.tracking_lag_s if servo_arm.servoj else servo_arm.lag_s
         )
@@ -145,7 +145,7 @@ class GraspScene(Scene):
         plant, scene_graph = AddMultibodyPlant(config, builder)
         plant.set_name("plant")
         self.plant, self.scene_graph = plant, scene_graph
-        arm = M.add_ur5e(plant)
+        arm = add_ur5e(plant)
         set_reflected_inertia(plant, arm)
         parser = Parser(plant)
         M.register_models_package(parser)
@@ -165,7 +165,7 @@ class GraspScene(Scene):
         )
         mount = plant.GetBodyByName("suction_cup", arm)
         self.bellows = (
-            add_bellows(plant, mount, RigidTransform([0.0, 0.0, M.CUP_LENGTH - cup_params.bellows_length]), cup_params)
+            add_bellows(plant, mount, RigidTransform([0.0, 0.0, CUP_LENGTH - cup_params.bellows_length]), cup_params)
             if bellows
             else None
         )
@@ -173,17 +173,17 @@ class GraspScene(Scene):
             for index in plant.GetJointActuatorIndices():
                 actuator = plant.get_mutable_joint_actuator(index)
                 if actuator.model_instance() == arm:
-                    i = M.UR5E_JOINT_NAMES.index(actuator.joint().name())
+                    i = UR5E_JOINT_NAMES.index(actuator.joint().name())
                     actuator.set_controller_gains(PdControllerGains(p=self.kp[i], d=self.kd[i]))
         plant.Finalize()
         self._arm, self._apple, self._universal = arm, apple, universal
         self._pivot = plant.GetJointByName("apple_pivot", apple)
-        tool, target_frame = M.tool_frame(plant, arm), M.target_frame(plant, apple)
+        tool, target_frame = tool_frame(plant, arm), M.target_frame(plant, apple)
 
         self.ik = add_ur5e_ik(
             builder,
             ik_plant,
-            M.tool_frame(ik_plant),
+            tool_frame(ik_plant),
             servo_arm.ik_rate_hz,
             scenario.conventions.ik,
             scenario.compute_delay_s,
@@ -267,7 +267,7 @@ class GraspScene(Scene):
             gain = np.hstack([Kp, Kd, -Kp, -Kd])
             builder.Connect(desired, stack.get_input_port(0))
         pd = builder.AddNamedSystem("joint_pd", MatrixGain(gain))
-        effort = np.array(M.UR5E_EFFORT_LIMITS)
+        effort = np.array(UR5E_EFFORT_LIMITS)
         limit = builder.AddNamedSystem("effort_limit", Saturation(-effort, effort))
         builder.Connect(plant.get_state_output_port(arm), stack.get_input_port(1))
         builder.Connect(stack.get_output_port(), pd.get_input_port())
@@ -301,7 +301,7 @@ class GraspScene(Scene):
                 root_context, to_rigid_transform(oscillation["x_WT_default"]) @ RigidTransform([0.0, self._depth, 0.0])
             )
         pc = self.plant.GetMyMutableContextFromRoot(root_context)
-        self.plant.SetPositions(pc, self._arm, M.START_Q)
+        self.plant.SetPositions(pc, self._arm, START_Q)
         self.plant.SetVelocities(pc, self._arm, np.zeros(6))
         # A swing of amplitude `angle` caught at `release_phase`: theta = A cos(phase),
         # theta_dot = -A w sin(phase) with the small-angle pendulum frequency w.
@@ -324,11 +324,9 @@ class GraspScene(Scene):
         if self.bellows is not None:
             self.plant.SetPositions(pc, self.bellows.instance, np.zeros(3))
             self.plant.SetVelocities(pc, self.bellows.instance, np.zeros(3))
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), M.START_Q)
+        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), START_Q)
         if self.servoj is not None:  # the look-ahead starts from where the arm is
-            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
-                np.concatenate([M.START_Q, M.START_Q])
-            )
+            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.concatenate([START_Q, START_Q]))
         cup_context = self.cup.GetMyMutableContextFromRoot(root_context)
         if self.bellows is None:
             self.cup.set_state(cup_context, pressure=self.cup.params.ambient_bar, grasped=False, X_EH=RigidTransform())
@@ -337,7 +335,7 @@ class GraspScene(Scene):
         self.grasp_clock.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.zeros(1))
 
     def run_metrics(self, root_context) -> dict:
-        """The bellows cup's contact book (:data:`~drake_duallqr.systems.bellows_cup.BOOK`
+        """The bellows cup's contact book (:data:`~drake_duallqr.cup.bellows_cup.BOOK`
         without its first four, working entries): ``contacts``, ``bounces``,
         ``longest_contact_s``, ``contact_time_s``; empty for the rigid cup."""
         if self.bellows is None:

@@ -1,15 +1,15 @@
 """The paper preset's world: the joints follow differential IK exactly; the target is the
 sinusoidal :class:`~drake_duallqr.systems.oscillating_apple.OscillatingApple`."""
 
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_duallqr import models as M
+from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import KinematicArm, Run, Scenario, Sinusoid
 from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
 from drake_duallqr.systems.oscillating_apple import OscillatingApple
 from drake_duallqr.systems.tool_pose import ToolPose
+from drake_duallqr.ur5e.plant import arm_plant, tool_frame
 
 __all__ = ["KinematicScene"]
 
@@ -19,8 +19,9 @@ class KinematicScene(Scene):
 
     ``diagram`` exports ``X_WE_desired`` (input, RigidTransform), ``q`` (6), ``x_WE`` (6),
     ``x_WT`` (6, the true target pose); no suction cup (``pressure``, ``grasped`` None) and
-    no monitor. Also ``plant`` (the arm-only kinematic plant), ``ik`` (differential IK, or the
-    authors' position-level IK: ``Scenario.conventions.ik``), ``apple``.
+    no monitor. Also ``plant`` (the shared arm-only plant, ``ur5e.plant.arm_plant()``),
+    ``ik`` (differential IK, or the authors' position-level IK: ``Scenario.conventions.ik``),
+    ``apple``.
     """
 
     def __init__(self, scenario: Scenario):
@@ -29,11 +30,8 @@ class KinematicScene(Scene):
                 f"KinematicScene takes arm: !KinematicArm and target: !Sinusoid, got {type(scenario.arm).__name__} and {type(scenario.target).__name__}"
             )
         builder = DiagramBuilder()
-        plant = MultibodyPlant(0.0)
-        M.add_ur5e(plant)
-        plant.Finalize()
-        self.plant = plant
-        tool = M.tool_frame(plant)
+        self.plant = plant = arm_plant()
+        tool = tool_frame(plant)
         # The IK steps when the commands arrive: a compute delay later than the control instants.
         self.ik = add_ur5e_ik(
             builder, plant, tool, scenario.arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s
@@ -50,4 +48,4 @@ class KinematicScene(Scene):
     def reset(self, root_context, run: Run, oscillation: dict) -> None:
         """Arm at START_Q, target oscillation from the run."""
         self.apple.set_oscillation(self.apple.GetMyMutableContextFromRoot(root_context), **oscillation)
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), M.START_Q)
+        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), START_Q)

@@ -24,6 +24,7 @@ import re
 import pytest
 from pydrake.systems.framework import InputPort, LeafSystem, OutputPort
 
+import drake_duallqr.cup
 import drake_duallqr.systems
 from drake_duallqr.scenario import preset
 from drake_duallqr.station import Station
@@ -45,7 +46,6 @@ def _grasp(**overrides):
 def _hardware(conventions="paper"):
     def build():
         from drake_duallqr.drivers.clocks import SimulatedClock
-        from drake_duallqr.drivers.kinematics import tool_pose
         from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
         from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
         from drake_duallqr.hardware_station import (
@@ -55,6 +55,7 @@ def _hardware(conventions="paper"):
             make_apple_source,
         )
         from drake_duallqr.protocol import START_Q
+        from drake_duallqr.ur5e.kinematics import tool_pose
 
         clock = SimulatedClock()
         robot = SimulatedUr5e(clock=clock)
@@ -99,10 +100,11 @@ def leaf_systems():
 
     from drake_duallqr import models as M
     from drake_duallqr.systems.scene_positions import ScenePositions
+    from drake_duallqr.ur5e.plant import add_ur5e
 
     out = {name: [s for s in build().systems() if _ours(s)] for name, build in STATIONS.items()}
     plant = MultibodyPlant(0.0)
-    M.add_ur5e(plant)
+    add_ur5e(plant)
     apple = M.add_free_apple(plant)
     plant.Finalize()
     out["visualizer"] = [ScenePositions(M.target_frame(plant, apple).GetFixedPoseInBodyFrame().inverse())]
@@ -171,8 +173,9 @@ def test_every_port_has_its_getter(leaf_systems, station):
 
 def test_the_diagrams_hold_every_leaf_system_of_the_package(leaf_systems):
     """So that the test above sees each class (a new system needs a Diagram here)."""
-    for info in pkgutil.iter_modules(drake_duallqr.systems.__path__):
-        importlib.import_module(f"drake_duallqr.systems.{info.name}")
+    for package in (drake_duallqr.systems, drake_duallqr.cup):  # the cups' systems live with the cups
+        for info in pkgutil.iter_modules(package.__path__):
+            importlib.import_module(f"{package.__name__}.{info.name}")
 
     def subclasses(cls):
         for sub in cls.__subclasses__():
