@@ -18,7 +18,11 @@ def test_report_writes_beside_the_data_and_keeps_the_dataset(capsys, results_dir
     rc, out, err = run(capsys, results_dir)
     assert rc == 0, err
     assert out == "chosen rho: dual 0, inf 0, single -0.3\n"  # the result; what was written is a note on stderr
-    assert err.startswith(f"wrote the report to {results_dir / '_report'}: ") and err.count("\n") == 1
+    # The synthetic sweep has 2 goals: one warning that its groups are smaller than the
+    # paper's protocol, then the note of what was written.
+    caveat, wrote = err.splitlines()
+    assert caveat.startswith("duallqr report: warning: small sample: ") and "against 11" in caveat
+    assert wrote.startswith(f"wrote the report to {results_dir / '_report'}: ")
     assert "table1.tex" in err and "summary.json" in err
     assert len(pd.read_parquet(results_dir)) == 570
 
