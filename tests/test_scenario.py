@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -162,7 +163,7 @@ def test_yaml_fields_override_the_named_preset(tmp_path):
     s = _load(tmp_path, "preset: paper\ncontroller: single\nrho: 1.5\n")
     assert (s.controller, s.rho, s.control_rate_hz) == ("single", 1.5, 6.0)
     g = _load(tmp_path, "preset: grasp\nrho: -1.2\nmodel: mine.npz\n")
-    assert g == preset("grasp", rho=-1.2, model="mine.npz")
+    assert g == preset("grasp", rho=-1.2, model=str(tmp_path / "mine.npz"))  # the file's folder
 
 
 def test_yaml_loads_every_arm_variant(tmp_path):
@@ -231,7 +232,7 @@ def test_to_yaml_round_trips(tmp_path):
         rho=-0.3,
         predict_latency=True,
         extra_frames=[[0.1, 0, 0, 0, 0, 0]],
-        model="m.npz",
+        model=str(tmp_path / "m.npz"),  # a relative path would be read relative to the file
         target=Pendulum(cup=CupParameters(max_gap=0.004)),
     )
     for s in (preset("paper"), preset("grasp"), custom):
@@ -329,3 +330,15 @@ def test_scenario_text_is_yaml_written_over_a_scenario():
     ):
         with pytest.raises(ValueError, match=message):
             base.with_yaml(text, "--scenario-text")
+
+
+def test_a_scenario_files_model_path_is_relative_to_the_file(tmp_path, monkeypatch):
+    (tmp_path / "cell").mkdir()
+    (tmp_path / "cell" / "mine.yaml").write_text("preset: paper\nmodel: models/mine.npz\n")
+    monkeypatch.chdir(tmp_path)  # run from elsewhere: the path still means the file's folder
+    s = Scenario.from_yaml("cell/mine.yaml")
+    assert Path(s.model) == Path("cell") / "models" / "mine.npz"
+    absolute = tmp_path / "abs.npz"
+    (tmp_path / "abs.yaml").write_text(f"model: {absolute}\n")
+    assert Scenario.from_yaml(tmp_path / "abs.yaml").model == str(absolute)
+    assert Scenario.from_yaml(tmp_path / "cell" / "mine.yaml").to_yaml()  # still a valid scenario

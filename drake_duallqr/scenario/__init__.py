@@ -305,11 +305,16 @@ class Scenario:
         """Load and validate a scenario file.
 
         The named ``preset`` (default paper) supplies every field the file leaves out;
-        unknown keys, an empty file or anything but a mapping is a one-line ValueError."""
+        unknown keys, an empty file or anything but a mapping is a one-line ValueError. A
+        relative ``model`` path is the file's own: relative to the folder the YAML is in
+        (not to where the command runs), so a scenario and its model travel together."""
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"scenario file not found: {path}")
-        return _load(path.read_text(), str(path))
+        scenario = _load(path.read_text(), str(path))
+        if scenario.model is not None and not Path(scenario.model).is_absolute():
+            scenario.model = str(path.parent / scenario.model)
+        return scenario
 
     def with_yaml(self, text: str, where: str = "scenario text") -> "Scenario":
         """A validated copy with the YAML mapping ``text`` written over this scenario,
