@@ -292,7 +292,8 @@ class HardwareStation(Station):
     def _execution_result(self, wall: float, pacing: dict, fault: str, interrupted: str = "") -> ExecutionResult:
         base = self._result(Run(axis="none", amplitude="none"), wall)
         n = len(base.t)
-        extra = {k: self._logs[k].FindLog(self.context).data().T[:n].copy() for k in ("q", "q_commanded", "apple_age")}
+        # (the joints are RunResult's own, base.q; the rest are the robot's extra logs)
+        extra = {k: self._logs[k].FindLog(self.context).data().T[:n].copy() for k in ("q_commanded", "apple_age")}
         age = extra["apple_age"][:, 0]
         driver = self.scene.driver
         metrics = {
@@ -314,7 +315,7 @@ class HardwareStation(Station):
             status = "late"
         else:
             status = base.status
-        fields.update(metrics=metrics, status=status, q=extra["q"])
+        fields.update(metrics=metrics, status=status)
         return ExecutionResult(
             **fields,
             q_commanded=extra["q_commanded"],
