@@ -5,7 +5,9 @@ ur_rtde writes its warnings straight to the process's stdout and stderr from C++
 reconnecting..."), which would break the command line's contract: one JSON document on
 stdout with ``--json``, one line on stderr on a failure. :func:`captured` points file
 descriptors 1 and 2 at a temporary file for the duration of a block and gives back the
-lines written there, for the command to report in its own words.
+lines written there, for the command to report in its own words. What must still reach
+the terminal meanwhile (``execute``'s progress line) goes to :func:`terminal_stream`,
+taken before the block.
 """
 
 import os
@@ -13,9 +15,35 @@ import sys
 import tempfile
 from contextlib import contextmanager
 
-__all__ = ["captured"]
+__all__ = ["captured", "terminal_stream"]
 
 MAX_LINES = 50
+
+
+@contextmanager
+def terminal_stream(stream=None):
+    """Yields ``stream`` (default ``sys.stderr``) if it is a terminal, else None; a stream
+    with a file descriptor as a text stream on a duplicate of it (closed at the end),
+    which :func:`captured` does not redirect: entered before that block, what is written
+    there reaches the terminal during it."""
+    stream = sys.stderr if stream is None else stream
+    if not stream.isatty():
+        yield None
+        return
+    try:
+        fd = stream.fileno()
+    except (OSError, ValueError):  # no descriptor (a test's stream): nothing to redirect
+        yield stream
+        return
+    try:
+        tty = os.fdopen(os.dup(fd), "w", encoding="utf-8", errors="replace")
+    except OSError:  # no descriptor to spare: no terminal
+        yield None
+        return
+    try:
+        yield tty
+    finally:
+        tty.close()
 
 
 @contextmanager

@@ -105,7 +105,9 @@ class PacedLoop:
     After :meth:`run`: ``ticks`` done, ``missed`` (ticks whose work ended after the next
     tick's start; ``missed_at`` the first 20 of them, as k * period), ``slip_s`` (total
     overrun), ``work_max_s`` (longest tick), ``began`` (each tick's start on the clock:
-    the send instants' jitter is how far successive starts are from one period apart)."""
+    the send instants' jitter is how far successive starts are from one period apart).
+    ``t0``: the clock's time at the start of :meth:`run` (None before); ``ticks``,
+    ``missed`` and ``t0`` may be read from another thread while the loop runs."""
 
     def __init__(self, clock, period: float):
         if not (math.isfinite(period) and period > 0.0):
@@ -115,11 +117,12 @@ class PacedLoop:
         self.slip_s = self.work_max_s = 0.0
         self.missed_at = []
         self.began = []
+        self.t0 = None
 
     def run(self, n: int, step) -> None:
         """Run up to ``n`` ticks; stop early when ``step`` returns True."""
         clock, h = self.clock, self.period
-        t0 = clock.now()
+        self.t0 = t0 = clock.now()
         for k in range(n):
             start = t0 + self.slip_s + k * h
             clock.sleep_until(start)
@@ -240,6 +243,7 @@ class HardwareStation(Station):
         self.robot, self.apple_source, self.settings, self.clock = robot, apple, settings, clock
         self.first_pose_timeout = float(first_pose_timeout)
         self.info = {"dry_run": settings.dry_run, **(info or {})}
+        self._loop, self._phase = None, "starting"
         super().__init__(scenario, model)
 
     NAME = "duallqr_hardware"
@@ -261,6 +265,7 @@ class HardwareStation(Station):
         ``realtime_rate`` must be 1: the robot runs in real time."""
         if realtime_rate != 1.0:
             raise ValueError(f"a hardware run is paced in real time (rate 1.0), got {realtime_rate}")
+        self._loop, self._phase = None, "starting"
         wall = time.perf_counter()
         ctx, driver = self.context, self.scene.driver
         ctx.SetTimeStateAndParametersFrom(self._default_context)
@@ -274,7 +279,7 @@ class HardwareStation(Station):
         self.simulator.Initialize()
         h, lead = 1.0 / self.scenario.control_rate_hz, driver.lead
         ended = SimulatorStatus.ReturnReason.kReachedTerminationCondition
-        loop = PacedLoop(self.clock, h)
+        self._loop = loop = PacedLoop(self.clock, h)
         fault = interrupted = ""
         try:
             try:
@@ -284,10 +289,36 @@ class HardwareStation(Station):
             except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP
                 interrupted = _interrupt.name(_interrupt.received())
         finally:  # at the end, on a fault, on an interruption, on any error
+            self._phase = "stopping"
             driver.stop(f"interrupted by {interrupted}" if interrupted else "end of the run")
+            self._phase = "ended"
         if not interrupted and _interrupt.seen():  # arrived while a fault's stop was running
             interrupted = _interrupt.name(_interrupt.received())
         return self._execution_result(time.perf_counter() - wall, loop.stats(), fault, interrupted)
+
+    def progress(self) -> dict:
+        """The run so far, for a display on another thread: it reads what the loop and the
+        driver keep anyway and writes nothing. ``elapsed_s`` on the loop's clock,
+        ``planned_s`` (the model's duration), ``ticks``, ``missed_periods`` and ``state``:
+        starting (before the first tick), approaching, grasped (the seal holds), stopping
+        (the arm's stop running: a fault, an interruption, the end) or ended."""
+        loop, driver = self._loop, self.scene.driver
+        t0 = loop.t0 if loop is not None else None
+        if self._phase == "ended":
+            state = "ended"
+        elif self._phase == "stopping" or driver.stopping:
+            state = "stopping"
+        elif t0 is None:
+            state = "starting"
+        else:
+            state = "grasped" if driver.sealed else "approaching"
+        return {
+            "elapsed_s": loop.clock.now() - t0 if t0 is not None else 0.0,
+            "planned_s": self.duration,
+            "ticks": loop.ticks if loop is not None else 0,
+            "missed_periods": loop.missed if loop is not None else 0,
+            "state": state,
+        }
 
     def _execution_result(self, wall: float, pacing: dict, fault: str, interrupted: str = "") -> ExecutionResult:
         base = self._result(Run(axis="none", amplitude="none"), wall)
@@ -382,19 +413,29 @@ def execute(
     clock=None,
     calibration=None,
     mocap_latency: float | None = None,
+    watch=None,
     **scenario_overrides,
 ) -> ExecutionResult:
     """One run of ``duallqr execute``: connect, run the controller in real time, stop,
     disconnect. ``scenario_overrides``: fields of :func:`hardware_scenario` (controller,
-    rho, model). Raises SafetyFault when the robot is not ready, ConnectionError /
-    MissingExtraError when something cannot be reached; a fault during the run is the
-    result's ``status == "fault"``."""
+    rho, model). ``watch``: None, or what follows the run from another thread (the CLI's
+    progress line): ``watch.start(read)`` before the run, ``read()`` giving
+    :meth:`HardwareStation.progress`, and ``watch.stop()`` after it, however it ends.
+    Raises SafetyFault when the robot is not ready, ConnectionError / MissingExtraError
+    when something cannot be reached; a fault during the run is the result's
+    ``status == "fault"``."""
     scenario = hardware_scenario(**scenario_overrides)
     interfaces, source, info = open_rig(robot, apple, clock, calibration, mocap_latency)
     try:
         station = HardwareStation(
             scenario, interfaces, source, settings, clock if clock is not None else source.clock, info=info
         )
-        return station.run()
+        if watch is None:
+            return station.run()
+        watch.start(station.progress)
+        try:
+            return station.run()
+        finally:
+            watch.stop()
     finally:
         close_rig(interfaces, source)

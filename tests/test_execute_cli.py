@@ -1,6 +1,8 @@
 """`duallqr execute` as a user runs it: end to end in real time on the simulated robot, the
-dry run, the replay of the run in a real browser, and one-line errors."""
+dry run, the replay of the run in a real browser, one-line errors, and the progress line
+on a terminal (none with --json or --quiet, nor off a terminal)."""
 
+import io
 import json
 import subprocess
 import sys
@@ -177,3 +179,40 @@ def test_without_the_robot_extra_the_error_names_it(capsys, monkeypatch):
     assert main(["execute", "--robot", "robot.invalid"]) == 1  # never dialled: the import fails first
     err = capsys.readouterr().err.strip()
     assert "pip install 'drake_duallqr[robot]'" in err and "\n" not in err
+
+
+class FakeTty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_on_a_terminal_the_progress_line_ends_before_the_summary(capsys, monkeypatch):
+    monkeypatch.setattr(clocks, "WallClock", clocks.SimulatedClock)
+    tty = FakeTty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    assert main(["execute", "--dry-run"]) == 0
+    draws = tty.getvalue().split("\r\033[K")
+    assert draws[0] == "" and len(draws) >= 2  # at least the last state, drawn when the run ended
+    assert all(d.startswith("execute: ") and "\n" not in d for d in draws[1:-1])
+    assert draws[-1].startswith("execute: ") and draws[-1].endswith(", ended\n")
+    out = capsys.readouterr().out
+    assert "real time " in out and "\r" not in out  # the summary as before, on stdout
+
+
+@pytest.mark.parametrize("option", ["--json", "--quiet"])
+def test_no_progress_line_with_json_or_quiet(option, capsys, monkeypatch):
+    monkeypatch.setattr(clocks, "WallClock", clocks.SimulatedClock)
+    tty = FakeTty()
+    monkeypatch.setattr(sys, "stderr", tty)
+    assert main(["execute", "--dry-run", option]) == 0
+    assert tty.getvalue() == ""
+    out = capsys.readouterr().out
+    if option == "--json":
+        assert json.loads(out)["dry_run"] is True  # exactly one document on stdout
+
+
+def test_no_progress_line_when_stderr_is_not_a_terminal(capsys, monkeypatch):
+    monkeypatch.setattr(clocks, "WallClock", clocks.SimulatedClock)
+    assert main(["execute", "--dry-run"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and "real time " in captured.out

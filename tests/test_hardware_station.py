@@ -140,6 +140,60 @@ def test_a_slow_tick_in_the_station_is_a_missed_period():
     assert result.status == "ok"
 
 
+class WatchedClock(SimulatedClock):
+    """Reads the station's progress at every wait, as a display on another thread would."""
+
+    def __init__(self, at=None):
+        super().__init__()
+        self.station, self.seen, self.at = None, [], at
+
+    def sleep_until(self, t):
+        super().sleep_until(t)
+        if self.station is not None:
+            self.seen.append(self.station.progress())
+        if self.at is not None and self.now() >= self.at:
+            self.at = None
+            raise KeyboardInterrupt
+
+
+def _states(seen):
+    return [s for i, s in enumerate(p["state"] for p in seen) if i == 0 or s != seen[i - 1]["state"]]
+
+
+def test_the_progress_follows_the_run_from_the_counters_the_loop_keeps():
+    clock = WatchedClock()
+    robot, station = rig(clock=clock)
+    clock.station = station
+    before = station.progress()
+    assert (before["state"], before["ticks"], before["elapsed_s"]) == ("starting", 0, 0.0)
+    result = station.run()
+    seen, m = clock.seen, result.metrics
+    assert _states(seen) == ["starting", "approaching", "grasped", "stopping"]
+    assert station.progress()["state"] == "ended"
+    ticks = [p["ticks"] for p in seen]
+    assert ticks == sorted(ticks) and ticks[-1] == m["ticks"] and all(p["missed_periods"] == 0 for p in seen)
+    assert {p["planned_s"] for p in seen} == {station.duration}
+    grasped = next(p for p in seen if p["state"] == "grasped")
+    assert grasped["elapsed_s"] == pytest.approx(m["time_to_grasp_s"], abs=0.05)  # no slip: the clock's time
+
+
+@pytest.mark.parametrize("end", ["interrupted", "fault"])
+def test_the_progress_says_stopping_while_a_fault_or_an_interruption_stops_the_arm(end):
+    class ProtectiveStopAt3s(WatchedClock):  # the fault's stop runs inside the tick
+        def sleep_until(self, t):
+            super().sleep_until(t)
+            if self.now() >= 3.0 and robot.safety_mode == 1:
+                robot.protective_stop()
+
+    clock = WatchedClock(at=3.0) if end == "interrupted" else ProtectiveStopAt3s()
+    robot, station = rig(clock=clock)
+    clock.station = station
+    result = station.run()
+    assert result.status == end and result.stop.confirmed
+    assert _states(clock.seen) == ["starting", "approaching", "stopping"]
+    assert station.progress()["state"] == "ended"
+
+
 class InterruptingClock(SimulatedClock):
     """Ctrl-C at a given time: a real SIGINT, or KeyboardInterrupt raised directly."""
 

@@ -10,6 +10,7 @@ from drake_duallqr._atomic import write_parquet
 from drake_duallqr._paths import check_output_file, quote
 from drake_duallqr.cli.commands import PLOT_SUFFIXES
 from drake_duallqr.cli.common import EXIT_STOP_UNCONFIRMED, Interrupted, UserError, print_json, say, warning
+from drake_duallqr.cli.progress_line import ProgressLine
 from drake_duallqr.cli.run_format import accuracy_line
 
 __all__ = ["cmd_execute"]
@@ -83,6 +84,15 @@ def _library_output(robot: str):
     return captured() if robot != "sim" else contextlib.nullcontext([])
 
 
+def _progress_terminal(args):
+    """stderr, when it is a terminal and neither --quiet nor --json: the progress line's."""
+    import contextlib
+
+    from drake_duallqr._native_output import terminal_stream
+
+    return contextlib.nullcontext(None) if args.quiet or args.json else terminal_stream()
+
+
 def cmd_execute(args) -> int:
     from drake_duallqr.hardware_station import execute
     from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
@@ -97,13 +107,15 @@ def cmd_execute(args) -> int:
         for k, v in (("controller", args.controller), ("rho", args.rho), ("model", args.model and str(args.model)))
         if v is not None
     }
-    with _library_output(args.robot) as said:  # ur_rtde prints from C++: kept off stdout and stderr
+    # the progress line's terminal is taken before ur_rtde's C++ prints are kept off stdout and stderr
+    with _progress_terminal(args) as tty, _library_output(args.robot) as said:
         result = execute(
             args.robot,
             args.apple,
             settings,
             calibration=args.calibration,
             mocap_latency=args.mocap_latency,
+            watch=ProgressLine(tty) if tty is not None else None,
             **overrides,
         )
     summary = result.summary()

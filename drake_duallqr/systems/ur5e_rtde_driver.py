@@ -173,6 +173,7 @@ class Ur5eRtdeDriver(LeafSystem):
         self._tracking_limit = settings.tracking_limit()
         self.guard = None
         self.stopped = False  # a stop was asked for (a fault, Ctrl-C, the end of the run)
+        self.stopping = False  # a stop has begun (what a progress display reads)
         self.sealed = False  # servoStop called: the seal holds
         self.stop_report: StopReport | None = None  # what the last stop saw (None: none, or a dry run)
         self._record = None
@@ -254,7 +255,7 @@ class Ur5eRtdeDriver(LeafSystem):
             tool_pose,
         )
         self.guard.start(q0)
-        self.stopped = self.sealed = False
+        self.stopped = self.stopping = self.sealed = False
         self.stop_report = None
         self._record = (np.zeros(n_ticks), np.full(n_ticks, _IDLE, dtype=np.int8), np.zeros((n_ticks, 6)), [0])
         reading = float(self.receive.getStandardAnalogInput0())
@@ -271,6 +272,7 @@ class Ur5eRtdeDriver(LeafSystem):
         the first call's report stays; nothing in a dry run). Called on a fault, on an
         interruption and at the end of every run."""
         if not self.stopped:
+            self.stopping = True
             if not self.settings.dry_run:
                 with held():  # a second Ctrl-C (or SIGTERM) must not cut the stop short
                     self.stop_report = stop_and_confirm(self.robot, self.clock, reason, self.settings.stop_settings())
