@@ -420,7 +420,8 @@ def execute(
     disconnect. ``scenario_overrides``: fields of :func:`hardware_scenario` (controller,
     rho, model). ``watch``: None, or what follows the run from another thread (the CLI's
     progress line): ``watch.start(read)`` before the run, ``read()`` giving
-    :meth:`HardwareStation.progress`, and ``watch.stop()`` after it, however it ends.
+    :meth:`HardwareStation.progress`, and ``watch.stop(keep)`` after it, however it ends
+    (``keep``: the run gave a result).
     Raises SafetyFault when the robot is not ready, ConnectionError / MissingExtraError
     when something cannot be reached; a fault during the run is the result's
     ``status == "fault"``."""
@@ -433,9 +434,11 @@ def execute(
         if watch is None:
             return station.run()
         watch.start(station.progress)
+        result = None
         try:
-            return station.run()
-        finally:
-            watch.stop()
+            result = station.run()
+            return result
+        finally:  # a result's summary follows the last state; an error's one line, a cleared line
+            watch.stop(keep=result is not None)
     finally:
         close_rig(interfaces, source)

@@ -158,6 +158,10 @@ def test_a_robot_that_is_not_ready_is_refused_in_one_line(capsys, monkeypatch):
     assert main(["execute"]) == 1
     err = capsys.readouterr().err.strip()
     assert err == "duallqr execute: error: robot not ready: safety mode 3 (protective stop), expected 1 (normal)"
+    tty = FakeTty()  # on a terminal: the progress line cleared, the one error line in its place
+    monkeypatch.setattr(sys, "stderr", tty)
+    assert main(["execute"]) == 1
+    assert tty.getvalue().startswith("\r\033[K") and tty.getvalue().split("\r\033[K")[-1] == f"{err}\n"
 
 
 def test_a_fault_during_the_run_writes_the_log_and_is_one_line(tmp_path, capsys, monkeypatch):

@@ -113,3 +113,21 @@ def test_the_terminal_stream_reaches_the_terminal_while_fds_1_and_2_are_captured
     text = got.decode().replace("\r\n", "\n")
     assert "\rprogress line\n" in text  # on the terminal during the capture
     assert "['ur_rtde: reconnecting']" in text and text.count("ur_rtde: reconnecting") == 1  # captured, not shown
+
+
+def test_an_error_clears_the_line_for_its_own_and_a_bad_read_draws_nothing():
+    tty = FakeTty()
+    line = ProgressLine(tty, interval=0.01)
+    line.start(lambda: {"elapsed_s": 1.0, "planned_s": 16.0, "ticks": 120, "missed_periods": 0, "state": "starting"})
+    line.stop(keep=False)
+    assert tty.getvalue().endswith("\r\033[K")  # the last write: the line cleared, no newline
+    assert "\n" not in tty.getvalue()
+
+    def broken():
+        raise KeyError("ticks")
+
+    tty = FakeTty()
+    line = ProgressLine(tty, interval=0.01)
+    line.start(broken)
+    line.stop()
+    assert set(tty.getvalue().split("\r\033[K")) == {""}  # cleared, never a half line or a traceback

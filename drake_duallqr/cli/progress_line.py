@@ -33,7 +33,8 @@ def progress_text(p: dict) -> str:
 class ProgressLine:
     """``text(read())`` on ``stream``, redrawn with ``\\r`` every ``interval`` s from a
     daemon thread between :meth:`start` and :meth:`stop`; :meth:`stop` draws the last
-    state and ends the line with a newline, so what is printed next starts on its own."""
+    state and ends the line with a newline (or clears it), so what is printed next starts
+    on its own line."""
 
     def __init__(self, stream, text=progress_text, interval: float = INTERVAL_S):
         self.stream, self.text, self.interval = stream, text, float(interval)
@@ -53,16 +54,28 @@ class ProgressLine:
 
     def _draw(self, end: str = "") -> None:
         try:
-            self.stream.write("\r\033[K" + self.text(self._read()) + end)
+            text = self.text(self._read())
+        except Exception:  # a display only: a bad read must not touch the run (the line is cleared)
+            text = end = ""
+        self._write("\r\033[K" + text + end)
+
+    def _write(self, s: str) -> None:
+        try:
+            self.stream.write(s)
             self.stream.flush()
-        except Exception:  # a display only: a closed terminal or a bad read must not touch the run
+        except (OSError, ValueError):  # the terminal went away (or its stream closed): the run goes on
             pass
 
-    def stop(self) -> None:
-        """Stop the thread (it wakes at once) and end the line; a no-op before :meth:`start`."""
+    def stop(self, keep: bool = True) -> None:
+        """Stop the thread (it wakes at once), then draw the last state and end the line
+        (``keep``), or clear it for an error's line to take its place; a no-op before
+        :meth:`start`."""
         if self._thread is None:
             return
         self._done.set()
         self._thread.join(timeout=2.0)  # a terminal that does not take the write (Ctrl-S) is left behind
         self._thread = None
-        self._draw("\n")
+        if keep:
+            self._draw("\n")
+        else:
+            self._write("\r\033[K")
