@@ -41,10 +41,12 @@ One rule for every command:
   the lines you pipe or redirect. With `--json` it carries exactly one JSON document and
   nothing else (`duallqr demos --json | python -m json.tool` works), on every command that
   has `--json`; infinities and NaN are written as `null`.
-- **stderr carries everything else**: progress (`sweep: 12/54 runs, ...`), notes (`wrote
-  model.npz: ...`, `wrote replay.html`, the Meshcat URL, `duallqr sweep: note: ...`, all
-  that `duallqr emulate` says while serving), warnings (`duallqr COMMAND: warning: ...`),
-  and on a failure exactly one error line (`duallqr COMMAND: error: ...`).
+- **stderr carries everything else**: progress (`sweep: 12/54 runs, ...`; on a terminal,
+  `duallqr execute` redraws one line while the run goes: elapsed seconds, ticks, missed
+  periods, state), notes (`wrote model.npz: ...`, `wrote replay.html`, the Meshcat URL,
+  `duallqr sweep: note: ...`, all that `duallqr emulate` says while serving), warnings
+  (`duallqr COMMAND: warning: ...`), and on a failure exactly one error line (`duallqr
+  COMMAND: error: ...`).
 - **`--quiet`** (every command) silences the progress and the notes. It never changes
   stdout, and warnings and errors still show.
 - **`--verbose`** (every command) keeps Drake's log lines and numpy's warnings on stderr,
