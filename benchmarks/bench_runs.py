@@ -34,12 +34,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _bench import add_common_args, machine, quiet_drake, write_json  # noqa: E402
 
 
-def time_preset(name: str, repeat: int, profile: bool, **overrides) -> dict:
+def time_preset(name: str, repeat: int, profile: bool, yaml: str = "", **fields) -> dict:
     from drake_duallqr.scenario import Run, preset
     from drake_duallqr.station import Station
 
     t0 = time.perf_counter()
-    station = Station(preset(name, **overrides))
+    scenario = preset(name, **fields)
+    station = Station(scenario.with_yaml(yaml) if yaml else scenario)
     build = time.perf_counter() - t0
     t0 = time.perf_counter()
     first = station.run(Run())
@@ -130,16 +131,16 @@ def main(argv=None) -> dict:
     if args.only in (None, "grasp"):
         figures["grasp"] = time_preset("grasp", max(3, args.repeat // 4), args.profile, rho=-1.2)
     if args.only in (None, "grasp-lumped"):
+        from drake_duallqr.experiments.grasp import LATENCY_MODELS
         from drake_duallqr.scenario import CupParameters, Pendulum
+        from drake_duallqr.scenario.yaml_text import yaml_text
 
         figures["grasp-lumped"] = time_preset(
             "grasp",
             max(3, args.repeat // 4),
             args.profile,
+            yaml_text(LATENCY_MODELS["lumped"]),
             rho=-1.2,
-            servoj=False,
-            latency_s=0.045,
-            latency_period_s=1.0 / 1200.0,
             target=Pendulum(cup=CupParameters(), pivot="hinge"),
         )
     reach = time_reach(max(3, args.repeat // 2)) if args.only in (None, "reach") else None

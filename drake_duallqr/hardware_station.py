@@ -65,12 +65,12 @@ MAX_MISSED_FRACTION = 0.01
 SIM_RELEASE_ANGLE = 0.3
 
 
-def hardware_scenario(**overrides) -> Scenario:
+def hardware_scenario(**fields) -> Scenario:
     """The grasp preset for a real arm: 120 Hz, no simulated latency (the real one is
     measured), each command sent at once (zero-order hold, one IK step per command, as
-    the authors' executor; servoJ's look-ahead smooths it). ``overrides``: Scenario fields
-    (controller, rho, model, ...)."""
-    s = preset("grasp", **overrides).override(latency_s=0.0, predict_latency=False)
+    the authors' executor; servoJ's look-ahead smooths it). ``fields``: Scenario fields
+    (controller, rho, model, ...), :meth:`~drake_duallqr.scenario.Scenario.override`."""
+    s = preset("grasp", **fields).with_yaml("{latency: null, predictor: null}", "hardware_scenario")
     return s.override(arm=replace(s.arm, hold="zero_order", ik_rate_hz=s.control_rate_hz))
 
 
@@ -382,14 +382,14 @@ def execute(
     clock=None,
     calibration=None,
     mocap_latency: float | None = None,
-    **scenario_overrides,
+    scenario: Scenario | None = None,
 ) -> ExecutionResult:
     """One run of ``duallqr execute``: connect, run the controller in real time, stop,
-    disconnect. ``scenario_overrides``: fields of :func:`hardware_scenario` (controller,
-    rho, model). Raises SafetyFault when the robot is not ready, ConnectionError /
+    disconnect. ``scenario``: default :func:`hardware_scenario` (the command line's
+    --controller, --rho, --model are written over it). Raises SafetyFault when the robot is not ready, ConnectionError /
     MissingExtraError when something cannot be reached; a fault during the run is the
     result's ``status == "fault"``."""
-    scenario = hardware_scenario(**scenario_overrides)
+    scenario = scenario if scenario is not None else hardware_scenario()
     interfaces, source, info = open_rig(robot, apple, clock, calibration, mocap_latency)
     try:
         station = HardwareStation(

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drake_duallqr.protocol import START_Q
-from drake_duallqr.scenario import Run, preset
+from drake_duallqr.scenario import Run, Sinusoid, preset
 from drake_duallqr.station import Station
 
 
@@ -50,8 +50,8 @@ def test_grasp_preset_the_arm_servo_gets_each_command_d_later(d):
     period) makes it exactly d later."""
     dt = 1.0 / 120.0
     base, delayed = (
-        Station(preset("grasp", target="sinusoid")),
-        Station(preset("grasp", target="sinusoid", compute_delay_s=d)),
+        Station(preset("grasp", target=Sinusoid())),
+        Station(preset("grasp", target=Sinusoid(), compute_delay_s=d)),
     )
     assert not moves_between(base, 0.0, dt - EPS) and moves_between(base, dt - EPS, dt + EPS)
     assert not moves_between(delayed, 0.0, dt + d - EPS) and moves_between(delayed, dt + d - EPS, dt + d + EPS)

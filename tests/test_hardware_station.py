@@ -275,7 +275,7 @@ def test_no_apple_pose_is_a_connection_error():
 def test_the_scenario_must_not_simulate_a_latency():
     robot = SimulatedUr5e()
     with pytest.raises(ValueError, match="latency is real"):
-        HardwareStation(hardware_scenario().override(latency_s=0.045), simulated_interfaces(robot), None)
+        HardwareStation(hardware_scenario().with_yaml("{latency: {delay_s: 0.045}}"), simulated_interfaces(robot), None)
 
 
 @pytest.mark.parametrize("controller, system", [("inf", "InfLqrController"), ("single", "FrameLqrController")])

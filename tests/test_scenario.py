@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ from drake_duallqr.scenario import (
     preset,
     resolve_amplitude,
 )
+from drake_duallqr.scenario.yaml_text import Tag, yaml_text
 
 
 def _load(tmp_path, text):
@@ -83,7 +85,9 @@ def test_the_real_chain_adds_up_to_the_papers_45_ms():
     assert mocap + servoj_delay(s.arm.servoj.lookahead_s, s.arm.servoj.gain) == pytest.approx(
         protocol.GRASP_LATENCY_S, abs=0.001
     )
-    lumped = preset("grasp", servoj=False, latency_s=0.045, latency_period_s=1.0 / 1200.0)
+    lumped = preset("grasp").with_yaml(
+        "{arm: !ServoArm {servoj: null}, latency: {delay_s: 0.045, period_s: 0.0008333333333333334}}"
+    )
     assert lumped.arm.servoj is None and lumped.latency == Latency(0.045, 1.0 / 1200.0)
 
 
@@ -95,26 +99,36 @@ def test_presets_are_independent_copies():
     assert b.arm.lag_s == 0.03 and b.extra_frames == []
 
 
-def test_overrides_fields_and_the_flat_names_callers_use():
-    s = preset("paper", controller="inf", rho=-1.5, latency_s=0.045, latency_period_s=1.0 / 600.0, predict_latency=True)
+def test_override_takes_typed_fields():
+    s = preset("paper", controller="inf", rho=-1.5, latency=Latency(0.045, 1.0 / 600.0), predictor=Predictor())
     assert (s.controller, s.rho) == ("inf", -1.5)
     assert s.latency == Latency(0.045, 1.0 / 600.0) and s.predictor == Predictor()
-    g = preset("grasp", latency_s=0.0, target="sinusoid", model="")
+    g = preset("grasp", latency=None, target=Sinusoid(), model=None)
     assert g.latency is None and g.target == Sinusoid() and g.model is None
-    assert preset("grasp", latency_s=0.1).latency == Latency(0.1, 1.0 / 240.0)  # the preset's period kept
-    assert preset("grasp", latency_s=0.045).latency == Latency(
-        0.045, 1.0 / 1200.0
-    )  # unless it does not divide the delay
-    assert preset("paper", latency_s=0.0, latency_period_s=0.01).latency is None  # nothing to sample
     assert preset("paper", arm=KinematicArm(hold="first_order")).arm.hold == "first_order"
-    assert preset("paper", extra_frames=[np.arange(6.0)]).extra_frames == [[0.0, 1.0, 2.0, 3.0, 4.0, 5.0]]
-    assert preset("grasp", predict_latency=True).override(predict_latency=False).predictor is None
-    with pytest.raises(ValueError, match=r"latency must be in \[0, 1\] s, got 5.0"):
-        preset("paper", latency_s=5.0)
+    assert preset("grasp", predictor=Predictor()).override(predictor=None).predictor is None
     with pytest.raises(ValueError, match="unknown scenario field.*latency_ms"):
         preset("paper", latency_ms=45)
-    with pytest.raises(ValueError, match="unknown target 'wave'"):
-        preset("paper", target="wave")
+
+
+@pytest.mark.parametrize(
+    "name, value, yaml",
+    [
+        ("latency_s", 0.045, "{latency: {delay_s: SECONDS}}"),
+        ("latency_period_s", 0.01, "{latency: {period_s: SECONDS}}"),
+        ("predict_latency", True, "{predictor: {}}"),
+        ("servoj", False, "{arm: !ServoArm {servoj: {}}} (or servoj: null)"),
+        ("pivot", "hinge", "{target: !Pendulum {pivot: hinge}}"),
+        ("cup", "rigid", "{target: !Pendulum {cup: !CupParameters {}}}"),
+        ("target_depth_m", 0.01, "{target: !Pendulum {target_depth_m: METRES}}"),
+        ("arm", "servo", "{arm: !ServoArm {}}"),
+        ("target", "pendulum", "{target: !Pendulum {}}"),
+    ],
+)
+def test_the_flat_names_are_refused_with_the_yaml_that_replaces_them(name, value, yaml):
+    with pytest.raises(ValueError, match=re.escape(yaml)) as info:
+        preset("grasp", **{name: value})
+    assert "with_yaml" in str(info.value) and "\n" not in str(info.value)
 
 
 @pytest.mark.parametrize(
@@ -125,8 +139,8 @@ def test_overrides_fields_and_the_flat_names_callers_use():
         ({"rho": 11.0}, "rho must be"),
         ({"control_rate_hz": 0.0}, "control_rate_hz must be"),
         ({"compute_delay_s": -0.1}, "compute_delay_s"),
-        ({"target": "pendulum"}, "needs arm: !ServoArm"),
-        ({"predict_latency": True}, "predictor needs a latency"),
+        ({"target": Pendulum()}, "needs arm: !ServoArm"),
+        ({"predictor": Predictor()}, "predictor needs a latency"),
         ({"latency": Latency(delay_s=0.0)}, "latency.delay_s must be in"),
         ({"latency": Latency(period_s=-1.0)}, "latency.period_s"),
         ({"arm": KinematicArm(hold="linear")}, "arm.hold must be one of"),
@@ -137,14 +151,12 @@ def test_overrides_fields_and_the_flat_names_callers_use():
         ({"extra_frames": [[0.0] * 5]}, "6 finite numbers"),
         ({"extra_frames": [[0.0] * 5 + [math.nan]]}, "6 finite numbers"),
         ({"arm": ServoArm(), "target": Pendulum(release_angle_range_rad=[0.4, 0.2])}, "release_angle_range_rad"),
-        ({"latency_s": 0.045, "predictor": Predictor(min_frequency=5.0, max_frequency=1.0)}, "min_frequency"),
+        ({"latency": Latency(), "predictor": Predictor(min_frequency=5.0, max_frequency=1.0)}, "min_frequency"),
         ({"arm": ServoArm(servoj=ServoJ(lookahead_s=0.01))}, "servoj.lookahead_s must be in"),
         ({"arm": ServoArm(servoj=ServoJ(gain=5000.0))}, "servoj.gain must be in"),
         ({"arm": ServoArm(servoj=ServoJ(tracking_lag_s=0.0))}, "servoj.tracking_lag_s"),
         ({"arm": ServoArm(), "target": Pendulum(pivot="ball")}, "target.pivot must be one of"),
         ({"arm": ServoArm(), "target": Pendulum(target_depth_m=0.1)}, "target_depth_m"),
-        ({"servoj": True}, "servoj needs arm: !ServoArm"),
-        ({"pivot": "hinge"}, "pivot needs target: !Pendulum"),
     ],
 )
 def test_validation_names_the_value_in_one_line(overrides, match):
@@ -200,20 +212,19 @@ def test_yaml_sets_or_removes_the_servoj_filter(tmp_path):
     assert _load(tmp_path, "preset: grasp\narm: !ServoArm {servoj: null}\n").arm.servoj is None
 
 
-def test_flat_overrides_of_the_grasp_world():
-    s = preset(
-        "grasp",
-        servoj=False,
-        pivot="hinge",
-        target_depth_m=0.01,
-        cup=(("lip_tolerance", 0.004), ("axial_stiffness", 800.0)),
+def test_yaml_over_the_grasp_world():
+    s = preset("grasp").with_yaml(
+        "{arm: !ServoArm {servoj: null}, target: !Pendulum {pivot: hinge, target_depth_m: 0.01,"
+        " cup: !BellowsCupParameters {lip_tolerance: 0.004, axial_stiffness: 800}}}"
     )
     assert s.arm.servoj is None and s.target.pivot == "hinge" and s.target.target_depth_m == 0.01
     assert s.target.cup == BellowsCupParameters(lip_tolerance=0.004, axial_stiffness=800.0)
-    assert preset("grasp", servoj=False).override(servoj=True).arm.servoj == ServoJ()
-    assert preset("grasp", cup={"lip_reach": 0.003}).target.cup.lip_reach == 0.003
-    with pytest.raises(ValueError, match="unknown BellowsCupParameters field.*max_lateral"):
-        preset("grasp", cup={"max_lateral": 0.02})
+    assert s.with_yaml("{arm: !ServoArm {servoj: {}}}").arm.servoj == ServoJ()
+    with pytest.raises(ValueError, match="max_lateral"):
+        preset("grasp").with_yaml("{target: !Pendulum {cup: !BellowsCupParameters {max_lateral: 0.02}}}")
+    # A field of another variant than the preset's is one line naming the tag it needs.
+    with pytest.raises(ValueError, match=r"servoj.*arm: !ServoArm"):
+        preset("paper").with_yaml("{arm: {servoj: null}}")
 
 
 def test_yaml_loads_latency_predictor_and_extra_frames(tmp_path):
@@ -230,7 +241,7 @@ def test_to_yaml_round_trips(tmp_path):
     custom = preset(
         "grasp",
         rho=-0.3,
-        predict_latency=True,
+        predictor=Predictor(),
         extra_frames=[[0.1, 0, 0, 0, 0, 0]],
         model=str(tmp_path / "m.npz"),  # a relative path would be read relative to the file
         target=Pendulum(cup=CupParameters(max_gap=0.004)),
@@ -304,13 +315,14 @@ def test_run_defaults_are_the_protocols():
     )
 
 
-def test_the_earlier_grasp_preset_is_one_set_of_flat_overrides():
+def test_the_earlier_grasp_preset_is_one_yaml_text():
     """The grasp preset before its bellows-cup rework (the lumped 45 ms, the 30 ms first-order servo, the
     rigid cup on a hinged pendulum), as the ablation and the predictor measurement use it."""
-    s = preset("grasp", servoj=False, latency_s=0.045, latency_period_s=1.0 / 1200.0, cup="rigid", pivot="hinge")
+    from drake_duallqr.experiments.grasp import LATENCY_MODELS
+
+    lumped = yaml_text({**LATENCY_MODELS["lumped"], "target": Tag("Pendulum", cup=Tag("CupParameters"), pivot="hinge")})
+    s = preset("grasp").with_yaml(lumped)
     assert s.arm == ServoArm() and s.latency == Latency() and s.target == Pendulum(pivot="hinge", cup=CupParameters())
-    with pytest.raises(ValueError, match="unknown cup 'soft'"):
-        preset("grasp", cup="soft")
 
 
 def test_scenario_text_is_yaml_written_over_a_scenario():

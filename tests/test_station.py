@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from drake_duallqr.poses import relative_pose
-from drake_duallqr.scenario import KinematicArm, Run, preset
+from drake_duallqr.scenario import KinematicArm, Latency, Predictor, Run, preset
 from drake_duallqr.station import Station
 from drake_duallqr.ur5e.plant import start_tool_pose
 
@@ -52,7 +52,7 @@ def test_baselines_run_and_reach_the_goal(controller):
 
 
 def test_latency_delays_the_measured_target():
-    st = Station(preset("paper", latency_s=0.1, latency_period_s=1 / 60))
+    st = Station(preset("paper", latency=Latency(0.1, 1 / 60)))
     r = st.run(Run(axis="x", amplitude="high"))
     # The measured target is the true one 0.1 s (3 log samples at 30 Hz) late, up to the
     # delay's 1/60 s sampling: 0.15 m/s peak speed x 1/60 s = 2.5 mm.
@@ -63,8 +63,8 @@ def test_latency_delays_the_measured_target():
 
 def test_the_predictor_compensates_the_latency():
     run = Run(axis="x", amplitude="high")
-    delayed = Station(preset("paper", latency_s=0.1, latency_period_s=1 / 600))
-    predicted = Station(preset("paper", latency_s=0.1, latency_period_s=1 / 600, predict_latency=True))
+    delayed = Station(preset("paper", latency=Latency(0.1, 1 / 600)))
+    predicted = Station(preset("paper", latency=Latency(0.1, 1 / 600), predictor=Predictor()))
     names = {s.get_name() for s in predicted.systems()}
     assert {"target_delay", "target_predictor"} <= names
     assert "target_predictor" not in {s.get_name() for s in delayed.systems()}

@@ -274,6 +274,7 @@ def _simulate_outputs(args, scenario) -> None:
 def cmd_simulate(args) -> int:
     from drake_duallqr._atomic import write_parquet
     from drake_duallqr._interrupt import deferred
+    from drake_duallqr.cli.scenario_flags import apply_flags
     from drake_duallqr.conventions import shipped_model_path
     from drake_duallqr.learning.tpgmm import load_model
     from drake_duallqr.run_result import explain_status
@@ -282,27 +283,14 @@ def cmd_simulate(args) -> int:
     with deferred():  # Ctrl-C is raised after pydrake's import, not inside it
         from drake_duallqr.station import Station, check_reachable, check_station
 
-    # Options given on the command line override the YAML scenario or the preset.
-    overrides = {
-        k: v
-        for k, v in (("controller", args.controller), ("rho", args.rho), ("latency_s", args.latency))
-        if v is not None
-    }
-    if args.model:
-        overrides["model"] = str(args.model)
-    if args.predict:
-        overrides["predict_latency"] = True
-    if args.extra_frame:
-        bad = [f for f in args.extra_frame if isinstance(f, str)]
-        if bad:
-            raise UserError(f"--extra-frame takes six numbers x,y,z,roll,pitch,yaw, got {bad[0]!r}")
-        overrides["extra_frames"] = [list(map(float, f)) for f in args.extra_frame]
+    bad = [f for f in args.extra_frame or () if isinstance(f, str)]
+    if bad:
+        raise UserError(f"--extra-frame takes six numbers x,y,z,roll,pitch,yaw, got {bad[0]!r}")
+    # One override language (docs/cli.md): the preset, --config, --scenario-text, then the flags.
     scenario = Scenario.from_yaml(args.config) if args.config else preset(args.preset)
     if args.scenario_text:
         scenario = scenario.with_yaml(args.scenario_text, "--scenario-text")
-    scenario = scenario.override(**overrides)
-    if args.conventions or args.convention:
-        scenario = scenario.override(conventions=conventions(args, scenario.conventions))
+    scenario = apply_flags(args, scenario)
     run = Run(
         goal=args.goal,
         axis=args.axis,

@@ -84,7 +84,8 @@ def _library_output(robot: str):
 
 
 def cmd_execute(args) -> int:
-    from drake_duallqr.hardware_station import execute
+    from drake_duallqr.cli.scenario_flags import apply_flags
+    from drake_duallqr.hardware_station import execute, hardware_scenario
     from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 
     _check_outputs(args)
@@ -92,11 +93,7 @@ def cmd_execute(args) -> int:
     settings = DriverSettings(
         dry_run=args.dry_run, **{k: getattr(args, k) for k in names if getattr(args, k) is not None}
     )
-    overrides = {
-        k: v
-        for k, v in (("controller", args.controller), ("rho", args.rho), ("model", args.model and str(args.model)))
-        if v is not None
-    }
+    scenario = apply_flags(args, hardware_scenario())  # --controller, --rho, --model
     with _library_output(args.robot) as said:  # ur_rtde prints from C++: kept off stdout and stderr
         result = execute(
             args.robot,
@@ -104,7 +101,7 @@ def cmd_execute(args) -> int:
             settings,
             calibration=args.calibration,
             mocap_latency=args.mocap_latency,
-            **overrides,
+            scenario=scenario,
         )
     summary = result.summary()
     summary["robot_library_messages"] = list(said)

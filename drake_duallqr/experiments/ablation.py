@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 from drake_duallqr._paths import check_output_dir
 from drake_duallqr.experiments.runner import make_task, run_tasks, select, write_parquet, write_text
+from drake_duallqr.scenario.yaml_text import Tag
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -38,21 +39,25 @@ __all__ = [
 #: InfLQR's tick minus DualLQR's (s), median, as measured by bench_authors_tick.py
 #: (results.json: authors_tick.blas_1_thread.inf_minus_dual_median_us = 1126.77 us).
 MEASURED_COMPUTE_DELAY_S = 1.12677e-3
-# name -> (preset, scenario overrides for both controllers, extra overrides for InfLQR)
+_LATENCY_600 = {"latency": {"delay_s": 0.045, "period_s": 1.0 / 600.0}}
+# (the grasp preset's arm without its servoJ filter: the first-order servo)
+_SINUSOID_SERVO = {"target": Tag("Sinusoid"), "arm": Tag("ServoArm", servoj=None)}
+# name -> (preset, scenario settings for both controllers, extra settings for InfLQR), as
+# keywords of make_task: the YAML written over the preset
 VARIANTS = {
     "kinematic 6 Hz (paper preset)": ("paper", {}, {}),
-    "+ 45 ms latency": ("paper", {"latency_s": 0.045, "latency_period_s": 1.0 / 600.0}, {}),
+    "+ 45 ms latency": ("paper", _LATENCY_600, {}),
     "+ InfLQR compute delay 1.1 ms (measured)": ("paper", {}, {"compute_delay_s": MEASURED_COMPUTE_DELAY_S}),
     "+ latency + InfLQR compute delay 1.1 ms (measured)": (
         "paper",
-        {"latency_s": 0.045, "latency_period_s": 1.0 / 600.0},
+        _LATENCY_600,
         {"compute_delay_s": MEASURED_COMPUTE_DELAY_S},
     ),
-    # (the grasp preset's arm without its servoJ filter: the first-order servo, and the 45 ms in one block)
-    "dynamic arm 120 Hz": ("grasp", {"latency_s": 0.0, "target": "sinusoid", "servoj": False}, {}),
+    # (and the 45 ms in one block)
+    "dynamic arm 120 Hz": ("grasp", {**_SINUSOID_SERVO, "latency": None}, {}),
     "dynamic arm 120 Hz + 45 ms latency": (
         "grasp",
-        {"target": "sinusoid", "servoj": False, "latency_s": 0.045, "latency_period_s": 1.0 / 1200.0},
+        {**_SINUSOID_SERVO, "latency": {"delay_s": 0.045, "period_s": 1.0 / 1200.0}},
         {},
     ),
 }

@@ -16,6 +16,7 @@ from drake_duallqr.experiments.grasp import grasp_tasks
 from drake_duallqr.experiments.grasp_results import trials_table
 from drake_duallqr.experiments.runner import make_task, run_tasks, select, write_parquet
 from drake_duallqr.protocol import OSCILLATION_AXES
+from drake_duallqr.scenario.yaml_text import Tag
 
 __all__ = [
     "LATENCIES_S",
@@ -53,7 +54,12 @@ def paper_tasks(latencies=LATENCIES_S, axes=OSCILLATION_AXES, goals=GOALS) -> li
                 for g in goals
             ]
             tasks.append(
-                make_task("paper", runs, latency_s=latency, latency_period_s=LATENCY_PERIOD_S, predict_latency=predict)
+                make_task(
+                    "paper",
+                    runs,
+                    latency={"delay_s": latency, "period_s": LATENCY_PERIOD_S} if latency > 0 else None,
+                    predictor={} if predict else None,
+                )
             )
     return tasks
 
@@ -71,9 +77,8 @@ def predictor_grasp_tasks(rhos=GRASP_RHOS, trials: int = 3, seed: int = 0) -> li
             seed,
             keys={"predictor": predict},
             latency_model="lumped",
-            cup="rigid",
-            pivot="hinge",
-            predict_latency=predict,
+            target=Tag("Pendulum", cup=Tag("CupParameters"), pivot="hinge"),
+            predictor={} if predict else None,
         )
     ]
 

@@ -26,6 +26,7 @@ from drake_duallqr.experiments.grasp_results import grasp_figures, grasp_summary
 from drake_duallqr.experiments.runner import make_task, run_tasks, write_parquet, write_text
 from drake_duallqr.limits import MAX_GRID_VALUES, MAX_TRIALS
 from drake_duallqr.protocol import CONTROLLERS, GRASP_RHOS
+from drake_duallqr.scenario.yaml_text import Tag
 
 __all__ = [
     "GRASP_RHOS",
@@ -38,8 +39,12 @@ __all__ = [
 ]
 
 RELEASE_ANGLE_RAD = (0.25, 0.35)  # around the 0.30 rad "medium" swing, varied per trial
-#: Scenario overrides of the two latency models (the preset is ``chain``).
-LATENCY_MODELS = {"chain": {}, "lumped": {"servoj": False, "latency_s": 0.045, "latency_period_s": 1.0 / 1200.0}}
+#: The two latency models as scenario settings over the grasp preset (which is ``chain``):
+#: ``lumped`` is the 30 ms first-order servo (no servoJ filter) and the 45 ms in one block.
+LATENCY_MODELS = {
+    "chain": {},
+    "lumped": {"arm": Tag("ServoArm", servoj=None), "latency": {"delay_s": 0.045, "period_s": 1.0 / 1200.0}},
+}
 
 
 def trial_runs(rho: float, trials: int, seed: int):
@@ -81,7 +86,8 @@ def grasp_tasks(
     """One runner task per trial (two workers share a control cost's trials), in the
     order of the trials table; trial 0 of each rho in ``keep_runs`` keeps its RunResult.
     ``keys``: leading columns for every row; ``latency_model``: a key of
-    :data:`LATENCY_MODELS`; ``overrides``: more scenario settings (hashable values)."""
+    :data:`LATENCY_MODELS`; ``overrides``: more scenario settings, as keywords of
+    :func:`~drake_duallqr.experiments.runner.make_task`."""
     if latency_model not in LATENCY_MODELS:
         raise ValueError(f"unknown latency model '{latency_model}' (expected one of {', '.join(LATENCY_MODELS)})")
     overrides = {**LATENCY_MODELS[latency_model], **overrides}
@@ -103,7 +109,7 @@ def grasp_tasks(
                     keep=keep if trial == 0 else (),
                     controller=controller,
                     rho=float(rho),
-                    model=model,
+                    model=model or None,
                     **overrides,
                 )
             )

@@ -1,7 +1,7 @@
 """One runner for every experiment (sweep, grasp, ablation, beyond).
 
-An experiment is a list of :class:`Task` s, each one scenario (a preset and its
-overrides) and the runs to simulate in it. :func:`run_task` runs one task in whatever
+An experiment is a list of :class:`Task` s, each one scenario (a preset and the YAML
+written over it, :meth:`~drake_duallqr.scenario.Scenario.with_yaml`) and the runs to simulate in it. :func:`run_task` runs one task in whatever
 process it lands in, keeping the task's :class:`~drake_duallqr.station.Station` for the
 next task with the same scenario, and returns one row per run
 (:meth:`~drake_duallqr.station.RunResult.to_row`). :func:`execute` maps a function over
@@ -57,8 +57,9 @@ __all__ = [
 class Task:
     """One scenario and the runs to simulate in it, in order.
 
-    preset : a ``diagram.preset`` name ("paper", "grasp").
-    overrides : ``(field, value)`` pairs for the preset, sorted (they key the Station cache).
+    preset : a :func:`~drake_duallqr.scenario.preset` name ("paper", "grasp").
+    overrides : YAML written over the preset (:meth:`~drake_duallqr.scenario.Scenario.with_yaml`),
+        ``""`` for none; with the preset it keys the Station cache (in memory only).
     runs : ``(keys, Run)`` pairs; ``keys`` (a dict) become the row's leading columns.
     check_reachable : solve the goal's inverse kinematics before each run; an unreachable
         goal gives a row with status "error" and the reason in ``message``.
@@ -66,15 +67,28 @@ class Task:
     """
 
     preset: str
-    overrides: tuple = ()
+    overrides: str = ""
     runs: tuple = ()
     check_reachable: bool = False
     keep: tuple = ()
 
+    def scenario(self):
+        """The task's :class:`~drake_duallqr.scenario.Scenario`: the preset, the YAML over it."""
+        from drake_duallqr.scenario import preset
 
-def make_task(preset: str, runs, *, check_reachable: bool = False, keep=(), **overrides) -> Task:
-    """A :class:`Task` from keyword overrides and any iterable of ``(keys, Run)`` pairs."""
-    return Task(preset, tuple(sorted(overrides.items())), tuple(runs), check_reachable, tuple(keep))
+        base = preset(self.preset)
+        return base.with_yaml(self.overrides, f"task override {self.overrides}") if self.overrides else base
+
+
+def make_task(preset: str, runs, *, check_reachable: bool = False, keep=(), **settings) -> Task:
+    """A :class:`Task` from Scenario fields and any iterable of ``(keys, Run)`` pairs. The
+    fields are written as YAML (:func:`~drake_duallqr.scenario.yaml_text.yaml_text`, in
+    name order), a nested one as a mapping or a :class:`~drake_duallqr.scenario.yaml_text.Tag`
+    with only what it changes: ``latency={"delay_s": 0.045}``, ``arm=Tag("ServoArm", servoj=None)``."""
+    from drake_duallqr.scenario.yaml_text import yaml_text
+
+    text = yaml_text(dict(sorted(settings.items()))) if settings else ""
+    return Task(preset, text, tuple(runs), check_reachable, tuple(keep))
 
 
 @dataclass
@@ -93,17 +107,16 @@ def error_row(exc: BaseException, wall_time_s: float, **keys) -> dict:
 _STATIONS: dict = {}
 
 
-def _station(preset: str, overrides: tuple):
+def _station(task: Task):
     from drake_duallqr._interrupt import deferred
-    from drake_duallqr.scenario import preset as make_preset
 
     with deferred():  # Ctrl-C is raised after pydrake's import, not inside it
         from drake_duallqr.station import Station
 
-    key = (preset, overrides)
+    key = (task.preset, task.overrides)
     if key not in _STATIONS:
         _STATIONS.clear()  # one Diagram per worker at a time keeps memory flat
-        _STATIONS[key] = Station(make_preset(preset, **dict(overrides)))
+        _STATIONS[key] = Station(task.scenario())
     return _STATIONS[key]
 
 
@@ -112,7 +125,7 @@ def run_task(task: Task) -> TaskResult:
     from drake_duallqr._quiet import quiet
 
     quiet()  # Drake's per-step warnings (a stuck IK is in the run's status)
-    station = _station(task.preset, task.overrides)
+    station = _station(task)
     out = TaskResult([])
     for i, (keys, run) in enumerate(task.runs):
         t0 = time.perf_counter()

@@ -48,11 +48,15 @@ def arm_step_response(servoj: bool = True, duration: float = 0.25):
     from drake_duallqr.poses import compose_pose, to_rigid_transform
     from drake_duallqr.protocol import GOALS, START_Q
     from drake_duallqr.scenario import CupParameters, Pendulum, Run, preset
+    from drake_duallqr.scenario.yaml_text import Tag, yaml_text
     from drake_duallqr.scenes.grasp import GraspScene
     from drake_duallqr.ur5e.plant import start_tool_pose
 
     builder = DiagramBuilder()
-    scene = GraspScene(preset("grasp", servoj=servoj, target=Pendulum(cup=CupParameters(), pivot="hinge")))
+    scenario = preset("grasp", target=Pendulum(cup=CupParameters(), pivot="hinge"))
+    if not servoj:
+        scenario = scenario.with_yaml(yaml_text({"arm": Tag("ServoArm", servoj=None)}))
+    scene = GraspScene(scenario)
     station = builder.AddSystem(scene.diagram)
     builder.ExportInput(station.GetInputPort("X_WE_desired"), "X_WE_desired")
     log = LogVectorOutput(station.GetOutputPort("q"), builder, scene.time_step)

@@ -128,7 +128,7 @@ def chunk_task(spec: SweepSpec, key, runs) -> Task:
         check_reachable=True,
         controller=controller,
         rho=rho,
-        model=spec.model,
+        model=spec.model or None,
         conventions=spec.conventions,
     )
 

@@ -235,70 +235,26 @@ class Scenario:
                 f"target.target_depth_m must be in [0, 0.08] m (the apple's diameter), got {t.target_depth_m}",
             )
 
-    def override(self, **overrides) -> "Scenario":
-        """A validated copy with ``overrides``: Scenario fields, plus the flat names of
-        nested fields that callers use (``latency_s``: the delay, 0 for none, sampled at
-        the current period when that divides it, else at 1/1200 s; ``latency_period_s``:
-        its period, ignored without a delay; ``predict_latency``:
-        a default Predictor on or off; ``servoj``: the servo arm's servoJ filter on or
-        off; ``pivot``: the pendulum's; ``cup``: ``"rigid"`` or ``"bellows"`` for that cup,
-        or ``(field, value)`` pairs or a mapping changing the pendulum's cup parameters,
-        hashable as a tuple for the runner) and, for ``arm`` / ``target``, a variant's name
-        (``kinematic`` / ``servo``, ``sinusoid`` / ``pendulum``) for its defaults.
-        ``model=""`` means the shipped model. ``conventions``: a record, a named set
-        (``"paper"``, ``"authors"``), or switches to change (a mapping, or ``NAME=VALUE``
-        strings) on top of the current ones."""
-        flat = {
-            k: overrides.pop(k)
-            for k in ("latency_s", "latency_period_s", "predict_latency", "servoj", "pivot", "cup", "target_depth_m")
-            if k in overrides
-        }
-        unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(Scenario)})
+    def override(self, **fields) -> "Scenario":
+        """A validated copy with ``fields``, each a Scenario field and a value of its type
+        (``dataclasses.replace``; ``conventions`` also takes a named set, or switches to
+        change on top of the current ones, as :func:`~drake_duallqr.conventions.as_conventions`).
+        A nested field's part is written in YAML instead (:meth:`with_yaml`); the flat
+        names earlier versions took (``latency_s``, ``servoj``, ``arm="servo"``, ...) are
+        refused with the YAML that replaces them."""
+        for name in fields:
+            _check(name not in _FLAT, f"override({name}=...) is gone: write {_FLAT.get(name)} with Scenario.with_yaml")
+        unknown = sorted(set(fields) - {f.name for f in dataclasses.fields(Scenario)})
         _check(not unknown, f"unknown scenario field(s) {', '.join(unknown)}")
         for name, variants in VARIANT_NAMES.items():
-            if isinstance(overrides.get(name), str):
-                choice = overrides[name]
-                _check(choice in variants, f"unknown {name} '{choice}' (expected one of {', '.join(variants)})")
-                overrides[name] = variants[choice]()
-        if "model" in overrides:
-            overrides["model"] = str(overrides["model"]) if overrides["model"] not in (None, "") else None
-        if "conventions" in overrides:
-            overrides["conventions"] = as_conventions(overrides["conventions"], self.conventions)
-        if "extra_frames" in overrides:
-            overrides["extra_frames"] = [[float(v) for v in f] for f in overrides["extra_frames"]]
-        s = dataclasses.replace(copy.deepcopy(self), **overrides)
-        if "latency_s" in flat:
-            d = float(flat["latency_s"])
-            _check(math.isfinite(d) and 0.0 <= d <= 1.0, f"latency must be in [0, 1] s, got {d}")
-            s.latency = None if d == 0.0 else dataclasses.replace(s.latency or Latency(), delay_s=d)
-            if s.latency is not None and "latency_period_s" not in flat and not _divides(s.latency.period_s, d):
-                s.latency.period_s = Latency.period_s  # e.g. 45 ms on the grasp preset's 240 Hz frames
-        if "latency_period_s" in flat and s.latency is not None:
-            s.latency.period_s = float(flat["latency_period_s"])
-        if "predict_latency" in flat:
-            s.predictor = (s.predictor or Predictor()) if flat["predict_latency"] else None
-        if "servoj" in flat:
-            _check(isinstance(s.arm, ServoArm), "servoj needs arm: !ServoArm")
-            s.arm.servoj = (s.arm.servoj or ServoJ()) if flat["servoj"] else None
-        for name in ("pivot", "cup", "target_depth_m"):
-            if name in flat:
-                _check(isinstance(s.target, Pendulum), f"{name} needs target: !Pendulum")
-        if "pivot" in flat:
-            s.target.pivot = flat["pivot"]
-        if "target_depth_m" in flat:
-            s.target.target_depth_m = float(flat["target_depth_m"])
-        if isinstance(flat.get("cup"), str):  # "rigid" / "bellows": that cup with its defaults
-            _check(flat["cup"] in _CUPS, f"unknown cup '{flat['cup']}' (expected one of {', '.join(_CUPS)})")
-            s.target.cup = _CUPS[flat.pop("cup")]()
-        if "cup" in flat:
-            changes = dict(flat["cup"])
-            known = {f.name for f in dataclasses.fields(s.target.cup)}
-            _check(
-                set(changes) <= known,
-                f"unknown {type(s.target.cup).__name__} field(s) {', '.join(sorted(set(changes) - known))}",
-            )
-            s.target.cup = dataclasses.replace(s.target.cup, **changes)
-        return s.validate()
+            if isinstance(fields.get(name), str):
+                tag = variants.get(fields[name], next(iter(variants.values()))).__name__
+                raise ValueError(
+                    f"{name}={fields[name]!r} is a variant's name: write {{{name}: !{tag} {{}}}} with Scenario.with_yaml, or pass {tag}()"
+                )
+        if "conventions" in fields:  # a record, a named set, or switches over the current ones
+            fields["conventions"] = as_conventions(fields["conventions"], self.conventions)
+        return dataclasses.replace(copy.deepcopy(self), **fields).validate()
 
     @classmethod
     def from_yaml(cls, path) -> "Scenario":
@@ -334,12 +290,16 @@ class Scenario:
         return yaml_dump_typed(self)
 
 
-_CUPS = {"bellows": BellowsCupParameters, "rigid": CupParameters}
-
-
-def _divides(period: float, delay: float) -> bool:
-    n = round(delay / period)
-    return n >= 1 and abs(n * period - delay) <= 1e-9 * delay
+#: The flat names of nested fields that ``override`` once took, and the YAML for each.
+_FLAT = {
+    "latency_s": "{latency: {delay_s: SECONDS}} (or latency: null)",
+    "latency_period_s": "{latency: {period_s: SECONDS}}",
+    "predict_latency": "{predictor: {}} (or predictor: null)",
+    "servoj": "{arm: !ServoArm {servoj: {}}} (or servoj: null)",
+    "pivot": "{target: !Pendulum {pivot: hinge}}",
+    "cup": "{target: !Pendulum {cup: !CupParameters {}}} (or !BellowsCupParameters)",
+    "target_depth_m": "{target: !Pendulum {target_depth_m: METRES}}",
+}
 
 
 def _load(text: str, where: str, defaults: Optional["Scenario"] = None) -> "Scenario":
@@ -366,7 +326,8 @@ def _packaged(name: str) -> Scenario:
     return scenario
 
 
-def preset(name: str, **overrides) -> Scenario:
-    """The packaged preset ``name`` (``presets/NAME.yaml``) with :meth:`Scenario.override` overrides."""
+def preset(name: str, **fields) -> Scenario:
+    """The packaged preset ``name`` (``presets/NAME.yaml``), a copy with
+    :meth:`Scenario.override` ``fields``."""
     _check(name in PRESETS, f"unknown preset '{name}' (expected one of {', '.join(PRESETS)})")
-    return _packaged(name).override(**overrides)
+    return _packaged(name).override(**fields)

@@ -10,7 +10,7 @@ from drake_duallqr.experiments.ablation import (
     ablation_tasks,
     run_ablation,
 )
-from drake_duallqr.scenario import Run, preset
+from drake_duallqr.scenario import Latency, Run, Sinusoid, preset
 from drake_duallqr.station import Station
 
 DESIGN = dict(goals=("central",), oscillations=(("none", "none"), ("roll", "high")))
@@ -18,19 +18,19 @@ DESIGN = dict(goals=("central",), oscillations=(("none", "none"), ("roll", "high
 
 def test_tasks_apply_each_variants_overrides():
     tasks = ablation_tasks(["+ latency + InfLQR compute delay 1.1 ms (measured)", "dynamic arm 120 Hz"], **DESIGN)
-    assert [(t.preset, dict(t.overrides)["controller"]) for t in tasks] == [
+    scenarios = [t.scenario() for t in tasks]
+    assert [(t.preset, s.controller) for t, s in zip(tasks, scenarios)] == [
         ("paper", "dual"),
         ("paper", "inf"),
         ("grasp", "dual"),
         ("grasp", "inf"),
     ]
-    dual, inf = (dict(t.overrides) for t in tasks[:2])
-    assert (
-        dual["latency_s"] == inf["latency_s"] == 0.045
-        and "compute_delay_s" not in dual
-        and inf["compute_delay_s"] == MEASURED_COMPUTE_DELAY_S
-    )
-    assert dict(tasks[2].overrides)["target"] == "sinusoid" and all(len(t.runs) == 2 for t in tasks)
+    dual, inf, servo = scenarios[:3]
+    assert dual.latency == inf.latency == Latency(0.045, 1.0 / 600.0)
+    assert dual.compute_delay_s == 0.0 and inf.compute_delay_s == MEASURED_COMPUTE_DELAY_S
+    assert servo.target == Sinusoid() and servo.latency is None and servo.arm.servoj is None
+    assert servo.arm.ik_rate_hz == preset("grasp").arm.ik_rate_hz  # the rest of the preset's arm kept
+    assert all(len(t.runs) == 2 for t in tasks)
 
 
 def test_an_unknown_variant_is_a_value_error():

@@ -62,9 +62,9 @@ def test_tasks_are_table_1s_design_at_the_chosen_rhos(tmp_path):
     ] + [(vs[2].name, "inf")]
     for v, c, t in tasks:
         assert len(t.runs) == len(OSCILLATIONS) * len(GOAL_NAMES) == 209 and t.check_reachable
-        o = dict(t.overrides)
-        assert o["rho"] == CHOSEN_RHO[c] and o["controller"] == c and o["conventions"] == v.conventions
-        assert o.get("compute_delay_s", 0.0) == (MEASURED_COMPUTE_DELAY_S if v.inf_overrides else 0.0)
+        s = t.scenario()
+        assert s.rho == CHOSEN_RHO[c] and s.controller == c and s.conventions == v.conventions
+        assert s.compute_delay_s == (MEASURED_COMPUTE_DELAY_S if v.inf_overrides else 0.0)
         keys = [k for k, _ in t.runs]
         assert len({k["run_id"] for k in keys}) == 209 and all(k["run_id"].startswith(v.slug + "|") for k in keys)
     assert sum(len(t.runs) for _, _, t in tasks[:3]) == 627

@@ -18,8 +18,9 @@ TINY = dict(
 
 def test_the_design_runs_the_predictor_only_where_there_is_latency():
     tasks = paper_tasks()
-    assert [(dict(t.overrides)["latency_s"], dict(t.overrides)["predict_latency"]) for t in tasks] == [
-        (0.0, False),
+    scenarios = [t.scenario() for t in tasks]
+    assert [(s.latency and s.latency.delay_s, s.predictor is not None) for s in scenarios] == [
+        (None, False),
         (0.045, False),
         (0.045, True),
         (0.1, False),

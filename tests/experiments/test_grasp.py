@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from drake_duallqr.experiments.grasp import GRASP_RHOS, LATENCY_MODELS, grasp_tasks, run_grasp_experiment, trial_runs
+from drake_duallqr.experiments.grasp import GRASP_RHOS, grasp_tasks, run_grasp_experiment, trial_runs
 from drake_duallqr.experiments.grasp_results import (
     SLIP_CONTACT_S,
     TRIAL_COLUMNS,
@@ -12,6 +12,7 @@ from drake_duallqr.experiments.grasp_results import (
     grasp_figures,
     grasp_summary,
 )
+from drake_duallqr.scenario import Latency, preset
 
 
 def test_the_papers_range_gives_110_attempts():
@@ -93,7 +94,9 @@ def test_the_summary_reports_failures_contacts_and_the_spread_at_low_rho():
 
 def test_the_latency_models_are_scenario_overrides():
     chain, lumped = (grasp_tasks((-1.2,), 1, latency_model=m)[0] for m in ("chain", "lumped"))
-    assert dict(chain.overrides).keys() == {"controller", "rho", "model"}
-    assert {k: v for k, v in lumped.overrides if k in LATENCY_MODELS["lumped"]} == LATENCY_MODELS["lumped"]
+    assert chain.scenario() == preset("grasp", rho=-1.2)
+    assert chain.overrides == '{controller: "dual", model: null, rho: -1.2}'
+    s = lumped.scenario()
+    assert s.arm.servoj is None and s.latency == Latency(0.045, 1.0 / 1200.0) and s.target == preset("grasp").target
     with pytest.raises(ValueError, match="unknown latency model 'ideal'"):
         grasp_tasks((-1.2,), 1, latency_model="ideal")

@@ -49,7 +49,8 @@ def test_error_row_and_select():
 def test_run_task_rows_match_the_station_and_reuse_it():
     runs = [({"trial": i}, Run(goal="central", axis=a, amplitude="high")) for i, a in enumerate(("x", "roll"))]
     task = R.make_task("paper", runs, keep=(1,), controller="dual", rho=0.0)
-    assert task.overrides == (("controller", "dual"), ("rho", 0.0))  # sorted: a stable cache key
+    assert task.overrides == '{controller: "dual", rho: 0.0}'  # YAML in name order: a stable cache key
+    assert task.scenario() == preset("paper", controller="dual", rho=0.0)
     out = R.run_task(task)
     station = Station(preset("paper", controller="dual", rho=0.0))  # independent of the cache
     for (keys, run), row in zip(runs, out.rows):

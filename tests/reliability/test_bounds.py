@@ -175,7 +175,7 @@ def test_the_flat_latency_period_is_bounded_too():
     from drake_duallqr.scenario import preset
 
     with pytest.raises(ValueError, match=r"latency\.period_s must be at least 0\.0001 s"):
-        preset("paper", latency_s=0.045, latency_period_s=1e-9)
+        preset("paper").with_yaml("{latency: {delay_s: 0.045, period_s: 1.0e-9}}")
 
 
 def test_a_model_with_a_two_million_step_time_axis_is_refused(tmp_path, cli_main, arrays):

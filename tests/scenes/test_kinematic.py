@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr.poses import compose_pose, relative_pose, to_rigid_transform
 from drake_duallqr.protocol import START_Q
-from drake_duallqr.scenario import KinematicArm, Run, ServoArm, goal_pose, preset
+from drake_duallqr.scenario import KinematicArm, Run, ServoArm, Sinusoid, goal_pose, preset
 from drake_duallqr.scenes.kinematic import KinematicScene
 from drake_duallqr.scenes.ur5e import add_ur5e_diff_ik
 from drake_duallqr.systems.diff_ik import DifferentialIk
@@ -59,7 +59,7 @@ def test_the_arm_follows_a_commanded_pose():
 
 def test_the_scene_refuses_a_servo_arm():
     with pytest.raises(ValueError, match="KinematicArm"):
-        KinematicScene(preset("grasp", target="sinusoid"))
+        KinematicScene(preset("grasp", target=Sinusoid()))
     assert isinstance(preset("grasp").arm, ServoArm)
 
 

@@ -26,7 +26,7 @@ from pydrake.systems.framework import InputPort, LeafSystem, OutputPort
 
 import drake_duallqr.cup
 import drake_duallqr.systems
-from drake_duallqr.scenario import preset
+from drake_duallqr.scenario import CupParameters, Latency, Pendulum, Predictor, preset
 from drake_duallqr.station import Station
 
 KINDS = {
@@ -75,14 +75,13 @@ STATIONS = {
     "paper-authors-inf": _paper(controller="inf", conventions="authors"),
     "paper-dual-latency-reference-delay": _paper(
         controller="dual",
-        latency_s=0.1,
-        latency_period_s=1 / 60,
-        predict_latency=True,
+        latency=Latency(0.1, 1 / 60),
+        predictor=Predictor(),
         log_reference=True,
         compute_delay_s=0.05,
     ),
     "grasp-bellows": _grasp(),
-    "grasp-rigid": _grasp(cup="rigid"),
+    "grasp-rigid": _grasp(target=Pendulum(cup=CupParameters())),
     "hardware": _hardware(),
     "hardware-authors": _hardware("authors"),
 }
