@@ -271,26 +271,34 @@ def _simulate_outputs(args, scenario) -> None:
         check_plotting()  # MPLBACKEND: before the run, not after the replay and samples are written
 
 
-def cmd_simulate(args) -> int:
-    from drake_duallqr._atomic import write_parquet
-    from drake_duallqr._interrupt import deferred
+def simulate_scenario(args):
+    """simulate's scenario, in the one override language (docs/cli.md): the preset, or
+    --config written over its own preset, then --scenario-text, then each scenario flag
+    (:data:`~drake_duallqr.cli.scenario_flags.SCENARIO_FLAGS`, in the table's order)."""
     from drake_duallqr.cli.scenario_flags import apply_flags
-    from drake_duallqr.conventions import shipped_model_path
-    from drake_duallqr.learning.tpgmm import load_model
-    from drake_duallqr.run_result import explain_status
-    from drake_duallqr.scenario import Pendulum, Run, Scenario, preset
-
-    with deferred():  # Ctrl-C is raised after pydrake's import, not inside it
-        from drake_duallqr.station import Station, check_reachable, check_station
+    from drake_duallqr.scenario import Scenario, preset
 
     bad = [f for f in args.extra_frame or () if isinstance(f, str)]
     if bad:
         raise UserError(f"--extra-frame takes six numbers x,y,z,roll,pitch,yaw, got {bad[0]!r}")
-    # One override language (docs/cli.md): the preset, --config, --scenario-text, then the flags.
     scenario = Scenario.from_yaml(args.config) if args.config else preset(args.preset)
     if args.scenario_text:
         scenario = scenario.with_yaml(args.scenario_text, "--scenario-text")
-    scenario = apply_flags(args, scenario)
+    return apply_flags(args, scenario)
+
+
+def cmd_simulate(args) -> int:
+    from drake_duallqr._atomic import write_parquet
+    from drake_duallqr._interrupt import deferred
+    from drake_duallqr.conventions import shipped_model_path
+    from drake_duallqr.learning.tpgmm import load_model
+    from drake_duallqr.run_result import explain_status
+    from drake_duallqr.scenario import Pendulum, Run
+
+    with deferred():  # Ctrl-C is raised after pydrake's import, not inside it
+        from drake_duallqr.station import Station, check_reachable, check_station
+
+    scenario = simulate_scenario(args)
     run = Run(
         goal=args.goal,
         axis=args.axis,

@@ -285,7 +285,8 @@ def add_core_parsers(sub, common) -> None:
         "--config",
         type=Path,
         metavar="FILE",
-        help="scenario YAML (fields of drake_duallqr.scenario.Scenario); options given here override it",
+        help="scenario YAML (fields of drake_duallqr.scenario.Scenario) written over the preset it names; "
+        "--scenario-text and the options above are written over it (docs/cli.md, 'Scenario overrides')",
     )
     m.add_argument(
         "--scenario-text",

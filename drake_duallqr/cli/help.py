@@ -23,6 +23,7 @@ __all__ = [
     "unrecognized",
     "OUTPUT",
     "OUTPUT_RULES",
+    "OVERRIDE_RULES",
 ]
 
 #: The rule for stdout and stderr, shown by ``duallqr --help`` (docs/cli.md says more).
@@ -60,6 +61,37 @@ is close: `duallqr simulte` says `duallqr: error: unknown command 'simulte' (did
 'simulate'?)`, and `duallqr simulate --contoller inf` says `duallqr simulate: error:
 unrecognized arguments: --contoller inf (did you mean --controller?)`. An unambiguous
 prefix of an option is that option (`--contr inf`)."""
+
+#: docs/cli.md's section on the scenario's one override language (:func:`.parser.cli_reference`).
+OVERRIDE_RULES = """## Scenario overrides: one language
+
+A scenario is YAML written over a preset, as in Drake's `examples/hardware_sim`: the same
+fields and variant tags as a scenario file (docs/architecture.md, "The scenario"). `simulate`
+builds it in this order, each step written over the one before:
+
+1. `--preset NAME` (default paper), or `--config FILE`, which names its own preset;
+2. `--scenario-text YAML`;
+3. each scenario flag given, which stands for a YAML fragment (the table
+   `SCENARIO_FLAGS` in `drake_duallqr/cli/scenario_flags.py`): `--controller inf` is
+   `{controller: inf}`, `--rho 0.3` `{rho: 0.3}`, `--model FILE` `{model: "FILE"}`,
+   `--latency 0.045` `{latency: {delay_s: 0.045}}` (sampled at the scenario's period when
+   that divides it, else at 1/1200 s; `--latency 0` is `{latency: null}`), `--predict`
+   `{predictor: {}}`, `--extra-frame POSE` `{extra_frames: [POSE, ...]}`, `--conventions
+   NAME` every switch of that set and `--convention NAME=VALUE` `{conventions: {NAME: VALUE}}`.
+
+A flag comes last because it is the most specific: with
+
+```
+duallqr simulate --preset grasp --scenario-text '{rho: 0.3, arm: !ServoArm {servoj: null}}' --rho -0.6
+```
+
+the run has rho -0.6, the grasp preset's arm without its servoJ filter, and everything
+else the grasp preset's. A value a field refuses, or a flag that does not apply to the
+scenario (`--predict` with no latency), is one error line naming the flag or
+`--scenario-text`, e.g. `duallqr simulate: error: --predict: the predictor needs a latency
+to compensate (set latency, or predictor: null)`. `execute` writes its `--controller`,
+`--rho` and `--model` the same way over the hardware scenario (the grasp preset without
+simulated latency, commands held at once)."""
 
 
 class HelpFormatter(argparse.HelpFormatter):

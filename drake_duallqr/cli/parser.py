@@ -17,7 +17,15 @@ import sys
 from drake_duallqr.cli.app import add_app_parser
 from drake_duallqr.cli.core_parsers import add_core_parsers
 from drake_duallqr.cli.experiment_parsers import add_experiment_parsers
-from drake_duallqr.cli.help import OUTPUT, OUTPUT_RULES, HelpFormatter, group_commands, unknown_command, unrecognized
+from drake_duallqr.cli.help import (
+    OUTPUT,
+    OUTPUT_RULES,
+    OVERRIDE_RULES,
+    HelpFormatter,
+    group_commands,
+    unknown_command,
+    unrecognized,
+)
 from drake_duallqr.cli.robot_parsers import add_robot_parsers
 
 __all__ = ["build_parser", "cli_reference"]
@@ -132,6 +140,8 @@ def cli_reference() -> str:
             "```",
             "",
             OUTPUT_RULES,
+            "",
+            OVERRIDE_RULES,
         ]
         for name, p in sub.choices.items():
             parts += ["", f"## duallqr {name}", "", "```", p.format_help().rstrip(), "```"]

@@ -215,8 +215,9 @@ class Predictor:
     max_frequency: float = 30.0
 
 
-#: The variants by the names :meth:`~drake_duallqr.scenario.Scenario.override` takes for
-#: ``arm`` and ``target`` (each name gives the variant's defaults).
+#: The variants of ``arm`` and ``target`` by name: the tags a field's error names
+#: (``yaml_checks.yaml_error``), and the tag :meth:`~drake_duallqr.scenario.Scenario.override`
+#: names when it refuses a variant given by name (``arm="servo"``: ``{arm: !ServoArm {}}``).
 VARIANT_NAMES = {
     "arm": {"kinematic": KinematicArm, "servo": ServoArm},
     "target": {"sinusoid": Sinusoid, "pendulum": Pendulum},
