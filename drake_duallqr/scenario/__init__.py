@@ -247,10 +247,11 @@ class Scenario:
         unknown = sorted(set(fields) - {f.name for f in dataclasses.fields(Scenario)})
         _check(not unknown, f"unknown scenario field(s) {', '.join(unknown)}")
         for name, variants in VARIANT_NAMES.items():
-            if isinstance(fields.get(name), str):
-                tag = variants.get(fields[name], next(iter(variants.values()))).__name__
+            if isinstance(fields.get(name), str):  # a variant's name, as earlier versions took
+                cls = variants.get(fields[name])
+                tags = " or ".join(f"!{c.__name__} {{}}" for c in ([cls] if cls else variants.values()))
                 raise ValueError(
-                    f"{name}={fields[name]!r} is a variant's name: write {{{name}: !{tag} {{}}}} with Scenario.with_yaml, or pass {tag}()"
+                    f"{name}={fields[name]!r}: write {{{name}: {tags}}} with Scenario.with_yaml, or pass the dataclass"
                 )
         if "conventions" in fields:  # a record, a named set, or switches over the current ones
             fields["conventions"] = as_conventions(fields["conventions"], self.conventions)
