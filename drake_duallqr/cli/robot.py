@@ -94,7 +94,8 @@ def _progress_terminal(args):
 
 
 def cmd_execute(args) -> int:
-    from drake_duallqr.hardware_station import execute
+    from drake_duallqr.cli.scenario_flags import apply_flags
+    from drake_duallqr.hardware_station import execute, hardware_scenario
     from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 
     _check_outputs(args)
@@ -102,11 +103,7 @@ def cmd_execute(args) -> int:
     settings = DriverSettings(
         dry_run=args.dry_run, **{k: getattr(args, k) for k in names if getattr(args, k) is not None}
     )
-    overrides = {
-        k: v
-        for k, v in (("controller", args.controller), ("rho", args.rho), ("model", args.model and str(args.model)))
-        if v is not None
-    }
+    scenario = apply_flags(args, hardware_scenario())  # --controller, --rho, --model
     # the progress line's terminal is taken before ur_rtde's C++ prints are kept off stdout and stderr
     with _progress_terminal(args) as tty, _library_output(args.robot) as said:
         result = execute(
@@ -116,7 +113,7 @@ def cmd_execute(args) -> int:
             calibration=args.calibration,
             mocap_latency=args.mocap_latency,
             watch=ProgressLine(tty) if tty is not None else None,
-            **overrides,
+            scenario=scenario,
         )
     summary = result.summary()
     summary["robot_library_messages"] = list(said)
