@@ -21,7 +21,7 @@ __all__ = [
     "MAX_LOG_RATE_HZ",
     "MAX_IK_RATE_HZ",
     "MAX_CONTROL_STEPS",
-    "MAX_PLANT_STEPS_PER_CONTROL",
+    "MIN_PLANT_TIME_STEP_S",
     "MIN_LATENCY_PERIOD_S",
     "MAX_MODEL_ARRAY_BYTES",
     "MAX_REG_COVAR",
@@ -65,8 +65,8 @@ MAX_LOG_RATE_HZ = 1000.0
 MAX_IK_RATE_HZ = 2000.0
 #: Control steps of one run, duration x control rate (the gains are precomputed) [96].
 MAX_CONTROL_STEPS = 100_000
-#: Plant steps per control period of the servo arm [10].
-MAX_PLANT_STEPS_PER_CONTROL = 100
+#: Time step of the servo arm's plant, ``plant_config.time_step`` [1/1200 s].
+MIN_PLANT_TIME_STEP_S = 1e-5
 #: Sampling period of the target latency's delay line (1 s of delay = 10,000 steps) [1/1200 s].
 MIN_LATENCY_PERIOD_S = 1e-4
 #: Decompressed size of one array of a model file [the shipped model's largest: 8 kB].

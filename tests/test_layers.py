@@ -1,5 +1,6 @@
 """The package's imports point downward: no cycles, and the spine's layers stay apart
-(scenario below scenes below station; the scenario free of pydrake at import)."""
+(scenario below scenes below station; the scenario data, importing from pydrake only
+Drake's config structs)."""
 
 import ast
 from pathlib import Path
@@ -59,14 +60,40 @@ def test_no_import_cycles_even_through_lazy_imports():
     assert not cycle, f"import cycles: {cycle}"
 
 
-def test_the_scenario_is_pure_data():
+#: What the scenario may import from pydrake at import time: Drake's config structs (and
+#: the list of integrator names their check needs), nothing that builds a system. Drake's
+#: own scenario (examples/hardware_sim) holds SimulatorConfig and MultibodyPlantConfig as
+#: typed fields, and pydrake's YAML loader reads a field's type from the class, so the
+#: types must be imported with the module; that costs the import of pydrake's systems
+#: and multibody modules (docs/architecture.md, "The scenario"), never a System.
+SCENARIO_PYDRAKE_NAMES = {
+    "pydrake.systems.analysis": {"SimulatorConfig", "GetIntegrationSchemes"},
+    "pydrake.multibody.plant": {"MultibodyPlantConfig"},
+}
+
+
+def _pydrake_names(name: str) -> dict:
+    """``{pydrake module: names}`` that ``name`` imports at its top level."""
+    out = {}
+    for node in ast.parse(MODULES[name].read_text()).body:
+        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "pydrake":
+            out.setdefault(node.module, set()).update(a.name for a in node.names)
+        elif isinstance(node, ast.Import) and any(a.name.split(".")[0] == "pydrake" for a in node.names):
+            out.setdefault("import pydrake", set()).update(a.name for a in node.names)  # a whole module: refused
+    return out
+
+
+def test_the_scenario_is_data_with_drakes_config_structs_only():
     own = {m for m in MODULES if m.startswith("drake_duallqr.scenario.")}  # the package's own modules (variants)
     # limits.py, like protocol.py, is constants only.
     for module in {"drake_duallqr.scenario"} | own:
         assert (
             _imports(module, top_level_only=True)
-            <= {"drake_duallqr.protocol", "drake_duallqr.conventions", "drake_duallqr.limits"} | own
+            <= {"drake_duallqr.protocol", "drake_duallqr.conventions", "drake_duallqr.limits", "pydrake"} | own
         ), module
+        for pydrake_module, names in _pydrake_names(module).items():
+            allowed = SCENARIO_PYDRAKE_NAMES.get(pydrake_module, set())
+            assert names <= allowed, f"{module} imports {sorted(names - allowed)} from {pydrake_module}"
     assert _imports("drake_duallqr.conventions") == set()  # the switches' values are written there
 
 

@@ -14,16 +14,25 @@ from drake_duallqr.scenario import (
     CupParameters,
     KinematicArm,
     Latency,
+    MultibodyPlantConfig,
     Pendulum,
     Predictor,
     Run,
     Scenario,
     ServoArm,
     ServoJ,
+    SimulatorConfig,
     Sinusoid,
     goal_pose,
     preset,
     resolve_amplitude,
+)
+from drake_duallqr.scenario.drake_configs import (
+    CONTACT_MODELS,
+    CONTACT_SURFACE_REPRESENTATIONS,
+    DISCRETE_CONTACT_APPROXIMATIONS,
+    plant_steps_per_control,
+    same_config,
 )
 
 
@@ -67,9 +76,12 @@ def test_grasp_preset_has_the_grasp_protocol_numbers():
         hold="first_order",
         lag_s=0.03,
         servo="explicit",
-        plant_steps_per_control=10,
         servoj=servoj,
     )
+    # The plant: ten steps per control period, point contact, SAP's lagged approximation.
+    p = s.plant_config
+    assert (p.time_step, p.contact_model, p.discrete_contact_approximation) == (1.0 / 1200.0, "point", "lagged")
+    assert plant_steps_per_control(p.time_step, s.control_rate_hz) == 10
     assert isinstance(s.target, Pendulum) and s.target.pivot == "universal" and s.target.target_depth_m == 0.0
     assert s.target.cup == BellowsCupParameters() and s.target.cup.overrides() == {}
     assert s.log_rate_hz == protocol.LOG_RATE_HZ
@@ -132,7 +144,13 @@ def test_overrides_fields_and_the_flat_names_callers_use():
         ({"arm": KinematicArm(hold="linear")}, "arm.hold must be one of"),
         ({"arm": KinematicArm(ik_rate_hz=math.inf)}, "arm.ik_rate_hz"),
         ({"arm": ServoArm(servo="magic")}, "arm.servo must be one of"),
-        ({"arm": ServoArm(plant_steps_per_control=0)}, "plant_steps_per_control"),
+        ({"arm": ServoArm(), "plant_config": MultibodyPlantConfig(time_step=0.007)}, "divide the control period"),
+        ({"plant_config": MultibodyPlantConfig(time_step=0.0)}, "plant_config.time_step must be at least"),
+        ({"plant_config": MultibodyPlantConfig(contact_model="soft")}, "unknown plant_config.contact_model 'soft'"),
+        ({"plant_config": MultibodyPlantConfig(stiction_tolerance=-1.0)}, "plant_config.stiction_tolerance"),
+        ({"simulator_config": SimulatorConfig(accuracy=-1.0)}, "simulator_config.accuracy"),
+        ({"simulator_config": SimulatorConfig(start_time=1.0)}, "simulator_config.start_time must be 0"),
+        ({"simulator_config": SimulatorConfig(target_realtime_rate=-1.0)}, "target_realtime_rate"),
         ({"arm": ServoArm(lag_s=0.0)}, "arm.lag_s"),
         ({"extra_frames": [[0.0] * 5]}, "6 finite numbers"),
         ({"extra_frames": [[0.0] * 5 + [math.nan]]}, "6 finite numbers"),
@@ -169,9 +187,9 @@ def test_yaml_fields_override_the_named_preset(tmp_path):
 def test_yaml_loads_every_arm_variant(tmp_path):
     s = _load(tmp_path, "arm: !KinematicArm {ik_rate_hz: 60.0, hold: first_order}\n")
     assert s.arm == KinematicArm(ik_rate_hz=60.0, hold="first_order")
-    s = _load(tmp_path, "preset: grasp\narm: !ServoArm {servo: implicit, plant_steps_per_control: 5}\n")
+    s = _load(tmp_path, "preset: grasp\narm: !ServoArm {servo: implicit, lag_s: 0.05}\n")
     # A tag matching the preset's variant merges into it: the other servo fields stay.
-    assert s.arm == ServoArm(servo="implicit", plant_steps_per_control=5, servoj=ServoJ())
+    assert s.arm == ServoArm(servo="implicit", lag_s=0.05, servoj=ServoJ())
     s = _load(tmp_path, "preset: grasp\narm: !ServoArm {lag_s: 0.05}\ntarget: !Sinusoid {}\nlatency: null\n")
     assert s.arm.lag_s == 0.05 and s.target == Sinusoid() and s.latency is None
 
@@ -235,8 +253,54 @@ def test_to_yaml_round_trips(tmp_path):
         model=str(tmp_path / "m.npz"),  # a relative path would be read relative to the file
         target=Pendulum(cup=CupParameters(max_gap=0.004)),
     )
-    for s in (preset("paper"), preset("grasp"), custom):
+    custom.plant_config.time_step, custom.plant_config.contact_model = 1.0 / 2400.0, "hydroelastic_with_fallback"
+    custom.simulator_config.publish_every_time_step = True
+    for s in (preset("paper"), preset("grasp"), custom.validate()):
         assert _load(tmp_path, s.to_yaml()) == s
+    assert _load(tmp_path, custom.to_yaml()) != preset("grasp")  # (Drake's structs compared by value)
+
+
+# ------------------------------------------------------------- Drake's config structs
+def test_a_scenario_file_sets_drakes_simulator_and_plant_configs(tmp_path):
+    s = _load(
+        tmp_path,
+        "preset: grasp\ncontrol_rate_hz: 100\nsimulator_config: {max_step_size: 0.01}\n"
+        "plant_config: {time_step: 0.0005, contact_model: hydroelastic_with_fallback}\n",
+    )
+    assert s.simulator_config.max_step_size == 0.01 and s.simulator_config.integration_scheme == "runge_kutta3"
+    p = s.plant_config  # the fields left out keep the preset's
+    assert (p.time_step, p.contact_model, p.discrete_contact_approximation) == (
+        0.0005,
+        "hydroelastic_with_fallback",
+        "lagged",
+    )
+    assert plant_steps_per_control(p.time_step, s.control_rate_hz) == 20
+
+
+def test_the_simulator_defaults_are_the_simulators_own():
+    from pydrake.systems.analysis import ExtractSimulatorConfig, Simulator
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    made = ExtractSimulatorConfig(Simulator(ConstantVectorSource([1.0])))
+    assert same_config(Scenario().simulator_config, made)
+
+
+@pytest.mark.parametrize(
+    "name, known",
+    [
+        ("contact_model", CONTACT_MODELS),
+        ("discrete_contact_approximation", DISCRETE_CONTACT_APPROXIMATIONS),
+        ("contact_surface_representation", CONTACT_SURFACE_REPRESENTATIONS),
+    ],
+)
+def test_the_plant_names_the_scenario_accepts_are_the_ones_drake_accepts(name, known):
+    from pydrake.multibody.plant import AddMultibodyPlant
+    from pydrake.systems.framework import DiagramBuilder
+
+    for value in known:
+        AddMultibodyPlant(MultibodyPlantConfig(**{name: value}), DiagramBuilder())
+    with pytest.raises(RuntimeError, match="Unknown"):
+        AddMultibodyPlant(MultibodyPlantConfig(**{name: "bogus"}), DiagramBuilder())
 
 
 @pytest.mark.parametrize(
@@ -255,6 +319,12 @@ def test_to_yaml_round_trips(tmp_path):
         ("target: !Pendulum {}\n", "needs arm: !ServoArm"),
         ("extra_frames: [[1, 2, 3]]\n", "6 finite numbers"),
         ("arm: !KinematicArm {hold: linear}\n", "arm.hold"),
+        ("plant_config: {time_step: -0.001}\n", "plant_config.time_step must be at least"),
+        ("plant_config: {contact_model: soft}\n", "unknown plant_config.contact_model 'soft'"),
+        ("plant_config: {time_stp: 0.001}\n", "time_stp"),
+        ("simulator_config: {integration_scheme: rk9}\n", "unknown simulator_config.integration_scheme 'rk9'"),
+        ("simulator_config: {max_step_size: 0}\n", "simulator_config.max_step_size"),
+        ("preset: grasp\nplant_config: {time_step: 0.0007}\n", "divide the control period 1/120 s"),
     ],
 )
 def test_bad_yaml_is_one_line_value_error_naming_the_file(tmp_path, text, match):

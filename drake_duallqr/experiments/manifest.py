@@ -36,7 +36,7 @@ def file_sha256(path) -> str:
 
 def scenario_sha256(preset: str) -> str:
     """Hex SHA-256 of what a preset's scenario is made from: its packaged YAML file and
-    the Scenario defaults it fills in (pure Python: no pydrake needed)."""
+    the Scenario defaults it fills in (Drake's config structs among them, by their fields)."""
     from drake_duallqr import scenario as S
 
     h = hashlib.sha256((S._PRESET_DIR / f"{preset}.yaml").read_bytes())

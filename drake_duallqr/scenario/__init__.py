@@ -13,8 +13,14 @@ dataclasses is written in YAML with the variant's tag, e.g.::
     latency: {delay_s: 0.045}   # or null for none (an Optional takes no tag)
     extra_frames: [[0.1, 0.1, -0.1, 0, 0, 0]]
 
-Pure dataclasses: nothing here builds a system; pydrake's YAML loader is imported only
-inside :meth:`Scenario.from_yaml` / :meth:`Scenario.to_yaml`. The variants live in
+    simulator_config: {max_step_size: 0.01}                # pydrake's SimulatorConfig
+    plant_config: {contact_model: hydroelastic_with_fallback}  # pydrake's MultibodyPlantConfig
+
+Data, nothing that builds a system: as in Drake's ``examples/hardware_sim`` the scenario
+holds pydrake's config structs, ``simulator_config`` and ``plant_config``
+(:mod:`drake_duallqr.scenario.drake_configs`: their defaults and checks), so importing
+this module imports those two structs' pydrake modules; pydrake's YAML loader is
+imported only inside :meth:`Scenario.from_yaml` / :meth:`Scenario.to_yaml`. The variants live in
 :mod:`drake_duallqr.scenario.variants`, the runs in :mod:`drake_duallqr.scenario.run`
 (both re-exported here), the checks of a file's YAML in
 :mod:`drake_duallqr.scenario.yaml_checks`. Numbers of the paper's protocol come from
@@ -37,10 +43,18 @@ from drake_duallqr.limits import (
     MAX_EXTRA_FRAMES,
     MAX_IK_RATE_HZ,
     MAX_LOG_RATE_HZ,
-    MAX_PLANT_STEPS_PER_CONTROL,
     MIN_LATENCY_PERIOD_S,
 )
 from drake_duallqr.protocol import CONTROL_RATE_HZ, CONTROLLERS, LOG_RATE_HZ
+from drake_duallqr.scenario.drake_configs import (
+    MultibodyPlantConfig,
+    SimulatorConfig,
+    check_plant_config,
+    check_simulator_config,
+    default_plant_config,
+    plant_steps_per_control,
+    same_config,
+)
 from drake_duallqr.scenario.run import Run, goal_pose, resolve_amplitude
 from drake_duallqr.scenario.variants import (
     HOLDS,
@@ -73,6 +87,8 @@ __all__ = [
     "Latency",
     "Predictor",
     "Scenario",
+    "SimulatorConfig",
+    "MultibodyPlantConfig",
     "PRESETS",
     "preset",
     "Run",
@@ -109,6 +125,16 @@ class Scenario:
     extra_frames: list[list[float]] = field(default_factory=list)
     # Where the authors' code departs from the paper's equations, one switch each.
     conventions: Conventions = field(default_factory=Conventions)
+    # Drake's own structs: the Simulator's settings (its integrator, publishing and target
+    # realtime rate; a run may set the rate) and the dynamic arm's MultibodyPlant (the
+    # grasp scene's; the kinematic arm has no plant in the loop).
+    simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig)
+    plant_config: MultibodyPlantConfig = field(default_factory=default_plant_config)
+
+    def __eq__(self, other):  # (the dataclass's, with pydrake's structs compared by value)
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return all(same_config(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
 
     def validate(self) -> "Scenario":
         """Check every field; ValueError with one line naming the value. Returns self."""
@@ -134,6 +160,8 @@ class Scenario:
             math.isfinite(self.compute_delay_s) and self.compute_delay_s >= 0,
             f"compute_delay_s must be >= 0 s, got {self.compute_delay_s}",
         )
+        check_simulator_config(self.simulator_config)
+        check_plant_config(self.plant_config)
         self._validate_arm()
         self._validate_target()
         if self.latency is not None:
@@ -194,11 +222,6 @@ class Scenario:
         if isinstance(a, ServoArm):
             _positive("arm.lag_s", a.lag_s)
             _check(a.servo in SERVOS, f"arm.servo must be one of {', '.join(SERVOS)}, got {a.servo!r}")
-            n = a.plant_steps_per_control
-            _check(
-                isinstance(n, int) and 1 <= n <= MAX_PLANT_STEPS_PER_CONTROL,
-                f"arm.plant_steps_per_control must be an integer in 1..{MAX_PLANT_STEPS_PER_CONTROL}, got {n!r}",
-            )
             if a.servoj is not None:
                 j = a.servoj
                 _check(isinstance(j, ServoJ), f"arm.servoj must be a ServoJ or None, got {j!r}")
@@ -211,6 +234,7 @@ class Scenario:
                     f"arm.servoj.gain must be in [100, 2000] (UR's range), got {j.gain}",
                 )
                 _positive("arm.servoj.tracking_lag_s", j.tracking_lag_s)
+            plant_steps_per_control(self.plant_config.time_step, self.control_rate_hz)  # (the plant's, in the loop)
 
     def _validate_target(self) -> None:
         t = self.target

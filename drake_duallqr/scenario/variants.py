@@ -83,7 +83,7 @@ class ServoArm:
     ``lag_s``: the servo's ramp lag ``Kd / Kp`` without ``servoj`` (ur_robot_driver's
     default ``servoj_lookahead_time``); ``servo``: ``explicit`` (stateless PD into the
     actuation input) or ``implicit`` (the plant's actuator PD, solved by SAP);
-    ``plant_steps_per_control``: plant (and suction-cup) steps per control period;
+    the plant itself (its time step, contact) is the scenario's ``plant_config``;
     ``servoj``: the UR controller's servoJ filter between the IK and a stiff PD, or null
     for the first-order servo of ``lag_s``. See :mod:`drake_duallqr.scenes.grasp`.
     """
@@ -92,7 +92,6 @@ class ServoArm:
     hold: str = "first_order"
     lag_s: float = 0.03
     servo: str = "explicit"
-    plant_steps_per_control: int = 10
     servoj: ServoJ | None = None
 
 

@@ -6,11 +6,14 @@
 
 Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
 -------------------------------------------------------------
-* **One discrete MultibodyPlant** with time step ``1 / (10 * control_rate_hz)``
-  (1/1200 s at 120 Hz), so the plant, the suction cup, the grasp clock and the 1/1200 s
-  latency line all share one base period and every control instant is a plant step. Holds the arm + cup
-  (:func:`~drake_duallqr.ur5e.plant.add_ur5e`) and the apple pendulum (``apple_pendulum.sdf``).
-* **Contact**: point contact with the SAP-based ``lagged`` approximation (Drake's default
+* **One discrete MultibodyPlant**, ``Scenario.plant_config`` through Drake's
+  ``AddMultibodyPlant`` (default :func:`~drake_duallqr.scenario.drake_configs.default_plant_config`):
+  time step 1/1200 s, ten steps per 120 Hz control period, so the plant, the suction
+  cup, the grasp clock and the 1/1200 s latency line all share one base period; the
+  time step must divide the control period (every control instant is a plant step).
+  Holds the arm + cup (:func:`~drake_duallqr.ur5e.plant.add_ur5e`: added and welded by
+  the model directives ``models/scene.dmd.yaml``) and the apple pendulum (``apple_pendulum.sdf``).
+* **Contact** (the default ``plant_config``): point contact with the SAP-based ``lagged`` approximation (Drake's default
   discrete solver; TAMSI is deprecated in 1.51). Point contact because the cup's
   compliance is a mechanism (the bellows' joints, see :mod:`drake_duallqr.cup.bellows`)
   and the seal is decided from the lip's pose; plant contact pushes the apple (sphere)
@@ -81,7 +84,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, PdControllerGains
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import AffineSystem, LinearSystem, MatrixGain, Multiplexer, Saturation
@@ -94,6 +97,7 @@ from drake_duallqr.cup.suction_cup import add_suction_cup
 from drake_duallqr.poses import to_rigid_transform
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import BellowsCupParameters, Pendulum, Run, Scenario, ServoArm
+from drake_duallqr.scenario.drake_configs import plant_steps_per_control
 from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.ur5e import add_ur5e_ik, arm_pd_gains
 from drake_duallqr.systems.frame_pose import FramePose
@@ -116,8 +120,8 @@ class GraspScene(Scene):
     Parameters
     ----------
     scenario : :class:`~drake_duallqr.scenario.Scenario` with ``arm: ServoArm`` (its
-        ``ik_rate_hz``, ``lag_s``, ``servo``, ``servoj`` and ``plant_steps_per_control``)
-        and ``control_rate_hz``. ``target: Pendulum`` swings the apple and sets the pivot
+        ``ik_rate_hz``, ``lag_s``, ``servo`` and ``servoj``), ``control_rate_hz`` and
+        ``plant_config`` (the plant, its time step a divisor of the control period). ``target: Pendulum`` swings the apple and sets the pivot
         and the cup; ``target: Sinusoid`` parks the pendulum out of reach and makes
         ``x_WT`` the paper's sinusoid (the ablations' dynamic arm).
     """
@@ -126,7 +130,9 @@ class GraspScene(Scene):
         servo_arm = scenario.arm
         if not isinstance(servo_arm, ServoArm):
             raise ValueError(f"GraspScene takes arm: !ServoArm, got {type(servo_arm).__name__}")
-        self.time_step = h = 1.0 / (servo_arm.plant_steps_per_control * scenario.control_rate_hz)
+        config = scenario.plant_config
+        self.time_step = h = config.time_step
+        steps_per_control = plant_steps_per_control(h, scenario.control_rate_hz)
         target = scenario.target if isinstance(scenario.target, Pendulum) else None
         # (The sinusoid parks the pendulum out of reach: its cup never acts, the rigid one is cheaper.)
         bellows = target is not None and isinstance(target.cup, BellowsCupParameters)
@@ -141,7 +147,6 @@ class GraspScene(Scene):
             ik_plant, servo_arm.servoj.tracking_lag_s if servo_arm.servoj else servo_arm.lag_s
         )
 
-        config = MultibodyPlantConfig(time_step=h, contact_model="point", discrete_contact_approximation="lagged")
         plant, scene_graph = AddMultibodyPlant(config, builder)
         plant.set_name("plant")
         self.plant, self.scene_graph = plant, scene_graph
@@ -204,7 +209,7 @@ class GraspScene(Scene):
             robot = list(plant.GetBodyIndices(arm)) + list(plant.GetBodyIndices(self.bellows.instance))
             self.cup = builder.AddNamedSystem(
                 "suction_cup",
-                BellowsCup(plant, self.bellows, target_frame, robot, h, servo_arm.plant_steps_per_control),
+                BellowsCup(plant, self.bellows, target_frame, robot, h, steps_per_control),
             )
             builder.Connect(plant.get_body_poses_output_port(), self.cup.get_body_poses_input_port())
             builder.Connect(plant.get_contact_results_output_port(), self.cup.get_contact_results_input_port())

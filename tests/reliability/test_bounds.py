@@ -157,8 +157,8 @@ def test_workers_beyond_the_cores_are_clamped_with_a_note(tmp_path, cli_main, mo
         ("latency: {delay_s: 0.045, period_s: 1.0e-9}\n", r"latency\.period_s must be at least 0\.0001 s .*got 1e-09"),
         ("arm: !KinematicArm {ik_rate_hz: 1.0e7}\n", r"arm\.ik_rate_hz must be at most 2000 Hz \(limits\), got 1e\+07"),
         (
-            "preset: grasp\narm: !ServoArm {plant_steps_per_control: 100000}\n",
-            r"arm\.plant_steps_per_control must be an integer in 1\.\.100, got 100000",
+            "preset: grasp\nplant_config: {time_step: 1.0e-9}\n",
+            r"plant_config\.time_step must be at least 1e-05 s \(a discrete plant; limits\), got 1e-09",
         ),
     ],
     ids=["log_rate", "control_rate", "latency_period", "ik_rate", "plant_steps"],

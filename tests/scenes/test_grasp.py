@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import ContactModel, DiscreteContactApproximation, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
@@ -277,10 +278,13 @@ def test_implicit_servo_grasps_too(servoj):
 
 def test_the_scene_takes_its_settings_from_the_scenario():
     lag, cup = 0.05, CupParameters(max_lateral=0.02, suction_efficiency=0.2)
-    scene = GraspScene(preset("grasp", arm=ServoArm(lag_s=lag, plant_steps_per_control=5), target=Pendulum(cup=cup)))
+    plant = MultibodyPlantConfig(time_step=1.0 / 600.0, contact_model="point", discrete_contact_approximation="sap")
+    scene = GraspScene(preset("grasp", arm=ServoArm(lag_s=lag), target=Pendulum(cup=cup), plant_config=plant))
     assert scene.servoj is None and scene.bellows is None
     np.testing.assert_allclose(scene.kd / scene.kp, lag, rtol=1e-12)
-    assert scene.time_step == pytest.approx(1.0 / 600.0, rel=1e-15)
+    assert scene.time_step == scene.plant.time_step() == 1.0 / 600.0  # Scenario.plant_config, through AddMultibodyPlant
+    assert scene.plant.get_discrete_contact_approximation() == DiscreteContactApproximation.kSap
+    assert GraspScene(preset("grasp")).plant.get_contact_model() == ContactModel.kPoint
     assert (scene.cup.params.max_lateral, scene.cup.params.suction_efficiency) == (0.02, 0.2)
     assert scene.cup.params.max_gap == 0.005  # not overridden: SuctionCupParams' default
     bellows = GraspScene(preset("grasp", cup={"lip_tolerance": 0.004}, pivot="hinge"))
