@@ -271,6 +271,7 @@ class HardwareStation(Station):
         self._cmd.set_initial_pose(self._cmd.GetMyMutableContextFromRoot(ctx), x_WS)
         for sink in self._logs.values():
             sink.FindMutableLog(ctx).Clear()
+        self.simulator.set_target_realtime_rate(0.0)  # (paced by its loop, not by the Simulator)
         self.simulator.Initialize()
         h, lead = 1.0 / self.scenario.control_rate_hz, driver.lead
         ended = SimulatorStatus.ReturnReason.kReachedTerminationCondition

@@ -14,7 +14,7 @@ import math
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_duallqr import reach
@@ -185,7 +185,7 @@ class Station:
         self.diagram = b.Build()
         self.diagram.set_name(f"{self.NAME}_{s.preset}_{s.controller}")
         self.simulator = Simulator(self.diagram)
-        self.simulator.set_target_realtime_rate(0.0)  # (a hardware run is paced by its loop)
+        ApplySimulatorConfig(s.simulator_config, self.simulator)  # (a run may set its own realtime rate)
         if scene.monitor is not None:  # e.g. the grasp scene ends the run after the grasp
             self.simulator.set_monitor(scene.monitor)
         self.context = self.simulator.get_mutable_context()
@@ -226,8 +226,10 @@ class Station:
         (:func:`check_reachable` from this station's start pose)."""
         check_reachable(self.scenario, run, self.x_WS)
 
-    def run(self, run: Run | None = None, realtime_rate: float = 0.0) -> RunResult:
-        """Reset the Context and simulate one run; returns its log, metrics and status."""
+    def run(self, run: Run | None = None, realtime_rate: float | None = None) -> RunResult:
+        """Reset the Context and simulate one run; returns its log, metrics and status.
+        ``realtime_rate``: the Simulator's target realtime rate for this run (0: as fast as
+        possible), default the scenario's ``simulator_config.target_realtime_rate``."""
         run = run or Run()
         wall = time.perf_counter()
         self.reset(run, realtime_rate)
@@ -235,9 +237,9 @@ class Station:
         # (a scene may end the run early through its simulator monitor, e.g. at the grasp)
         return self._result(run, time.perf_counter() - wall)
 
-    def reset(self, run: Run | None = None, realtime_rate: float = 0.0):
+    def reset(self, run: Run | None = None, realtime_rate: float | None = None):
         """Reset the Context to the start of ``run`` and initialise the simulator (what
-        :meth:`run` does before advancing); returns the root Context."""
+        :meth:`run` does before advancing, ``realtime_rate`` as there); returns the root Context."""
         run = run or Run()
         osc = self._oscillation(run)
         ctx = self.context
@@ -252,6 +254,8 @@ class Station:
         self._start_controller(ctx)
         for sink in self._logs.values():
             sink.FindMutableLog(ctx).Clear()
+        if realtime_rate is None:
+            realtime_rate = self.scenario.simulator_config.target_realtime_rate
         self.simulator.set_target_realtime_rate(realtime_rate)
         self.simulator.Initialize()
         return ctx

@@ -28,13 +28,13 @@ from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 from drake_duallqr.ur5e.kinematics import tool_pose
 
 
-def rig(settings=DriverSettings(), clock=None, apple="sim", rho=-1.2, **robot):
+def rig(settings=DriverSettings(), clock=None, apple="sim", rho=-1.2, scenario=None, **robot):
     clock = clock or SimulatedClock()
     robot = SimulatedUr5e(clock=clock, **robot)
     interfaces = simulated_interfaces(robot)
     source = make_apple_source(apple, clock, tool_pose(START_Q))
     attach_simulated_apple(robot, source)
-    return robot, HardwareStation(hardware_scenario(rho=rho), interfaces, source, settings, clock)
+    return robot, HardwareStation(scenario or hardware_scenario(rho=rho), interfaces, source, settings, clock)
 
 
 @pytest.fixture(scope="module")
@@ -93,8 +93,11 @@ def test_the_controllers_are_the_simulations_systems(grasp_run):
 
 
 def test_a_dry_run_sends_nothing():
-    robot, station = rig(DriverSettings(dry_run=True))
+    # (a scenario's simulator realtime rate is not the robot's: the loop paces the run)
+    paced = hardware_scenario(rho=-1.2).with_yaml("{simulator_config: {target_realtime_rate: 5.0}}")
+    robot, station = rig(DriverSettings(dry_run=True), scenario=paced)
     result = station.run()
+    assert station.simulator.get_target_realtime_rate() == 0.0
     assert robot.servo_commands == 0 and robot.io_commands == 0 and robot.stops == 0
     np.testing.assert_array_equal(robot.model.q, START_Q)
     # ... yet every command was computed, checked and logged: the logged arm moves.

@@ -2,9 +2,11 @@
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import ExtractSimulatorConfig
 
 from drake_duallqr.poses import relative_pose
-from drake_duallqr.scenario import KinematicArm, Run, preset
+from drake_duallqr.scenario import KinematicArm, Run, SimulatorConfig, preset
+from drake_duallqr.scenario.drake_configs import same_config
 from drake_duallqr.station import Station
 from drake_duallqr.ur5e.plant import start_tool_pose
 
@@ -24,6 +26,17 @@ def test_paper_preset_dual_lqr_without_oscillation_meets_the_requirement(dual):
     np.testing.assert_allclose(r.x_WE[0], start_tool_pose(), atol=1e-9)
     # Ends at the target: in the target frame, within a few millimetres.
     assert np.linalg.norm(r.x_TE[-1, :3]) < 0.01
+
+
+def test_the_simulator_is_the_scenarios_simulator_config(dual):
+    assert same_config(ExtractSimulatorConfig(dual.simulator), dual.scenario.simulator_config)
+    config = SimulatorConfig(max_step_size=0.05, publish_every_time_step=True, target_realtime_rate=4.0)
+    station = Station(preset("paper", simulator_config=config))
+    assert same_config(ExtractSimulatorConfig(station.simulator), config)
+    station.reset(Run())  # the scenario's realtime rate, unless the run sets its own
+    assert station.simulator.get_target_realtime_rate() == 4.0
+    station.reset(Run(), realtime_rate=0.0)
+    assert station.simulator.get_target_realtime_rate() == 0.0
 
 
 def test_reusing_the_station_gives_identical_runs(dual):

@@ -334,7 +334,7 @@ def cmd_simulate(args) -> int:
     station = Station(scenario, model=model, meshcat=meshcat)
     if station.visualizer is not None:
         station.visualizer.StartRecording()
-    result = station.run(run, realtime_rate=1.0 if args.meshcat else 0.0)
+    result = station.run(run, realtime_rate=1.0 if args.meshcat else None)  # None: the scenario's
     summary = {**result.summary(), "duration_s": station.duration}
     if isinstance(scenario.target, Pendulum):  # the pendulum is the oscillation: no axis, no amplitude
         summary["release_angle"] = float(run.release_angle)
