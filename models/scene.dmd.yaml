@@ -1,7 +1,11 @@
 # Drake model directives: the UR5e (with its suction cup, part of ur5e.urdf) welded to
-# the world. The world is ROS's base_link: X_W_base = Rz(pi).
-# The apple pendulum is added at run time (drake_duallqr.models.add_apple_pendulum),
-# because its rest pose comes from the goal.
+# the world. The world is ROS's base_link: X_W_base = Rz(pi) (the same matrix as
+# drake_duallqr.ur5e.constants.X_W_BASE, which tests/ur5e/test_plant.py checks).
+# Every plant with the arm is made from this file: drake_duallqr.ur5e.plant.add_ur5e
+# (the arm-only plant of the IK and the kinematics, the grasp scene's plant, the
+# visualizer's), which may set the weld's X_PC (the base pose) from its caller. The apple
+# pendulum is added in code (drake_duallqr.scenes.grasp), because its rest pose moves
+# per run (a Context parameter).
 # Load with: ProcessModelDirectives(LoadModelDirectives(model_path("scene.dmd.yaml")),
 # plant, parser) after registering the package (see drake_duallqr.models).
 directives:

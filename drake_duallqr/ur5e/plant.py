@@ -1,5 +1,7 @@
 """The UR5e in Drake: the arm and its suction cup (``ur5e.urdf``) added to a
-MultibodyPlant, welded at the base pose, and the frames and poses read from it.
+MultibodyPlant and welded at the base pose by Drake's model directives
+(``models/scene.dmd.yaml``, through ``ProcessModelDirectives``), and the frames and poses
+read from it.
 
 Frames (see :mod:`drake_duallqr` for the notation)
 --------------------------------------------------
@@ -31,15 +33,18 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.common.schema import Transform
+from pydrake.multibody.parsing import LoadModelDirectives, ProcessModelDirectives
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_duallqr.models import MODELS_PACKAGE, parser_for
+from drake_duallqr.models import model_path, parser_for
 from drake_duallqr.poses import compose_pose, from_rigid_transform
 from drake_duallqr.protocol import START_Q
-from drake_duallqr.ur5e.constants import REFLECTED_INERTIA, UR5E_JOINT_NAMES, X_W_BASE
+from drake_duallqr.ur5e.constants import REFLECTED_INERTIA, UR5E_JOINT_NAMES
 
 __all__ = [
+    "DIRECTIVES",
+    "ur5e_directives",
     "add_ur5e",
     "set_reflected_inertia",
     "arm_plant",
@@ -49,16 +54,32 @@ __all__ = [
 ]
 
 
-def add_ur5e(plant, parser=None):
-    """Add the UR5e + suction cup (``ur5e.urdf``) to ``plant``; weld ``base`` at
-    :data:`~drake_duallqr.ur5e.constants.X_W_BASE`.
+#: The directives file of the robot: ``ur5e.urdf`` added as ``ur5e``, its ``base`` welded to the world.
+DIRECTIVES = "scene.dmd.yaml"
+
+
+def ur5e_directives(X_W_base=None):
+    """The robot's ModelDirectives (:data:`DIRECTIVES`); ``X_W_base`` (a RigidTransform),
+    if given, replaces the base weld's ``X_PC`` (the file's is
+    :data:`~drake_duallqr.ur5e.constants.X_W_BASE`, Rz(pi))."""
+    directives = LoadModelDirectives(model_path(DIRECTIVES))
+    if X_W_base is not None:
+        (weld,) = [
+            d.add_weld for d in directives.directives if d.add_weld is not None and d.add_weld.child == "ur5e::base"
+        ]
+        weld.X_PC = Transform(X_W_base)
+    return directives
+
+
+def add_ur5e(plant, parser=None, X_W_base=None):
+    """Add the UR5e + suction cup (``ur5e.urdf``) to ``plant`` and weld ``base`` to the
+    world, by :func:`ur5e_directives` (at ``X_W_base``, default
+    :data:`~drake_duallqr.ur5e.constants.X_W_BASE`).
 
     Returns the ModelInstanceIndex (model name ``ur5e``). The plant is not finalised.
     """
-    parser = parser_for(plant, parser)
-    (instance,) = parser.AddModels(url=f"package://{MODELS_PACKAGE}/ur5e.urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance), RigidTransform(X_W_BASE))
-    return instance
+    ProcessModelDirectives(ur5e_directives(X_W_base), plant, parser_for(plant, parser))
+    return plant.GetModelInstanceByName("ur5e")
 
 
 def set_reflected_inertia(plant, instance, inertia=REFLECTED_INERTIA) -> None:
@@ -82,7 +103,7 @@ def tool_frame(plant, model_instance=None):
 
 def arm_plant(reflected_inertia: bool = False):
     """The finalised arm-only MultibodyPlant (time step 0, no SceneGraph): ``ur5e.urdf``
-    welded at :data:`~drake_duallqr.ur5e.constants.X_W_BASE`, with
+    welded at :data:`~drake_duallqr.ur5e.constants.X_W_BASE` (:func:`add_ur5e`'s directives), with
     :data:`~drake_duallqr.ur5e.constants.REFLECTED_INERTIA` on the actuators if
     ``reflected_inertia`` (the grasp scene's servo design). Built once per process for
     each value and shared (module docstring): give it to systems and solvers, never to a

@@ -13,7 +13,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 
 from drake_duallqr import models as M
-from drake_duallqr.poses import from_rigid_transform, relative_pose, to_rigid_transform
+from drake_duallqr.poses import relative_pose, to_rigid_transform
 from drake_duallqr.protocol import CENTRAL_GOAL, GOALS, START_Q
 from drake_duallqr.ur5e.constants import (
     CUP_LENGTH,
@@ -26,7 +26,15 @@ from drake_duallqr.ur5e.constants import (
     X_W_BASE,
 )
 from drake_duallqr.ur5e.kinematics import forward_kinematics
-from drake_duallqr.ur5e.plant import arm_plant, goal_world_pose, start_tool_pose, tool_frame
+from drake_duallqr.ur5e.plant import (
+    DIRECTIVES,
+    add_ur5e,
+    arm_plant,
+    goal_world_pose,
+    start_tool_pose,
+    tool_frame,
+    ur5e_directives,
+)
 
 
 def _rotation_angle(R_a, R_b):
@@ -112,16 +120,38 @@ def test_goal_world_pose_is_exact_composition():
     np.testing.assert_allclose(relative_pose(start_tool_pose(), x_WT), CENTRAL_GOAL, atol=1e-12)
 
 
-def test_scene_directives_match_loader():
+def test_the_arm_comes_from_the_model_directives_file():
+    """models/scene.dmd.yaml adds ur5e.urdf from the project's own package (offline) and
+    welds its base at X_W_BASE; a plant made from the file alone is the arm plant, to the bit."""
+    add, weld = (d.add_model or d.add_weld for d in LoadModelDirectives(M.model_path(DIRECTIVES)).directives)
+    assert (add.name, add.file) == ("ur5e", f"package://{M.MODELS_PACKAGE}/ur5e.urdf")
+    assert (weld.parent, weld.child) == ("world", "ur5e::base")
+    np.testing.assert_array_equal(weld.X_PC.GetDeterministicValue().GetAsMatrix4(), X_W_BASE)
     plant = MultibodyPlant(0.0)
     parser = Parser(plant)
     M.register_models_package(parser)
-    ProcessModelDirectives(LoadModelDirectives(M.model_path("scene.dmd.yaml")), plant, parser)
+    ProcessModelDirectives(LoadModelDirectives(M.model_path(DIRECTIVES)), plant, parser)
     plant.Finalize()
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, START_Q)
-    x = from_rigid_transform(tool_frame(plant).CalcPoseInWorld(context))
-    np.testing.assert_allclose(x, start_tool_pose(), atol=1e-12)
+    rng = np.random.default_rng(0)
+    for q in [START_Q, *rng.uniform(-3.0, 3.0, (5, 6))]:
+        poses = []
+        for p in (plant, arm_plant()):
+            context = p.CreateDefaultContext()
+            p.SetPositions(context, q)
+            poses.append(tool_frame(p).CalcPoseInWorld(context).GetAsMatrix4())
+        np.testing.assert_array_equal(*poses)
+
+
+def test_a_caller_sets_the_base_weld_of_the_directives():
+    X_W_base = RigidTransform(RollPitchYaw(0.0, 0.0, 0.5), [0.1, -0.2, 0.3])
+    plant = MultibodyPlant(0.0)
+    instance = add_ur5e(plant, X_W_base=X_W_base)
+    plant.Finalize()
+    X = plant.GetFrameByName("base", instance).CalcPoseInWorld(plant.CreateDefaultContext())
+    np.testing.assert_allclose(X.GetAsMatrix4(), X_W_base.GetAsMatrix4(), atol=1e-15)
+    # the file is unchanged: the next arm is at X_W_BASE again
+    weld = ur5e_directives().directives[1].add_weld
+    np.testing.assert_array_equal(weld.X_PC.GetDeterministicValue().GetAsMatrix4(), X_W_BASE)
 
 
 # -------------------------------------------------------------- reachability
