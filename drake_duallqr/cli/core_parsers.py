@@ -200,6 +200,8 @@ def add_core_parsers(sub, common) -> None:
             duallqr simulate --preset grasp --no-replay --json
             # any scenario field, as YAML over the preset
             duallqr simulate --scenario-text '{control_rate_hz: 12, arm: !KinematicArm {ik_rate_hz: 12}}' --no-replay
+            # Drake's own structs: the grasp plant's contact (plant_config), the Simulator's (simulator_config)
+            duallqr simulate --preset grasp --scenario-text '{plant_config: {penetration_allowance: 0.002}}' --no-replay
             # your own model
             duallqr simulate --model model.npz
         """,
