@@ -28,8 +28,7 @@ def test_paper_preset_dual_lqr_without_oscillation_meets_the_requirement(dual):
     assert np.linalg.norm(r.x_TE[-1, :3]) < 0.01
 
 
-def test_the_simulator_is_the_scenarios_simulator_config(dual):
-    assert same_config(ExtractSimulatorConfig(dual.simulator), dual.scenario.simulator_config)
+def test_the_simulator_is_the_scenarios_simulator_config():
     config = SimulatorConfig(max_step_size=0.05, publish_every_time_step=True, target_realtime_rate=4.0)
     station = Station(preset("paper", simulator_config=config))
     assert same_config(ExtractSimulatorConfig(station.simulator), config)

@@ -8,7 +8,8 @@
 # alternative of earlier versions: `servoj: null` (the 30 ms first-order servo) and
 # `latency: {delay_s: 0.045}` (`duallqr grasp --latency-model lumped`).
 # Fields left out take the defaults of drake_duallqr.scenario (ServoArm, ServoJ,
-# Pendulum, BellowsCupParameters), whose protocol numbers come from protocol.py; the one
+# Pendulum, BellowsCupParameters, and plant_config: Drake's MultibodyPlantConfig at
+# 1/1200 s, point contact, lagged), whose protocol numbers come from protocol.py; the one
 # number written here is protocol.GRASP_CONTROL_RATE_HZ (tests/test_scenario.py checks it).
 preset: grasp
 control_rate_hz: 120.0

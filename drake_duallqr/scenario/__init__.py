@@ -12,9 +12,8 @@ dataclasses is written in YAML with the variant's tag, e.g.::
     target: !Pendulum {cup: !BellowsCupParameters {lip_tolerance: 0.002}}
     latency: {delay_s: 0.045}   # or null for none (an Optional takes no tag)
     extra_frames: [[0.1, 0.1, -0.1, 0, 0, 0]]
-
-    simulator_config: {max_step_size: 0.01}                # pydrake's SimulatorConfig
-    plant_config: {contact_model: hydroelastic_with_fallback}  # pydrake's MultibodyPlantConfig
+    simulator_config: {max_step_size: 0.01}   # pydrake's SimulatorConfig
+    plant_config: {contact_model: hydroelastic_with_fallback}   # pydrake's MultibodyPlantConfig
 
 Data, nothing that builds a system: as in Drake's ``examples/hardware_sim`` the scenario
 holds pydrake's config structs, ``simulator_config`` and ``plant_config``

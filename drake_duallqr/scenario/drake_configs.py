@@ -45,20 +45,22 @@ def default_plant_config() -> MultibodyPlantConfig:
     )
 
 
+def _one_of(name: str, value: str, known) -> None:
+    names = ", ".join(k or "''" for k in known)
+    _check(value in known, f"unknown {name} '{value}' (expected one of {names})")
+
+
+def _non_negative(name: str, value: float, note: str = "") -> None:
+    _check(math.isfinite(value) and value >= 0.0, f"{name} must be >= 0{note}, got {value}")
+
+
 def check_simulator_config(c) -> None:
     """Refuse, in one line, a SimulatorConfig the stations cannot run."""
     _check(isinstance(c, SimulatorConfig), f"simulator_config must be a SimulatorConfig, got {c!r}")
-    schemes = GetIntegrationSchemes()
-    _check(
-        c.integration_scheme in schemes,
-        f"unknown simulator_config.integration_scheme '{c.integration_scheme}' (expected one of {', '.join(schemes)})",
-    )
+    _one_of("simulator_config.integration_scheme", c.integration_scheme, GetIntegrationSchemes())
     _positive("simulator_config.max_step_size", c.max_step_size)
     _positive("simulator_config.accuracy", c.accuracy)
-    _check(
-        math.isfinite(c.target_realtime_rate) and c.target_realtime_rate >= 0.0,
-        f"simulator_config.target_realtime_rate must be >= 0 (0: as fast as possible), got {c.target_realtime_rate}",
-    )
+    _non_negative("simulator_config.target_realtime_rate", c.target_realtime_rate, " (0: as fast as possible)")
     _check(
         c.start_time == 0.0, f"simulator_config.start_time must be 0 (every run starts at t = 0), got {c.start_time}"
     )
@@ -72,22 +74,16 @@ def check_plant_config(c) -> None:
         math.isfinite(c.time_step) and c.time_step >= MIN_PLANT_TIME_STEP_S,
         f"plant_config.time_step must be at least {MIN_PLANT_TIME_STEP_S:g} s (a discrete plant; limits), got {c.time_step:g}",
     )
-    for name, known in (
-        ("contact_model", CONTACT_MODELS),
-        ("discrete_contact_approximation", DISCRETE_CONTACT_APPROXIMATIONS),
-        ("contact_surface_representation", CONTACT_SURFACE_REPRESENTATIONS),
-    ):
-        value = getattr(c, name)
-        _check(
-            value in known,
-            f"unknown plant_config.{name} '{value}' (expected one of {', '.join(repr(k) if not k else k for k in known)})",
-        )
+    _one_of("plant_config.contact_model", c.contact_model, CONTACT_MODELS)
+    _one_of(
+        "plant_config.discrete_contact_approximation", c.discrete_contact_approximation, DISCRETE_CONTACT_APPROXIMATIONS
+    )
+    _one_of(
+        "plant_config.contact_surface_representation", c.contact_surface_representation, CONTACT_SURFACE_REPRESENTATIONS
+    )
     _positive("plant_config.penetration_allowance", c.penetration_allowance)
     _positive("plant_config.stiction_tolerance", c.stiction_tolerance)
-    _check(
-        math.isfinite(c.sap_near_rigid_threshold) and c.sap_near_rigid_threshold >= 0.0,
-        f"plant_config.sap_near_rigid_threshold must be >= 0, got {c.sap_near_rigid_threshold}",
-    )
+    _non_negative("plant_config.sap_near_rigid_threshold", c.sap_near_rigid_threshold)
 
 
 def plant_steps_per_control(time_step: float, control_rate_hz: float) -> int:

@@ -13,8 +13,8 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
   time step must divide the control period (every control instant is a plant step).
   Holds the arm + cup (:func:`~drake_duallqr.ur5e.plant.add_ur5e`: added and welded by
   the model directives ``models/scene.dmd.yaml``) and the apple pendulum (``apple_pendulum.sdf``).
-* **Contact** (the default ``plant_config``): point contact with the SAP-based ``lagged`` approximation (Drake's default
-  discrete solver; TAMSI is deprecated in 1.51). Point contact because the cup's
+* **Contact** (the default ``plant_config``): point contact with the SAP-based
+  ``lagged`` approximation (Drake's default discrete solver; TAMSI is deprecated in 1.51). Point contact because the cup's
   compliance is a mechanism (the bellows' joints, see :mod:`drake_duallqr.cup.bellows`)
   and the seal is decided from the lip's pose; plant contact pushes the apple (sphere)
   against the lip's spheres and cylinders robustly and cheaply.
@@ -121,8 +121,8 @@ class GraspScene(Scene):
     ----------
     scenario : :class:`~drake_duallqr.scenario.Scenario` with ``arm: ServoArm`` (its
         ``ik_rate_hz``, ``lag_s``, ``servo`` and ``servoj``), ``control_rate_hz`` and
-        ``plant_config`` (the plant, its time step a divisor of the control period). ``target: Pendulum`` swings the apple and sets the pivot
-        and the cup; ``target: Sinusoid`` parks the pendulum out of reach and makes
+        ``plant_config`` (the plant, its time step a divisor of the control period).
+        ``target: Pendulum`` swings the apple and sets the pivot and the cup; ``target: Sinusoid`` parks the pendulum out of reach and makes
         ``x_WT`` the paper's sinusoid (the ablations' dynamic arm).
     """
 

@@ -161,7 +161,7 @@ def test_workers_beyond_the_cores_are_clamped_with_a_note(tmp_path, cli_main, mo
             r"plant_config\.time_step must be at least 1e-05 s \(a discrete plant; limits\), got 1e-09",
         ),
     ],
-    ids=["log_rate", "control_rate", "latency_period", "ik_rate", "plant_steps"],
+    ids=["log_rate", "control_rate", "latency_period", "ik_rate", "plant_time_step"],
 )
 def test_a_scenario_size_beyond_its_bound_is_refused(tmp_path, cli_main, yaml_text, message):
     """Before: log_rate_hz 1e7 and period_s 1e-9 ran for ever (the simulation's steps)."""
