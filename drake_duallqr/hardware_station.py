@@ -220,6 +220,9 @@ class HardwareStation(Station):
     settings : :class:`~drake_duallqr.systems.ur5e_rtde_driver.DriverSettings`.
     clock : the pacing clock (``WallClock`` on hardware; the simulated robot's clock).
     info : what to report about the set-up (robot, apple).
+
+    A robot starts where its arm is and reports its tool in its own ``base_link``, so a
+    scenario's ``start_q`` and ``base_pose`` (a simulated cell's) are refused here.
     """
 
     def __init__(
@@ -233,6 +236,11 @@ class HardwareStation(Station):
         first_pose_timeout: float = 2.0,
         info: dict | None = None,
     ):
+        for name in ("start_q", "base_pose"):
+            if getattr(scenario, name) is not None:
+                raise ValueError(
+                    f"{name} is for simulation: a robot starts where its arm is, in its own base_link (set {name}: null)"
+                )
         if clock is None:
             from drake_duallqr.drivers.clocks import WallClock
 

@@ -48,6 +48,7 @@ __all__ = [
     "Station",
     "check_station",
     "check_reachable",
+    "start_frame",
     "run_oscillation",
     "run_phase",
     "run_key",
@@ -106,23 +107,52 @@ def run_oscillation(scenario: Scenario, run: Run, x_WS) -> dict:
     )
 
 
+def start_frame(scenario: Scenario) -> np.ndarray:
+    """``x_WS`` (6,): the tool pose at the scenario's start joints (``start_q``, default
+    the paper's) with the base where ``base_pose`` puts it; refuses, with the reason, a
+    start whose tool is below the floor (z < 0 in the world, the floor the replays draw)."""
+    x_WS = start_tool_pose(scenario.start_q, scenario.base_pose)
+    if x_WS[2] < 0.0:
+        where = "start_q " + _numbers(scenario.start_joints())
+        if scenario.base_pose is not None:
+            where += " with base_pose " + _numbers(scenario.base_pose)
+        raise ValueError(f"{where} puts the tool below the floor: z = {x_WS[2]:.3f} m in the world (must be >= 0)")
+    return x_WS
+
+
+def _numbers(values) -> str:
+    return "[" + ", ".join(f"{float(v):.4g}" for v in values) + "]"
+
+
 def check_reachable(scenario: Scenario, run: Run, x_WS=None) -> None:
     """Refuse, with the reason, a run whose target leaves the UR5e's reach, before any
     Station is built: the rest pose and eight poses over the first (largest) oscillation
-    period. ``x_WS``: the start tool pose (default the paper's start configuration's)."""
-    osc = run_oscillation(scenario, run, start_tool_pose() if x_WS is None else x_WS)
+    period, solved from the scenario's start joints with its base pose. ``x_WS``: the
+    start tool pose (default :func:`start_frame`, which also refuses a start below the floor)."""
+    osc = run_oscillation(scenario, run, start_frame(scenario) if x_WS is None else x_WS)
     period = 2.0 * math.pi / osc["frequency"] if osc["frequency"] > 0 else 0.0
     t = np.linspace(0.0, period, 8, endpoint=False)
     poses = np.vstack([osc["x_WT_default"], oscillating_pose(t, **osc)])
     labels = ["the goal"] + [f"the oscillating target at t = {ti:.2f} s" for ti in t]
-    reach.check_reachable(poses, labels)
+    try:
+        reach.check_reachable(poses, labels, scenario.start_q, scenario.base_pose)
+    except ValueError as exc:
+        cell = [
+            f"{n} {_numbers(v)}"
+            for n, v in (("start_q", scenario.start_q), ("base_pose", scenario.base_pose))
+            if v is not None
+        ]
+        if not cell:
+            raise
+        raise ValueError(f"{exc}, from {' with '.join(cell)}") from None
 
 
 class Station:
     """The Diagram for one :class:`Scenario`, built once; :meth:`run` resets and runs it.
 
     ``x_WS``: the start frame S in the world (6,), default the tool pose at the start
-    joints (the paper's). The arm starts at the start joints either way and the goals
+    joints (the scenario's ``start_q``, default the paper's; with its ``base_pose``:
+    :func:`start_frame`). The arm starts at the start joints either way and the goals
     are poses in S, so another ``x_WS`` is a start frame the tool does not start at (e.g.
     a rotated one, for tests of the frames)."""
 
@@ -134,7 +164,7 @@ class Station:
         # What the runs really use: the run-time conventions, the model's training ones.
         self.conventions = s.conventions.effective(m)
         self.duration, self.n_control = check_station(s, m)
-        self.x_WS = start_tool_pose() if x_WS is None else np.array(x_WS, dtype=float)
+        self.x_WS = start_frame(s) if x_WS is None else np.array(x_WS, dtype=float)
         if self.x_WS.shape != (6,) or not np.all(np.isfinite(self.x_WS)):
             raise ValueError(f"x_WS must be 6 finite numbers x,y,z,roll,pitch,yaw, got {x_WS!r}")
         self._build(meshcat)
@@ -181,6 +211,8 @@ class Station:
                 x_WT,
                 rod=pendulum is not None,
                 target_depth_m=pendulum.target_depth_m if pendulum is not None else 0.0,
+                base_pose=s.base_pose,
+                q0=s.start_joints(),
             )
         self.diagram = b.Build()
         self.diagram.set_name(f"{self.NAME}_{s.preset}_{s.controller}")

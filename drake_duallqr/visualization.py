@@ -88,6 +88,8 @@ def add_scene_visualizer(
     publish_period: float = 1.0 / 30.0,
     rod: bool = False,
     target_depth_m: float = 0.0,
+    base_pose=None,
+    q0=None,
 ):
     """Add a geometry-only scene (arm + free apple + floor) driven by ``q`` and ``x_WT``.
 
@@ -104,7 +106,7 @@ def add_scene_visualizer(
     scene_graph = builder.AddNamedSystem("visual_scene_graph", SceneGraph())
     plant = MultibodyPlant(0.0)
     plant.RegisterAsSourceForSceneGraph(scene_graph)
-    add_ur5e(plant)
+    add_ur5e(plant, base_pose=base_pose)
     apple = M.add_free_apple(plant)
     _add_floor(plant)
     if rod:
@@ -134,7 +136,7 @@ def add_scene_visualizer(
     builder.Connect(positions.get_output_port(), to_pose.get_input_port())
     builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
     # Frame the arm at the start and the apple on the central goal (a run can refine it).
-    frame_camera(meshcat, plant, x_WT=goal_world_pose(CENTRAL_GOAL)[None])
+    frame_camera(meshcat, plant, q0, x_WT=goal_world_pose(CENTRAL_GOAL, q0, base_pose)[None])
     params = MeshcatVisualizerParams()
     params.publish_period = publish_period
     params.role = Role.kIllustration
@@ -191,7 +193,9 @@ def show_run(meshcat: Meshcat, result, frame: bool = True) -> None:
         depth = getattr(target, "target_depth_m", None)  # a Pendulum's
         known = result.x_WT[np.all(np.isfinite(result.x_WT), axis=1)]
         pivot = pivot_positions(known, depth) if depth is not None and len(known) else None
-        frame_camera(meshcat, x_WE=result.x_WE, x_WT=result.x_WT, p_W=pivot)
+        s = result.scenario
+        plant = arm_plant(base_pose=s.base_pose)
+        frame_camera(meshcat, plant, s.start_joints(), x_WE=result.x_WE, x_WT=result.x_WT, p_W=pivot)
 
 
 def frame_camera(meshcat: Meshcat, plant=None, q=None, x_WE=None, x_WT=None, margin: float = 1.15, p_W=None) -> tuple:
@@ -200,7 +204,7 @@ def frame_camera(meshcat: Meshcat, plant=None, q=None, x_WE=None, x_WT=None, mar
     joints ``q`` ((n, 6); default START_Q), the tool path ``x_WE`` and the apple path
     ``x_WT`` ((n, 6) each, NaN rows ignored) and any other points ``p_W`` ((n, 3)), padded by the apple's radius, fit both
     fields of view of a :data:`ASPECT` window with ``margin``. ``plant``: a finalised plant with the ``ur5e`` model
-    (the scene plant of :func:`add_scene_visualizer`; None: one is made). Returns
+    (the scene plant of :func:`add_scene_visualizer`; None: the arm-only plant at the world's origin). Returns
     ``(camera, target)`` in the world, (3,) each."""
     if plant is None:
         plant = arm_plant()

@@ -297,6 +297,9 @@ def cmd_simulate(args) -> int:
         if bad:
             raise UserError(f"--extra-frame takes six numbers x,y,z,roll,pitch,yaw, got {bad[0]!r}")
         overrides["extra_frames"] = [list(map(float, f)) for f in args.extra_frame]
+    for name in ("start_q", "base_pose"):  # your own cell
+        if getattr(args, name) is not None:
+            overrides[name] = getattr(args, name)
     scenario = Scenario.from_yaml(args.config) if args.config else preset(args.preset)
     if args.scenario_text:
         scenario = scenario.with_yaml(args.scenario_text, "--scenario-text")

@@ -17,6 +17,7 @@ from drake_duallqr.cli.options import (
     _rate,
     _reg,
     _seed,
+    _six_numbers,
 )
 from drake_duallqr.limits import MAX_DEMO_RATE_HZ
 
@@ -202,6 +203,8 @@ def add_core_parsers(sub, common) -> None:
             duallqr simulate --scenario-text '{control_rate_hz: 12, arm: !KinematicArm {ik_rate_hz: 12}}' --no-replay
             # your own model
             duallqr simulate --model model.npz
+            # your own cell: another start configuration, the base 0.2 m along x (docs/own_demonstrations.md)
+            duallqr simulate --start-q=-0.3,-1.8,1.9,-3.2,-2.5,0 --base-pose 0.2,0,0,0,0,0 --no-replay
         """,
     )
     m.add_argument(
@@ -277,6 +280,19 @@ def add_core_parsers(sub, common) -> None:
         action="append",
         metavar="POSE",
         help="a fixed extra task frame x,y,z,roll,pitch,yaw in the start frame, for a model trained with --via-frame (repeatable)",
+    )
+    m.add_argument(
+        "--start-q",
+        type=_six_numbers("Q1,...,Q6 (rad)"),
+        metavar="Q1,Q2,Q3,Q4,Q5,Q6",
+        help="start joint angles, rad, within the joint limits (default the paper's); the start frame is the tool there "
+        "(write --start-q=-0.6,... when the first is negative)",
+    )
+    m.add_argument(
+        "--base-pose",
+        type=_six_numbers("x,y,z,roll,pitch,yaw (m, rad)"),
+        metavar="X,Y,Z,R,P,Y",
+        help="the UR5e's base_link in the world, x,y,z,roll,pitch,yaw in m and rad (default 0,0,0,0,0,0)",
     )
     m.add_argument(
         "--predict", action="store_true", help="compensate the latency with the target predictor (beyond the paper)"

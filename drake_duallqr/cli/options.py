@@ -43,6 +43,21 @@ def _goal_arg(s):
     return s
 
 
+def _six_numbers(what: str):
+    """Six comma-separated finite numbers ``what`` (e.g. ``x,y,z,roll,pitch,yaw``) -> a list."""
+
+    def parse(s):
+        try:
+            v = [float(x) for x in s.split(",")]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected six numbers {what}, got {s!r}") from None
+        if len(v) != 6 or not all(math.isfinite(x) for x in v):
+            raise argparse.ArgumentTypeError(f"expected six finite numbers {what}, got {s!r}")
+        return v
+
+    return parse
+
+
 def _amplitude_arg(s):
     if s in ("none", "low", "medium", "high"):
         return s

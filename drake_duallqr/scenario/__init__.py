@@ -12,6 +12,8 @@ dataclasses is written in YAML with the variant's tag, e.g.::
     target: !Pendulum {cup: !BellowsCupParameters {lip_tolerance: 0.002}}
     latency: {delay_s: 0.045}   # or null for none (an Optional takes no tag)
     extra_frames: [[0.1, 0.1, -0.1, 0, 0, 0]]
+    start_q: [-0.6324, -1.7991, 1.8902, -3.2281, -2.5102, 0.0066]   # null: the paper's
+    base_pose: [0.2, 0, 0, 0, 0, 0]   # base_link in the world; null: at its origin
 
 Pure dataclasses: nothing here builds a system; pydrake's YAML loader is imported only
 inside :meth:`Scenario.from_yaml` / :meth:`Scenario.to_yaml`. The variants live in
@@ -31,6 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
+
 from drake_duallqr.conventions import Conventions, as_conventions
 from drake_duallqr.limits import (
     MAX_CONTROL_RATE_HZ,
@@ -40,7 +44,7 @@ from drake_duallqr.limits import (
     MAX_PLANT_STEPS_PER_CONTROL,
     MIN_LATENCY_PERIOD_S,
 )
-from drake_duallqr.protocol import CONTROL_RATE_HZ, CONTROLLERS, LOG_RATE_HZ
+from drake_duallqr.protocol import CONTROL_RATE_HZ, CONTROLLERS, LOG_RATE_HZ, START_Q
 from drake_duallqr.scenario.run import Run, goal_pose, resolve_amplitude
 from drake_duallqr.scenario.variants import (
     HOLDS,
@@ -109,6 +113,16 @@ class Scenario:
     extra_frames: list[list[float]] = field(default_factory=list)
     # Where the authors' code departs from the paper's equations, one switch each.
     conventions: Conventions = field(default_factory=Conventions)
+    # Your own cell: the six start joint angles (rad; None: the paper's START_Q) and the
+    # pose x, y, z, roll, pitch, yaw (m, rad) of the UR5e's base_link in the world (None:
+    # at the world's origin, the world is base_link). The start frame S is the tool pose
+    # there, so goals given in S move with them.
+    start_q: list[float] | None = None
+    base_pose: list[float] | None = None
+
+    def start_joints(self):
+        """The start joint angles (6,) as an array: :attr:`start_q`, or the paper's START_Q."""
+        return START_Q if self.start_q is None else np.array(self.start_q, dtype=float)
 
     def validate(self) -> "Scenario":
         """Check every field; ValueError with one line naming the value. Returns self."""
@@ -180,7 +194,26 @@ class Scenario:
                 len(f) == 6 and all(isinstance(v, (int, float)) and math.isfinite(v) for v in f),
                 f"each extra frame must be 6 finite numbers x,y,z,roll,pitch,yaw in the start frame, got {f}",
             )
+        self._validate_cell()
         return self
+
+    def _validate_cell(self) -> None:
+        from drake_duallqr.ur5e.constants import UR5E_POSITION_LIMIT  # (numbers only, like protocol)
+
+        if self.start_q is not None:
+            q = self.start_q
+            _check(
+                _six_finite(q),
+                f"start_q must be 6 finite joint angles in rad (or null for the paper's), got {q!r}",
+            )
+            _check(
+                all(abs(v) <= UR5E_POSITION_LIMIT for v in q),
+                f"start_q must be within the UR5e's joint limits +-{UR5E_POSITION_LIMIT:.4f} rad, got {q!r}",
+            )
+        _check(
+            self.base_pose is None or _six_finite(self.base_pose),
+            f"base_pose must be 6 finite numbers x,y,z,roll,pitch,yaw (m, rad) or null, got {self.base_pose!r}",
+        )
 
     def _validate_arm(self) -> None:
         a = self.arm
@@ -266,6 +299,10 @@ class Scenario:
             overrides["conventions"] = as_conventions(overrides["conventions"], self.conventions)
         if "extra_frames" in overrides:
             overrides["extra_frames"] = [[float(v) for v in f] for f in overrides["extra_frames"]]
+        for name in ("start_q", "base_pose"):  # a list of floats, or None for the default
+            if overrides.get(name) is not None:
+                _check(_six_finite(overrides[name]), f"{name} must be 6 finite numbers, got {overrides[name]!r}")
+                overrides[name] = [float(v) for v in overrides[name]]
         s = dataclasses.replace(copy.deepcopy(self), **overrides)
         if "latency_s" in flat:
             d = float(flat["latency_s"])
@@ -335,6 +372,15 @@ class Scenario:
 
 
 _CUPS = {"bellows": BellowsCupParameters, "rigid": CupParameters}
+
+
+def _six_finite(values) -> bool:
+    """Six finite real numbers (a list or tuple; not a bool)."""
+    return (
+        isinstance(values, (list, tuple))
+        and len(values) == 6
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
+    )
 
 
 def _divides(period: float, delay: float) -> bool:

@@ -40,7 +40,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
   desired positions from the IK, desired velocities ZERO, so the PD is a position servo
   whose ramp lag is exactly ``Kd / Kp = ServoArm.lag_s = 0.03 s``; a 2 cm step of the
   desired tool pose reaches 63 % in 38-39 ms. Gains per joint, critically damped on the
-  mass-matrix diagonal at START_Q: ``Kp = I wn^2``, ``Kd = 2 I wn``. Torques saturate at
+  mass-matrix diagonal at the start joints (``Scenario.start_q``, default START_Q): ``Kp = I wn^2``, ``Kd = 2 I wn``. Torques saturate at
   the joints' effort limits (150 / 28 N m). Two implementations (``ServoArm.servo``):
 
   - ``"explicit"`` (default): ``u = Kp (q_d - q) + Kd (v_d - v)`` as a stateless C++
@@ -72,7 +72,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
 Cost: see docs/performance.md (``benchmarks/bench_runs.py``).
 
 ``diagram`` exports ``X_WE_desired`` (input, RigidTransform), ``q`` (6), ``x_WE`` (6),
-``x_WT`` (6), ``pressure`` (1, bar), ``grasped`` (1, 0/1). Attributes: ``monitor``; ``plant``, ``scene_graph``, ``ik_plant``, ``ik``, ``servoj`` (the filter or None), ``cup``,
+``x_WT`` (6), ``pressure`` (1, bar), ``grasped`` (1, 0/1). Attributes: ``monitor``; ``plant``, ``scene_graph``, ``ik_plant``, ``ik``, ``q0`` (the start joints), ``servoj`` (the filter or None), ``cup``,
 ``bellows`` (or None), ``grasp_clock``, ``time_step``, ``kp``, ``kd`` (6 each).
 """
 
@@ -92,7 +92,6 @@ from drake_duallqr.cup.bellows_cup import BellowsCup
 from drake_duallqr.cup.params import BellowsCupParams, SuctionCupParams
 from drake_duallqr.cup.suction_cup import add_suction_cup
 from drake_duallqr.poses import to_rigid_transform
-from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import BellowsCupParameters, Pendulum, Run, Scenario, ServoArm
 from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.ur5e import add_ur5e_ik, arm_pd_gains
@@ -136,16 +135,17 @@ class GraspScene(Scene):
 
         builder = DiagramBuilder()
         # The shared arm-only plant (with the rotor inertia): differential IK and the PD design.
-        self.ik_plant = ik_plant = arm_plant(reflected_inertia=True)
+        self.ik_plant = ik_plant = arm_plant(reflected_inertia=True, base_pose=scenario.base_pose)
+        self.q0 = scenario.start_joints()
         self.kp, self.kd = arm_pd_gains(
-            ik_plant, servo_arm.servoj.tracking_lag_s if servo_arm.servoj else servo_arm.lag_s
+            ik_plant, servo_arm.servoj.tracking_lag_s if servo_arm.servoj else servo_arm.lag_s, self.q0
         )
 
         config = MultibodyPlantConfig(time_step=h, contact_model="point", discrete_contact_approximation="lagged")
         plant, scene_graph = AddMultibodyPlant(config, builder)
         plant.set_name("plant")
         self.plant, self.scene_graph = plant, scene_graph
-        arm = add_ur5e(plant)
+        arm = add_ur5e(plant, base_pose=scenario.base_pose)
         set_reflected_inertia(plant, arm)
         parser = Parser(plant)
         M.register_models_package(parser)
@@ -187,6 +187,8 @@ class GraspScene(Scene):
             servo_arm.ik_rate_hz,
             scenario.conventions.ik,
             scenario.compute_delay_s,
+            q_nominal=self.q0,
+            base_pose=scenario.base_pose,
         )
         self.servoj = self._add_joint_servo(builder, servo_arm)
 
@@ -285,7 +287,7 @@ class GraspScene(Scene):
 
     def reset(self, root_context, run: Run, oscillation: dict) -> None:
         """Apple at rest pose ``oscillation["x_WT_default"]``, released at rest from
-        ``run.release_angle`` (rad); arm and IK at START_Q at rest; cup ambient, not
+        ``run.release_angle`` (rad); arm and IK at the start joints ``q0`` at rest; cup ambient, not
         grasped. The oscillation's axis and amplitude are ignored: the pendulum is the
         oscillation."""
         angle = float(run.release_angle)
@@ -301,7 +303,7 @@ class GraspScene(Scene):
                 root_context, to_rigid_transform(oscillation["x_WT_default"]) @ RigidTransform([0.0, self._depth, 0.0])
             )
         pc = self.plant.GetMyMutableContextFromRoot(root_context)
-        self.plant.SetPositions(pc, self._arm, START_Q)
+        self.plant.SetPositions(pc, self._arm, self.q0)
         self.plant.SetVelocities(pc, self._arm, np.zeros(6))
         # A swing of amplitude `angle` caught at `release_phase`: theta = A cos(phase),
         # theta_dot = -A w sin(phase) with the small-angle pendulum frequency w.
@@ -324,9 +326,9 @@ class GraspScene(Scene):
         if self.bellows is not None:
             self.plant.SetPositions(pc, self.bellows.instance, np.zeros(3))
             self.plant.SetVelocities(pc, self.bellows.instance, np.zeros(3))
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), START_Q)
+        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), self.q0)
         if self.servoj is not None:  # the look-ahead starts from where the arm is
-            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.concatenate([START_Q, START_Q]))
+            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.concatenate([self.q0, self.q0]))
         cup_context = self.cup.GetMyMutableContextFromRoot(root_context)
         if self.bellows is None:
             self.cup.set_state(cup_context, pressure=self.cup.params.ambient_bar, grasped=False, X_EH=RigidTransform())

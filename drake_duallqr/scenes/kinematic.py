@@ -3,7 +3,6 @@ sinusoidal :class:`~drake_duallqr.systems.oscillating_apple.OscillatingApple`.""
 
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import KinematicArm, Run, Scenario, Sinusoid
 from drake_duallqr.scenes import Scene
 from drake_duallqr.scenes.ur5e import add_ur5e_ik
@@ -19,7 +18,8 @@ class KinematicScene(Scene):
 
     ``diagram`` exports ``X_WE_desired`` (input, RigidTransform), ``q`` (6), ``x_WE`` (6),
     ``x_WT`` (6, the true target pose); no suction cup (``pressure``, ``grasped`` None) and
-    no monitor. Also ``plant`` (the shared arm-only plant, ``ur5e.plant.arm_plant()``),
+    no monitor. Also ``plant`` (the shared arm-only plant at the scenario's base pose,
+    ``ur5e.plant.arm_plant(base_pose=...)``), ``q0`` (the start joints),
     ``ik`` (differential IK, or the authors' position-level IK: ``Scenario.conventions.ik``),
     ``apple``.
     """
@@ -30,11 +30,19 @@ class KinematicScene(Scene):
                 f"KinematicScene takes arm: !KinematicArm and target: !Sinusoid, got {type(scenario.arm).__name__} and {type(scenario.target).__name__}"
             )
         builder = DiagramBuilder()
-        self.plant = plant = arm_plant()
+        self.plant = plant = arm_plant(base_pose=scenario.base_pose)
+        self.q0 = scenario.start_joints()
         tool = tool_frame(plant)
         # The IK steps when the commands arrive: a compute delay later than the control instants.
         self.ik = add_ur5e_ik(
-            builder, plant, tool, scenario.arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s
+            builder,
+            plant,
+            tool,
+            scenario.arm.ik_rate_hz,
+            scenario.conventions.ik,
+            scenario.compute_delay_s,
+            q_nominal=self.q0,
+            base_pose=scenario.base_pose,
         )
         fk = builder.AddNamedSystem("tool_pose", ToolPose(plant, tool))
         builder.Connect(self.ik.get_output_port(), fk.get_input_port())
@@ -46,6 +54,6 @@ class KinematicScene(Scene):
         self._export(builder, "station")
 
     def reset(self, root_context, run: Run, oscillation: dict) -> None:
-        """Arm at START_Q, target oscillation from the run."""
+        """Arm at the start joints ``q0``, target oscillation from the run."""
         self.apple.set_oscillation(self.apple.GetMyMutableContextFromRoot(root_context), **oscillation)
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), START_Q)
+        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), self.q0)

@@ -19,17 +19,19 @@ __all__ = ["add_ur5e_diff_ik", "add_ur5e_ik", "IK_MODES", "arm_pd_gains"]
 IK_MODES = ("differential", "position")
 
 
-def add_ur5e_diff_ik(builder, plant, frame, rate_hz: float, name: str = "diff_ik", offset_s: float = 0.0):
+def add_ur5e_diff_ik(
+    builder, plant, frame, rate_hz: float, name: str = "diff_ik", offset_s: float = 0.0, q_nominal=START_Q
+):
     """Add differential IK of ``frame`` on the finalised arm-only ``plant`` at ``rate_hz``
     (stepping at ``offset_s + m / rate_hz``), with the UR5e's position and velocity limits
-    and START_Q as the nominal posture: Drake's DifferentialInverseKinematicsIntegrator
+    and ``q_nominal`` (the start joints, default START_Q) as the nominal posture: Drake's DifferentialInverseKinematicsIntegrator
     when the grid starts at 0 (its C++ update saves ~70 us a step), else
     :class:`~drake_duallqr.systems.diff_ik.DifferentialIk`, the same step on the offset
     grid (bit for bit: tests/systems/test_diff_ik.py).
 
     Input ``X_AE_desired`` (RigidTransform); output the joint positions (6)."""
     params = DifferentialInverseKinematicsParameters(plant.num_positions(), plant.num_velocities())
-    params.set_nominal_joint_position(START_Q)
+    params.set_nominal_joint_position(np.asarray(q_nominal, dtype=float))
     params.set_joint_position_limits((plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()))
     vmax = plant.GetVelocityUpperLimits()
     params.set_joint_velocity_limits((-vmax, vmax))
@@ -40,22 +42,33 @@ def add_ur5e_diff_ik(builder, plant, frame, rate_hz: float, name: str = "diff_ik
     return builder.AddNamedSystem(name, DifferentialIk(plant, frame, 1.0 / rate_hz, params, offset_s))
 
 
-def add_ur5e_ik(builder, plant, frame, rate_hz: float, ik: str = "differential", offset_s: float = 0.0):
-    """The arm's IK by the ``ik`` convention: :func:`add_ur5e_diff_ik`, or a
-    :class:`~drake_duallqr.systems.position_ik.PositionIk` (the authors' solve to
-    convergence, applied at once) at the same rate and offset. Both have the input
+def add_ur5e_ik(
+    builder,
+    plant,
+    frame,
+    rate_hz: float,
+    ik: str = "differential",
+    offset_s: float = 0.0,
+    q_nominal=START_Q,
+    base_pose=None,
+):
+    """The arm's IK by the ``ik`` convention: :func:`add_ur5e_diff_ik` (nominal posture
+    ``q_nominal``), or a :class:`~drake_duallqr.systems.position_ik.PositionIk` (the
+    authors' solve to convergence, applied at once; ``base_pose``: ``base_link`` in the
+    world, as ``plant``'s weld) at the same rate and offset. Both have the input
     ``X_AE_desired``, the output joint positions and ``SetPositions(context, q)``."""
     if ik == "differential":
-        return add_ur5e_diff_ik(builder, plant, frame, rate_hz, offset_s=offset_s)
+        return add_ur5e_diff_ik(builder, plant, frame, rate_hz, offset_s=offset_s, q_nominal=q_nominal)
     if ik == "position":
-        return builder.AddNamedSystem("position_ik", PositionIk(1.0 / rate_hz, offset_s))
+        return builder.AddNamedSystem("position_ik", PositionIk(1.0 / rate_hz, offset_s, base_pose=base_pose))
     raise ValueError(f"unknown IK convention {ik!r} (expected {' or '.join(IK_MODES)})")
 
 
-def arm_pd_gains(ik_plant, lag_s: float = ServoArm.lag_s):
+def arm_pd_gains(ik_plant, lag_s: float = ServoArm.lag_s, q=START_Q):
     """Per-joint PD gains ``(Kp (6,), Kd (6,))`` of the arm servo.
 
-    Critically damped on the mass-matrix diagonal ``I_i = M_ii(START_Q)`` (reflected rotor
+    Critically damped on the mass-matrix diagonal ``I_i = M_ii(q)`` at the start joints
+    ``q`` (default START_Q; the base's pose does not change it) (reflected rotor
     inertia included) with ``wn = 2 / lag_s``: ``Kp = I wn^2`` (N m/rad),
     ``Kd = 2 I wn`` (N m s/rad), so ``Kd / Kp = lag_s``. ``ik_plant`` is the finalised
     arm-only plant with the reflected rotor inertia (``ur5e.plant.arm_plant(reflected_inertia=True)``).
@@ -63,7 +76,7 @@ def arm_pd_gains(ik_plant, lag_s: float = ServoArm.lag_s):
     if not (np.isfinite(lag_s) and lag_s > 0.0):
         raise ValueError(f"lag_s must be finite and > 0, got {lag_s}")
     context = ik_plant.CreateDefaultContext()
-    ik_plant.SetPositions(context, START_Q)
+    ik_plant.SetPositions(context, np.asarray(q, dtype=float))
     inertia = np.diag(ik_plant.CalcMassMatrix(context))
     wn = 2.0 / lag_s
     return inertia * wn**2, 2.0 * inertia * wn

@@ -7,6 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from drake_duallqr.poses import pose_to_matrix
 from drake_duallqr.ur5e.ik import solve_ik
 
 __all__ = ["PositionIk"]
@@ -19,6 +20,9 @@ class PositionIk(LeafSystem):
     with the current joints, 30 iterations, 100 searches, tolerance 1e-6 on
     ``E = e'e / 2``, no joint limits, no velocity limit. Like their code, the last
     iterate is applied even when the solve fails (the count is kept in the state).
+    ``base_pose``: the pose vector of the UR5e's ``base_link`` in the world (None: the
+    world is ``base_link``, the frame :func:`~drake_duallqr.ur5e.ik.solve_ik` solves in);
+    the desired pose is taken into ``base_link`` first.
 
     Input ports:
         X_AE_desired (RigidTransform): desired tool pose in the world.
@@ -27,11 +31,12 @@ class PositionIk(LeafSystem):
     State (discrete): ``q``, the joints (6); ``failures``, solves so far that did not converge (1).
     """
 
-    def __init__(self, period_s: float, offset_s: float = 0.0, **solver_options):
+    def __init__(self, period_s: float, offset_s: float = 0.0, base_pose=None, **solver_options):
         super().__init__()
         if not (period_s > 0.0 and 0.0 <= offset_s < float("inf")):
             raise ValueError(f"need period_s > 0 and offset_s >= 0, got {period_s}, {offset_s}")
         self._options = solver_options
+        self._X_B_W = None if base_pose is None else np.linalg.inv(pose_to_matrix(np.asarray(base_pose, dtype=float)))
         self._X = self.DeclareAbstractInputPort("X_AE_desired", AbstractValue.Make(RigidTransform()))
         self._q = self.DeclareDiscreteState(6)
         self._failures = self.DeclareDiscreteState(1)
@@ -64,7 +69,8 @@ class PositionIk(LeafSystem):
 
     def _solve(self, context, discrete_state):
         q = context.get_discrete_state(self._q).get_value()
-        result = solve_ik(self._X.Eval(context).GetAsMatrix4(), q, **self._options)
+        X_WE = self._X.Eval(context).GetAsMatrix4()
+        result = solve_ik(X_WE if self._X_B_W is None else self._X_B_W @ X_WE, q, **self._options)
         discrete_state.set_value(self._q, result.q)
         failed = context.get_discrete_state(self._failures).get_value()[0] + (not result.success)
         discrete_state.set_value(self._failures, np.array([failed]))

@@ -5,7 +5,8 @@ Frames (see :mod:`drake_duallqr` for the notation)
 --------------------------------------------------
 * ``base``: the UR5e DH base frame (root link of ``ur5e.urdf``), welded to the world at
   :data:`~drake_duallqr.ur5e.constants.X_W_BASE` ``= Rz(pi)``: the world is ROS's
-  ``base_link``.
+  ``base_link``. A cell of one's own places ``base_link`` at a pose vector ``base_pose``
+  (``Scenario.base_pose``) in the world: the weld is then ``X_W_base_link * X_W_BASE``.
 * ``tool0``: the flange, DH frame 6.
 * ``tool`` (the end-effector frame ``E``): at the suction-cup mouth, 0.11 m along
   ``+z_tool0``, with ``R_tool0_tool = [-x_tool0, -z_tool0, -y_tool0]`` (columns); the cup
@@ -15,7 +16,7 @@ Frames (see :mod:`drake_duallqr` for the notation)
 The arm-only plant
 ------------------
 :func:`arm_plant` is the finalised plant of the arm alone (continuous, no SceneGraph),
-built once per process: the differential IK, the tool-pose system, the PD design, the
+built once per process for each base pose: the differential IK, the tool-pose system, the PD design, the
 reachability check and the camera framing all read it. Sharing it is Drake's rule for a
 plant that is not a Diagram's subsystem: DifferentialInverseKinematicsIntegrator, our
 DifferentialIk and ToolPose and InverseKinematics keep a ``const`` reference to the
@@ -35,7 +36,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_duallqr.models import MODELS_PACKAGE, parser_for
-from drake_duallqr.poses import compose_pose, from_rigid_transform
+from drake_duallqr.poses import compose_pose, from_rigid_transform, to_rigid_transform
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.ur5e.constants import REFLECTED_INERTIA, UR5E_JOINT_NAMES, X_W_BASE
 
@@ -43,21 +44,31 @@ __all__ = [
     "add_ur5e",
     "set_reflected_inertia",
     "arm_plant",
+    "base_weld",
     "tool_frame",
     "start_tool_pose",
     "goal_world_pose",
 ]
 
 
-def add_ur5e(plant, parser=None):
+def base_weld(base_pose=None) -> RigidTransform:
+    """The DH base in the world: :data:`~drake_duallqr.ur5e.constants.X_W_BASE` with
+    ``base_link`` at the world's origin (``base_pose`` None, exactly today's weld), else
+    ``X_W_base_link * X_W_BASE`` for ``base_link`` at the pose vector ``base_pose`` (6,)."""
+    if base_pose is None:
+        return RigidTransform(X_W_BASE)
+    return to_rigid_transform(np.asarray(base_pose, dtype=float)) @ RigidTransform(X_W_BASE)
+
+
+def add_ur5e(plant, parser=None, base_pose=None):
     """Add the UR5e + suction cup (``ur5e.urdf``) to ``plant``; weld ``base`` at
-    :data:`~drake_duallqr.ur5e.constants.X_W_BASE`.
+    :func:`base_weld` (``base_pose``: ``base_link`` in the world, None for the origin).
 
     Returns the ModelInstanceIndex (model name ``ur5e``). The plant is not finalised.
     """
     parser = parser_for(plant, parser)
     (instance,) = parser.AddModels(url=f"package://{MODELS_PACKAGE}/ur5e.urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance), RigidTransform(X_W_BASE))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance), base_weld(base_pose))
     return instance
 
 
@@ -80,41 +91,49 @@ def tool_frame(plant, model_instance=None):
     return plant.GetFrameByName("tool", model_instance)
 
 
-def arm_plant(reflected_inertia: bool = False):
+def _key(values) -> tuple | None:
+    """A cache key of a pose or joint vector (None stays None)."""
+    return None if values is None else tuple(float(v) for v in values)
+
+
+def arm_plant(reflected_inertia: bool = False, base_pose=None):
     """The finalised arm-only MultibodyPlant (time step 0, no SceneGraph): ``ur5e.urdf``
-    welded at :data:`~drake_duallqr.ur5e.constants.X_W_BASE`, with
+    welded at :func:`base_weld` (``base_pose`` None: the world is ``base_link``), with
     :data:`~drake_duallqr.ur5e.constants.REFLECTED_INERTIA` on the actuators if
     ``reflected_inertia`` (the grasp scene's servo design). Built once per process for
-    each value and shared (module docstring): give it to systems and solvers, never to a
-    DiagramBuilder, and never change it."""
-    return _arm_plant(bool(reflected_inertia))  # one cache key however it is called
+    each pair of values and shared (module docstring): give it to systems and solvers,
+    never to a DiagramBuilder, and never change it."""
+    return _arm_plant(bool(reflected_inertia), _key(base_pose))  # one cache key however it is called
 
 
-@functools.lru_cache(maxsize=2)
-def _arm_plant(reflected_inertia: bool):
+@functools.lru_cache(maxsize=8)
+def _arm_plant(reflected_inertia: bool, base_pose: tuple | None):
     plant = MultibodyPlant(0.0)
-    instance = add_ur5e(plant)
+    instance = add_ur5e(plant, base_pose=base_pose)
     if reflected_inertia:
         set_reflected_inertia(plant, instance)
     plant.Finalize()
     return plant
 
 
-@functools.lru_cache(maxsize=1)
-def _start_tool_pose_cached() -> tuple:
-    plant = arm_plant()
+@functools.lru_cache(maxsize=8)
+def _start_tool_pose_cached(q: tuple | None, base_pose: tuple | None) -> tuple:
+    plant = arm_plant(base_pose=base_pose)
     context = plant.CreateDefaultContext()
-    plant.SetPositions(context, START_Q)
+    plant.SetPositions(context, START_Q if q is None else np.array(q))
     X_WE = tool_frame(plant).CalcPoseInWorld(context)
     return tuple(from_rigid_transform(X_WE))
 
 
-def start_tool_pose() -> np.ndarray:
-    """Pose vector ``x_WS`` (6,) of the tool frame at :data:`START_Q` (cached)."""
-    return np.array(_start_tool_pose_cached())
+def start_tool_pose(q=None, base_pose=None) -> np.ndarray:
+    """Pose vector ``x_WS`` (6,) of the tool frame at the joints ``q`` (default
+    :data:`START_Q`) with ``base_link`` at ``base_pose`` (default the world's origin),
+    cached: the start frame S of a run starting there."""
+    return np.array(_start_tool_pose_cached(_key(q), _key(base_pose)))
 
 
-def goal_world_pose(goal_in_start) -> np.ndarray:
-    """``x_WT = x_WS * x_ST``: a goal given in the start frame S, in the world (exact)."""
+def goal_world_pose(goal_in_start, q=None, base_pose=None) -> np.ndarray:
+    """``x_WT = x_WS * x_ST``: a goal given in the start frame S (of :func:`start_tool_pose`
+    ``(q, base_pose)``), in the world (exact)."""
     goal_in_start = np.asarray(goal_in_start, dtype=float)
-    return compose_pose(start_tool_pose(), goal_in_start)
+    return compose_pose(start_tool_pose(q, base_pose), goal_in_start)
