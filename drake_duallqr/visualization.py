@@ -193,9 +193,9 @@ def show_run(meshcat: Meshcat, result, frame: bool = True) -> None:
         depth = getattr(target, "target_depth_m", None)  # a Pendulum's
         known = result.x_WT[np.all(np.isfinite(result.x_WT), axis=1)]
         pivot = pivot_positions(known, depth) if depth is not None and len(known) else None
-        s = result.scenario
-        plant = arm_plant(base_pose=s.base_pose)
-        frame_camera(meshcat, plant, s.start_joints(), x_WE=result.x_WE, x_WT=result.x_WT, p_W=pivot)
+        q0 = getattr(result.scenario, "start_q", None)  # (a scenario of your own cell's)
+        plant = arm_plant(base_pose=getattr(result.scenario, "base_pose", None))
+        frame_camera(meshcat, plant, q0, x_WE=result.x_WE, x_WT=result.x_WT, p_W=pivot)
 
 
 def frame_camera(meshcat: Meshcat, plant=None, q=None, x_WE=None, x_WT=None, margin: float = 1.15, p_W=None) -> tuple:
