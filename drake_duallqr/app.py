@@ -39,6 +39,7 @@ from drake_duallqr.learning.tpgmm import load_model
 from drake_duallqr.protocol import AMPLITUDE_LEVELS, AXES, CONTROLLERS, GOAL_NAMES, GRASP_RHOS, OSCILLATION_AXES, RHOS
 from drake_duallqr.scenario import Pendulum, Run, preset
 from drake_duallqr.station import Station
+from drake_duallqr.ur5e.plant import arm_plant
 from drake_duallqr.visualization import draw_tool_path, frame_camera, pivot_positions
 
 __all__ = ["App", "Settings", "CONTROLS", "RUN", "STOP", "PUSH", "SIM_TIME", "ACCURACY", "NEXT", "LAST"]
@@ -83,11 +84,14 @@ class App:
     1 paces the runs by the wall clock (0: as fast as they go, for tests). ``clicks``:
     where button presses are read, ``name -> count`` (default ``meshcat.GetButtonClicks``;
     tests pass their own). ``log``: called with one text per event (a run's metrics, a
-    refusal). Adding the controls shows the scene at rest."""
+    refusal). ``cell``: Scenario overrides of your own cell (``start_q``, ``base_pose``).
+    Adding the controls shows the scene at rest."""
 
-    def __init__(self, meshcat, preset_name="paper", model=None, step_s=0.1, realtime_rate=1.0, clicks=None, log=None):
+    def __init__(
+        self, meshcat, preset_name="paper", model=None, step_s=0.1, realtime_rate=1.0, clicks=None, log=None, cell=None
+    ):
         self.meshcat = meshcat
-        self.base = preset(preset_name)
+        self.base = preset(preset_name, **(cell or {}))
         path = model or shipped_model_path(self.base.conventions)
         self.model = load_model(path)
         self.base.conventions.check_model(self.model, f"model {path}")
@@ -204,7 +208,8 @@ class App:
         pendulum) its pivot; returns ``(camera, target)`` (:func:`frame_camera`)."""
         x_WT = self.station.target_default_pose("central")[None]
         pivot = pivot_positions(x_WT, self.base.target.target_depth_m) if self.pendulum else None
-        self.camera = frame_camera(self.meshcat, x_WT=x_WT, p_W=pivot)
+        plant = arm_plant(base_pose=self.base.base_pose)
+        self.camera = frame_camera(self.meshcat, plant, self.base.start_q, x_WT=x_WT, p_W=pivot)
         return self.camera
 
     def make_run(self, settings: Settings) -> Run:

@@ -228,3 +228,20 @@ def test_simulate_runs_in_a_cell_of_ones_own(tmp_path):
     r = _simulate("--start-q=-0.3,-1.7,1.7,-3.1,-2.4,0.2", "--base-pose", "0.15,-0.1,0,0,0,0", "--json", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert '"status": "ok"' in r.stdout
+
+
+def test_the_app_runs_in_a_cell_of_ones_own():
+    from drake_duallqr import app as A
+    from drake_duallqr.visualization import make_meshcat
+
+    app = A.App(
+        make_meshcat(), "paper", realtime_rate=0.0, clicks=lambda name: 0, cell={"start_q": MY_Q, "base_pose": SHIFT}
+    )
+    assert app.station.scenario.start_q == MY_Q and app.station.scenario.base_pose == SHIFT
+    result = app.run()
+    np.testing.assert_allclose(result.x_WE[0], start_tool_pose(MY_Q, SHIFT), atol=1e-9)
+    assert result.status == "ok"
+    args = build_parser().parse_args(
+        ["app", "--start-q=-0.3,-1.7,1.7,-3.1,-2.4,0.2", "--base-pose", "0.15,-0.1,0,0,0,0"]
+    )
+    assert args.start_q == MY_Q and args.base_pose == SHIFT

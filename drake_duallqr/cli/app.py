@@ -13,6 +13,7 @@ from pathlib import Path
 
 from drake_duallqr.cli.common import Interrupted, UserError
 from drake_duallqr.cli.help import add_command
+from drake_duallqr.cli.options import _add_cell_args, _cell_overrides
 from drake_duallqr.protocol import AMPLITUDE_LEVELS, AXES, CONTROLLERS, GOAL_NAMES, GRASP_RHOS, RHOS
 
 __all__ = ["add_app_parser", "cmd_app"]
@@ -66,6 +67,8 @@ def add_app_parser(sub, common) -> None:
             duallqr app
             # the dynamic arm, the suction cup and the pendulum apple, on a chosen port
             duallqr app --preset grasp --port 7001
+            # your own cell: the arm's start joints and its base 0.2 m along x
+            duallqr app --start-q=-0.3,-1.8,1.9,-3.2,-2.5,0 --base-pose 0.2,0,0,0,0,0
         """,
     )
     a.add_argument(
@@ -75,6 +78,7 @@ def add_app_parser(sub, common) -> None:
         help="the scenario of the runs (as simulate's; default paper; grasp: the dynamic arm, suction cup and pendulum apple)",
     )
     a.add_argument("--model", type=Path, help="model file (default the shipped model of the preset's conventions)")
+    _add_cell_args(a)
     a.add_argument(
         "--port", type=_port, default=None, help="Meshcat's port on localhost (default the first free one from 7000)"
     )
@@ -108,7 +112,7 @@ def cmd_app(args) -> int:
 
     app = None
     try:
-        app = App(meshcat, args.preset, model=args.model, log=log)
+        app = App(meshcat, args.preset, model=args.model, log=log, cell=_cell_overrides(args))
         print(
             "duallqr app: serving; open Controls in the page, choose, press Run (Ctrl-C to quit)",
             file=sys.stderr,

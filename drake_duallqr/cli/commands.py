@@ -21,6 +21,7 @@ from drake_duallqr.cli.common import (
     table,
     warning,
 )
+from drake_duallqr.cli.options import _cell_overrides
 from drake_duallqr.cli.run_format import format_run
 from drake_duallqr.conventions import PAPER
 from drake_duallqr.limits import MAX_EXTRA_FRAMES
@@ -297,9 +298,7 @@ def cmd_simulate(args) -> int:
         if bad:
             raise UserError(f"--extra-frame takes six numbers x,y,z,roll,pitch,yaw, got {bad[0]!r}")
         overrides["extra_frames"] = [list(map(float, f)) for f in args.extra_frame]
-    for name in ("start_q", "base_pose"):  # your own cell
-        if getattr(args, name) is not None:
-            overrides[name] = getattr(args, name)
+    overrides.update(_cell_overrides(args))  # your own cell
     scenario = Scenario.from_yaml(args.config) if args.config else preset(args.preset)
     if args.scenario_text:
         scenario = scenario.with_yaml(args.scenario_text, "--scenario-text")

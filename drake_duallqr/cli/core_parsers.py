@@ -7,6 +7,7 @@ from pathlib import Path
 from drake_duallqr.cli.commands import cmd_demos, cmd_show, cmd_simulate, cmd_train
 from drake_duallqr.cli.help import add_command
 from drake_duallqr.cli.options import (
+    _add_cell_args,
     _add_convention_args,
     _amplitude_arg,
     _finite_float,
@@ -17,7 +18,6 @@ from drake_duallqr.cli.options import (
     _rate,
     _reg,
     _seed,
-    _six_numbers,
 )
 from drake_duallqr.limits import MAX_DEMO_RATE_HZ
 
@@ -281,19 +281,7 @@ def add_core_parsers(sub, common) -> None:
         metavar="POSE",
         help="a fixed extra task frame x,y,z,roll,pitch,yaw in the start frame, for a model trained with --via-frame (repeatable)",
     )
-    m.add_argument(
-        "--start-q",
-        type=_six_numbers("Q1,...,Q6 (rad)"),
-        metavar="Q1,Q2,Q3,Q4,Q5,Q6",
-        help="start joint angles, rad, within the joint limits (default the paper's); the start frame is the tool there "
-        "(write --start-q=-0.6,... when the first is negative)",
-    )
-    m.add_argument(
-        "--base-pose",
-        type=_six_numbers("x,y,z,roll,pitch,yaw (m, rad)"),
-        metavar="X,Y,Z,R,P,Y",
-        help="the UR5e's base_link in the world, x,y,z,roll,pitch,yaw in m and rad (default 0,0,0,0,0,0)",
-    )
+    _add_cell_args(m)
     m.add_argument(
         "--predict", action="store_true", help="compensate the latency with the target predictor (beyond the paper)"
     )

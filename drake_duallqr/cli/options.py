@@ -202,6 +202,28 @@ def _reg(s):
     return v
 
 
+def _add_cell_args(p) -> None:
+    """--start-q and --base-pose: your own cell (``Scenario.start_q``, ``Scenario.base_pose``)."""
+    p.add_argument(
+        "--start-q",
+        type=_six_numbers("Q1,...,Q6 (rad)"),
+        metavar="Q1,Q2,Q3,Q4,Q5,Q6",
+        help="start joint angles, rad, within the joint limits (default the paper's); the start frame is the tool there "
+        "(write --start-q=-0.6,... when the first is negative)",
+    )
+    p.add_argument(
+        "--base-pose",
+        type=_six_numbers("x,y,z,roll,pitch,yaw (m, rad)"),
+        metavar="X,Y,Z,R,P,Y",
+        help="the UR5e's base_link in the world, x,y,z,roll,pitch,yaw in m and rad (default 0,0,0,0,0,0)",
+    )
+
+
+def _cell_overrides(args) -> dict:
+    """The Scenario overrides of :func:`_add_cell_args`' options that were given."""
+    return {name: getattr(args, name) for name in ("start_q", "base_pose") if getattr(args, name) is not None}
+
+
 def _convention_arg(s):
     try:
         PAPER.with_assignments([s])
