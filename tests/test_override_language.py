@@ -102,6 +102,8 @@ CASES = [
         ["--convention", "ik=differential", "--convention", "n_components=6"],
         "{conventions: {ik: differential, n_components: 6}}",
     ),
+    ("paper", ["--start-q", "0.6,-1.8,1.9,-3.2,-2.5,0"], "{start_q: [0.6, -1.8, 1.9, -3.2, -2.5, 0.0]}"),
+    ("paper", ["--base-pose", "0.1,-0.2,0,0,0,0.3"], "{base_pose: [0.1, -0.2, 0.0, 0.0, 0.0, 0.3]}"),
 ]
 
 

@@ -28,7 +28,6 @@ from drake_duallqr.scenario import (
     preset,
     resolve_amplitude,
 )
-from drake_duallqr.scenario.yaml_text import Tag, yaml_text
 from drake_duallqr.scenario.drake_configs import (
     CONTACT_MODELS,
     CONTACT_SURFACE_REPRESENTATIONS,
@@ -36,6 +35,7 @@ from drake_duallqr.scenario.drake_configs import (
     plant_steps_per_control,
     same_config,
 )
+from drake_duallqr.scenario.yaml_text import Tag, yaml_text
 
 
 def _load(tmp_path, text):

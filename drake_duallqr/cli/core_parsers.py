@@ -7,6 +7,7 @@ from pathlib import Path
 from drake_duallqr.cli.commands import cmd_demos, cmd_show, cmd_simulate, cmd_train
 from drake_duallqr.cli.help import add_command
 from drake_duallqr.cli.options import (
+    _add_cell_args,
     _add_convention_args,
     _amplitude_arg,
     _finite_float,
@@ -204,6 +205,8 @@ def add_core_parsers(sub, common) -> None:
             duallqr simulate --preset grasp --scenario-text '{plant_config: {penetration_allowance: 0.002}}' --no-replay
             # your own model
             duallqr simulate --model model.npz
+            # your own cell: another start configuration, the base 0.2 m along x (docs/own_demonstrations.md)
+            duallqr simulate --start-q=-0.3,-1.8,1.9,-3.2,-2.5,0 --base-pose 0.2,0,0,0,0,0 --no-replay
         """,
     )
     m.add_argument(
@@ -280,6 +283,7 @@ def add_core_parsers(sub, common) -> None:
         metavar="POSE",
         help="a fixed extra task frame x,y,z,roll,pitch,yaw in the start frame, for a model trained with --via-frame (repeatable)",
     )
+    _add_cell_args(m)
     m.add_argument(
         "--predict", action="store_true", help="compensate the latency with the target predictor (beyond the paper)"
     )

@@ -43,6 +43,21 @@ def _goal_arg(s):
     return s
 
 
+def _six_numbers(what: str):
+    """Six comma-separated finite numbers ``what`` (e.g. ``x,y,z,roll,pitch,yaw``) -> a list."""
+
+    def parse(s):
+        try:
+            v = [float(x) for x in s.split(",")]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected six numbers {what}, got {s!r}") from None
+        if len(v) != 6 or not all(math.isfinite(x) for x in v):
+            raise argparse.ArgumentTypeError(f"expected six finite numbers {what}, got {s!r}")
+        return v
+
+    return parse
+
+
 def _amplitude_arg(s):
     if s in ("none", "low", "medium", "high"):
         return s
@@ -185,6 +200,28 @@ def _reg(s):
             f"expected at most {MAX_REG_COVAR:g} (limits: (0.1 m)^2 on every variance), got {s}"
         )
     return v
+
+
+def _add_cell_args(p) -> None:
+    """--start-q and --base-pose: your own cell (``Scenario.start_q``, ``Scenario.base_pose``)."""
+    p.add_argument(
+        "--start-q",
+        type=_six_numbers("Q1,...,Q6 (rad)"),
+        metavar="Q1,Q2,Q3,Q4,Q5,Q6",
+        help="start joint angles, rad, within the joint limits (default the paper's); the start frame is the tool there "
+        "(write --start-q=-0.6,... when the first is negative)",
+    )
+    p.add_argument(
+        "--base-pose",
+        type=_six_numbers("x,y,z,roll,pitch,yaw (m, rad)"),
+        metavar="X,Y,Z,R,P,Y",
+        help="the UR5e's base_link in the world, x,y,z,roll,pitch,yaw in m and rad (default 0,0,0,0,0,0)",
+    )
+
+
+def _cell_overrides(args) -> dict:
+    """The Scenario overrides of :func:`_add_cell_args`' options that were given."""
+    return {name: getattr(args, name) for name in ("start_q", "base_pose") if getattr(args, name) is not None}
 
 
 def _convention_arg(s):

@@ -60,6 +60,8 @@ SCENARIO_FLAGS = (
     ("--extra-frame", lambda v, s: {"extra_frames": v}),
     ("--conventions", _conventions),
     ("--convention", _switches),
+    ("--start-q", lambda v, s: {"start_q": v}),  # your own cell
+    ("--base-pose", lambda v, s: {"base_pose": v}),
 )
 
 

@@ -14,6 +14,8 @@ dataclasses is written in YAML with the variant's tag, e.g.::
     extra_frames: [[0.1, 0.1, -0.1, 0, 0, 0]]
     simulator_config: {max_step_size: 0.01}   # pydrake's SimulatorConfig
     plant_config: {contact_model: hydroelastic_with_fallback}   # pydrake's MultibodyPlantConfig
+    start_q: [-0.6324, -1.7991, 1.8902, -3.2281, -2.5102, 0.0066]   # null: the paper's
+    base_pose: [0.2, 0, 0, 0, 0, 0]   # base_link in the world; null: at its origin
 
 Data, nothing that builds a system: as in Drake's ``examples/hardware_sim`` the scenario
 holds pydrake's config structs, ``simulator_config`` and ``plant_config``
@@ -36,6 +38,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
+
 from drake_duallqr.conventions import Conventions, as_conventions
 from drake_duallqr.limits import (
     MAX_CONTROL_RATE_HZ,
@@ -44,7 +48,7 @@ from drake_duallqr.limits import (
     MAX_LOG_RATE_HZ,
     MIN_LATENCY_PERIOD_S,
 )
-from drake_duallqr.protocol import CONTROL_RATE_HZ, CONTROLLERS, LOG_RATE_HZ
+from drake_duallqr.protocol import CONTROL_RATE_HZ, CONTROLLERS, LOG_RATE_HZ, START_Q
 from drake_duallqr.scenario.drake_configs import (
     MultibodyPlantConfig,
     SimulatorConfig,
@@ -130,10 +134,21 @@ class Scenario:
     simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig)
     plant_config: MultibodyPlantConfig = field(default_factory=default_plant_config)
 
+    # Your own cell: the six start joint angles (rad; None: the paper's START_Q) and the
+    # pose x, y, z, roll, pitch, yaw (m, rad) of the UR5e's base_link in the world (None:
+    # at the world's origin, the world is base_link). The start frame S is the tool pose
+    # there, so goals given in S move with them.
+    start_q: list[float] | None = None
+    base_pose: list[float] | None = None
+
     def __eq__(self, other):  # (the dataclass's, with pydrake's structs compared by value)
         if other.__class__ is not self.__class__:
             return NotImplemented
         return all(same_config(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+
+    def start_joints(self):
+        """The start joint angles (6,) as an array: :attr:`start_q`, or the paper's START_Q."""
+        return START_Q if self.start_q is None else np.array(self.start_q, dtype=float)
 
     def validate(self) -> "Scenario":
         """Check every field; ValueError with one line naming the value. Returns self."""
@@ -207,7 +222,26 @@ class Scenario:
                 len(f) == 6 and all(isinstance(v, (int, float)) and math.isfinite(v) for v in f),
                 f"each extra frame must be 6 finite numbers x,y,z,roll,pitch,yaw in the start frame, got {f}",
             )
+        self._validate_cell()
         return self
+
+    def _validate_cell(self) -> None:
+        from drake_duallqr.ur5e.constants import UR5E_POSITION_LIMIT  # (numbers only, like protocol)
+
+        if self.start_q is not None:
+            q = self.start_q
+            _check(
+                _six_finite(q),
+                f"start_q must be 6 finite joint angles in rad (or null for the paper's), got {q!r}",
+            )
+            _check(
+                all(abs(v) <= UR5E_POSITION_LIMIT for v in q),
+                f"start_q must be within the UR5e's joint limits +-{UR5E_POSITION_LIMIT:.4f} rad, got {q!r}",
+            )
+        _check(
+            self.base_pose is None or _six_finite(self.base_pose),
+            f"base_pose must be 6 finite numbers x,y,z,roll,pitch,yaw (m, rad) or null, got {self.base_pose!r}",
+        )
 
     def _validate_arm(self) -> None:
         a = self.arm
@@ -276,6 +310,10 @@ class Scenario:
                 raise ValueError(
                     f"{name}={fields[name]!r}: write {{{name}: {tags}}} with Scenario.with_yaml, or pass the dataclass"
                 )
+        for name in ("start_q", "base_pose"):  # a list of floats, or None for the default
+            if fields.get(name) is not None:
+                _check(_six_finite(fields[name]), f"{name} must be 6 finite numbers, got {fields[name]!r}")
+                fields[name] = [float(v) for v in fields[name]]
         if "conventions" in fields:  # a record, a named set, or switches over the current ones
             fields["conventions"] = as_conventions(fields["conventions"], self.conventions)
         return dataclasses.replace(copy.deepcopy(self), **fields).validate()
@@ -324,6 +362,15 @@ _FLAT = {
     "cup": "{target: !Pendulum {cup: !CupParameters {}}} (or !BellowsCupParameters)",
     "target_depth_m": "{target: !Pendulum {target_depth_m: METRES}}",
 }
+
+
+def _six_finite(values) -> bool:
+    """Six finite real numbers (a list or tuple; not a bool)."""
+    return (
+        isinstance(values, (list, tuple))
+        and len(values) == 6
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
+    )
 
 
 def _load(text: str, where: str, defaults: Optional["Scenario"] = None) -> "Scenario":

@@ -288,7 +288,9 @@ def test_the_scene_takes_its_settings_from_the_scenario():
     assert (scene.cup.params.max_lateral, scene.cup.params.suction_efficiency) == (0.02, 0.2)
     assert scene.cup.params.max_gap == 0.005  # not overridden: SuctionCupParams' default
     bellows = GraspScene(
-        preset("grasp").with_yaml("{target: !Pendulum {pivot: hinge, cup: !BellowsCupParameters {lip_tolerance: 0.004}}}")
+        preset("grasp").with_yaml(
+            "{target: !Pendulum {pivot: hinge, cup: !BellowsCupParameters {lip_tolerance: 0.004}}}"
+        )
     )
     assert bellows.cup.params.lip_tolerance == 0.004 and bellows.bellows.params is bellows.cup.params
     assert bellows.plant.GetJointByName("apple_pivot").num_positions() == 1 and bellows.servoj is not None

@@ -30,6 +30,7 @@ from drake_duallqr.ur5e.plant import (
     DIRECTIVES,
     add_ur5e,
     arm_plant,
+    base_weld,
     goal_world_pose,
     start_tool_pose,
     tool_frame,
@@ -143,9 +144,10 @@ def test_the_arm_comes_from_the_model_directives_file():
 
 
 def test_a_caller_sets_the_base_weld_of_the_directives():
-    X_W_base = RigidTransform(RollPitchYaw(0.0, 0.0, 0.5), [0.1, -0.2, 0.3])
+    base_pose = [0.1, -0.2, 0.3, 0.0, 0.0, 0.5]
+    X_W_base = base_weld(base_pose)
     plant = MultibodyPlant(0.0)
-    instance = add_ur5e(plant, X_W_base=X_W_base)
+    instance = add_ur5e(plant, base_pose=base_pose)
     plant.Finalize()
     X = plant.GetFrameByName("base", instance).CalcPoseInWorld(plant.CreateDefaultContext())
     np.testing.assert_allclose(X.GetAsMatrix4(), X_W_base.GetAsMatrix4(), atol=1e-15)
