@@ -267,7 +267,6 @@ class HardwareStation(Station):
         q0, _ = self.scene.reset(ctx, n_ticks=self.n_control, timeout=self.first_pose_timeout, duration=self.duration)
         self.x_WS = x_WS = tool_pose(q0)
         self._set_start_frame(x_WS)
-        self._start_controller(ctx)
         self._cmd.set_initial_pose(self._cmd.GetMyMutableContextFromRoot(ctx), x_WS)
         for sink in self._logs.values():
             sink.FindMutableLog(ctx).Clear()

@@ -27,8 +27,6 @@ from drake_duallqr.poses import compose_pose, relative_pose
 from drake_duallqr.run_result import STUCK_POSITION_M, RunResult, settled_samples
 from drake_duallqr.scenario import Pendulum, Run, Scenario, goal_pose, resolve_amplitude
 from drake_duallqr.scenes import Scene
-from drake_duallqr.systems.latency import initialize_delay
-from drake_duallqr.systems.moving_frame_dual import MovingFrameDualLqrController
 from drake_duallqr.systems.oscillating_apple import oscillating_pose
 from drake_duallqr.ur5e.plant import start_tool_pose
 from drake_duallqr.visualization import add_scene_visualizer
@@ -154,10 +152,9 @@ class Station:
         self.scene = scene = self._make_scene()
         station = b.AddSystem(scene.diagram)
         x_WE, x_WT = station.GetOutputPort("x_WE"), station.GetOutputPort("x_WT")
-        self._delay, self._predictor, x_WT_meas, x_WT_ctrl = add_target_measurement(b, s, x_WT)
+        _, _, x_WT_meas, x_WT_ctrl = add_target_measurement(b, s, x_WT)
         self._frames = frames = add_task_frames(b, self.x_WS, x_WT_ctrl, s.extra_frames)
         u_W = add_controllers(b, s, self.model, self.n_control, frames, x_WE)
-        self._adopt_controller(u_W)
         self._cmd = add_pose_command(b, s, x_WE, u_W, station.GetInputPort("X_WE_desired"), self.x_WS)
         logged = {
             "x_WE": x_WE,
@@ -195,16 +192,6 @@ class Station:
         """Every leaf system of the Diagram, the scene's included (depth first)."""
         return leaf_systems(self.diagram)
 
-    def _adopt_controller(self, u_W) -> None:
-        """Keep the controller that needs per-run set-up (the moving-frame DualLQR)."""
-        system = u_W.get_system()
-        self._moving_frame = system if isinstance(system, MovingFrameDualLqrController) else None
-
-    def _start_controller(self, root_context) -> None:
-        """Per-run set-up, the frames and target in place: the moving-frame DualLQR's gains."""
-        if self._moving_frame is not None:
-            self._moving_frame.set_initial_target(self._moving_frame.GetMyMutableContextFromRoot(root_context))
-
     # ------------------------------------------------------------------ running
     def target_default_pose(self, goal) -> np.ndarray:
         """World pose of the target at rest for a goal (in the start frame)."""
@@ -237,19 +224,17 @@ class Station:
 
     def reset(self, run: Run | None = None, realtime_rate: float = 0.0):
         """Reset the Context to the start of ``run`` and initialise the simulator (what
-        :meth:`run` does before advancing); returns the root Context."""
+        :meth:`run` does before advancing); returns the root Context.
+
+        The default Context, the run written into the scene (its parameters: the target's
+        oscillation, the apple's rest pose; the pendulum's release), the logs cleared, then
+        ``Initialize()``: every system that starts from the run sets itself up in its own
+        initialization event (docs/architecture.md, "Initialization")."""
         run = run or Run()
         osc = self._oscillation(run)
         ctx = self.context
         ctx.SetTimeStateAndParametersFrom(self._default_context)
         self.scene.reset(ctx, run, osc)
-        if self._delay is not None:
-            scene = self.scene.diagram
-            x_WT0 = scene.GetOutputPort("x_WT").Eval(scene.GetMyContextFromRoot(ctx))
-            initialize_delay(self._delay, self._delay.GetMyMutableContextFromRoot(ctx), x_WT0)
-            if self._predictor is not None:
-                self._predictor.initialize(self._predictor.GetMyMutableContextFromRoot(ctx), x_WT0)
-        self._start_controller(ctx)
         for sink in self._logs.values():
             sink.FindMutableLog(ctx).Clear()
         self.simulator.set_target_realtime_rate(realtime_rate)

@@ -52,7 +52,7 @@ def leaf_systems(diagram) -> list:
 
 def add_target_measurement(builder, scenario: Scenario, x_WT):
     """The target pose as the controllers see it: the true ``x_WT``, delayed by the
-    scenario's latency (a DiscreteTimeDelay), then predicted (a TargetPredictor) if asked.
+    scenario's latency (a PoseDelay), then predicted (a TargetPredictor) if asked.
 
     Returns ``(delay or None, predictor or None, x_WT_measured port, x_WT for the controllers)``."""
     if scenario.latency is None:
@@ -102,8 +102,8 @@ def add_controllers(builder, scenario: Scenario, model: TPGMM, n_control: int, t
 
     ``inf``: one InfLqrController over every frame. ``dual``: a FrameLqrController per
     frame into a PrecisionWeightedCombiner, or with ``dual_end_state=moving_frame`` one
-    MovingFrameDualLqrController (its ``u_W`` port's system needs
-    ``set_initial_target`` per run). ``single``: the target frame's alone. Every one
+    MovingFrameDualLqrController (it fits the run's gains from the target at its
+    initialization). ``single``: the target frame's alone. Every one
     takes the scenario's frame transform, GMR covariance and time index conventions;
     InfLQR its ``inf_frame`` too (the world, or the authors' start frame)."""
     s, conv = scenario, scenario.conventions

@@ -176,6 +176,7 @@ class GraspScene(Scene):
                     i = UR5E_JOINT_NAMES.index(actuator.joint().name())
                     actuator.set_controller_gains(PdControllerGains(p=self.kp[i], d=self.kd[i]))
         plant.Finalize()
+        plant.SetDefaultPositions(arm, START_Q)  # the default Context's arm (velocities zero)
         self._arm, self._apple, self._universal = arm, apple, universal
         self._pivot = plant.GetJointByName("apple_pivot", apple)
         tool, target_frame = tool_frame(plant, arm), M.target_frame(plant, apple)
@@ -188,6 +189,8 @@ class GraspScene(Scene):
             scenario.conventions.ik,
             scenario.compute_delay_s,
         )
+        # The IK starts where the arm is at initialization (its own initialization event).
+        builder.Connect(plant.get_state_output_port(arm), self.ik.GetInputPort("robot_state"))
         self.servoj = self._add_joint_servo(builder, servo_arm)
 
         # Measurements.
@@ -244,6 +247,7 @@ class GraspScene(Scene):
             j = servo_arm.servoj
             A, B, C, D = servoj_state_space(h, j.lookahead_s, j.gain)
             servoj = builder.AddNamedSystem("servoj", LinearSystem(A, B, C, D, time_period=h))
+            servoj.configure_default_state(np.concatenate([START_Q, START_Q]))  # the look-ahead starts at the arm
             builder.Connect(self.ik.get_output_port(), servoj.get_input_port())
             desired = servoj.get_output_port()  # [q_d, v_d] (12)
         if servo_arm.servo == "implicit":
@@ -284,25 +288,26 @@ class GraspScene(Scene):
         self._rest_frame.SetPoseInParentFrame(plant_context, X_WT_rest @ self._X_target_base)
 
     def reset(self, root_context, run: Run, oscillation: dict) -> None:
-        """Apple at rest pose ``oscillation["x_WT_default"]``, released at rest from
-        ``run.release_angle`` (rad); arm and IK at START_Q at rest; cup ambient, not
-        grasped. The oscillation's axis and amplitude are ignored: the pendulum is the
-        oscillation."""
+        """Write the run: the apple's rest pose ``oscillation["x_WT_default"]`` (a parameter
+        of the plant) and its release at rest from ``run.release_angle`` (rad) at
+        ``run.release_phase``, the pendulum's joint state (the plant has no initialization
+        events of its own). The oscillation's axis and amplitude are ignored: the pendulum
+        is the oscillation. The rest is the default Context's: the arm at START_Q at rest
+        (the plant's default positions), the servoJ filter there, the cup ambient and not
+        grasped, the grasp clock at zero; the IK starts at the arm's positions by its
+        initialization event."""
         angle = float(run.release_angle)
         if not (np.isfinite(angle) and abs(angle) < np.pi / 2):
             raise ValueError(f"release_angle must be a finite angle in (-pi/2, pi/2) rad, got {run.release_angle}")
         if self.sinusoid:
             self.apple.set_oscillation(self.apple.GetMyMutableContextFromRoot(root_context), **oscillation)
             self.set_apple_rest_pose(root_context, _PARKED)
-            angle = 0.0
-        else:
-            # The tracked frame at the goal: the apple's surface point depth further out.
-            self.set_apple_rest_pose(
-                root_context, to_rigid_transform(oscillation["x_WT_default"]) @ RigidTransform([0.0, self._depth, 0.0])
-            )
+            return
+        # The tracked frame at the goal: the apple's surface point depth further out.
+        self.set_apple_rest_pose(
+            root_context, to_rigid_transform(oscillation["x_WT_default"]) @ RigidTransform([0.0, self._depth, 0.0])
+        )
         pc = self.plant.GetMyMutableContextFromRoot(root_context)
-        self.plant.SetPositions(pc, self._arm, START_Q)
-        self.plant.SetVelocities(pc, self._arm, np.zeros(6))
         # A swing of amplitude `angle` caught at `release_phase`: theta = A cos(phase),
         # theta_dot = -A w sin(phase) with the small-angle pendulum frequency w.
         phase = float(run.release_phase)
@@ -321,18 +326,6 @@ class GraspScene(Scene):
         else:
             self._pivot.set_angle(pc, theta)
             self._pivot.set_angular_rate(pc, theta_dot)
-        if self.bellows is not None:
-            self.plant.SetPositions(pc, self.bellows.instance, np.zeros(3))
-            self.plant.SetVelocities(pc, self.bellows.instance, np.zeros(3))
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), START_Q)
-        if self.servoj is not None:  # the look-ahead starts from where the arm is
-            self.servoj.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.concatenate([START_Q, START_Q]))
-        cup_context = self.cup.GetMyMutableContextFromRoot(root_context)
-        if self.bellows is None:
-            self.cup.set_state(cup_context, pressure=self.cup.params.ambient_bar, grasped=False, X_EH=RigidTransform())
-        else:
-            self.cup.set_state(cup_context, pressure=self.cup.params.ambient_bar, grasped=False)
-        self.grasp_clock.GetMyMutableContextFromRoot(root_context).SetDiscreteState(np.zeros(1))
 
     def run_metrics(self, root_context) -> dict:
         """The bellows cup's contact book (:data:`~drake_duallqr.cup.bellows_cup.BOOK`

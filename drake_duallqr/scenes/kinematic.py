@@ -1,7 +1,9 @@
 """The paper preset's world: the joints follow differential IK exactly; the target is the
 sinusoidal :class:`~drake_duallqr.systems.oscillating_apple.OscillatingApple`."""
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.scenario import KinematicArm, Run, Scenario, Sinusoid
@@ -21,7 +23,9 @@ class KinematicScene(Scene):
     ``x_WT`` (6, the true target pose); no suction cup (``pressure``, ``grasped`` None) and
     no monitor. Also ``plant`` (the shared arm-only plant, ``ur5e.plant.arm_plant()``),
     ``ik`` (differential IK, or the authors' position-level IK: ``Scenario.conventions.ik``),
-    ``apple``.
+    ``apple``, ``start_state`` (a ConstantVectorSource: the start configuration and zero
+    velocities, its value a parameter, wired to the IK's ``robot_state`` input, from
+    which the IK's initialization event starts it).
     """
 
     def __init__(self, scenario: Scenario):
@@ -36,6 +40,8 @@ class KinematicScene(Scene):
         self.ik = add_ur5e_ik(
             builder, plant, tool, scenario.arm.ik_rate_hz, scenario.conventions.ik, scenario.compute_delay_s
         )
+        self.start_state = builder.AddNamedSystem("start_state", ConstantVectorSource(np.r_[START_Q, np.zeros(6)]))
+        builder.Connect(self.start_state.get_output_port(), self.ik.GetInputPort("robot_state"))
         fk = builder.AddNamedSystem("tool_pose", ToolPose(plant, tool))
         builder.Connect(self.ik.get_output_port(), fk.get_input_port())
         self.apple = builder.AddNamedSystem("apple", OscillatingApple())
@@ -46,6 +52,6 @@ class KinematicScene(Scene):
         self._export(builder, "station")
 
     def reset(self, root_context, run: Run, oscillation: dict) -> None:
-        """Arm at START_Q, target oscillation from the run."""
+        """The target's oscillation from the run (a parameter); the arm starts at
+        ``start_state`` when the simulator initialises."""
         self.apple.set_oscillation(self.apple.GetMyMutableContextFromRoot(root_context), **oscillation)
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), START_Q)

@@ -44,7 +44,9 @@ def add_ur5e_ik(builder, plant, frame, rate_hz: float, ik: str = "differential",
     """The arm's IK by the ``ik`` convention: :func:`add_ur5e_diff_ik`, or a
     :class:`~drake_duallqr.systems.position_ik.PositionIk` (the authors' solve to
     convergence, applied at once) at the same rate and offset. Both have the input
-    ``X_AE_desired``, the output joint positions and ``SetPositions(context, q)``."""
+    ``X_AE_desired``, the output joint positions, ``SetPositions(context, q)`` and the
+    optional input ``robot_state`` (positions then velocities): connected, its positions
+    at initialization are where the IK starts."""
     if ik == "differential":
         return add_ur5e_diff_ik(builder, plant, frame, rate_hz, offset_s=offset_s)
     if ik == "position":

@@ -24,8 +24,13 @@ class DifferentialIk(LeafSystem):
     Keeps a scratch Context of ``plant`` (not part of the Diagram's state: overwritten
     from the state at every update).
 
+    As the integrator's, the positions start at the ``robot_state`` input's at
+    initialization when it is connected (an initialization event); otherwise they are the
+    state's (:meth:`SetPositions`).
+
     Input ports:
         X_AE_desired (RigidTransform): desired pose of ``frame`` in the world.
+        robot_state (optional, positions then velocities): the positions it starts at.
     Output ports:
         joint_positions (n): the integrated positions (state).
     """
@@ -39,7 +44,9 @@ class DifferentialIk(LeafSystem):
         self._params = parameters
         self._scratch = plant.CreateDefaultContext()
         self._X = self.DeclareAbstractInputPort("X_AE_desired", AbstractValue.Make(RigidTransform()))
+        self._robot_state = self.DeclareVectorInputPort("robot_state", plant.num_multibody_states())
         self._q = self.DeclareDiscreteState(plant.num_positions())
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._h, offset_sec=float(offset_s), update=self._integrate)
         self._joint_positions = self.DeclareStateOutputPort("joint_positions", self._q)
 
@@ -47,6 +54,9 @@ class DifferentialIk(LeafSystem):
 
     def get_X_AE_desired_input_port(self):
         return self._X
+
+    def get_robot_state_input_port(self):
+        return self._robot_state
 
     def get_joint_positions_output_port(self):
         return self._joint_positions
@@ -58,6 +68,10 @@ class DifferentialIk(LeafSystem):
     def SetPositions(self, context, q) -> None:
         """Set the integrator's positions (n,) in its ``context``."""
         context.SetDiscreteState(self._q, q)
+
+    def _initialize(self, context, discrete_state):
+        if self._robot_state.HasValue(context):
+            discrete_state.set_value(self._q, self._robot_state.Eval(context)[: self._plant.num_positions()])
 
     def _integrate(self, context, discrete_state):
         q = context.get_discrete_state(self._q).get_value()

@@ -1,8 +1,8 @@
 """A pure time delay for pose vectors (the experiment's ~45 ms motion-capture + arm latency).
 
-Built on :class:`pydrake.systems.primitives.DiscreteTimeDelay`. Its behaviour in Drake
-1.51, measured (see ``tests/systems/test_latency.py``), for ``delay_time_steps = N``,
-``update_sec = T`` and input size ``n``:
+:class:`PoseDelay`, for ``delay_time_steps = N``, ``update_sec = T`` and input size
+``n``, behaves as Drake's ``DiscreteTimeDelay`` (measured in Drake 1.51, see
+``tests/systems/test_latency.py``), plus an initialization event:
 
 * One discrete state group of size ``(N + 1) * n``: a shift register of ``N + 1``
   samples of the input, OLDEST FIRST: ``state[k n:(k+1) n]`` is the sample taken
@@ -11,22 +11,25 @@ Built on :class:`pydrake.systems.primitives.DiscreteTimeDelay`. Its behaviour in
   writes the current input into the last slot; the output is the first slot
   ``state[0:n]`` (no direct feedthrough).
 * Hence for ``k T < t < (k + 1) T`` the output is the input sampled at ``(k - N) T``;
-  for ``k < N`` it is what the buffer was initialised with (zeros by default; use
-  :func:`initialize_delay`).
+  for ``k < N`` it is the input at initialization: the initialization event (an
+  unrestricted update, the first batch of ``Simulator.Initialize``) fills the whole
+  register with the input, a constant history, so the output at t = 0 is the undelayed
+  input and the systems downstream, initialised by discrete updates (the next batch),
+  read it.
 
 Latency zero: :func:`add_pose_delay` then adds a ``PassThrough`` (direct feedthrough, no
-state, no sampling), so the caller wires the result the same way in both cases and
-:func:`initialize_delay` is a no-op on it. A pass-through has direct feedthrough, so a
-loop closed only through it would be algebraic; in this project the controllers are
-discrete, so that does not arise.
+state, no sampling), so the caller wires the result the same way in both cases. A
+pass-through has direct feedthrough, so a loop closed only through it would be
+algebraic; in this project the controllers are discrete, so that does not arise.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.primitives import DiscreteTimeDelay, PassThrough
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.primitives import PassThrough
 
-__all__ = ["delay_steps", "add_pose_delay", "initialize_delay"]
+__all__ = ["delay_steps", "add_pose_delay", "PoseDelay"]
 
 _REL_TOL = 1e-9
 
@@ -65,9 +68,8 @@ def add_pose_delay(builder, latency_s: float, period_s: float, size: int = 6, na
 
     Returns
     -------
-    DiscreteTimeDelay with ``delay_time_steps = round(latency_s / period_s)`` and
-    ``update_sec = period_s``, or, for ``latency_s == 0``, a ``PassThrough(size)``.
-    Either has one input and one output port (``get_input_port()``,
+    :class:`PoseDelay` of ``round(latency_s / period_s)`` steps of ``period_s``, or,
+    for ``latency_s == 0``, a ``PassThrough(size)``. Either has one input and one output port (``get_input_port()``,
     ``get_output_port()``).
     """
     if int(size) != size or size < 1:
@@ -76,28 +78,42 @@ def add_pose_delay(builder, latency_s: float, period_s: float, size: int = 6, na
     if n == 0:
         system = PassThrough(int(size))
     else:
-        system = DiscreteTimeDelay(float(period_s), n, int(size))
+        system = PoseDelay(float(period_s), n, int(size))
     system.set_name(name)
     return builder.AddSystem(system)
 
 
-def initialize_delay(delay, context_of_delay, x0) -> None:
-    """Fill the whole buffer of ``delay`` with ``x0`` so it does not start at zero.
+class PoseDelay(LeafSystem):
+    """The input delayed by ``steps`` updates of ``period_s`` (see the module docstring);
+    the register starts full of the input at initialization.
 
-    ``context_of_delay`` is the delay's own Context (e.g.
-    ``delay.GetMyMutableContextFromRoot(root_context)``); ``x0`` has the delay's input
-    size. The output is then ``x0`` until the first real sample has travelled through.
-    A ``PassThrough`` (latency 0) has no buffer: nothing is done.
+    Input port: ``u`` (size). Output port: ``y`` (size), the register's oldest sample.
+    State (discrete, ``(steps + 1) * size``): the register, oldest first.
     """
-    if isinstance(delay, PassThrough):
-        return
-    if not isinstance(delay, DiscreteTimeDelay):
-        raise ValueError(f"expected a DiscreteTimeDelay or PassThrough, got {type(delay)!r}")
-    x0 = np.asarray(x0, dtype=float).ravel()
-    n = delay.get_input_port().size()
-    if x0.shape != (n,):
-        raise ValueError(f"x0 must have shape ({n},), got {x0.shape}")
-    state = context_of_delay.get_mutable_discrete_state(0)
-    if state.size() % n != 0:
-        raise ValueError(f"unexpected DiscreteTimeDelay state size {state.size()} for vector size {n}")
-    state.SetFromVector(np.tile(x0, state.size() // n))
+
+    def __init__(self, period_s: float, steps: int, size: int):
+        super().__init__()
+        if not (int(steps) == steps and steps >= 1 and int(size) == size and size >= 1):
+            raise ValueError(f"PoseDelay needs steps >= 1 and size >= 1 (integers), got {steps!r}, {size!r}")
+        self._n = n = int(size)
+        self._u = self.DeclareVectorInputPort("u", n)
+        self._state = self.DeclareDiscreteState((int(steps) + 1) * n)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=float(period_s), offset_sec=0.0, update=self._shift)
+        self.DeclareInitializationUnrestrictedUpdateEvent(update=self._fill)
+        self._y = self.DeclareVectorOutputPort(
+            "y", n, lambda c, o: o.set_value(c.get_discrete_state(self._state).get_value()[:n]), {self.xd_ticket()}
+        )
+
+    def get_u_input_port(self):
+        return self._u
+
+    def get_y_output_port(self):
+        return self._y
+
+    def _fill(self, context, state):
+        register = state.get_mutable_discrete_state(self._state)
+        register.set_value(np.tile(self._u.Eval(context), register.size() // self._n))
+
+    def _shift(self, context, discrete_state):
+        z = context.get_discrete_state(self._state).get_value()
+        discrete_state.set_value(self._state, np.concatenate((z[self._n :], self._u.Eval(context))))

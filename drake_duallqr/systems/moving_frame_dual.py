@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from drake_duallqr.control.authors_dual import MovingFrameDualLqr, initial_poses_in_moving_frame, moving_frame_offset
 from drake_duallqr.control.lqr import FiniteHorizonLqr
@@ -22,10 +22,12 @@ class MovingFrameDualLqrController(LeafSystem):
     docstring, and tests/control/test_authors_dual.py).
 
     The end LQR's reference depends on where the target is in S at t = 0 (the model's end
-    frame is moved by the target's pose in M = S at that instant), so its gains are fitted
-    per run by :meth:`set_initial_target` and held in an abstract parameter of the
-    Context; the start LQR's once, here (the tool starts at S: ``x_ME(0) = 0``). Each step indexes them by the Context's
-    time (``time_index``: ``"step"`` or ``"authors"``). ``transform`` and ``covariance``
+    frame is moved by the target's pose in M = S at that instant): the initialization
+    event (a discrete update) keeps the ``x_WT`` input then in the state, and the run's
+    gains are fitted from it and the ``x_WS`` input at the first step and cached until the
+    state changes (the next run's initialization); the start LQR's once, here (the tool
+    starts at S: ``x_ME(0) = 0``). Each step indexes them by the Context's time
+    (``time_index``: ``"step"`` or ``"authors"``). ``transform`` and ``covariance``
     are the conventions the references are built with (``TPGMM.moved_frame_trajectory``).
 
     Input ports:
@@ -37,6 +39,7 @@ class MovingFrameDualLqrController(LeafSystem):
             control period, ``(x_WE_goal - x_WE) / dt`` (angles wrapped), so that
             PoseCommand's ``x_WE + dt u_W`` is the authors' goal ``X_WM (x_ME + dt u)``.
         u_M (6): the combined command in M (for logging).
+    State (discrete, 6): ``x_WT0``, the target at initialization (NaN before it).
     """
 
     def __init__(
@@ -63,7 +66,13 @@ class MovingFrameDualLqrController(LeafSystem):
         self._x_WE = self.DeclareVectorInputPort("x_WE", 6)
         self._x_WS_in = self.DeclareVectorInputPort("x_WS", 6)
         self._x_WT = self.DeclareVectorInputPort("x_WT", 6)
-        self._kernel = self.DeclareAbstractParameter(AbstractValue.Make(None))
+        self._x_WT0 = self.DeclareDiscreteState(np.full(6, np.nan))
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._initialize)
+        self._kernel = self.DeclareCacheEntry(
+            "kernel",
+            ValueProducer(allocate=AbstractValue.Make(None).Clone, calc=self._calc_kernel),
+            prerequisites_of_calc={self.xd_ticket(), self._x_WS_in.ticket()},
+        )
         self._u_W = self.DeclareVectorOutputPort("u_W", 6, self._calc_u_W)
         self._u_M = self.DeclareVectorOutputPort("u_M", 6, self._calc_u_M)
 
@@ -87,10 +96,7 @@ class MovingFrameDualLqrController(LeafSystem):
     def kernel_for(self, x_WT0, x_WS) -> MovingFrameDualLqr:
         """The run's kernel for the target at ``x_WT0`` (6,) at t = 0 and the start frame at
         ``x_WS`` (6,): M = S then, and the end frame's marginal moved by the target's pose in M."""
-        x_WT0, x_WS = np.asarray(x_WT0, dtype=float), np.asarray(x_WS, dtype=float)
-        for name, x in (("target", x_WT0), ("start frame", x_WS)):
-            if x.shape != (6,) or not np.all(np.isfinite(x)):
-                raise ValueError(f"the {name} pose at t = 0 must be 6 finite numbers, got {x!r}")
+        x_WT0, x_WS = _initial_poses(x_WT0, x_WS)
         _, x_MT0 = initial_poses_in_moving_frame(x_WS, x_WT0, x_WS)
         lqr_M = FiniteHorizonLqr.fit(
             *self._model.moved_frame_trajectory(1, x_MT0, self._transform, self._covariance, self._t),
@@ -99,18 +105,23 @@ class MovingFrameDualLqrController(LeafSystem):
         )
         return MovingFrameDualLqr(self.lqr_S, lqr_M, moving_frame_offset(x_WS, x_WT0))
 
-    def set_initial_target(self, context, x_WT0=None, x_WS=None) -> MovingFrameDualLqr:
-        """Fit the run's gains into ``context`` for the target and start-frame poses at
-        t = 0 (default: what the ``x_WT`` and ``x_WS`` inputs give in ``context``)."""
-        x_WT0 = self._x_WT.Eval(context) if x_WT0 is None else x_WT0
-        kernel = self.kernel_for(x_WT0, self._x_WS_in.Eval(context) if x_WS is None else x_WS)
-        context.get_mutable_abstract_parameter(self._kernel).set_value(kernel)
-        return kernel
+    def kernel(self, context) -> MovingFrameDualLqr:
+        """The run's kernel in ``context`` (after its initialization event)."""
+        return self._kernel.Eval(context)
+
+    def _initialize(self, context, discrete_state):
+        x_WT0 = self._x_WT.Eval(context)
+        _initial_poses(x_WT0, self._x_WS_in.Eval(context))  # refuses a pose that is not finite, here
+        discrete_state.set_value(self._x_WT0, x_WT0)
+
+    def _calc_kernel(self, context, value):
+        x_WT0 = context.get_discrete_state(self._x_WT0).get_value()
+        if np.isnan(x_WT0).all():
+            raise RuntimeError("MovingFrameDualLqrController: not initialised (Simulator.Initialize) in this Context")
+        value.set_value(self.kernel_for(x_WT0, self._x_WS_in.Eval(context)))
 
     def _step(self, context):
-        kernel = context.get_abstract_parameter(self._kernel).get_value()
-        if kernel is None:
-            raise RuntimeError("MovingFrameDualLqrController: set_initial_target was not called for this Context")
+        kernel = self.kernel(context)
         x_WE, x_WS, x_WT = self._x_WE.Eval(context), self._x_WS_in.Eval(context), self._x_WT.Eval(context)
         if not all(np.all(np.isfinite(x)) for x in (x_WE, x_WS, x_WT)):
             return None, x_WE  # PoseCommand holds the last pose
@@ -123,3 +134,12 @@ class MovingFrameDualLqrController(LeafSystem):
     def _calc_u_M(self, context, output: BasicVector):
         step, _ = self._step(context)
         output.set_value(np.full(6, np.nan) if step is None else step.u)
+
+
+def _initial_poses(x_WT0, x_WS):
+    """``x_WT0`` and ``x_WS`` as float arrays; ValueError unless 6 finite numbers each."""
+    x_WT0, x_WS = np.asarray(x_WT0, dtype=float), np.asarray(x_WS, dtype=float)
+    for name, x in (("target", x_WT0), ("start frame", x_WS)):
+        if x.shape != (6,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"the {name} pose at t = 0 must be 6 finite numbers, got {x!r}")
+    return x_WT0, x_WS

@@ -20,8 +20,13 @@ class PositionIk(LeafSystem):
     ``E = e'e / 2``, no joint limits, no velocity limit. Like their code, the last
     iterate is applied even when the solve fails (the count is kept in the state).
 
+    The joints start at the ``robot_state`` input's positions at initialization when it
+    is connected (an initialization event, as Drake's differential-IK integrator does);
+    otherwise they are the state's (:meth:`SetPositions`).
+
     Input ports:
         X_AE_desired (RigidTransform): desired tool pose in the world.
+        robot_state (12, optional): positions then velocities; the joints it starts at.
     Output ports:
         joint_positions (6): the applied joints.
     State (discrete): ``q``, the joints (6); ``failures``, solves so far that did not converge (1).
@@ -33,8 +38,10 @@ class PositionIk(LeafSystem):
             raise ValueError(f"need period_s > 0 and offset_s >= 0, got {period_s}, {offset_s}")
         self._options = solver_options
         self._X = self.DeclareAbstractInputPort("X_AE_desired", AbstractValue.Make(RigidTransform()))
+        self._robot_state = self.DeclareVectorInputPort("robot_state", 12)
         self._q = self.DeclareDiscreteState(6)
         self._failures = self.DeclareDiscreteState(1)
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=float(period_s), offset_sec=float(offset_s), update=self._solve
         )
@@ -50,6 +57,9 @@ class PositionIk(LeafSystem):
     def get_X_AE_desired_input_port(self):
         return self._X
 
+    def get_robot_state_input_port(self):
+        return self._robot_state
+
     def get_joint_positions_output_port(self):
         return self._joint_positions
 
@@ -57,6 +67,11 @@ class PositionIk(LeafSystem):
         """Set the joints (6,) in ``context`` and clear the failure count."""
         context.SetDiscreteState(self._q, np.asarray(q, dtype=float))
         context.SetDiscreteState(self._failures, np.zeros(1))
+
+    def _initialize(self, context, discrete_state):
+        if self._robot_state.HasValue(context):
+            discrete_state.set_value(self._q, self._robot_state.Eval(context)[:6])
+            discrete_state.set_value(self._failures, np.zeros(1))
 
     def failures(self, context) -> int:
         """Solves so far that did not converge."""

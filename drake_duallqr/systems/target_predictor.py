@@ -48,8 +48,13 @@ Output ports:
     frequency (1): the estimate ``w_hat`` (rad/s), for logging.
 State: one discrete group of :attr:`TargetPredictor.state_size`, the bank's state vector
 (its layout: :mod:`drake_duallqr.estimation.kalman`), updated every ``period_s`` from
-t = 0. Before :meth:`TargetPredictor.initialize` the first finite measurement
-initialises it.
+t = 0. The initialization event (a discrete update) starts it at the measurement then
+(:meth:`TargetPredictor.initialize`); a measurement that is not finite then leaves it
+uninitialised, and the first finite one initialises it. Behind a
+:class:`~drake_duallqr.systems.latency.PoseDelay`, whose register is filled in the
+batch before, the measurement at initialization is the target's pose at t = 0. The
+output does not depend on which: before and after, ``s = s_dot = 0``, so the prediction
+is the measurement itself.
 """
 
 from __future__ import annotations
@@ -125,6 +130,7 @@ class TargetPredictor(LeafSystem):
         self._state_index = self.DeclareDiscreteState(self.bank.initial_state(np.zeros(6), 0.0, initialized=False))
         self._x_port = self.DeclareVectorInputPort("x_WT_measured", 6)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=0.0, update=self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._initialize)
         deps = (
             {self._x_port.ticket()} if self._h == 0.0 else {self._x_port.ticket(), self.xd_ticket(), self.time_ticket()}
         )
@@ -161,11 +167,17 @@ class TargetPredictor(LeafSystem):
 
         ``c = x0``, no oscillation (``s = s_dot = 0``) with the prior amplitude variance,
         likelihoods zero, ``w_hat = frequency_guess``. ``context`` is this system's own.
+        (What the initialization event does from the input, for a Context stepped by hand.)
         """
         x0 = np.asarray(x0, dtype=float).ravel()
         if x0.shape != (6,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be a finite pose vector of shape (6,), got {x0}")
         context.get_mutable_discrete_state(self._state_index).set_value(self.bank.initial_state(x0, context.get_time()))
+
+    def _initialize(self, context, discrete_state):
+        x0 = self._x_port.Eval(context)
+        if np.all(np.isfinite(x0)):
+            discrete_state.set_value(self._state_index, self.bank.initial_state(x0, context.get_time()))
 
     def estimate(self, context) -> dict:
         """The refined filter's estimate in ``context``: ``c, s, s_dot, amplitude`` (6,)

@@ -185,10 +185,15 @@ def test_moving_frame_dual_is_the_kernel_step(model):
         (sys.get_x_WS_input_port(), X_WS),
         (sys.get_x_WT_input_port(), X_WT),
     )
-    with pytest.raises(RuntimeError, match="set_initial_target"):
+    with pytest.raises(RuntimeError, match="not initialised"):
         sys.get_u_W_output_port().Eval(ctx)
     x_WT0 = compose_pose(X_WT, np.array([0.0, 0.0, 0.0, 0.2, 0.0, 0.0]))  # the target at t = 0, rolled
-    kernel = sys.set_initial_target(ctx, x_WT0)
+    # The initialization event keeps the target it sees then; the run's gains follow from it.
+    sys.get_x_WT_input_port().FixValue(ctx, x_WT0)
+    sys.ExecuteInitializationEvents(ctx)
+    np.testing.assert_array_equal(ctx.get_discrete_state_vector().get_value(), x_WT0)
+    sys.get_x_WT_input_port().FixValue(ctx, X_WT)
+    kernel = sys.kernel(ctx)
     # The end LQR's reference: the end frame moved by the target's pose in M = S at t = 0.
     ref_M = model.moved_frame_trajectory(
         1, relative_pose(X_WS, x_WT0), "mirrored", "moment_matched", np.linspace(0, 100, n)
@@ -203,4 +208,7 @@ def test_moving_frame_dual_is_the_kernel_step(model):
     # M is S riding on the target: at t = 0 it is S.
     np.testing.assert_allclose(kernel.moving_frame(x_WT0), X_WS, atol=1e-12)
     with pytest.raises(ValueError, match="6 finite numbers"):
-        sys.set_initial_target(ctx, np.full(6, np.nan), X_WS)
+        sys.kernel_for(np.full(6, np.nan), X_WS)
+    sys.get_x_WT_input_port().FixValue(ctx, np.full(6, np.nan))  # a target unknown at t = 0 is refused then
+    with pytest.raises(ValueError, match="target pose at t = 0 must be 6 finite numbers"):
+        sys.ExecuteInitializationEvents(ctx)

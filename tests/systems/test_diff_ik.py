@@ -82,3 +82,20 @@ def test_an_offset_grid_takes_the_same_steps_offset_later(arm):
     np.testing.assert_array_equal(early[0], START_Q)  # nothing before the first arrival
     with pytest.raises(ValueError, match="offset_s >= 0"):
         DifferentialIk(arm, tool_frame(arm), 1.0 / 6.0, _params(arm), offset_s=-1.0)
+
+
+@pytest.mark.parametrize("offset_s", [0.0, 0.01])
+def test_the_positions_start_at_the_robot_state_input_as_drakes_integrator(arm, offset_s):
+    # (The IK of the scenes, by the grid's offset: Drake's integrator, or this system.)
+    from drake_duallqr.scenes.ur5e import add_ur5e_diff_ik
+
+    ik = add_ur5e_diff_ik(DiagramBuilder(), arm, tool_frame(arm), 6.0, offset_s=offset_s)
+    assert isinstance(ik, DifferentialIk) == (offset_s > 0.0)
+    context = ik.CreateDefaultContext()
+    ik.SetPositions(context, np.zeros(6))
+    ik.GetInputPort("X_AE_desired").FixValue(context, AbstractValue.Make(_goal(arm, np.zeros(3))))
+    ik.ExecuteInitializationEvents(context)  # not connected: the state stays
+    np.testing.assert_array_equal(ik.get_output_port().Eval(context), np.zeros(6))
+    ik.GetInputPort("robot_state").FixValue(context, np.r_[START_Q, np.ones(6)])
+    ik.ExecuteInitializationEvents(context)
+    np.testing.assert_array_equal(ik.get_output_port().Eval(context), START_Q)

@@ -53,3 +53,15 @@ def test_a_failed_solve_is_applied_and_counted_as_the_authors_code_did():
     assert ik.failures(ctx) == 1 and ik.GetUniquePeriodicDiscreteUpdateAttribute().offset_sec() == 0.02
     with pytest.raises(ValueError, match="period_s > 0"):
         PositionIk(0.0)
+
+
+def test_the_joints_start_at_the_robot_state_input():
+    ik = PositionIk(1.0 / 6.0)
+    context = ik.CreateDefaultContext()
+    context.SetDiscreteState(1, np.ones(1))  # a failure counted
+    ik.ExecuteInitializationEvents(context)  # not connected: the state stays
+    assert ik.failures(context) == 1
+    ik.get_robot_state_input_port().FixValue(context, np.r_[START_Q, np.ones(6)])
+    ik.ExecuteInitializationEvents(context)
+    np.testing.assert_array_equal(ik.get_output_port().Eval(context), START_Q)
+    assert ik.failures(context) == 0

@@ -10,7 +10,7 @@ from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from drake_duallqr.estimation.kalman import OscillatorBank
 from drake_duallqr.poses import wrap_angle
-from drake_duallqr.systems.latency import add_pose_delay, initialize_delay
+from drake_duallqr.systems.latency import add_pose_delay
 from drake_duallqr.systems.oscillating_apple import OscillatingApple, oscillating_pose
 from drake_duallqr.systems.target_predictor import TargetPredictor
 
@@ -52,10 +52,12 @@ def _simulate(t_end=16.0, **oscillation):
     diagram = b.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    # As Station.run: buffer and filter start at the pose the delay will report first.
-    x0 = oscillating_pose(-LATENCY, X_DEFAULT, **oscillation)
-    initialize_delay(delay, delay.GetMyMutableContextFromRoot(context), x0)
-    predictor.initialize(predictor.GetMyMutableContextFromRoot(context), x0)
+    # As Station.run: the delay's register and then the filters start at the pose at t = 0
+    # (their initialization events, in that order).
+    simulator.Initialize()
+    x0 = oscillating_pose(0.0, X_DEFAULT, **oscillation)
+    assert predictor.estimate(predictor.GetMyContextFromRoot(context))["initialized"]
+    np.testing.assert_allclose(predictor.estimate(predictor.GetMyContextFromRoot(context))["c"], x0, atol=1e-15)
     simulator.AdvanceTo(t_end)
     out = {name: sink.FindLog(context).data().T for name, sink in logs.items()}
     out["t"] = logs["true"].FindLog(context).sample_times()
@@ -92,6 +94,26 @@ def _stepper(predictor, x0, t0=0.0):
         context.SetDiscreteState(predictor.EvalUniquePeriodicDiscreteUpdate(context).get_vector().get_value())
 
     return context, step
+
+
+def test_the_initialization_event_starts_the_filters_at_the_measurement():
+    predictor = TargetPredictor(LATENCY, PERIOD)
+    x0 = np.array([0.4, -0.1, 0.5, 0.1, -0.2, 0.3])
+    context = predictor.CreateDefaultContext()
+    default = context.get_discrete_state_vector().CopyToVector()
+    predictor.get_x_WT_measured_input_port().FixValue(context, np.full(6, np.nan))
+    predictor.ExecuteInitializationEvents(context)  # nothing known yet: left uninitialised
+    np.testing.assert_array_equal(context.get_discrete_state_vector().get_value(), default)
+    context.SetTime(0.0)
+    predictor.get_x_WT_measured_input_port().FixValue(context, x0)
+    predicted_before = predictor.get_x_WT_predicted_output_port().Eval(context).copy()
+    predictor.ExecuteInitializationEvents(context)
+    np.testing.assert_array_equal(
+        context.get_discrete_state_vector().get_value(), predictor.bank.initial_state(x0, 0.0)
+    )
+    # No oscillation before or after: the prediction is the measurement, bit for bit.
+    np.testing.assert_array_equal(predictor.get_x_WT_predicted_output_port().Eval(context), x0)
+    np.testing.assert_array_equal(predicted_before, x0)
 
 
 def test_state_and_outputs_are_the_banks():
