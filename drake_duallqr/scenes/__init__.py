@@ -70,8 +70,11 @@ class Scene:
         return self.diagram
 
     def reset(self, root_context: Context, run: Run, oscillation: dict) -> None:
-        """Put the arm at the start configuration and the target where ``run`` says;
-        ``oscillation`` holds the keyword arguments of
+        """Write ``run`` into ``root_context``, restored to the default Context: the
+        target's parameters (where ``run`` puts it); ``oscillation`` holds the keyword
+        arguments of
         :meth:`~drake_duallqr.systems.oscillating_apple.OscillatingApple.set_oscillation`
-        (``x_WT_default`` is the target's rest pose)."""
+        (``x_WT_default`` is the target's rest pose). The arm's start is the default
+        Context's, and the systems that start from it (the IK) do so in their
+        initialization events, at ``Simulator.Initialize()``."""
         raise NotImplementedError

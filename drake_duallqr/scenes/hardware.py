@@ -24,7 +24,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import MatrixGain
 
 from drake_duallqr.scenario import Run, Scenario
 from drake_duallqr.scenes import Scene
@@ -82,6 +84,10 @@ class HardwareScene(Scene):
         )
         self.apple = builder.AddNamedSystem("apple_pose", ApplePoseSource(apple, h, h - self.driver.lead))
         builder.Connect(self.ik.get_output_port(), self.driver.get_q_desired_input_port())
+        # The IK starts at the measured joints (its initialization event reads robot_state).
+        measured = builder.AddNamedSystem("measured_state", MatrixGain(np.vstack([np.eye(6), np.zeros((6, 6))])))
+        builder.Connect(self.driver.get_q_output_port(), measured.get_input_port())
+        builder.Connect(measured.get_output_port(), self.ik.GetInputPort("robot_state"))
         builder.Connect(self.apple.get_age_output_port(), self.driver.get_apple_age_input_port())
         self.clock, self.hold_s = clock, float(hold_s)
         self.X_WE_desired = self.ik.GetInputPort("X_AE_desired")
@@ -126,12 +132,14 @@ class HardwareScene(Scene):
     ):
         """Start a run from the world as it is (``run`` and ``oscillation`` do not apply:
         the apple is measured): wait for the first apple pose (the source prepared for
-        ``duration`` s), start the driver (ready check, workspace box, suction on; a
-        record of ``n_ticks``), IK at the measured joints. Returns ``(q0 (6,), first ApplePose)``."""
+        ``duration`` s) and write it into the apple source's parameter, start the driver
+        (ready check, workspace box, suction on; a record of ``n_ticks``; it reads the
+        joints into its state). At ``Initialize()`` the apple source starts from that pose
+        and the IK at the measured joints, by their initialization events. Returns
+        ``(q0 (6,), first ApplePose)``."""
         pose = self.first_pose(timeout, duration)
-        self.apple.initialize(self.apple.GetMyMutableContextFromRoot(root_context), pose)
+        self.apple.set_first_pose(self.apple.GetMyMutableContextFromRoot(root_context), pose)
         q0 = self.driver.start(self.driver.GetMyMutableContextFromRoot(root_context), pose.x_WT, n_ticks)
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), q0)
         return q0, pose
 
     def monitor(self, root_context) -> EventStatus:

@@ -7,9 +7,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 __all__ = ["ApplePoseSource"]
+
+#: The first pose of a run with none: x_WT NaN, age infinite, stamp NaN.
+_NO_POSE = np.r_[np.full(6, np.nan), math.inf, math.nan]
 
 
 class ApplePoseSource(LeafSystem):
@@ -24,6 +27,10 @@ class ApplePoseSource(LeafSystem):
         age (1): its age when sampled, s.
     State (discrete), one group each: ``x_WT`` (6), ``age`` (1, s), ``stamp`` (1, the
     source's clock, s).
+    Parameter: ``first_pose`` (8), the pose a run starts from (x_WT, age, stamp; default
+    none: NaN, inf, NaN), written by :meth:`set_first_pose`; the initialization event
+    (an unrestricted update, the first batch, so that systems initialised from the pose
+    in the next one see it) writes it into the state.
     """
 
     def __init__(self, source, period: float, offset: float = 0.0):
@@ -34,6 +41,8 @@ class ApplePoseSource(LeafSystem):
         self._x_WT = self.DeclareDiscreteState(np.full(6, np.nan))
         self._age = self.DeclareDiscreteState(np.array([math.inf]))
         self._stamp = self.DeclareDiscreteState(np.array([math.nan]))
+        self._first_pose = self.DeclareNumericParameter(BasicVector(_NO_POSE))
+        self.DeclareInitializationUnrestrictedUpdateEvent(update=self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=offset, update=self._sample)
         xd = {self.xd_ticket()}
         self._x_WT_port = self.DeclareVectorOutputPort(
@@ -51,11 +60,15 @@ class ApplePoseSource(LeafSystem):
     def get_age_output_port(self):
         return self._age_port
 
-    def initialize(self, context, pose=None) -> None:
-        """Start from ``pose`` (an ``ApplePose``), or from no pose at all."""
-        x, age, stamp = (np.full(6, np.nan), math.inf, math.nan) if pose is None else (pose.x_WT, pose.age, pose.stamp)
-        for group, value in ((self._x_WT, x), (self._age, [age]), (self._stamp, [stamp])):
-            context.get_mutable_discrete_state(group).set_value(np.asarray(value, dtype=float))
+    def set_first_pose(self, context, pose=None) -> None:
+        """Start the next run (at ``Initialize()``) from ``pose`` (an ``ApplePose``), or from no pose."""
+        value = _NO_POSE if pose is None else np.r_[np.asarray(pose.x_WT, dtype=float), pose.age, pose.stamp]
+        context.get_mutable_numeric_parameter(self._first_pose).set_value(value)
+
+    def _initialize(self, context, state):
+        first = context.get_numeric_parameter(self._first_pose).get_value()
+        for group, value in ((self._x_WT, first[:6]), (self._age, first[6:7]), (self._stamp, first[7:])):
+            state.get_mutable_discrete_state(group).set_value(value)
 
     def _sample(self, context, discrete_state):
         pose = self.source.latest()

@@ -45,10 +45,11 @@ class World:
     simulator: Simulator
     context: object
     logs: dict
+    default: object
 
     def reset(self, x_WT_rest, release_angle=0.0, x_WE_desired=X_WS):
-        ctx = self.context
-        ctx.SetTime(0.0)
+        ctx = self.context  # as Station.reset: the default Context, the run, Initialize
+        ctx.SetTimeStateAndParametersFrom(self.default)
         self.scene.reset(ctx, Run(release_angle=release_angle), {"x_WT_default": np.asarray(x_WT_rest, float)})
         self.command(x_WE_desired)
         for log in self.logs.values():
@@ -77,7 +78,7 @@ def _build(servo="explicit", servoj=True, cup=None, pivot="universal") -> World:
     logs = {name: LogVectorOutput(station.GetOutputPort(name), builder, h) for name in names}
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    return World(scene, diagram, simulator, simulator.get_mutable_context(), logs)
+    return World(scene, diagram, simulator, simulator.get_mutable_context(), logs, diagram.CreateDefaultContext())
 
 
 @pytest.fixture(scope="module")
@@ -116,6 +117,27 @@ def test_servo_gains_are_stable_at_the_plant_step_and_give_the_designed_lag(whic
     # bandwidth of the first-order one.
     assert h * scipy.linalg.eigvals(np.diag(scene.kd), mass).real.max() < 1.0
     assert h**2 * scipy.linalg.eigvals(np.diag(scene.kp), mass).real.max() < 0.5
+
+
+@pytest.mark.parametrize("which", ["world", "first_order_world"])
+def test_the_default_context_is_the_start_and_the_ik_starts_at_the_arm(which, request):
+    w = request.getfixturevalue(which)
+    scene, ctx = w.scene, w.diagram.CreateDefaultContext()
+    pc = scene.plant.GetMyMutableContextFromRoot(ctx)
+    arm = scene.plant.GetModelInstanceByName("ur5e")
+    np.testing.assert_array_equal(scene.plant.GetPositions(pc, arm), START_Q)
+    np.testing.assert_array_equal(scene.plant.GetVelocities(pc), np.zeros(scene.plant.num_velocities()))
+    if scene.servoj is not None:
+        servoj = scene.servoj.GetMyContextFromRoot(ctx).get_discrete_state_vector().get_value()
+        np.testing.assert_array_equal(servoj, np.r_[START_Q, START_Q])
+    assert scene.pressure.Eval(scene.cup.GetMyContextFromRoot(ctx))[0] == scene.cup.params.ambient_bar
+    assert scene.grasped.Eval(scene.cup.GetMyContextFromRoot(ctx))[0] == 0.0
+    assert scene.grasp_clock.GetMyContextFromRoot(ctx).get_discrete_state_vector().GetAtIndex(0) == 0.0
+    # The IK's initialization event starts it where the arm is, wherever that is.
+    q1 = START_Q + 0.05
+    scene.plant.SetPositions(pc, arm, q1)
+    w.diagram.ExecuteInitializationEvents(ctx)
+    np.testing.assert_array_equal(scene.ik.get_output_port().Eval(scene.ik.GetMyContextFromRoot(ctx)), q1)
 
 
 def test_arm_holds_start_q_while_the_apple_swings(world):

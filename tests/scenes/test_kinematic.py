@@ -34,6 +34,7 @@ def test_reset_puts_the_arm_at_the_start_and_the_target_at_the_goal():
     x_rest = compose_pose(X_WS, goal_pose("x+"))
     osc = dict(x_WT_default=x_rest, axis="y", amplitude=0.1, frequency=1.0)
     scene.reset(ctx, Run(goal="x+"), osc)
+    simulator.Initialize()  # the IK starts at the start state: its initialization event
     np.testing.assert_array_equal(_eval(scene.q, ctx), START_Q)
     np.testing.assert_allclose(_eval(scene.x_WE, ctx), X_WS, atol=1e-12)
     np.testing.assert_allclose(_eval(scene.x_WT, ctx), x_rest, atol=1e-12)
@@ -44,6 +45,18 @@ def test_reset_puts_the_arm_at_the_start_and_the_target_at_the_goal():
     names = [diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())]
     assert names == ["q", "x_WE", "x_WT"] and diagram.get_input_port().get_name() == "X_WE_desired"
     np.testing.assert_array_equal(diagram.GetOutputPort("q").Eval(ctx), START_Q)
+
+
+@pytest.mark.parametrize("ik", ["differential", "position"])
+def test_the_start_configuration_is_a_parameter_the_ik_starts_from(ik):
+    scene = KinematicScene(preset("paper", conventions={"ik": ik}))
+    ctx = scene.diagram.CreateDefaultContext()
+    q1 = START_Q + 0.1
+    source = scene.start_state
+    source.get_mutable_source_value(source.GetMyMutableContextFromRoot(ctx)).set_value(np.r_[q1, np.zeros(6)])
+    scene.diagram.ExecuteInitializationEvents(ctx)
+    np.testing.assert_array_equal(_eval(scene.q, ctx), q1)
+    np.testing.assert_array_equal(_eval(scene.q, scene.diagram.CreateDefaultContext()), np.zeros(6))
 
 
 def test_the_arm_follows_a_commanded_pose():

@@ -52,7 +52,7 @@ def test_the_pendulum_is_sampled_at_its_stream_rate_and_latency():
     system = ApplePoseSource(source, H, offset=H - 1e-4)
     context = system.CreateDefaultContext()
     source.start()
-    system.initialize(context, None)
+    system.set_first_pose(context, None)
     t_sample = _advance(system, context, clock, 1.0, H - 1e-4)
     pose = source.latest()
     stamp = math.floor((t_sample - 0.011) * 120.0 + 1e-9) / 120.0
@@ -66,3 +66,22 @@ def test_bad_periods_are_refused():
         ApplePoseSource(None, 0.0)
     with pytest.raises(ValueError, match="offset"):
         ApplePoseSource(None, H, offset=H)
+
+
+def test_the_initialization_event_starts_from_the_first_pose_parameter():
+    clock = SimulatedClock()
+    source = PendulumApple(np.array([0.5, -0.1, 0.4, 0.0, 0.0, 1.4]), 0.3, rate=120.0, latency=0.011, clock=clock)
+    system = ApplePoseSource(source, H)
+    context = system.CreateDefaultContext()
+    source.start()
+    clock.sleep_until(0.05)
+    pose = source.latest()
+    system.set_first_pose(context, pose)
+    assert np.all(np.isnan(system.get_x_WT_output_port().Eval(context)))  # the state: not yet
+    system.ExecuteInitializationEvents(context)
+    np.testing.assert_array_equal(system.get_x_WT_output_port().Eval(context), pose.x_WT)
+    assert system.get_age_output_port().Eval(context)[0] == pose.age
+    system.set_first_pose(context, None)  # no pose: NaN and an infinite age again
+    system.ExecuteInitializationEvents(context)
+    assert np.all(np.isnan(system.get_x_WT_output_port().Eval(context)))
+    assert system.get_age_output_port().Eval(context)[0] == math.inf
