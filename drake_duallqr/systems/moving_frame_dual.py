@@ -24,8 +24,8 @@ class MovingFrameDualLqrController(LeafSystem):
     The end LQR's reference depends on where the target is in S at t = 0 (the model's end
     frame is moved by the target's pose in M = S at that instant): the initialization
     event (a discrete update) keeps the ``x_WT`` input then in the state, and the run's
-    gains are fitted from it and the ``x_WS`` input at the first step and cached until the
-    state changes (the next run's initialization); the start LQR's once, here (the tool
+    gains are fitted from it and the ``x_WS`` input when first needed and cached until
+    the state changes (the next run's initialization); the start LQR's once, here (the tool
     starts at S: ``x_ME(0) = 0``). Each step indexes them by the Context's time
     (``time_index``: ``"step"`` or ``"authors"``). ``transform`` and ``covariance``
     are the conventions the references are built with (``TPGMM.moved_frame_trajectory``).
