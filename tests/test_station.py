@@ -61,6 +61,26 @@ def test_latency_delays_the_measured_target():
     np.testing.assert_allclose(r.x_WT_measured[0], r.x_WT[0], atol=1e-12)  # initialised, not zero
 
 
+def test_reset_initialises_the_delay_predictor_and_moving_frame_dual_from_the_run():
+    """Nothing but the systems' own initialization events starts them: the delay's
+    register, the predictor's filters and the moving-frame DualLQR's target at t = 0 are
+    the run's true target then, run after run on one Context."""
+    st = Station(preset("authors", latency_s=0.1, latency_period_s=1 / 60, predict_latency=True))
+    named = {s.get_name(): s for s in st.systems()}
+    delay, predictor, dual = named["target_delay"], named["target_predictor"], named["dual_moving_frame"]
+    for goal in ("central", "x+"):
+        ctx = st.reset(Run(goal=goal, axis="x", amplitude="high"))
+        x_WT0 = st.scene.x_WT.Eval(st.scene.x_WT.get_system().GetMyContextFromRoot(ctx))
+        np.testing.assert_array_equal(
+            delay.GetMyContextFromRoot(ctx).get_discrete_state_vector().get_value(), np.tile(x_WT0, 7)
+        )
+        estimate = predictor.estimate(predictor.GetMyContextFromRoot(ctx))
+        assert estimate["initialized"]
+        np.testing.assert_array_equal(estimate["c"], x_WT0)
+        np.testing.assert_array_equal(dual.GetMyContextFromRoot(ctx).get_discrete_state_vector().get_value(), x_WT0)
+        np.testing.assert_allclose(dual.kernel(dual.GetMyContextFromRoot(ctx)).moving_frame(x_WT0), st.x_WS, atol=1e-12)
+
+
 def test_the_predictor_compensates_the_latency():
     run = Run(axis="x", amplitude="high")
     delayed = Station(preset("paper", latency_s=0.1, latency_period_s=1 / 600))
