@@ -229,7 +229,7 @@ class Station:
         The default Context, the run written into the scene (its parameters: the target's
         oscillation, the apple's rest pose; the pendulum's release), the logs cleared, then
         ``Initialize()``: every system that starts from the run sets itself up in its own
-        initialization event (docs/architecture.md, "Initialization")."""
+        initialization event (docs/architecture.md, "Build once, run many")."""
         run = run or Run()
         osc = self._oscillation(run)
         ctx = self.context
