@@ -1,7 +1,9 @@
 """The paper preset's world: the joints follow differential IK exactly; the target is the
 sinusoidal :class:`~drake_duallqr.systems.oscillating_apple.OscillatingApple`."""
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_duallqr.scenario import KinematicArm, Run, Scenario, Sinusoid
 from drake_duallqr.scenes import Scene
@@ -21,7 +23,9 @@ class KinematicScene(Scene):
     no monitor. Also ``plant`` (the shared arm-only plant at the scenario's base pose,
     ``ur5e.plant.arm_plant(base_pose=...)``), ``q0`` (the start joints),
     ``ik`` (differential IK, or the authors' position-level IK: ``Scenario.conventions.ik``),
-    ``apple``.
+    ``apple``, ``start_state`` (a ConstantVectorSource: the start configuration and zero
+    velocities, its value a parameter, wired to the IK's ``robot_state`` input, from
+    which the IK's initialization event starts it).
     """
 
     def __init__(self, scenario: Scenario):
@@ -44,6 +48,8 @@ class KinematicScene(Scene):
             q_nominal=self.q0,
             base_pose=scenario.base_pose,
         )
+        self.start_state = builder.AddNamedSystem("start_state", ConstantVectorSource(np.r_[self.q0, np.zeros(6)]))
+        builder.Connect(self.start_state.get_output_port(), self.ik.GetInputPort("robot_state"))
         fk = builder.AddNamedSystem("tool_pose", ToolPose(plant, tool))
         builder.Connect(self.ik.get_output_port(), fk.get_input_port())
         self.apple = builder.AddNamedSystem("apple", OscillatingApple())
@@ -54,6 +60,6 @@ class KinematicScene(Scene):
         self._export(builder, "station")
 
     def reset(self, root_context, run: Run, oscillation: dict) -> None:
-        """Arm at the start joints ``q0``, target oscillation from the run."""
+        """The target's oscillation from the run (a parameter); the arm starts at
+        ``start_state`` when the simulator initialises."""
         self.apple.set_oscillation(self.apple.GetMyMutableContextFromRoot(root_context), **oscillation)
-        self.ik.SetPositions(self.ik.GetMyMutableContextFromRoot(root_context), self.q0)
