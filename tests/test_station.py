@@ -77,7 +77,9 @@ def test_reset_initialises_the_delay_predictor_and_moving_frame_dual_from_the_ru
     """Nothing but the systems' own initialization events starts them: the delay's
     register, the predictor's filters and the moving-frame DualLQR's target at t = 0 are
     the run's true target then, run after run on one Context."""
-    st = Station(preset("authors").with_yaml("{latency: {delay_s: 0.1, period_s: 0.016666666666666666}, predictor: {}}"))
+    st = Station(
+        preset("authors").with_yaml("{latency: {delay_s: 0.1, period_s: 0.016666666666666666}, predictor: {}}")
+    )
     named = {s.get_name(): s for s in st.systems()}
     delay, predictor, dual = named["target_delay"], named["target_predictor"], named["dual_moving_frame"]
     for goal in ("central", "x+"):
@@ -89,7 +91,8 @@ def test_reset_initialises_the_delay_predictor_and_moving_frame_dual_from_the_ru
         estimate = predictor.estimate(predictor.GetMyContextFromRoot(ctx))
         assert estimate["initialized"]
         np.testing.assert_array_equal(estimate["c"], x_WT0)
-        np.testing.assert_array_equal(dual.GetMyContextFromRoot(ctx).get_discrete_state_vector().get_value(), x_WT0)
+        np.testing.assert_array_equal(dual.GetMyContextFromRoot(ctx).get_discrete_state(0).get_value(), x_WT0)
+        np.testing.assert_array_equal(dual.GetMyContextFromRoot(ctx).get_discrete_state(1).get_value(), st.x_WS)
         np.testing.assert_allclose(dual.kernel(dual.GetMyContextFromRoot(ctx)).moving_frame(x_WT0), st.x_WS, atol=1e-12)
 
 
@@ -133,3 +136,20 @@ def test_unreachable_goal_is_refused_with_the_reason(dual):
     with pytest.raises(ValueError, match="reach"):
         dual.check_reachable(Run(goal=[1.5, 0.0, 0.0, 0.0, 0.0, 0.0]))
     dual.check_reachable(Run(goal="central", axis="x", amplitude="high"))  # the protocol's goals are fine
+
+
+def test_the_moving_frame_dual_fits_its_kernel_once_per_run(monkeypatch):
+    """The run's end-frame LQR is fitted at the first control step only: the kernel's cache
+    entry depends on the poses kept at initialization, not on an input that every step
+    invalidates (which once cost 96 fits a run, the authors' DualLQR 6 times slower)."""
+    from drake_duallqr.systems.moving_frame_dual import MovingFrameDualLqrController
+
+    fits = []
+    kernel_for = MovingFrameDualLqrController.kernel_for
+    monkeypatch.setattr(
+        MovingFrameDualLqrController, "kernel_for", lambda self, *a: fits.append(1) or kernel_for(self, *a)
+    )
+    st = Station(preset("authors"))
+    for goal in ("central", "x+"):
+        assert st.run(Run(goal=goal, axis="x", amplitude="high")).status == "ok"
+    assert len(fits) == 2

@@ -39,7 +39,8 @@ class MovingFrameDualLqrController(LeafSystem):
             control period, ``(x_WE_goal - x_WE) / dt`` (angles wrapped), so that
             PoseCommand's ``x_WE + dt u_W`` is the authors' goal ``X_WM (x_ME + dt u)``.
         u_M (6): the combined command in M (for logging).
-    State (discrete, 6): ``x_WT0``, the target at initialization (NaN before it).
+    State (discrete, two groups of 6): ``x_WT0`` and ``x_WS0``, the target and the start
+    frame at initialization (NaN before it); the run's kernel is computed from them once.
     """
 
     def __init__(
@@ -67,11 +68,15 @@ class MovingFrameDualLqrController(LeafSystem):
         self._x_WS_in = self.DeclareVectorInputPort("x_WS", 6)
         self._x_WT = self.DeclareVectorInputPort("x_WT", 6)
         self._x_WT0 = self.DeclareDiscreteState(np.full(6, np.nan))
+        self._x_WS0 = self.DeclareDiscreteState(np.full(6, np.nan))
         self.DeclareInitializationDiscreteUpdateEvent(update=self._initialize)
+        # The run's kernel depends on the two poses captured at initialization only: not on
+        # the x_WS input's ticket, which its source invalidates at every step (the fit would
+        # then be redone at every control tick, 96 times a run, the same answer each time).
         self._kernel = self.DeclareCacheEntry(
             "kernel",
             ValueProducer(allocate=AbstractValue.Make(None).Clone, calc=self._calc_kernel),
-            prerequisites_of_calc={self.xd_ticket(), self._x_WS_in.ticket()},
+            prerequisites_of_calc={self.xd_ticket()},
         )
         self._u_W = self.DeclareVectorOutputPort("u_W", 6, self._calc_u_W)
         self._u_M = self.DeclareVectorOutputPort("u_M", 6, self._calc_u_M)
@@ -110,15 +115,16 @@ class MovingFrameDualLqrController(LeafSystem):
         return self._kernel.Eval(context)
 
     def _initialize(self, context, discrete_state):
-        x_WT0 = self._x_WT.Eval(context)
-        _initial_poses(x_WT0, self._x_WS_in.Eval(context))  # refuses a pose that is not finite, here
+        x_WT0, x_WS = self._x_WT.Eval(context), self._x_WS_in.Eval(context)
+        _initial_poses(x_WT0, x_WS)  # refuses a pose that is not finite, here
         discrete_state.set_value(self._x_WT0, x_WT0)
+        discrete_state.set_value(self._x_WS0, x_WS)
 
     def _calc_kernel(self, context, value):
         x_WT0 = context.get_discrete_state(self._x_WT0).get_value()
         if np.isnan(x_WT0).all():
             raise RuntimeError("MovingFrameDualLqrController: not initialised (Simulator.Initialize) in this Context")
-        value.set_value(self.kernel_for(x_WT0, self._x_WS_in.Eval(context)))
+        value.set_value(self.kernel_for(x_WT0, context.get_discrete_state(self._x_WS0).get_value()))
 
     def _step(self, context):
         kernel = self.kernel(context)

@@ -191,9 +191,15 @@ def test_moving_frame_dual_is_the_kernel_step(model):
     # The initialization event keeps the target it sees then; the run's gains follow from it.
     sys.get_x_WT_input_port().FixValue(ctx, x_WT0)
     sys.ExecuteInitializationEvents(ctx)
-    np.testing.assert_array_equal(ctx.get_discrete_state_vector().get_value(), x_WT0)
+    np.testing.assert_array_equal(ctx.get_discrete_state(0).get_value(), x_WT0)
+    np.testing.assert_array_equal(ctx.get_discrete_state(1).get_value(), X_WS)
     sys.get_x_WT_input_port().FixValue(ctx, X_WT)
     kernel = sys.kernel(ctx)
+    # The kernel is the run's: computed once from the poses kept at initialization, not
+    # again when an input changes (the start frame's source ticks at every step).
+    sys.get_x_WS_input_port().FixValue(ctx, compose_pose(X_WS, np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0])))
+    assert sys.kernel(ctx) is kernel
+    sys.get_x_WS_input_port().FixValue(ctx, X_WS)
     # The end LQR's reference: the end frame moved by the target's pose in M = S at t = 0.
     ref_M = model.moved_frame_trajectory(
         1, relative_pose(X_WS, x_WT0), "mirrored", "moment_matched", np.linspace(0, 100, n)
