@@ -1,4 +1,5 @@
-"""Shared fixtures: a headless-Chromium screenshot of a Meshcat replay, measured."""
+"""Shared fixtures: a headless-Chromium screenshot of a Meshcat replay, measured; and
+which tests share one pytest-xdist worker."""
 
 import os
 import re
@@ -7,6 +8,40 @@ import subprocess
 
 import numpy as np
 import pytest
+
+
+#: Test modules that serve or connect on loopback sockets (the UR controller's fixed ports
+#: 29999 and 30001-30004, NatNet's 1510/1511, Dask's scheduler) or pace themselves in real
+#: time. The suite runs on every core (``-n auto`` in pyproject.toml); these run on one
+#: worker, one after another, as two at once could collide on a port or miss a deadline.
+ONE_WORKER = frozenset(
+    {
+        "test_apple_sources.py",
+        "test_connection.py",
+        "test_natnet_faults.py",
+        "test_natnet_server.py",
+        "test_rtde_server.py",
+        "test_rtde_sim.py",
+        "test_safety.py",
+        "test_stopping.py",
+        "test_ur_emulator.py",
+        "test_pose_logs.py",
+        "test_ur5e_rtde_driver.py",
+        "test_app.py",
+        "test_execute_cli.py",
+        "test_hardware_robot.py",
+        "test_hardware_station.py",
+        "test_native_output.py",
+        "test_rehearsal.py",
+        "test_dask.py",
+    }
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in ONE_WORKER:
+            item.add_marker(pytest.mark.xdist_group("loopback"))
 
 
 def _chromium():
