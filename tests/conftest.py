@@ -33,6 +33,7 @@ ONE_WORKER = frozenset(
         "test_hardware_station.py",
         "test_native_output.py",
         "test_rehearsal.py",
+        "test_progress_line.py",
         "test_dask.py",
     }
 )
