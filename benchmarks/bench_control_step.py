@@ -18,7 +18,7 @@ ratios hold on any machine:
 ``system``      the controller as Drake systems (FrameLqrController x2 + combiner, one
                 FrameLqrController, InfLqrController) in a small Diagram whose inputs are
                 FixValue'd; each call writes a new measurement and time and Evals u_W.
-``closed loop`` one paper-preset run (Station.run, 16 s simulated, 96 control steps)
+``closed loop`` one paper-preset run (Rig.run, 16 s simulated, 96 control steps)
                 divided by its control steps: the controller plus differential IK, forward
                 kinematics, the target and 30 Hz logging.
 
@@ -63,7 +63,7 @@ def recorded_states(station, run):
 
 
 def controller_systems(station):
-    """The controller systems of a Station, by name."""
+    """The controller systems of a Rig, by name."""
     d = station.diagram
     names = [s.get_name() for s in d.GetSystems()]
     return {n: d.GetSubsystemByName(n) for n in names if n in ("lqr_S", "lqr_T", "combiner", "inf_lqr")}
@@ -295,11 +295,11 @@ def main(argv=None) -> dict:
     add_common_args(ap)
     args = ap.parse_args(argv)
     quiet_drake()
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
     run = Run(goal="central", axis="x", amplitude="high")
-    stations = {c: Station(preset("paper", controller=c, rho=0.0)) for c in CONTROLLERS}
+    stations = {c: Rig(preset("paper", controller=c, rho=0.0)) for c in CONTROLLERS}
     t_k, x_WE, x_WS, x_WT = recorded_states(stations["dual"], run)
     n = len(t_k)
     figures = {c: {} for c in CONTROLLERS}

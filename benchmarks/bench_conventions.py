@@ -15,7 +15,7 @@ three times, one after the other so the three share the machine's load:
                      batching; ``--no-sequential`` skips it).
 
 Every figure is CPU time of this process (``time.process_time``, one worker, BLAS held to
-one thread): each run alone, and each Station build apart (a sweep builds one per
+one thread): each run alone, and each Rig build apart (a sweep builds one per
 controller and rho per worker, 63 per conventions on one worker, the same count for
 both). The two authors columns must agree run for run (every logged array and metric,
 exactly); the script checks it and reports the largest difference, so the batching is
@@ -101,8 +101,8 @@ def _largest_difference(a, b) -> float:
 
 
 def measure(groups: dict, sequential: bool) -> dict:
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
     sets = SETS if sequential else SETS[:2]
     cpu = {s: [] for s in sets}
@@ -113,7 +113,7 @@ def measure(groups: dict, sequential: bool) -> dict:
         stations = {}
         for s in sets:
             t = time.process_time()
-            stations[s] = Station(preset("paper" if s == "paper" else "authors", controller=controller, rho=rho))
+            stations[s] = Rig(preset("paper" if s == "paper" else "authors", controller=controller, rho=rho))
             build[s].append(time.process_time() - t)
         for axis, level, goal in runs:
             run = Run(goal=goal, axis=axis, amplitude=level)
@@ -143,7 +143,7 @@ def measure(groups: dict, sequential: bool) -> dict:
             "ik_stuck_runs": int(stuck.sum()),
             "cpu_in_ik_stuck_runs_s": float(c[stuck].sum()),
             "station_build_mean_s": float(np.mean(build[s])),
-            # the full factorial on one worker: its runs at the sample's mean, 63 Station builds
+            # the full factorial on one worker: its runs at the sample's mean, 63 Rig builds
             "extrapolated_full_cpu_s": float(c.mean()) * FULL_RUNS + float(np.mean(build[s])) * 63,
             "status_counts": {k: int(v) for k, v in zip(*np.unique(st, return_counts=True))},
         }
@@ -173,7 +173,7 @@ def main(argv=None) -> dict:
         figures.update(measure(groups, not args.no_sequential))
     figures["machine_at_end"] = machine()
     print(
-        f"{figures['runs']} runs of the factorial ({figures['unreachable_left_out']} out of reach left out), {figures['stations_per_set']} Stations per set; CPU time, one worker"
+        f"{figures['runs']} runs of the factorial ({figures['unreachable_left_out']} out of reach left out), {figures['stations_per_set']} Rigs per set; CPU time, one worker"
     )
     print(
         f"{'':24s} {'runs s':>8s} {'ms/run':>8s} {'median':>8s} {'ik_stuck':>8s} {'in stuck s':>10s} {'build s':>8s} {'x paper':>8s} {'full, EXTRAPOLATED':>20s}"

@@ -28,10 +28,10 @@ def main(argv=None) -> None:
     ap.add_argument("--top", type=int, default=25, help="functions listed, most called first")
     args = ap.parse_args(argv)
     quiet_drake()
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
-    station = Station(preset(args.preset, **({"rho": -1.2} if args.preset == "grasp" else {})))
+    station = Rig(preset(args.preset, **({"rho": -1.2} if args.preset == "grasp" else {})))
     station.run(Run())
     if args.repeat <= 0:
         return

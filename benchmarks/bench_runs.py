@@ -1,20 +1,20 @@
 """Wall time of single runs: the paper preset and the grasp preset, as multiples of real time.
 
-``paper``  Station(preset("paper")).run(Run()): DualLQR, rho 0, goal central, target
+``paper``  Rig(preset("paper")).run(Run()): DualLQR, rho 0, goal central, target
            oscillating 0.15 m along x; 16 s simulated (96 control steps at 6 Hz, 96
            differential-IK steps, 30 Hz logs).
-``grasp``  Station(preset("grasp", rho=-1.2)).run(Run()): the dynamic arm behind the servoJ
+``grasp``  Rig(preset("grasp", rho=-1.2)).run(Run()): the dynamic arm behind the servoJ
            filter, the pendulum apple and the bellows cup, 120 Hz control after the
            motion-capture delay; the run ends at the grasp (a simulator monitor), so its
            simulated time is read from the Context. ``grasp-lumped``: the same with the
            earlier latency model (45 ms delay + the 30 ms first-order servo) and the rigid
            cup on a hinged pendulum, the grasp preset before its bellows cup and servoJ filter.
 
-``reach``  the sweep's per-run reachability check (``Station.check_reachable``: up to 9
+``reach``  the sweep's per-run reachability check (``Rig.check_reachable``: up to 9
            inverse-kinematics solves, cached per pose in ``reach.py``), cold (cache
            cleared) and warm, for the paper preset's default run.
 
-Each figure is the min and median over ``--repeat`` runs of one Station, after one warm-up
+Each figure is the min and median over ``--repeat`` runs of one Rig, after one warm-up
 run (the first run after building pays one-off costs; it is reported separately, with the
 build), in wall time and in the process's CPU time (which other load on a shared machine
 inflates less). ``--profile`` adds a cProfile table (by own time) of the timed runs.
@@ -35,12 +35,12 @@ from _bench import add_common_args, machine, quiet_drake, write_json  # noqa: E4
 
 
 def time_preset(name: str, repeat: int, profile: bool, yaml: str = "", **fields) -> dict:
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
     t0 = time.perf_counter()
     scenario = preset(name, **fields)
-    station = Station(scenario.with_yaml(yaml) if yaml else scenario)
+    station = Rig(scenario.with_yaml(yaml) if yaml else scenario)
     build = time.perf_counter() - t0
     t0 = time.perf_counter()
     first = station.run(Run())
@@ -89,10 +89,10 @@ def time_preset(name: str, repeat: int, profile: bool, yaml: str = "", **fields)
 
 def time_reach(repeat: int) -> dict:
     from drake_duallqr import reach
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
-    station = Station(preset("paper"))
+    station = Rig(preset("paper"))
     run = Run()
     cold, warm = [], []
     for _ in range(repeat):

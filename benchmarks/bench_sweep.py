@@ -8,13 +8,13 @@ Three parts, each optional:
             ``--rhos`` x all 19 oscillations x ``--goals`` (default 3 x 2 x 19 x 3 = 342
             runs). Its runs per second are EXTRAPOLATED to the full 13,167 runs in two
             ways: (a) by the measured rate; (b) by a cost model, per-run times (the rows'
-            ``wall_time_s``, per controller) x the full sweep's runs + one Station build
+            ``wall_time_s``, per controller) x the full sweep's runs + one Rig build
             per (controller, rho) per worker, divided by the workers. (a) over-weights
-            Station builds (one per 57 runs here, one per ~104 in the full sweep); (b)
+            Rig builds (one per 57 runs here, one per ~104 in the full sweep); (b)
             leaves out pool start-up and Parquet writes. Both are labelled extrapolations.
 ``memory``  (``--memory-runs N``, default 300) a worker process (same function and
-            module-level Station cache as a pool worker) runs N runs over several
-            (controller, rho) Stations and reports ``ru_maxrss`` after every chunk, so
+            module-level Rig cache as a pool worker) runs N runs over several
+            (controller, rho) Rigs and reports ``ru_maxrss`` after every chunk, so
             both the peak and any growth show.
 ``what-if`` (``--reach-cache N``) the subset again, in THIS process (workers=1), with
             ``reach.py``'s IK cache enlarged to N poses (the paper sweep checks 803
@@ -64,8 +64,8 @@ print(json.dumps({"runs": done, "wall_s": time.perf_counter() - t0, "trace": tra
 def subset(rhos, goals, workers, scheduler) -> dict:
     from drake_duallqr.experiments.sweep import read_results, run_sweep
     from drake_duallqr.experiments.sweep_design import sweep_spec
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import preset
-    from drake_duallqr.station import Station
 
     spec = sweep_spec("paper", rhos=tuple(rhos), goals=tuple(goals))
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
@@ -77,9 +77,9 @@ def subset(rhos, goals, workers, scheduler) -> dict:
     rate = n / wall
     per_run = df.groupby("controller")["wall_time_s"].mean().to_dict()
     builds = {}
-    for c in spec.controllers:  # one Station build per controller, in this process
+    for c in spec.controllers:  # one Rig build per controller, in this process
         t = time.perf_counter()
-        Station(preset("paper", controller=c, rho=0.0))
+        Rig(preset("paper", controller=c, rho=0.0))
         builds[c] = time.perf_counter() - t
     full = sweep_spec("paper")
     per_controller = full.n_runs // len(full.controllers)
@@ -217,7 +217,7 @@ def main(argv=None) -> dict:
         print(
             "  per run (s): "
             + ", ".join(f"{c} {v * 1e3:.1f} ms" for c, v in s["per_run_s_by_controller"].items())
-            + "; Station build: "
+            + "; Rig build: "
             + ", ".join(f"{c} {v:.2f} s" for c, v in s["station_build_s"].items())
         )
         print(
@@ -232,8 +232,8 @@ def main(argv=None) -> dict:
     if args.memory_runs > 0:
         m = figures["memory"] = memory(args.rhos, args.goals, args.memory_runs)
         print(
-            f"memory: one worker, {m['runs']} runs over {m['stations']} Stations: peak ru_maxrss {m['peak_mb']:.0f} MB "
-            f"({m['after_first_station_mb']:.0f} MB after the first Station's runs)"
+            f"memory: one worker, {m['runs']} runs over {m['stations']} Rigs: peak ru_maxrss {m['peak_mb']:.0f} MB "
+            f"({m['after_first_station_mb']:.0f} MB after the first Rig's runs)"
         )
     if args.log:
         lg = figures["full_sweep_log"] = from_log(args.log, args.results)

@@ -1,6 +1,6 @@
-"""Soak: thousands of consecutive runs on one Station, as one sweep worker does them.
+"""Soak: thousands of consecutive runs on one Rig, as one sweep worker does them.
 
-One Station (paper preset) is built once; every run resets its Context (``Station.run``)
+One Rig (paper preset) is built once; every run resets its Context (``Rig.run``)
 and the runs cycle through the paper factorial's goals and oscillations. The resident
 set size (``VmRSS`` of /proc/self/status, after ``gc.collect()``) is sampled every
 ``--every`` runs. Memory growth is measured from the end of a warm-up (the first runs
@@ -69,12 +69,12 @@ def runs_cycle():
 
 
 def soak(n_runs: int, controller: str, rho: float, warmup: int, every: int, progress=True) -> dict:
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
     quiet_drake()
     rss0 = rss_kb()
-    station = Station(preset("paper", controller=controller, rho=rho))
+    station = Rig(preset("paper", controller=controller, rho=rho))
     rss_built = rss_kb()
     statuses = Counter()
     samples = []  # (runs done, RSS kB)
@@ -142,13 +142,13 @@ def main(argv=None) -> int:
         p.error(f"--warmup must be in 1..runs-1, got {args.warmup}")
     m = machine()
     print(
-        f"soak: {args.runs} runs, {args.controller} LQR, rho {args.rho:g}, one Station; {m['cpu']}, {m['cores']} cores, load {m['load_average']}",
+        f"soak: {args.runs} runs, {args.controller} LQR, rho {args.rho:g}, one Rig; {m['cpu']}, {m['cores']} cores, load {m['load_average']}",
         file=sys.stderr,
     )
     f = soak(args.runs, args.controller, args.rho, args.warmup, args.every)
     rows = [
         ("runs", f"{f['runs']}", f"{f['wall_s']:.0f} s, {f['ms_per_run']:.0f} ms/run"),
-        ("RSS before the Station", f"{f['rss_start_mb']:.1f} MB", ""),
+        ("RSS before the Rig", f"{f['rss_start_mb']:.1f} MB", ""),
         ("RSS after building it", f"{f['rss_after_build_mb']:.1f} MB", ""),
         (f"RSS after {f['warmup_runs']} runs", f"{f['rss_warm_mb']:.1f} MB", "reference"),
         (f"RSS after {f['runs']} runs", f"{f['rss_end_mb']:.1f} MB", f"peak {f['rss_peak_mb']:.1f} MB"),

@@ -3,7 +3,7 @@
 In the pattern of the manipulation course's interactive examples: the page's controls
 (``Meshcat.AddSlider`` / ``AddButton``) are polled in a loop with a short sleep
 (:meth:`App.serve`, one pass :meth:`App.poll`). A Run press runs one run in real time
-on a :class:`~drake_duallqr.station.Station` drawn in the page, rebuilt only when the
+on a :class:`~drake_duallqr.rig.Rig` drawn in the page, rebuilt only when the
 controller or rho change (the goal and the oscillation are per-run settings, as in a
 sweep). The run advances in steps of :attr:`App.step_s` simulated seconds; between
 steps the app shows the time, draws the tool path so far, and reads the Stop and Push
@@ -37,8 +37,8 @@ from pydrake.systems.analysis import SimulatorStatus
 from drake_duallqr.conventions import shipped_model_path
 from drake_duallqr.learning.tpgmm import load_model
 from drake_duallqr.protocol import AMPLITUDE_LEVELS, AXES, CONTROLLERS, GOAL_NAMES, GRASP_RHOS, OSCILLATION_AXES, RHOS
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import Pendulum, Run, preset
-from drake_duallqr.station import Station
 from drake_duallqr.ur5e.plant import arm_plant
 from drake_duallqr.visualization import draw_tool_path, frame_camera, pivot_positions
 
@@ -191,14 +191,14 @@ class App:
             time.sleep(sleep_s)
 
     # ------------------------------------------------------------------ runs
-    def station_for(self, settings: Settings) -> Station:
+    def station_for(self, settings: Settings) -> Rig:
         """The station of the settings' controller and rho: the current one, or a new
         one when either changed (the goal and the oscillation need no rebuild)."""
         key = (settings.controller, settings.rho)
         if self.station is None or key != self._key:
             scenario = self.base.override(controller=settings.controller, rho=settings.rho)
             self.station = None  # (the old Diagram and its visualizer go first)
-            self.station = Station(scenario, model=self.model, meshcat=self.meshcat)
+            self.station = Rig(scenario, model=self.model, meshcat=self.meshcat)
             self._key, self.builds = key, self.builds + 1
             self.frame()  # (the station's visualizer framed the paper's scene as it was built)
         return self.station
@@ -264,7 +264,7 @@ class App:
         self._show_result(result, ctx.get_time())
         return result
 
-    def _show_progress(self, station: Station, trail: list) -> None:
+    def _show_progress(self, station: Rig, trail: list) -> None:
         """The time, and the tool path so far (a point per step; the 30 Hz log at the end)."""
         ctx, scene = station.context, station.scene.diagram
         self.meshcat.SetSliderValue(SIM_TIME, ctx.get_time())

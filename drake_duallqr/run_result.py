@@ -1,4 +1,4 @@
-"""One run's result: its 30 Hz log, metrics and status (what a Station returns).
+"""One run's result: its 30 Hz log, metrics and status (what a Rig returns).
 
 Pure data over numpy (pandas only for :meth:`RunResult.samples`); every experiment builds
 its rows with :meth:`RunResult.to_row`.

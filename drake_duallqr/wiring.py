@@ -1,4 +1,4 @@
-"""The builder functions a :class:`~drake_duallqr.station.Station` wires its Diagram with,
+"""The builder functions a :class:`~drake_duallqr.rig.Rig` wires its Diagram with,
 around a scene's exported ports: the measured target (latency, predictor), the task
 frames, the controller of the scenario, PoseCommand, the loggers and the GMR reference.
 Each adds its systems to a DiagramBuilder and returns what it adds."""

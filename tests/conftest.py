@@ -9,7 +9,6 @@ import subprocess
 import numpy as np
 import pytest
 
-
 #: Test modules that serve or connect on loopback sockets (the UR controller's fixed ports
 #: 29999 and 30001-30004, NatNet's 1510/1511, Dask's scheduler) or pace themselves in real
 #: time. The suite runs on every core (``-n auto`` in pyproject.toml); these run on one
@@ -30,7 +29,7 @@ ONE_WORKER = frozenset(
         "test_app.py",
         "test_execute_cli.py",
         "test_hardware_robot.py",
-        "test_hardware_station.py",
+        "test_hardware_rig.py",
         "test_native_output.py",
         "test_rehearsal.py",
         "test_progress_line.py",

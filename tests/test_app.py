@@ -15,8 +15,8 @@ from drake_duallqr import app as A
 from drake_duallqr import models as M
 from drake_duallqr.poses import compose_pose, relative_pose
 from drake_duallqr.protocol import GOAL_NAMES
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import Run, preset
-from drake_duallqr.station import Station
 from drake_duallqr.visualization import CAMERA_FOV_DEG, TOOL_PATH, make_meshcat, pivot_positions
 
 
@@ -63,7 +63,7 @@ def test_a_run_press_runs_the_simulate_run_and_draws_the_tool_path(page):
     assert app.poll() is None and app.runs == 1  # one press, one run
     result = app.last
     # The run in steps is the run `duallqr simulate` makes in one go.
-    reference = Station(preset("paper"), model=app.model).run(Run())
+    reference = Rig(preset("paper"), model=app.model).run(Run())
     np.testing.assert_array_equal(result.t, reference.t)
     np.testing.assert_allclose(result.x_WE, reference.x_WE, rtol=0, atol=1e-12)
     assert result.status == "ok" and result.metrics["accuracy"] == reference.metrics["accuracy"]

@@ -11,8 +11,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from drake_duallqr.poses import pose_to_matrix
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import Run, preset
-from drake_duallqr.station import Station
 from drake_duallqr.systems.inf_lqr import INF_FRAMES, InfLqrController
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
@@ -63,7 +63,7 @@ def _replica_goals(model, res, x_WS, rate_hz):
 
 @pytest.fixture(scope="module")
 def station():
-    return Station(preset("authors", controller="inf"), x_WS=X_WS_ROTATED)
+    return Rig(preset("authors", controller="inf"), x_WS=X_WS_ROTATED)
 
 
 @pytest.mark.parametrize(
@@ -91,7 +91,7 @@ def test_every_goal_is_the_authors_tick_on_the_logged_states(station, run):
 
 def test_every_goal_is_the_authors_tick_with_the_protocols_start_frame():
     """The factorial's own set-up: S is the tool's start pose (the tool starts at S)."""
-    station = Station(preset("authors", controller="inf"))
+    station = Rig(preset("authors", controller="inf"))
     res = station.run(Run(goal="x+", axis="yaw", amplitude="high"))
     rows, goals = _replica_goals(station.model, res, station.x_WS, station.scenario.control_rate_hz)
     assert rows.size == station.n_control + 1
@@ -103,7 +103,7 @@ def test_every_goal_is_the_authors_tick_with_the_protocols_start_frame():
 def test_the_world_convention_is_not_the_authors_tick_in_a_rotated_start_frame(station):
     """The check above can fail: InfLQR in the world (everything else the authors') misses
     their goals by far more than round-off once S is rotated."""
-    world = Station(preset("authors", controller="inf", conventions={"inf_frame": "world"}), x_WS=X_WS_ROTATED)
+    world = Rig(preset("authors", controller="inf", conventions={"inf_frame": "world"}), x_WS=X_WS_ROTATED)
     res = world.run(Run(goal="central", axis="roll", amplitude="high"))
     rows, goals = _replica_goals(world.model, res, world.x_WS, world.scenario.control_rate_hz)
     assert np.max(np.abs(pose_to_matrix(res.x_WE_desired[rows])[:, :3, 3] - goals[:, :3, 3])) > 1e-3

@@ -103,7 +103,7 @@ def test_scenes_sit_below_the_station(module):
         m
         for m in _imports(module)
         if m.startswith(
-            ("drake_duallqr.station", "drake_duallqr.experiments", "drake_duallqr.cli", "drake_duallqr.visualization")
+            ("drake_duallqr.rig", "drake_duallqr.experiments", "drake_duallqr.cli", "drake_duallqr.visualization")
         )
     }
     assert not above, f"{module} imports {above}"
@@ -111,7 +111,7 @@ def test_scenes_sit_below_the_station(module):
 
 def test_the_station_sits_below_the_experiments_and_the_cli():
     assert not {
-        m for m in _imports("drake_duallqr.station") if m.startswith(("drake_duallqr.experiments", "drake_duallqr.cli"))
+        m for m in _imports("drake_duallqr.rig") if m.startswith(("drake_duallqr.experiments", "drake_duallqr.cli"))
     }
 
 
@@ -138,7 +138,7 @@ LAYERS = (
     ("learning", "control", "estimation", "ur5e"),
     ("systems", "cup", "reach", "plots", "scenario", "run_result", "drivers"),
     ("scenes", "visualization", "wiring"),
-    ("station", "hardware_station"),
+    ("rig", "hardware_rig"),
     ("experiments", "app"),
     ("cli",),
 )

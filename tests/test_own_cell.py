@@ -13,8 +13,8 @@ from pydrake.math import RigidTransform
 from drake_duallqr.cli.parser import build_parser
 from drake_duallqr.poses import compose_pose, pose_to_matrix, to_rigid_transform
 from drake_duallqr.protocol import START_Q
+from drake_duallqr.rig import Rig, check_reachable, start_frame
 from drake_duallqr.scenario import Run, Scenario, preset
-from drake_duallqr.station import Station, check_reachable, start_frame
 from drake_duallqr.systems.position_ik import PositionIk
 from drake_duallqr.ur5e.kinematics import tool_pose
 from drake_duallqr.ur5e.plant import arm_plant, start_tool_pose, tool_frame
@@ -102,7 +102,7 @@ def test_the_start_frame_is_the_tool_at_the_start_joints_with_the_base_where_it_
 
 # ------------------------------------------------------------------ runs
 def test_a_run_from_another_start_starts_where_forward_kinematics_says_and_completes():
-    r = Station(preset("paper", start_q=MY_Q)).run(Run(goal="x+", axis="x", amplitude="high"))
+    r = Rig(preset("paper", start_q=MY_Q)).run(Run(goal="x+", axis="x", amplitude="high"))
     # (the goal is in the start frame: the approach is the paper's from elsewhere)
     assert r.status == "ok" and r.metrics["accuracy"] >= 0.88
     np.testing.assert_allclose(r.q[0], MY_Q, atol=1e-12)
@@ -115,8 +115,8 @@ def test_a_shifted_base_moves_the_whole_run_rigidly():
     metrics to 1e-6 (rotation_rad sums arccos of near-identity rotations, which turns
     1e-16 into ~1e-8 per step; measured 4e-7)."""
     run = Run(goal="x+", axis="x", amplitude="high")
-    a = Station(preset("paper")).run(run)
-    b = Station(preset("paper", base_pose=SHIFT)).run(run)
+    a = Rig(preset("paper")).run(run)
+    b = Rig(preset("paper", base_pose=SHIFT)).run(run)
     assert a.status == b.status == "ok"
     np.testing.assert_allclose(b.q, a.q, atol=1e-12)
     np.testing.assert_allclose(
@@ -131,7 +131,7 @@ def test_a_shifted_base_moves_the_whole_run_rigidly():
 def test_the_grasp_scene_starts_at_the_start_joints_in_a_cell_of_its_own():
     """A short grasp-preset run (0.1 s): the dynamic arm, its IK and servoJ filter start
     at rest at ``start_q``, the base shifted."""
-    st = Station(preset("grasp", start_q=MY_Q, base_pose=SHIFT))
+    st = Rig(preset("grasp", start_q=MY_Q, base_pose=SHIFT))
     st.reset(Run())
     st.simulator.AdvanceTo(0.1)
     r = st.result(Run(), 0.0)
@@ -153,7 +153,7 @@ def test_a_start_whose_goals_leave_the_reach_is_refused_in_one_line():
 
 def test_a_start_below_the_floor_is_refused():
     low = preset("paper", base_pose=[0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
-    for refuse in (lambda: check_reachable(low, Run()), lambda: Station(low)):
+    for refuse in (lambda: check_reachable(low, Run()), lambda: Rig(low)):
         with pytest.raises(ValueError, match=r"below the floor: z = -0\.36\d m in the world") as exc:
             refuse()
         assert "with base_pose [0, 0, -1, 0, 0, 0]" in str(exc.value)
@@ -183,11 +183,11 @@ def test_the_position_ik_solves_in_the_bases_frame():
 
 
 def test_a_hardware_station_refuses_a_simulated_cell():
-    from drake_duallqr.hardware_station import HardwareStation, hardware_scenario
+    from drake_duallqr.hardware_rig import HardwareRig, hardware_scenario
 
     for field in ("start_q", "base_pose"):
         with pytest.raises(ValueError, match=f"{field} is for simulation"):
-            HardwareStation(hardware_scenario(**{field: MY_Q if field == "start_q" else SHIFT}), None, None)
+            HardwareRig(hardware_scenario(**{field: MY_Q if field == "start_q" else SHIFT}), None, None)
 
 
 # ------------------------------------------------------------------ the command line

@@ -7,8 +7,8 @@ from drake_duallqr.learning.demos import demonstrations_from_table
 from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import fit_tpgmm
 from drake_duallqr.poses import relative_pose
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import Run, preset
-from drake_duallqr.station import Station
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +37,8 @@ def test_three_frame_encoding_and_model(via_setup):
 def test_a_third_frame_pulls_the_path_through_the_via_point(via_setup, controller):
     _, three, two, x_SV = via_setup
     run = Run(axis="none", amplitude="none")
-    r3 = Station(preset("paper", controller=controller, extra_frames=[list(x_SV)]), model=three).run(run)
-    r2 = Station(preset("paper", controller=controller), model=two).run(run)
+    r3 = Rig(preset("paper", controller=controller, extra_frames=[list(x_SV)]), model=three).run(run)
+    r2 = Rig(preset("paper", controller=controller), model=two).run(run)
     assert r3.status == "ok"
     if controller == "dual":
         assert r3.metrics["accuracy"] >= 0.88
@@ -59,6 +59,6 @@ def test_a_third_frame_pulls_the_path_through_the_via_point(via_setup, controlle
 def test_frame_count_must_match_the_model(via_setup):
     _, three, _, _ = via_setup
     with pytest.raises(ValueError, match="task frames"):
-        Station(preset("paper"), model=three)
+        Rig(preset("paper"), model=three)
     with pytest.raises(ValueError, match="extra_frames"):
         via_setup[0].frames(np.zeros((3, 1, 6)))

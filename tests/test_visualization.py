@@ -118,12 +118,12 @@ def test_after_a_pendulum_run_the_camera_keeps_the_pivot_in_view():
 
 @pytest.mark.parametrize("preset_name", ["paper", "grasp"])
 def test_the_scene_has_a_floor_the_target_triad_and_the_pendulum_its_rod(preset_name):
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
     from drake_duallqr.visualization import make_meshcat
 
     meshcat = make_meshcat()
-    station = Station(preset(preset_name), meshcat=meshcat)
+    station = Rig(preset(preset_name), meshcat=meshcat)
     station.reset(Run())  # the visualizer's initialisation sends the geometry
     root = "/drake/visualizer"
     assert meshcat.HasPath(f"{root}/floor")

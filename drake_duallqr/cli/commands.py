@@ -296,7 +296,7 @@ def cmd_simulate(args) -> int:
     from drake_duallqr.scenario import Pendulum, Run
 
     with deferred():  # Ctrl-C is raised after pydrake's import, not inside it
-        from drake_duallqr.station import Station, check_reachable, check_station
+        from drake_duallqr.rig import Rig, check_reachable, check_rig
 
     scenario = simulate_scenario(args)
     run = Run(
@@ -317,7 +317,7 @@ def cmd_simulate(args) -> int:
     model_path = scenario.model or shipped_model_path(scenario.conventions)
     model = load_model(model_path)
     scenario.conventions.check_model(model, f"model {model_path}")  # refuses another frame transform
-    check_station(scenario, model)
+    check_rig(scenario, model)
     check_reachable(scenario, run)
     want_replay = not args.no_replay
     meshcat = None
@@ -327,7 +327,7 @@ def cmd_simulate(args) -> int:
         meshcat = make_meshcat()
         if args.meshcat:
             say(args, f"meshcat: {meshcat.web_url()}")
-    station = Station(scenario, model=model, meshcat=meshcat)
+    station = Rig(scenario, model=model, meshcat=meshcat)
     if station.visualizer is not None:
         station.visualizer.StartRecording()
     result = station.run(run, realtime_rate=1.0 if args.meshcat else None)  # None: the scenario's

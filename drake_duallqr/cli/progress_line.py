@@ -1,6 +1,6 @@
 """``duallqr execute``'s progress: one line on the terminal, redrawn about twice a second
 while the run goes, from a daemon thread that reads the counters the control loop keeps
-anyway (:meth:`~drake_duallqr.hardware_station.HardwareStation.progress`), so the loop's
+anyway (:meth:`~drake_duallqr.hardware_rig.HardwareRig.progress`), so the loop's
 tick does no more work with the line than without it.
 
 The line goes to a duplicate of stderr's descriptor taken before the robot libraries'
@@ -19,7 +19,7 @@ INTERVAL_S = 0.5
 
 
 def progress_text(p: dict) -> str:
-    """The line for a :meth:`~drake_duallqr.hardware_station.HardwareStation.progress`
+    """The line for a :meth:`~drake_duallqr.hardware_rig.HardwareRig.progress`
     snapshot: elapsed / planned seconds, ticks, missed periods and their fraction, and
     the state when it is known."""
     ticks, missed = p["ticks"], p["missed_periods"]

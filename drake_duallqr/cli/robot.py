@@ -95,7 +95,7 @@ def _progress_terminal(args):
 
 def cmd_execute(args) -> int:
     from drake_duallqr.cli.scenario_flags import apply_flags
-    from drake_duallqr.hardware_station import execute, hardware_scenario
+    from drake_duallqr.hardware_rig import execute, hardware_scenario
     from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 
     _check_outputs(args)
@@ -152,7 +152,7 @@ def cmd_execute(args) -> int:
 def _outcome(args, result, written: list) -> int:
     """The exit status, and the one stderr line of a run that did not end ``ok``. What
     the line says of the arm comes from the stop's readings, never from a command sent."""
-    from drake_duallqr.hardware_station import MAX_MISSED_FRACTION
+    from drake_duallqr.hardware_rig import MAX_MISSED_FRACTION
 
     stop = result.stop
     seen = stop.line() if stop is not None else "dry run: nothing was sent"

@@ -1,6 +1,6 @@
 """An experiment's model, read once: a private copy its worker processes load.
 
-Workers build their Stations from a model *path*, each when its first task arrives, so
+Workers build their Rigs from a model *path*, each when its first task arrives, so
 a model file rewritten in place while an experiment runs (``duallqr train --out m.npz``
 in another terminal) would feed the later tasks a different model than the earlier
 ones, without a word. :func:`pinned_model` reads the file's bytes once, hashes those

@@ -2,9 +2,9 @@
 
 An experiment is a list of :class:`Task` s, each one scenario (a preset and the YAML
 written over it, :meth:`~drake_duallqr.scenario.Scenario.with_yaml`) and the runs to simulate in it. :func:`run_task` runs one task in whatever
-process it lands in, keeping the task's :class:`~drake_duallqr.station.Station` for the
+process it lands in, keeping the task's :class:`~drake_duallqr.rig.Rig` for the
 next task with the same scenario, and returns one row per run
-(:meth:`~drake_duallqr.station.RunResult.to_row`). :func:`execute` maps a function over
+(:meth:`~drake_duallqr.rig.RunResult.to_row`). :func:`execute` maps a function over
 the tasks, in this process, on local worker processes or on a Dask cluster, and yields
 each result as it completes; :func:`run_tasks` drives it with progress and returns the
 results in task order. Everything an experiment writes goes through :func:`write_parquet`,
@@ -59,7 +59,7 @@ class Task:
 
     preset : a :func:`~drake_duallqr.scenario.preset` name ("paper", "grasp").
     overrides : YAML written over the preset (:meth:`~drake_duallqr.scenario.Scenario.with_yaml`),
-        ``""`` for none; with the preset it keys the Station cache (in memory only).
+        ``""`` for none; with the preset it keys the Rig cache (in memory only).
     runs : ``(keys, Run)`` pairs; ``keys`` (a dict) become the row's leading columns.
     check_reachable : solve the goal's inverse kinematics before each run; an unreachable
         goal gives a row with status "error" and the reason in ``message``.
@@ -111,12 +111,12 @@ def _station(task: Task):
     from drake_duallqr._interrupt import deferred
 
     with deferred():  # Ctrl-C is raised after pydrake's import, not inside it
-        from drake_duallqr.station import Station
+        from drake_duallqr.rig import Rig
 
     key = (task.preset, task.overrides)
     if key not in _STATIONS:
         _STATIONS.clear()  # one Diagram per worker at a time keeps memory flat
-        _STATIONS[key] = Station(task.scenario())
+        _STATIONS[key] = Rig(task.scenario())
     return _STATIONS[key]
 
 

@@ -161,7 +161,7 @@ def conventions_key(spec: SweepSpec) -> str:
 def plan_runs(spec: SweepSpec):
     """Chunks of runs sharing one Diagram: [((controller, rho), [(axis, level, goal), ...])].
 
-    One chunk per (controller, rho, goal): a worker keeps its Station for a (controller,
+    One chunk per (controller, rho, goal): a worker keeps its Rig for a (controller,
     rho) and reuses it for the next chunk with the same key."""
     chunks = []
     for c in spec.controllers:

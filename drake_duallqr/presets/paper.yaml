@@ -3,7 +3,7 @@
 # oscillating as a sinusoid in its own frame, no latency. Every field left out takes the
 # default of drake_duallqr.scenario.Scenario, whose numbers come from protocol.py
 # (controller rate 6 Hz, log 30 Hz, IK one step per command, zero-order hold).
-# `Station(preset("paper")).scenario.to_yaml()` prints every field.
+# `Rig(preset("paper")).scenario.to_yaml()` prints every field.
 preset: paper
 arm: !KinematicArm {}
 target: !Sinusoid {}

@@ -1,4 +1,4 @@
-"""The worlds a :class:`~drake_duallqr.station.Station` wires its controllers into.
+"""The worlds a :class:`~drake_duallqr.rig.Rig` wires its controllers into.
 
 A scene is the arm and the target as one Diagram with exported ports, which the
 station wires its controllers around; it knows nothing of the controllers. One base,

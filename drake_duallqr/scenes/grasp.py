@@ -70,7 +70,7 @@ Decisions (numbers measured in ``tests/scenes/test_grasp.py``)
 * **End of a run**: the rod is rigid, so after a grasp the arm cannot move freely. A
   discrete ``grasp_clock`` (an AffineSystem ``c <- c + h (1 - grasped)``, C++) holds the
   time spent ungrasped, i.e. the grasp time once grasped; :meth:`monitor` (the scene's simulator
-  monitor, which the Station installs) ends the run ``GRASP_HOLD_S`` after the grasp.
+  monitor, which the Rig installs) ends the run ``GRASP_HOLD_S`` after the grasp.
 
 Cost: see docs/performance.md (``benchmarks/bench_runs.py``).
 

@@ -101,7 +101,7 @@ def test_a_dry_run_of_the_hardware_station_reads_the_real_receive_interface(serv
     from drake_duallqr.drivers.clocks import SimulatedClock
     from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
     from drake_duallqr.drivers.rtde_sim_interfaces import RobotInterfaces, simulated_interfaces
-    from drake_duallqr.hardware_station import HardwareStation, hardware_scenario, make_apple_source
+    from drake_duallqr.hardware_rig import HardwareRig, hardware_scenario, make_apple_source
     from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
     from drake_duallqr.ur5e.kinematics import tool_pose
 
@@ -112,7 +112,7 @@ def test_a_dry_run_of_the_hardware_station_reads_the_real_receive_interface(serv
         q_start = np.array(receive.getActualQ())
         clock = SimulatedClock()  # the loop does not wait: the server streams on its own
         apple = make_apple_source("sim", clock, tool_pose(q_start))
-        station = HardwareStation(
+        station = HardwareRig(
             hardware_scenario(),
             RobotInterfaces(simulated_interfaces(local).control, receive, io),
             apple,

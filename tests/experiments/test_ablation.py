@@ -10,8 +10,8 @@ from drake_duallqr.experiments.ablation import (
     ablation_tasks,
     run_ablation,
 )
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import Latency, Run, Sinusoid, preset
-from drake_duallqr.station import Station
 
 DESIGN = dict(goals=("central",), oscillations=(("none", "none"), ("roll", "high")))
 
@@ -48,7 +48,7 @@ def test_rows_are_in_task_order_whatever_the_workers_and_match_a_direct_run(tmp_
     assert two["variant"].tolist() == [names[0]] * 4 + [names[1]] * 4
     # The slowed InfLQR, run directly in this process.
     row = two[(two["variant"] == names[1]) & (two["controller"] == "inf") & (two["axis"] == "roll")].iloc[0]
-    direct = Station(preset("paper", controller="inf", rho=0.0, **VARIANTS[names[1]][2])).run(
+    direct = Rig(preset("paper", controller="inf", rho=0.0, **VARIANTS[names[1]][2])).run(
         Run(goal="central", axis="roll", amplitude="high")
     )
     assert row["accuracy"] == direct.metrics["accuracy"] and row["translation_m"] == direct.metrics["translation_m"]

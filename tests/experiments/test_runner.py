@@ -7,8 +7,8 @@ import pandas as pd
 import pytest
 
 from drake_duallqr.experiments import runner as R
+from drake_duallqr.rig import Rig, RunResult
 from drake_duallqr.scenario import Run, preset
-from drake_duallqr.station import RunResult, Station
 
 
 def _result(metrics, status="ok", wall=0.25):
@@ -52,7 +52,7 @@ def test_run_task_rows_match_the_station_and_reuse_it():
     assert task.overrides == '{controller: "dual", rho: 0.0}'  # YAML in name order: a stable cache key
     assert task.scenario() == preset("paper", controller="dual", rho=0.0)
     out = R.run_task(task)
-    station = Station(preset("paper", controller="dual", rho=0.0))  # independent of the cache
+    station = Rig(preset("paper", controller="dual", rho=0.0))  # independent of the cache
     for (keys, run), row in zip(runs, out.rows):
         direct = station.run(run).to_row(**keys)
         assert {k: v for k, v in row.items() if k != "wall_time_s"} == {

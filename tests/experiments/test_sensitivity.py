@@ -15,8 +15,8 @@ from drake_duallqr.learning.demos import (
     read_demonstration_table,
 )
 from drake_duallqr.learning.tpgmm import TPGMM, load_model
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import Run, preset
-from drake_duallqr.station import Station
 
 
 def test_the_default_cell_is_the_shipped_set():
@@ -178,7 +178,7 @@ def test_tiny_grid_end_to_end(tmp_path):
         )
     # A run, repeated directly in this process with the cell's model file.
     r = runs[(runs["cell"] == cells[1].name) & (runs["axis"] == "pitch")].iloc[0]
-    direct = Station(preset("paper", controller="dual", rho=0.0, model=summary["model"].iloc[1])).run(
+    direct = Rig(preset("paper", controller="dual", rho=0.0, model=summary["model"].iloc[1])).run(
         Run(goal="central", axis="pitch", amplitude="high")
     )
     assert r["accuracy"] == direct.metrics["accuracy"]

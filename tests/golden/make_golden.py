@@ -62,12 +62,12 @@ def _row(result) -> dict:
 
 
 def sample_rows() -> list:
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
     rows = []
     for name, preset_name, overrides, runs in SAMPLE:
-        station = Station(preset(preset_name, **overrides))
+        station = Rig(preset(preset_name, **overrides))
         for axis, level, goal in runs:
             run = (
                 Run(goal=goal, release_angle=level)
@@ -92,8 +92,8 @@ def execute_digest() -> dict:
     from drake_duallqr.drivers.clocks import SimulatedClock
     from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
     from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
-    from drake_duallqr.hardware_station import (
-        HardwareStation,
+    from drake_duallqr.hardware_rig import (
+        HardwareRig,
         attach_simulated_apple,
         hardware_scenario,
         make_apple_source,
@@ -105,7 +105,7 @@ def execute_digest() -> dict:
     robot = SimulatedUr5e(clock=clock)
     source = make_apple_source("sim", clock, tool_pose(START_Q))
     attach_simulated_apple(robot, source)
-    result = HardwareStation(hardware_scenario(rho=-1.2), simulated_interfaces(robot), source, clock=clock).run()
+    result = HardwareRig(hardware_scenario(rho=-1.2), simulated_interfaces(robot), source, clock=clock).run()
     t, action, q = result.commands
     return {
         "status": result.status,

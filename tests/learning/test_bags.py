@@ -192,10 +192,10 @@ def test_bags_of_simulated_runs_give_back_a_working_model(tmp_path, capsys):
     """The robot round trip: the tool pose of simulated runs (the shipped model reaching
     six goals) recorded as bags, converted with demos --from-bag, trained, and the new
     model simulated against an oscillating target."""
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
-    station = Station(preset("paper"))
+    station = Rig(preset("paper"))
     bags = []
     for goal in ("central", "x+", "y+", "y-", "z+", "yaw-"):
         run = station.run(Run(goal=goal, axis="none", amplitude="none"))
@@ -206,7 +206,7 @@ def test_bags_of_simulated_runs_give_back_a_working_model(tmp_path, capsys):
     assert pd.read_parquet(demos)["demo"].nunique() == 6
     assert main(["train", "--demos", str(demos), "-K", "4", "--out", str(model), "--quiet"]) == 0
     capsys.readouterr()
-    trained = Station(preset("paper", model=str(model)))
+    trained = Rig(preset("paper", model=str(model)))
     for goal, axis, level in (("central", "x", "low"), ("y+", "none", "none")):
         result = trained.run(Run(goal=goal, axis=axis, amplitude=level))
         assert result.status == "ok" and result.metrics["accuracy"] >= 0.88, (goal, axis, result.metrics)

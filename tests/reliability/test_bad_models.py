@@ -156,8 +156,8 @@ def test_simulate_refuses_a_bad_model_before_running(tmp_path, arrays, cli_main)
 def test_a_nearly_singular_model_still_simulates(tmp_path, arrays):
     """Covariances positive definite but with a 1e-12 eigenvalue: loads and runs with
     finite outputs (the LQR's Cholesky copes), no error."""
+    from drake_duallqr.rig import Rig
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
 
     c = arrays["covariances"].copy()
     w, V = np.linalg.eigh(c)
@@ -166,7 +166,7 @@ def test_a_nearly_singular_model_still_simulates(tmp_path, arrays):
     c = 0.5 * (c + np.swapaxes(c, 1, 2))
     path = _npz(tmp_path, arrays, covariances=c)
     model = load_model(path)
-    r = Station(preset("paper", controller="dual"), model=model).run(Run(axis="none", amplitude="none"))
+    r = Rig(preset("paper", controller="dual"), model=model).run(Run(axis="none", amplitude="none"))
     assert r.status in ("ok", "ik_stuck")
     assert np.all(np.isfinite(r.x_WE)) and np.all(np.isfinite(r.u_W))
 

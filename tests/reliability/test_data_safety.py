@@ -189,11 +189,11 @@ def test_train_refuses_an_output_that_is_not_a_model_file(tmp_path, name, refuse
 
 def test_simulate_checks_every_output_before_the_run(tmp_path, monkeypatch, refused):
     """Before: --plot nodir/p.png failed after replay.html and the samples were written."""
-    from drake_duallqr.station import Station
+    from drake_duallqr.rig import Rig
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "replay.html").write_text("an earlier replay")
-    monkeypatch.setattr(Station, "run", lambda *a, **k: pytest.fail("simulated before checking the outputs"))
+    monkeypatch.setattr(Rig, "run", lambda *a, **k: pytest.fail("simulated before checking the outputs"))
     line = refused("simulate", "--out", "s.parquet", "--plot", "nodir/p.png", keep=[tmp_path])
     assert "cannot write --plot 'nodir/p.png': the directory 'nodir' does not exist" in line, line
 

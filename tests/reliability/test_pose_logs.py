@@ -64,7 +64,7 @@ def test_a_good_log_still_replays(tmp_path):
 
 
 def test_execute_refuses_it_before_anything_connects(tmp_path, cli_main, monkeypatch):
-    import drake_duallqr.hardware_station as hs
+    import drake_duallqr.hardware_rig as hs
 
     def connected(*a, **k):
         raise AssertionError("the robot was connected")
@@ -89,7 +89,7 @@ def test_execute_refuses_it_before_anything_connects(tmp_path, cli_main, monkeyp
 def test_a_safety_setting_that_would_guard_nothing_is_refused(tmp_path, cli_main, monkeypatch, option, value, message):
     """Before: a 1000 m workspace margin, or a watchdog that waits 1e9 s, ran the arm
     with that guard gone."""
-    import drake_duallqr.hardware_station as hs
+    import drake_duallqr.hardware_rig as hs
 
     monkeypatch.setattr(
         hs, "open_rig", lambda *a, **k: (_ for _ in ()).throw(AssertionError("the robot was connected"))

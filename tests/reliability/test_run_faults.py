@@ -11,8 +11,8 @@ import pytest
 
 from drake_duallqr.poses import relative_pose
 from drake_duallqr.protocol import START_Q
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import Run, preset
-from drake_duallqr.station import Station
 from drake_duallqr.ur5e.constants import UR5E_DH
 from drake_duallqr.ur5e.plant import tool_frame
 
@@ -22,7 +22,7 @@ EDGE_GOAL = "0.5382,0.2603,-0.133,0.0047,0.0069,1.4632"
 
 @pytest.fixture(scope="module")
 def dual():
-    return Station(preset("paper", controller="dual"))
+    return Rig(preset("paper", controller="dual"))
 
 
 @pytest.fixture
@@ -30,9 +30,9 @@ def no_simulation(monkeypatch):
     """Fail the test if a run is simulated: refusals must come first."""
 
     def refuse(*a, **k):
-        raise AssertionError("Station.run was called for a refused run")
+        raise AssertionError("Rig.run was called for a refused run")
 
-    monkeypatch.setattr(Station, "run", refuse)
+    monkeypatch.setattr(Rig, "run", refuse)
 
 
 @pytest.mark.parametrize(
@@ -90,7 +90,7 @@ def test_differential_ik_stuck_at_a_singularity_finishes_with_a_status(dual):
     q = dual.scene.ik.get_output_port().Eval(dual.scene.ik.GetMyContextFromRoot(dual.context))
     assert np.all(np.isfinite(q))
     assert _sigma_min(dual.scene.plant, q) < 0.2 * _sigma_min(dual.scene.plant, START_Q)  # near singular
-    # The Station is not damaged: the next run is normal.
+    # The Rig is not damaged: the next run is normal.
     assert dual.run(Run(axis="none", amplitude="none")).status == "ok"
 
 
@@ -113,9 +113,9 @@ NAN_SCRIPT = textwrap.dedent(
 
     OA.OscillatingApple._calc_x_WT = calc
     from drake_duallqr.scenario import Run, preset
-    from drake_duallqr.station import Station
+    from drake_duallqr.rig import Rig
 
-    st = Station(preset("paper", controller=sys.argv[1]))
+    st = Rig(preset("paper", controller=sys.argv[1]))
     r = st.run(Run(axis="x", amplitude="high"))
     window = (r.t > 5.0 + 1e-6) & (r.t < 6.0 - 1e-6)
     fault[0] = False
@@ -143,7 +143,7 @@ def test_nan_target_mid_run_holds_and_flags_the_run(controller):
     assert all(out["finite"].values()), out
     assert out["held_spread"] < 1e-9  # the commanded pose is held while the target is unknown
     assert out["u_in_window"] == 0.0
-    assert out["after_ok"] == "ok"  # the next run on the same Station is clean
+    assert out["after_ok"] == "ok"  # the next run on the same Rig is clean
 
 
 def test_pose_command_holds_on_a_non_finite_command():

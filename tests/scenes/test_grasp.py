@@ -16,6 +16,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from drake_duallqr import models as M
 from drake_duallqr.poses import compose_pose, relative_pose, to_rigid_transform
 from drake_duallqr.protocol import START_Q
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import (
     BellowsCupParameters,
     CupParameters,
@@ -28,7 +29,6 @@ from drake_duallqr.scenario import (
     preset,
 )
 from drake_duallqr.scenes.grasp import GRASP_HOLD_S, GraspScene
-from drake_duallqr.station import Station
 from drake_duallqr.ur5e.plant import start_tool_pose
 from drake_duallqr.ur5e.servoj import servoj_delay
 
@@ -49,7 +49,7 @@ class World:
     default: object
 
     def reset(self, x_WT_rest, release_angle=0.0, x_WE_desired=X_WS):
-        ctx = self.context  # as Station.reset: the default Context, the run, Initialize
+        ctx = self.context  # as Rig.reset: the default Context, the run, Initialize
         ctx.SetTimeStateAndParametersFrom(self.default)
         self.scene.reset(ctx, Run(release_angle=release_angle), {"x_WT_default": np.asarray(x_WT_rest, float)})
         self.command(x_WE_desired)
@@ -330,8 +330,8 @@ def test_unknown_servo_is_refused():
 
 
 def test_station_grasps_the_swinging_apple_end_to_end():
-    station = Station(preset("grasp", rho=-1.2))
-    assert station.scene.monitor is not None  # the Station installs the scene's monitor
+    station = Rig(preset("grasp", rho=-1.2))
+    assert station.scene.monitor is not None  # the Rig installs the scene's monitor
     result = station.run(Run(goal="central", release_angle=0.3))
     t_grasp = station.scene.grasp_time(station.context)
     assert result.status == "ok"

@@ -26,8 +26,8 @@ from pydrake.systems.framework import InputPort, LeafSystem, OutputPort
 
 import drake_duallqr.cup
 import drake_duallqr.systems
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import CupParameters, Latency, Pendulum, Predictor, preset
-from drake_duallqr.station import Station
 
 KINDS = {
     "input": (InputPort, "num_input_ports", "get_input_port"),
@@ -36,11 +36,11 @@ KINDS = {
 
 
 def _paper(**overrides):
-    return lambda: Station(preset("paper", **overrides))
+    return lambda: Rig(preset("paper", **overrides))
 
 
 def _grasp(**overrides):
-    return lambda: Station(preset("grasp", **overrides))
+    return lambda: Rig(preset("grasp", **overrides))
 
 
 def _hardware(conventions="paper"):
@@ -48,8 +48,8 @@ def _hardware(conventions="paper"):
         from drake_duallqr.drivers.clocks import SimulatedClock
         from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
         from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
-        from drake_duallqr.hardware_station import (
-            HardwareStation,
+        from drake_duallqr.hardware_rig import (
+            HardwareRig,
             attach_simulated_apple,
             hardware_scenario,
             make_apple_source,
@@ -62,7 +62,7 @@ def _hardware(conventions="paper"):
         source = make_apple_source("sim", clock, tool_pose(START_Q))
         attach_simulated_apple(robot, source)
         scenario = hardware_scenario(rho=-1.2, conventions=conventions)
-        return HardwareStation(scenario, simulated_interfaces(robot), source, clock=clock)
+        return HardwareRig(scenario, simulated_interfaces(robot), source, clock=clock)
 
     return build
 

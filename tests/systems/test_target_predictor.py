@@ -52,7 +52,7 @@ def _simulate(t_end=16.0, **oscillation):
     diagram = b.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    # As Station.run: the delay's register and then the filters start at the pose at t = 0
+    # As Rig.run: the delay's register and then the filters start at the pose at t = 0
     # (their initialization events, in that order).
     simulator.Initialize()
     x0 = oscillating_pose(0.0, X_DEFAULT, **oscillation)

@@ -1,10 +1,10 @@
 """The hardware station: the simulated stations' Diagram with the plant swapped for the
 UR5e driver and a measured apple (:mod:`drake_duallqr.scenes.hardware`), run in real time.
 
-:class:`HardwareStation` is a :class:`~drake_duallqr.station.Station`: it wires the same
+:class:`HardwareRig` is a :class:`~drake_duallqr.rig.Rig`: it wires the same
 builder functions (task frames, controllers, PoseCommand, loggers) to a
 :class:`~drake_duallqr.scenes.hardware.HardwareScene`, so every controller system is the
-simulation's, unchanged. :meth:`HardwareStation.run` paces the Diagram with a fixed-rate
+simulation's, unchanged. :meth:`HardwareRig.run` paces the Diagram with a fixed-rate
 loop on a clock (:class:`PacedLoop`: tick k starts at ``t0 + k h``; a tick whose work
 ends after the next tick's start is a *missed period*, counted, and the schedule slips
 by the overrun). The start frame is the tool pose measured at the start. The result has
@@ -36,9 +36,9 @@ from drake_duallqr.drivers.natnet_apple import NatNetApple
 from drake_duallqr.drivers.safety import SafetyFault
 from drake_duallqr.poses import compose_pose
 from drake_duallqr.protocol import CENTRAL_GOAL, GRASP_LATENCY_S
+from drake_duallqr.rig import Rig, RunResult
 from drake_duallqr.scenario import Run, Scenario, preset
 from drake_duallqr.scenes.hardware import HardwareScene
-from drake_duallqr.station import RunResult, Station
 from drake_duallqr.systems.ur5e_rtde_driver import DriverSettings
 from drake_duallqr.ur5e.kinematics import tool_pose
 from drake_duallqr.ur5e.servoj import servoj_delay
@@ -51,7 +51,7 @@ __all__ = [
     "attach_simulated_apple",
     "PacedLoop",
     "ExecutionResult",
-    "HardwareStation",
+    "HardwareRig",
 ]
 
 #: Motion-capture latency of the simulated apple: the experiment's ~45 ms from target
@@ -159,7 +159,7 @@ class PacedLoop:
 
 @dataclass
 class ExecutionResult(RunResult):
-    """A run on the robot: :class:`~drake_duallqr.station.RunResult` (``x_WT`` and
+    """A run on the robot: :class:`~drake_duallqr.rig.RunResult` (``x_WT`` and
     ``x_WT_measured`` are both the measured apple) plus joints ``q`` and ``q_commanded``
     (n, 6), ``apple_age`` (n,) at the 30 Hz samples, ``commands`` (every tick's
     ``t``, ``action``, ``q``), ``info`` (robot, apple, dry run), ``fault`` ('' if none),
@@ -213,7 +213,7 @@ class ExecutionResult(RunResult):
         return pd.DataFrame({"t": t, "action": action, **{f"q{i}": q[:, i] for i in range(6)}})
 
 
-class HardwareStation(Station):
+class HardwareRig(Rig):
     """The Diagram for one scenario on a robot, built once; :meth:`run` runs it in real time.
 
     Parameters
@@ -428,7 +428,7 @@ def execute(
     disconnect. ``scenario``: default :func:`hardware_scenario` (the command line's
     --controller, --rho, --model are written over it). ``watch``: None, or what follows
     the run from another thread (the CLI's progress line): ``watch.start(read)`` before
-    the run, ``read()`` giving :meth:`HardwareStation.progress`, and ``watch.stop(keep)``
+    the run, ``read()`` giving :meth:`HardwareRig.progress`, and ``watch.stop(keep)``
     after it, however it ends (``keep``: the run gave a result).
     Raises SafetyFault when the robot is not ready, ConnectionError / MissingExtraError
     when something cannot be reached; a fault during the run is the result's
@@ -436,7 +436,7 @@ def execute(
     scenario = scenario if scenario is not None else hardware_scenario()
     interfaces, source, info = open_rig(robot, apple, clock, calibration, mocap_latency)
     try:
-        station = HardwareStation(
+        station = HardwareRig(
             scenario, interfaces, source, settings, clock if clock is not None else source.clock, info=info
         )
         if watch is None:

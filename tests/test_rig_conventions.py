@@ -1,4 +1,4 @@
-"""Each convention end to end through a Station run: it changes what it should and
+"""Each convention end to end through a Rig run: it changes what it should and
 nothing else (the kernels' and systems' own tests check the maths)."""
 
 import os
@@ -13,8 +13,8 @@ from drake_duallqr.learning.demos import Demonstrations, demonstrations_from_tab
 from drake_duallqr.learning.synthetic import generate_demonstrations
 from drake_duallqr.learning.tpgmm import fit_tpgmm
 from drake_duallqr.poses import compose_pose, pose_to_matrix
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import Run, preset
-from drake_duallqr.station import Station
 from drake_duallqr.systems.moving_frame_dual import MovingFrameDualLqrController
 from drake_duallqr.ur5e.ik import pose_error
 from drake_duallqr.ur5e.plant import start_tool_pose
@@ -51,7 +51,7 @@ def test_mirrored_is_proper_while_the_frames_keep_their_demonstrated_orientation
     proper transform's run; a rolling target makes them differ."""
     runs = {}
     for t, model in one_orientation_models.items():
-        station = Station(preset("paper", controller=controller, conventions={"frame_transform": t}), model=model)
+        station = Rig(preset("paper", controller=controller, conventions={"frame_transform": t}), model=model)
         runs[t] = [station.run(Run(goal="central", axis=a, amplitude="high")) for a in ("none", "x", "roll")]
     for a, b in zip(runs["proper"][:2], runs["mirrored"][:2]):
         np.testing.assert_allclose(a.x_WE, b.x_WE, atol=1e-9)  # EM on rotated data: round-off only
@@ -67,19 +67,19 @@ def test_a_run_refuses_a_model_of_other_frame_conventions(one_orientation_models
         ValueError,
         match=f"^model {path} was trained with frame_transform=proper, but the run's conventions say frame_transform=mirrored",
     ) as info:
-        Station(preset("authors", model=str(path)))
+        Rig(preset("authors", model=str(path)))
     assert "\n" not in str(info.value)
     with pytest.raises(ValueError, match="was trained with frame_transform=mirrored"):
-        Station(preset("paper"), model=one_orientation_models["mirrored"])
+        Rig(preset("paper"), model=one_orientation_models["mirrored"])
     with pytest.raises(ValueError, match="no shipped model was trained with frame_transform=mirrored, em_init=kbins"):
-        Station(preset("paper", conventions=["frame_transform=mirrored"]))
+        Rig(preset("paper", conventions=["frame_transform=mirrored"]))
 
 
 def test_gmr_covariance_changes_the_gains_only():
     run = Run(goal="central", axis="roll", amplitude="high")
     for controller in ("dual", "inf"):
-        paper = Station(preset("paper", controller=controller))
-        mm = Station(preset("paper", controller=controller, conventions={"gmr_covariance": "moment_matched"}))
+        paper = Rig(preset("paper", controller=controller))
+        mm = Rig(preset("paper", controller=controller, conventions={"gmr_covariance": "moment_matched"}))
         assert sorted(s.get_name() for s in paper.systems()) == sorted(s.get_name() for s in mm.systems())
         _differ(paper.run(run), mm.run(run))
     # With one component there is no spread of means: the same run.
@@ -87,7 +87,7 @@ def test_gmr_covariance_changes_the_gains_only():
     model = fit_tpgmm(d, n_components=1)
     _same_run(
         *(
-            Station(preset("paper", controller="dual", conventions={"gmr_covariance": c}), model=model).run(run)
+            Rig(preset("paper", controller="dual", conventions={"gmr_covariance": c}), model=model).run(run)
             for c in ("paper", "moment_matched")
         )
     )
@@ -95,22 +95,22 @@ def test_gmr_covariance_changes_the_gains_only():
 
 def test_the_moving_frame_changes_dual_lqr_only():
     run = Run(goal="x+", axis="pitch", amplitude="high")
-    dual = Station(preset("paper", conventions={"dual_end_state": "moving_frame"}))
+    dual = Rig(preset("paper", conventions={"dual_end_state": "moving_frame"}))
     names = {s.get_name() for s in dual.systems()}
     assert isinstance(dual.diagram.GetSubsystemByName("dual_moving_frame"), MovingFrameDualLqrController)
     assert not {"lqr_S", "lqr_T", "combiner"} & names
-    _differ(Station(preset("paper")).run(run), dual.run(run))
+    _differ(Rig(preset("paper")).run(run), dual.run(run))
     for controller in ("inf", "single"):
         _same_run(
-            Station(preset("paper", controller=controller)).run(run),
-            Station(preset("paper", controller=controller, conventions={"dual_end_state": "moving_frame"})).run(run),
+            Rig(preset("paper", controller=controller)).run(run),
+            Rig(preset("paper", controller=controller, conventions={"dual_end_state": "moving_frame"})).run(run),
         )
 
 
 def test_the_moving_frame_gains_follow_the_target_at_t0():
-    """Two runs on one Station with different goals fit different end gains; running the
+    """Two runs on one Rig with different goals fit different end gains; running the
     first again gives the first run."""
-    station = Station(preset("paper", conventions={"dual_end_state": "moving_frame"}))
+    station = Rig(preset("paper", conventions={"dual_end_state": "moving_frame"}))
     a, b, a2 = (station.run(Run(goal=g, axis="none", amplitude="none")) for g in ("central", "yaw-", "central"))
     _same_run(a, a2)
     _differ(a, b)
@@ -121,16 +121,16 @@ def test_time_index_changes_every_controller():
     run = Run(goal="central", axis="x", amplitude="high")
     for controller in ("dual", "inf", "single"):
         _differ(
-            Station(preset("paper", controller=controller)).run(run),
-            Station(preset("paper", controller=controller, conventions={"time_index": "authors"})).run(run),
+            Rig(preset("paper", controller=controller)).run(run),
+            Rig(preset("paper", controller=controller, conventions={"time_index": "authors"})).run(run),
         )
 
 
-PHASE_CODE = "from drake_duallqr.station import Station; from drake_duallqr.scenario import preset, Run; print(repr(Station(preset('paper', conventions=['phase=random'])).phase(Run(goal='y+', axis='yaw'))))"
+PHASE_CODE = "from drake_duallqr.rig import Rig; from drake_duallqr.scenario import preset, Run; print(repr(Rig(preset('paper', conventions=['phase=random'])).phase(Run(goal='y+', axis='yaw'))))"
 
 
 def test_the_random_phase_is_the_run_ids_in_any_process():
-    station = Station(preset("paper", conventions={"phase": "random"}))
+    station = Rig(preset("paper", conventions={"phase": "random"}))
     run = Run(goal="y+", axis="yaw")
     assert station.run_key(run) == "dual|+0.00|yaw|high|y+"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
@@ -144,7 +144,7 @@ def test_the_random_phase_is_the_run_ids_in_any_process():
     ]
     assert other == [station.phase(run)] * 2 and 0.0 < station.phase(run) < 2 * np.pi
     assert station.phase(Run(goal="y-", axis="yaw")) != station.phase(run)
-    assert Station(preset("paper")).phase(run) == 0.0
+    assert Rig(preset("paper")).phase(run) == 0.0
     # The target starts where its phase says: sin(phase) of the way along its axis.
     r = station.run(Run(goal="central", axis="x", amplitude="high"))
     x_T0 = np.linalg.solve(pose_to_matrix(compose_pose(start_tool_pose(), GOAL)), np.r_[r.x_WT[0, :3], 1.0])[:3]
@@ -159,7 +159,7 @@ def test_the_random_phase_is_the_run_ids_in_any_process():
 
 
 def test_position_ik_puts_the_tool_on_each_command_at_once():
-    station = Station(preset("paper", conventions={"ik": "position"}))
+    station = Rig(preset("paper", conventions={"ik": "position"}))
     assert "position_ik" in {s.get_name() for s in station.systems()}
     r = station.run(Run(goal="central", axis="roll", amplitude="high"))
     assert r.status == "ok"
@@ -174,17 +174,17 @@ def test_position_ik_puts_the_tool_on_each_command_at_once():
         )
     ]
     assert max(E) < 1e-6
-    diff = Station(preset("paper")).run(Run(goal="central", axis="roll", amplitude="high"))
+    diff = Rig(preset("paper")).run(Run(goal="central", axis="roll", amplitude="high"))
     _differ(diff, r, at_least=1e-5)
 
 
 def test_the_authors_preset_runs_the_shipped_authors_model():
-    station = Station(preset("authors", controller="inf"))
+    station = Rig(preset("authors", controller="inf"))
     assert station.model.training_conventions == {k: v for k, v in AUTHORS.training().items() if k != "n_components"}
     assert station.model.n_components == 5 and station.conventions == AUTHORS
     r = station.run(Run(goal="central", axis="pitch", amplitude="high"))
     assert r.status == "ok" and r.summary()["conventions"] == "authors"
-    assert Station(preset("paper")).run(Run()).summary()["conventions"] == "paper"
+    assert Rig(preset("paper")).run(Run()).summary()["conventions"] == "paper"
     assert shipped_model_path(station.scenario.conventions).name == "model_authors.npz"
 
 
@@ -194,8 +194,8 @@ def test_the_authors_conventions_run_on_the_simulated_robot_too():
     from drake_duallqr.drivers.clocks import SimulatedClock
     from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
     from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
-    from drake_duallqr.hardware_station import (
-        HardwareStation,
+    from drake_duallqr.hardware_rig import (
+        HardwareRig,
         attach_simulated_apple,
         hardware_scenario,
         make_apple_source,
@@ -208,7 +208,7 @@ def test_the_authors_conventions_run_on_the_simulated_robot_too():
     robot = SimulatedUr5e(clock=clock)
     source = make_apple_source("sim", clock, tool_pose(START_Q))
     attach_simulated_apple(robot, source)
-    station = HardwareStation(
+    station = HardwareRig(
         hardware_scenario(rho=-1.2, conventions="authors"), simulated_interfaces(robot), source, clock=clock
     )
     kinds = {type(s) for s in station.systems()}

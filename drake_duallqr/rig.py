@@ -4,8 +4,13 @@ many times, by resetting its Context.
 The scene (:mod:`drake_duallqr.scenes`) is the arm and the target, one Diagram with
 exported ports; :mod:`drake_duallqr.wiring`'s builder functions add what sits between
 them: the measurement latency and predictor, the task frames, the controllers, the pose
-command and the loggers. :class:`Station` builds once; :meth:`Station.run` resets and
+command and the loggers. :class:`Rig` builds once; :meth:`Rig.run` resets and
 runs one :class:`~drake_duallqr.scenario.Run` into a :class:`RunResult`.
+
+A *rig*, not a station: in Drake's vocabulary (``examples/hardware_sim``, the manipulation
+course's ``MakeHardwareStation``) the station is the Diagram of the robot and its world,
+the same simulated or on hardware; here that is the scene, whose Diagram is named
+``station``. The rig is what is built around it and runs it.
 """
 
 from __future__ import annotations
@@ -43,8 +48,8 @@ from drake_duallqr.wiring import (
 
 __all__ = [
     "RunResult",
-    "Station",
-    "check_station",
+    "Rig",
+    "check_rig",
     "check_reachable",
     "start_frame",
     "run_oscillation",
@@ -55,8 +60,8 @@ __all__ = [
 
 
 # ------------------------------------------------------------------------- station
-def check_station(scenario: Scenario, model: TPGMM):
-    """What :class:`Station` refuses before building, without building: the model's
+def check_rig(scenario: Scenario, model: TPGMM):
+    """What :class:`Rig` refuses before building, without building: the model's
     frames against the scenario's, and the run's length. Returns ``(duration_s, n_control)``."""
     if model.n_frames != 2 + len(scenario.extra_frames):
         raise ValueError(
@@ -124,7 +129,7 @@ def _numbers(values) -> str:
 
 def check_reachable(scenario: Scenario, run: Run, x_WS=None) -> None:
     """Refuse, with the reason, a run whose target leaves the UR5e's reach, before any
-    Station is built: the rest pose and eight poses over the first (largest) oscillation
+    Rig is built: the rest pose and eight poses over the first (largest) oscillation
     period, solved from the scenario's start joints with its base pose. ``x_WS``: the
     start tool pose (default :func:`start_frame`, which also refuses a start below the floor)."""
     osc = run_oscillation(scenario, run, start_frame(scenario) if x_WS is None else x_WS)
@@ -145,7 +150,7 @@ def check_reachable(scenario: Scenario, run: Run, x_WS=None) -> None:
         raise ValueError(f"{exc}, from {' with '.join(cell)}") from None
 
 
-class Station:
+class Rig:
     """The Diagram for one :class:`Scenario`, built once; :meth:`run` resets and runs it.
 
     ``x_WS``: the start frame S in the world (6,), default the tool pose at the start
@@ -161,7 +166,7 @@ class Station:
         s.conventions.check_model(m, f"model {path}" if path else "the model")  # refuses another frame transform
         # What the runs really use: the run-time conventions, the model's training ones.
         self.conventions = s.conventions.effective(m)
-        self.duration, self.n_control = check_station(s, m)
+        self.duration, self.n_control = check_rig(s, m)
         self.x_WS = start_frame(s) if x_WS is None else np.array(x_WS, dtype=float)
         if self.x_WS.shape != (6,) or not np.all(np.isfinite(self.x_WS)):
             raise ValueError(f"x_WS must be 6 finite numbers x,y,z,roll,pitch,yaw, got {x_WS!r}")

@@ -1,19 +1,19 @@
-"""The Station end to end: presets, controllers, reuse, latency, hold, reachability."""
+"""The Rig end to end: presets, controllers, reuse, latency, hold, reachability."""
 
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ExtractSimulatorConfig
 
 from drake_duallqr.poses import relative_pose
+from drake_duallqr.rig import Rig
 from drake_duallqr.scenario import KinematicArm, Latency, Predictor, Run, SimulatorConfig, preset
 from drake_duallqr.scenario.drake_configs import same_config
-from drake_duallqr.station import Station
 from drake_duallqr.ur5e.plant import start_tool_pose
 
 
 @pytest.fixture(scope="module")
 def dual():
-    return Station(preset("paper", controller="dual", rho=0.0))
+    return Rig(preset("paper", controller="dual", rho=0.0))
 
 
 def test_paper_preset_dual_lqr_without_oscillation_meets_the_requirement(dual):
@@ -30,7 +30,7 @@ def test_paper_preset_dual_lqr_without_oscillation_meets_the_requirement(dual):
 
 def test_the_simulator_is_the_scenarios_simulator_config():
     config = SimulatorConfig(max_step_size=0.05, publish_every_time_step=True, target_realtime_rate=4.0)
-    station = Station(preset("paper", simulator_config=config))
+    station = Rig(preset("paper", simulator_config=config))
     assert same_config(ExtractSimulatorConfig(station.simulator), config)
     station.reset(Run())  # the scenario's realtime rate, unless the run sets its own
     assert station.simulator.get_target_realtime_rate() == 4.0
@@ -57,14 +57,14 @@ def test_target_follows_the_run(dual):
 
 @pytest.mark.parametrize("controller", ["inf", "single"])
 def test_baselines_run_and_reach_the_goal(controller):
-    st = Station(preset("paper", controller=controller, rho=-0.3))
+    st = Rig(preset("paper", controller=controller, rho=-0.3))
     r = st.run(Run(axis="none", amplitude="none"))
     assert r.metrics["accuracy"] >= 0.88
     assert np.linalg.norm(r.x_TE[-1, :3]) < 0.02
 
 
 def test_latency_delays_the_measured_target():
-    st = Station(preset("paper", latency=Latency(0.1, 1 / 60)))
+    st = Rig(preset("paper", latency=Latency(0.1, 1 / 60)))
     r = st.run(Run(axis="x", amplitude="high"))
     # The measured target is the true one 0.1 s (3 log samples at 30 Hz) late, up to the
     # delay's 1/60 s sampling: 0.15 m/s peak speed x 1/60 s = 2.5 mm.
@@ -77,9 +77,7 @@ def test_reset_initialises_the_delay_predictor_and_moving_frame_dual_from_the_ru
     """Nothing but the systems' own initialization events starts them: the delay's
     register, the predictor's filters and the moving-frame DualLQR's target at t = 0 are
     the run's true target then, run after run on one Context."""
-    st = Station(
-        preset("authors").with_yaml("{latency: {delay_s: 0.1, period_s: 0.016666666666666666}, predictor: {}}")
-    )
+    st = Rig(preset("authors").with_yaml("{latency: {delay_s: 0.1, period_s: 0.016666666666666666}, predictor: {}}"))
     named = {s.get_name(): s for s in st.systems()}
     delay, predictor, dual = named["target_delay"], named["target_predictor"], named["dual_moving_frame"]
     for goal in ("central", "x+"):
@@ -98,8 +96,8 @@ def test_reset_initialises_the_delay_predictor_and_moving_frame_dual_from_the_ru
 
 def test_the_predictor_compensates_the_latency():
     run = Run(axis="x", amplitude="high")
-    delayed = Station(preset("paper", latency=Latency(0.1, 1 / 600)))
-    predicted = Station(preset("paper", latency=Latency(0.1, 1 / 600), predictor=Predictor()))
+    delayed = Rig(preset("paper", latency=Latency(0.1, 1 / 600)))
+    predicted = Rig(preset("paper", latency=Latency(0.1, 1 / 600), predictor=Predictor()))
     names = {s.get_name() for s in predicted.systems()}
     assert {"target_delay", "target_predictor"} <= names
     assert "target_predictor" not in {s.get_name() for s in delayed.systems()}
@@ -109,16 +107,16 @@ def test_the_predictor_compensates_the_latency():
 
 
 def test_compute_delay_costs_accuracy():
-    base = Station(preset("paper")).run(Run(axis="roll", amplitude="high"))
-    slow = Station(preset("paper", compute_delay_s=0.1)).run(Run(axis="roll", amplitude="high"))
+    base = Rig(preset("paper")).run(Run(axis="roll", amplitude="high"))
+    slow = Rig(preset("paper", compute_delay_s=0.1)).run(Run(axis="roll", amplitude="high"))
     assert slow.metrics["accuracy"] < base.metrics["accuracy"]
 
 
 def test_first_order_hold_ramps_the_command_and_costs_accuracy():
     # IK at 60 Hz, so the arm sees the ramp between the 6 Hz control instants.
     run = Run(axis="x", amplitude="high")
-    zoh = Station(preset("paper", arm=KinematicArm(ik_rate_hz=60.0))).run(run)
-    foh = Station(preset("paper", arm=KinematicArm(ik_rate_hz=60.0, hold="first_order"))).run(run)
+    zoh = Rig(preset("paper", arm=KinematicArm(ik_rate_hz=60.0))).run(run)
+    foh = Rig(preset("paper", arm=KinematicArm(ik_rate_hz=60.0, hold="first_order"))).run(run)
     step = {
         name: np.linalg.norm(np.diff(r.x_WE_desired[:, :3], axis=0), axis=1) for name, r in (("zoh", zoh), ("foh", foh))
     }
@@ -149,7 +147,7 @@ def test_the_moving_frame_dual_fits_its_kernel_once_per_run(monkeypatch):
     monkeypatch.setattr(
         MovingFrameDualLqrController, "kernel_for", lambda self, *a: fits.append(1) or kernel_for(self, *a)
     )
-    st = Station(preset("authors"))
+    st = Rig(preset("authors"))
     for goal in ("central", "x+"):
         assert st.run(Run(goal=goal, axis="x", amplitude="high")).status == "ok"
     assert len(fits) == 2

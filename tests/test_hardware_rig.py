@@ -12,15 +12,15 @@ from drake_duallqr.drivers.clocks import SimulatedClock
 from drake_duallqr.drivers.rtde_sim import SimulatedUr5e
 from drake_duallqr.drivers.rtde_sim_interfaces import simulated_interfaces
 from drake_duallqr.drivers.safety import SafetyFault
-from drake_duallqr.hardware_station import (
-    HardwareStation,
+from drake_duallqr.hardware_rig import (
+    HardwareRig,
     PacedLoop,
     attach_simulated_apple,
     hardware_scenario,
     make_apple_source,
 )
 from drake_duallqr.protocol import START_Q
-from drake_duallqr.station import Station
+from drake_duallqr.rig import Rig
 from drake_duallqr.systems.combiner import PrecisionWeightedCombiner
 from drake_duallqr.systems.frame_lqr import FrameLqrController
 from drake_duallqr.systems.pose_command import PoseCommand
@@ -34,7 +34,7 @@ def rig(settings=DriverSettings(), clock=None, apple="sim", rho=-1.2, scenario=N
     interfaces = simulated_interfaces(robot)
     source = make_apple_source(apple, clock, tool_pose(START_Q))
     attach_simulated_apple(robot, source)
-    return robot, HardwareStation(scenario or hardware_scenario(rho=rho), interfaces, source, settings, clock)
+    return robot, HardwareRig(scenario or hardware_scenario(rho=rho), interfaces, source, settings, clock)
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_the_arm_reaches_the_swinging_apple_and_the_seal_stops_the_servo(grasp_r
 
 
 def test_the_log_has_simulates_columns_plus_joints_and_apple_age(grasp_run, tmp_path):
-    from drake_duallqr.station import RunResult
+    from drake_duallqr.rig import RunResult
 
     _, station, result = grasp_run
     df = result.samples()
@@ -89,7 +89,7 @@ def test_the_controllers_are_the_simulations_systems(grasp_run):
     _, station, _ = grasp_run
     kinds = {type(s) for s in station.systems()}
     assert {FrameLqrController, PrecisionWeightedCombiner, PoseCommand} <= kinds
-    assert isinstance(station, Station)
+    assert isinstance(station, Rig)
 
 
 def test_a_dry_run_sends_nothing():
@@ -321,7 +321,7 @@ def test_no_apple_pose_is_a_connection_error():
             return None
 
     robot = SimulatedUr5e(clock=Silent.clock)
-    station = HardwareStation(
+    station = HardwareRig(
         hardware_scenario(), simulated_interfaces(robot), Silent(), clock=Silent.clock, first_pose_timeout=0.5
     )
     with pytest.raises(ConnectionError, match="no apple pose from Silent within 0.5 s"):
@@ -332,7 +332,7 @@ def test_no_apple_pose_is_a_connection_error():
 def test_the_scenario_must_not_simulate_a_latency():
     robot = SimulatedUr5e()
     with pytest.raises(ValueError, match="latency is real"):
-        HardwareStation(hardware_scenario().with_yaml("{latency: {delay_s: 0.045}}"), simulated_interfaces(robot), None)
+        HardwareRig(hardware_scenario().with_yaml("{latency: {delay_s: 0.045}}"), simulated_interfaces(robot), None)
 
 
 @pytest.mark.parametrize("controller, system", [("inf", "InfLqrController"), ("single", "FrameLqrController")])
@@ -341,7 +341,7 @@ def test_the_baselines_run_on_the_robot_too(controller, system):
     robot = SimulatedUr5e(clock=clock)
     source = make_apple_source("sim", clock, tool_pose(START_Q))
     attach_simulated_apple(robot, source)
-    station = HardwareStation(
+    station = HardwareRig(
         hardware_scenario(controller=controller, rho=-1.2), simulated_interfaces(robot), source, clock=clock
     )
     assert system in {type(s).__name__ for s in station.systems()}
