@@ -65,7 +65,8 @@ def test_every_command_with_json_is_run_below():
     assert {name for name, c in _commands().items() if _has(c, "--json")} == set(JSON_RUNS)
 
 
-@pytest.mark.parametrize("name", list(JSON_RUNS))  # in order: report reads the sweep's results
+@pytest.mark.xdist_group("json_runs")  # one worker, in order: report reads the sweep's results
+@pytest.mark.parametrize("name", list(JSON_RUNS))
 def test_json_is_exactly_one_document_on_stdout(small, name):
     argv, statuses = JSON_RUNS[name]
     r = run(*argv, "--json", cwd=small)

@@ -89,7 +89,14 @@ def test_the_scenario_is_data_with_drakes_config_structs_only():
     for module in {"drake_duallqr.scenario"} | own:
         assert (
             _imports(module, top_level_only=True)
-            <= {"drake_duallqr.protocol", "drake_duallqr.conventions", "drake_duallqr.limits", "pydrake"} | own
+            <= {
+                "drake_duallqr.protocol",
+                "drake_duallqr.conventions",
+                "drake_duallqr.limits",
+                "drake_duallqr._yaml_tag",
+                "pydrake",
+            }
+            | own
         ), module
         for pydrake_module, names in _pydrake_names(module).items():
             allowed = SCENARIO_PYDRAKE_NAMES.get(pydrake_module, set())
@@ -133,6 +140,7 @@ LAYERS = (
         "_interrupt",
         "_native_output",
         "_limits_os",
+        "_yaml_tag",
     ),
     ("models", "metrics"),
     ("learning", "control", "estimation", "ur5e"),

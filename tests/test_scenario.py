@@ -424,3 +424,18 @@ def test_a_scenario_files_model_path_is_relative_to_the_file(tmp_path, monkeypat
     (tmp_path / "abs.yaml").write_text(f"model: {absolute}\n")
     assert Scenario.from_yaml(tmp_path / "abs.yaml").model == str(absolute)
     assert Scenario.from_yaml(tmp_path / "cell" / "mine.yaml").to_yaml()  # still a valid scenario
+
+
+def test_a_scenario_pickles_with_its_drake_configs():
+    """A sweep's workers send their results back with the scenario: pydrake's config
+    structs do not pickle by themselves; the scenario takes them apart and back."""
+    import copy
+    import pickle
+
+    s = preset("grasp").with_yaml(
+        "{plant_config: {penetration_allowance: 0.002}, simulator_config: {target_realtime_rate: 0.5}}"
+    )
+    back = pickle.loads(pickle.dumps(s))
+    assert back == s and back is not s
+    assert back.plant_config.penetration_allowance == 0.002 and back.simulator_config.target_realtime_rate == 0.5
+    assert copy.deepcopy(s) == s

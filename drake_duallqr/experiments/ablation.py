@@ -20,8 +20,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from drake_duallqr._paths import check_output_dir
+from drake_duallqr._yaml_tag import Tag  # (not the scenario package: the help imports this module)
 from drake_duallqr.experiments.runner import make_task, run_tasks, select, write_parquet, write_text
-from drake_duallqr.scenario.yaml_text import Tag
 
 if TYPE_CHECKING:
     import pandas as pd

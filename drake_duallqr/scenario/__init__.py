@@ -146,6 +146,20 @@ class Scenario:
             return NotImplemented
         return all(same_config(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
 
+    def __getstate__(self):  # pydrake's config structs do not pickle (a sweep's workers send
+        state = dict(self.__dict__)  # results back with their scenario); their fields do
+        for name in _DRAKE_CONFIGS:
+            config = state[name]
+            state[name] = (type(config), {f.name: getattr(config, f.name) for f in type(config).__fields__})
+        return state
+
+    def __setstate__(self, state):
+        state = dict(state)
+        for name in _DRAKE_CONFIGS:
+            cls, fields = state[name]
+            state[name] = cls(**fields)
+        self.__dict__.update(state)
+
     def start_joints(self):
         """The start joint angles (6,) as an array: :attr:`start_q`, or the paper's START_Q."""
         return START_Q if self.start_q is None else np.array(self.start_q, dtype=float)
@@ -351,6 +365,9 @@ class Scenario:
 
         return yaml_dump_typed(self)
 
+
+#: The fields that hold pydrake's config structs.
+_DRAKE_CONFIGS = ("simulator_config", "plant_config")
 
 #: The flat names of nested fields that ``override`` once took, and the YAML for each.
 _FLAT = {

@@ -18,6 +18,7 @@ import math
 import numbers
 import re
 
+from drake_duallqr._yaml_tag import Tag
 from drake_duallqr.scenario.variants import VARIANT_NAMES, BellowsCupParameters, CupParameters
 
 __all__ = ["Tag", "yaml_text"]
@@ -30,18 +31,6 @@ TAGGED = tuple(c for variants in VARIANT_NAMES.values() for c in variants.values
 _PLAIN_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 # Words YAML 1.1 reads as a boolean or null: never written as a bare key.
 _SPECIAL = {"y", "n", "yes", "no", "on", "off", "true", "false", "null"}
-
-
-@dataclasses.dataclass(frozen=True)
-class Tag:
-    """A variant written with its tag and only the given fields: ``Tag("ServoArm", servoj=None)``."""
-
-    name: str
-    fields: dict
-
-    def __init__(self, name: str, **fields):
-        object.__setattr__(self, "name", name)
-        object.__setattr__(self, "fields", fields)
 
 
 def yaml_text(value) -> str:

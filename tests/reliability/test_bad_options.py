@@ -24,7 +24,7 @@ CASES = [
         "rho_out_of_range",
         ["simulate", "--rho", "11", "--no-replay"],
         1,
-        r"^duallqr simulate: error: rho must be a finite number in \[-10, 10\], got 11\.0$",
+        r"^duallqr simulate: error: --rho: rho must be a finite number in \[-10, 10\], got 11\.0$",
     ),
     ("rho_nan", ["simulate", "--rho", "nan"], 2, r"argument --rho: expected a finite number, got nan"),
     ("rho_text", ["simulate", "--rho", "abc"], 2, r"argument --rho: expected a number, got 'abc'"),
@@ -76,7 +76,12 @@ CASES = [
         2,
         r"argument --frequency: expected a finite number, got inf",
     ),
-    ("latency_too_long", ["simulate", "--latency", "5", "--no-replay"], 1, r"latency must be in \[0, 1\] s, got 5\.0$"),
+    (
+        "latency_too_long",
+        ["simulate", "--latency", "5", "--no-replay"],
+        1,
+        r"--latency: latency\.delay_s must be in \(0, 1\] s \(latency: null for none\), got 5\.0$",
+    ),
     (
         "unknown_goal",
         ["simulate", "--goal", "moon", "--no-replay"],
