@@ -60,6 +60,7 @@ from drake_duallqr.scenario.drake_configs import (
 )
 from drake_duallqr.scenario.run import Run, goal_pose, resolve_amplitude
 from drake_duallqr.scenario.variants import (
+    _FLAT,
     HOLDS,
     PIVOTS,
     SERVOS,
@@ -75,6 +76,7 @@ from drake_duallqr.scenario.variants import (
     Sinusoid,
     _check,
     _positive,
+    _six_finite,
 )
 from drake_duallqr.scenario.yaml_checks import read_mapping, yaml_error
 
@@ -368,26 +370,6 @@ class Scenario:
 
 #: The fields that hold pydrake's config structs.
 _DRAKE_CONFIGS = ("simulator_config", "plant_config")
-
-#: The flat names of nested fields that ``override`` once took, and the YAML for each.
-_FLAT = {
-    "latency_s": "{latency: {delay_s: SECONDS}} (or latency: null)",
-    "latency_period_s": "{latency: {period_s: SECONDS}}",
-    "predict_latency": "{predictor: {}} (or predictor: null)",
-    "servoj": "{arm: !ServoArm {servoj: {}}} (or servoj: null)",
-    "pivot": "{target: !Pendulum {pivot: hinge}}",
-    "cup": "{target: !Pendulum {cup: !CupParameters {}}} (or !BellowsCupParameters)",
-    "target_depth_m": "{target: !Pendulum {target_depth_m: METRES}}",
-}
-
-
-def _six_finite(values) -> bool:
-    """Six finite real numbers (a list or tuple; not a bool)."""
-    return (
-        isinstance(values, (list, tuple))
-        and len(values) == 6
-        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
-    )
 
 
 def _load(text: str, where: str, defaults: Optional["Scenario"] = None) -> "Scenario":

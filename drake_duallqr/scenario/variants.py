@@ -221,3 +221,24 @@ VARIANT_NAMES = {
     "arm": {"kinematic": KinematicArm, "servo": ServoArm},
     "target": {"sinusoid": Sinusoid, "pendulum": Pendulum},
 }
+
+
+#: The flat names of nested fields that ``override`` once took, and the YAML for each.
+_FLAT = {
+    "latency_s": "{latency: {delay_s: SECONDS}} (or latency: null)",
+    "latency_period_s": "{latency: {period_s: SECONDS}}",
+    "predict_latency": "{predictor: {}} (or predictor: null)",
+    "servoj": "{arm: !ServoArm {servoj: {}}} (or servoj: null)",
+    "pivot": "{target: !Pendulum {pivot: hinge}}",
+    "cup": "{target: !Pendulum {cup: !CupParameters {}}} (or !BellowsCupParameters)",
+    "target_depth_m": "{target: !Pendulum {target_depth_m: METRES}}",
+}
+
+
+def _six_finite(values) -> bool:
+    """Six finite real numbers (a list or tuple; not a bool)."""
+    return (
+        isinstance(values, (list, tuple))
+        and len(values) == 6
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
+    )
