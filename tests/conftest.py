@@ -33,6 +33,8 @@ ONE_WORKER = frozenset(
         "test_native_output.py",
         "test_rehearsal.py",
         "test_progress_line.py",
+        "test_interrupt.py",  # signals sent at set delays into running commands
+        "test_signals.py",
         "test_dask.py",
     }
 )

@@ -94,6 +94,7 @@ def test_the_scenario_is_data_with_drakes_config_structs_only():
                 "drake_duallqr.conventions",
                 "drake_duallqr.limits",
                 "drake_duallqr._yaml_tag",
+                "drake_duallqr._interrupt",
                 "pydrake",
             }
             | own

@@ -12,8 +12,13 @@ each one and refuses another). Data structs only: nothing here builds a system.
 
 import math
 
-from pydrake.multibody.plant import MultibodyPlantConfig
-from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
+from drake_duallqr._interrupt import deferred
+
+# pydrake's first import initialises it; a Ctrl-C inside that aborts with pydrake's own
+# 40-line message, so the signal is held until the import is done (then it interrupts).
+with deferred():
+    from pydrake.multibody.plant import MultibodyPlantConfig
+    from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_duallqr.limits import MIN_PLANT_TIME_STEP_S
 from drake_duallqr.protocol import GRASP_CONTROL_RATE_HZ
