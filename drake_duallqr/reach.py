@@ -13,7 +13,7 @@ from pydrake.solvers import Solve
 from drake_duallqr.poses import compose_pose, to_rigid_transform
 from drake_duallqr.protocol import START_Q
 from drake_duallqr.ur5e.constants import CUP_LENGTH, UR5E_DH
-from drake_duallqr.ur5e.plant import arm_plant, tool_frame
+from drake_duallqr.ur5e.plant import arm_plant, tool_frame, vector_key
 
 __all__ = ["solve_tool_ik", "check_reachable"]
 
@@ -40,17 +40,13 @@ def _solve(key: tuple, q_nominal: tuple | None = None, base_pose: tuple | None =
     return result.is_success(), tuple(result.GetSolution(ik.q()))
 
 
-def _key(values) -> tuple | None:
-    return None if values is None else tuple(float(v) for v in values)
-
-
 def solve_tool_ik(x_WE, q_nominal=None, base_pose=None):
     """(success, q) of inverse kinematics for the tool pose ``x_WE`` (6,), near
     ``q_nominal`` (default START_Q), ``base_link`` at ``base_pose`` (default the origin)."""
     x = np.asarray(x_WE, dtype=float)
     if not np.all(np.isfinite(x)):
         return False, np.full(6, np.nan)
-    ok, q = _solve(tuple(np.round(x, 9)), _key(q_nominal), _key(base_pose))
+    ok, q = _solve(tuple(np.round(x, 9)), vector_key(q_nominal), vector_key(base_pose))
     return ok, np.array(q)
 
 

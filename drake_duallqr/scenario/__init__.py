@@ -326,9 +326,8 @@ class Scenario:
                 raise ValueError(
                     f"{name}={fields[name]!r}: write {{{name}: {tags}}} with Scenario.with_yaml, or pass the dataclass"
                 )
-        for name in ("start_q", "base_pose"):  # a list of floats, or None for the default
-            if fields.get(name) is not None:
-                _check(_six_finite(fields[name]), f"{name} must be 6 finite numbers, got {fields[name]!r}")
+        for name in ("start_q", "base_pose"):  # as floats; anything else validate() refuses
+            if fields.get(name) is not None and _six_finite(fields[name]):
                 fields[name] = [float(v) for v in fields[name]]
         if "conventions" in fields:  # a record, a named set, or switches over the current ones
             fields["conventions"] = as_conventions(fields["conventions"], self.conventions)

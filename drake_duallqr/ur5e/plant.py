@@ -52,6 +52,7 @@ __all__ = [
     "arm_plant",
     "base_weld",
     "tool_frame",
+    "vector_key",
     "start_tool_pose",
     "goal_world_pose",
 ]
@@ -114,7 +115,7 @@ def tool_frame(plant, model_instance=None):
     return plant.GetFrameByName("tool", model_instance)
 
 
-def _key(values) -> tuple | None:
+def vector_key(values) -> tuple | None:
     """A cache key of a pose or joint vector (None stays None)."""
     return None if values is None else tuple(float(v) for v in values)
 
@@ -126,7 +127,7 @@ def arm_plant(reflected_inertia: bool = False, base_pose=None):
     ``reflected_inertia`` (the grasp scene's servo design). Built once per process for
     each pair of values and shared (module docstring): give it to systems and solvers,
     never to a DiagramBuilder, and never change it."""
-    return _arm_plant(bool(reflected_inertia), _key(base_pose))  # one cache key however it is called
+    return _arm_plant(bool(reflected_inertia), vector_key(base_pose))  # one cache key however it is called
 
 
 @functools.lru_cache(maxsize=8)
@@ -152,7 +153,7 @@ def start_tool_pose(q=None, base_pose=None) -> np.ndarray:
     """Pose vector ``x_WS`` (6,) of the tool frame at the joints ``q`` (default
     :data:`START_Q`) with ``base_link`` at ``base_pose`` (default the world's origin),
     cached: the start frame S of a run starting there."""
-    return np.array(_start_tool_pose_cached(_key(q), _key(base_pose)))
+    return np.array(_start_tool_pose_cached(vector_key(q), vector_key(base_pose)))
 
 
 def goal_world_pose(goal_in_start, q=None, base_pose=None) -> np.ndarray:
