@@ -198,6 +198,14 @@ def test_the_options_parse_six_numbers():
     assert args.start_q == MY_Q and args.base_pose == SHIFT
     args = build_parser().parse_args(["simulate"])
     assert args.start_q is None and args.base_pose is None
+    # a first angle below zero may follow the option after a space, as --rho's values do
+    from drake_duallqr.cli.entry import _join_negative_values
+
+    argv = _join_negative_values(
+        ["simulate", "--start-q", "-0.3,-1.7,1.7,-3.1,-2.4,0.2", "--base-pose", "-0.1,0,0,0,0,0"]
+    )
+    args = build_parser().parse_args(argv)
+    assert args.start_q == MY_Q and args.base_pose == [-0.1, 0.0, 0.0, 0.0, 0.0, 0.0]
 
 
 def _simulate(*args, cwd):

@@ -24,7 +24,7 @@ from drake_duallqr.cli.parser import build_parser
 
 __all__ = ["main"]
 
-_VALUE_OPTIONS = ("--rho", "--goal", "--extra-frame")  # their values may start with '-'
+_VALUE_OPTIONS = ("--rho", "--goal", "--extra-frame", "--start-q", "--base-pose")  # their values may start with '-'
 EXIT_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a tool killed by a closed pipe
 
 

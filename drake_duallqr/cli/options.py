@@ -208,8 +208,7 @@ def _add_cell_args(p) -> None:
         "--start-q",
         type=_six_numbers("Q1,...,Q6 (rad)"),
         metavar="Q1,Q2,Q3,Q4,Q5,Q6",
-        help="start joint angles, rad, within the joint limits (default the paper's); the start frame is the tool there "
-        "(write --start-q=-0.6,... when the first is negative)",
+        help="start joint angles, rad, within the joint limits (default the paper's); the start frame is the tool there",
     )
     p.add_argument(
         "--base-pose",
